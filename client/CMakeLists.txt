@@ -1,0 +1,6 @@
+# The triax CLI. Local commands (lab) call the engine directly.
+file(GLOB TRIAX_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+if(TRIAX_CLI_SOURCES)
+  add_executable(triax ${TRIAX_CLI_SOURCES})
+  target_link_libraries(triax PRIVATE triax_dem CLI11::CLI11 spdlog::spdlog OpenMP::OpenMP_CXX)
+endif()

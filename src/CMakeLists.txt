@@ -1,0 +1,10 @@
+# triax_core: Status, Result, math types, units, Rng. Needs: std, Eigen.
+file(GLOB TRIAX_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cc)
+add_library(triax_core STATIC ${TRIAX_CORE_SOURCES})
+target_include_directories(triax_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(triax_core PUBLIC Eigen3::Eigen)
+
+# triax_dem: the DEM engine. Needs: core. Knows nothing of SQL or gRPC.
+file(GLOB TRIAX_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cc)
+add_library(triax_dem STATIC ${TRIAX_DEM_SOURCES})
+target_link_libraries(triax_dem PUBLIC triax_core PRIVATE OpenMP::OpenMP_CXX spdlog::spdlog)
