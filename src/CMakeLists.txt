@@ -8,3 +8,8 @@ target_link_libraries(triax_core PUBLIC Eigen3::Eigen)
 file(GLOB TRIAX_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cc)
 add_library(triax_dem STATIC ${TRIAX_DEM_SOURCES})
 target_link_libraries(triax_dem PUBLIC triax_core PRIVATE OpenMP::OpenMP_CXX spdlog::spdlog)
+
+# triax_protocol: generation, compaction, shear, measurements. Needs: dem, core.
+file(GLOB TRIAX_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/triaxial/*.cc)
+add_library(triax_protocol STATIC ${TRIAX_PROTOCOL_SOURCES})
+target_link_libraries(triax_protocol PUBLIC triax_dem PRIVATE spdlog::spdlog)

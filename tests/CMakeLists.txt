@@ -11,3 +11,4 @@ endfunction()
 
 triax_test_folder(core_tests core triax_core)
 triax_test_folder(dem_tests dem triax_dem)
+triax_test_folder(triaxial_tests triaxial triax_protocol)

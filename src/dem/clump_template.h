@@ -66,6 +66,7 @@ class ClumpTemplate {
   double summed_sphere_volume_m3() const;
 
  private:
+  friend class SnapshotCodec;  // checkpoints restore the computed properties bit for bit
   ClumpTemplate() = default;
   std::string name_;
   double density_ = 0.0;

@@ -19,8 +19,11 @@
 // contacts at F_n = 0, so it measures RestitutionForceEnd(DampingRatioOverlapEnd(e_n)),
 // a little above e_n.
 //
-// Edge cases: e_n -> 1 gives xi -> 0 (no damping); e_n -> 0 gives xi -> inf (both forms):
-// e_n must be in (0, 1]; e_n = 1 returns xi = 0 exactly.
+// Edge cases: e_n -> 1 gives xi -> 0 (no damping). e_n -> 0 gives xi -> inf for the
+// force-based form (e ~ 1/(4 xi^2) for large xi) but xi -> 1 (critical damping) for the
+// overlap-based closed form. e_n must be in (0, 1]; e_n = 1 returns xi = 0 exactly.
+// Below ~1e-320 e underflows doubles and is clamped to the smallest positive double.
+// A negative, NaN or infinite xi gives NaN from the three restitution functions.
 //
 // Thread safety: pure functions.
 #pragma once
@@ -51,7 +54,8 @@ double ContactPhaseForceEnd(double xi);
 Result<double> DampingRatioOverlapEnd(double e_n);
 
 // Damping ratio xi with RestitutionForceEnd(xi) == e_n to 1e-10 relative, by Newton-Raphson
-// started from the closed form, with a bracketed bisection fallback (never returns a silent 0).
+// in ln(xi) (where -ln e is increasing and convex) kept inside a proven bracket, bisecting
+// whenever a step leaves it (never returns a silent 0).
 // Returns InvalidArgument naming e_n unless 0 < e_n <= 1, and Internal if the solver fails
 // to converge (not expected for any e_n in (0, 1]).
 Result<double> DampingRatioForceEnd(double e_n);

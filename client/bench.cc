@@ -1,0 +1,118 @@
+// `triax lab bench`: steps per second of a dense packing, like `yade --performance`.
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "client/lab.h"
+#include "dem/simulation.h"
+#include "triaxial/sample.h"
+
+namespace triax::client {
+namespace {
+
+std::string CacheDir(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* x = std::getenv("XDG_CACHE_HOME")) return std::string(x) + "/triax";
+  if (const char* h = std::getenv("HOME")) return std::string(h) + "/.cache/triax";
+  return "/tmp/triax-cache";
+}
+
+// A dense packing: a loose cloud compacted to the pressure under phi_comp = 0.5 deg, then
+// checkpointed, so a second run starts from the file.
+Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
+  const std::string dir = CacheDir(a.cache_dir);
+  const std::string path =
+      fmt::format("{}/bench-packing-n{}-p{:.0f}-v1.ckpt", dir, a.clumps, a.pressure_pa);
+  if (std::filesystem::exists(path)) {
+    auto sim = dem::Simulation::LoadCheckpoint(path, a.threads);
+    if (sim.ok()) return sim;
+    spdlog::warn("ignoring cached packing {}: {}", path, sim.status().message());
+  }
+  fmt::print(stderr, "building a packing of {} clumps at {} Pa (cached in {})...\n", a.clumps,
+             a.pressure_pa, dir);
+  dem::EngineOptions opt;
+  opt.threads = a.threads;
+  opt.skin_factor = a.skin_factor;
+  protocol::CloudSpec cloud;
+  cloud.n = a.clumps;
+  auto sim = protocol::GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
+  if (!sim.ok()) return sim.status();
+  TRIAX_RETURN_IF_ERROR((*sim)->Initialize());
+  protocol::CompactionSpec cs;
+  cs.pressure_pa = a.pressure_pa;
+  cs.friction_deg = 0.5;
+  auto r = protocol::CompactIsotropic(**sim, cs, [](const protocol::CompactionResult& p) {
+    if (p.steps % 5000 == 0)
+      fmt::print(stderr, "  step {:>8}  P_w {:10.1f} Pa  u_F {:.3e}  solid fraction {:.4f}\n", p.steps,
+                 p.pressure_pa, p.unbalanced, p.solid_fraction);
+  });
+  if (!r.ok()) return r.status();
+  (*sim)->RestoreDrawnFriction();
+  std::filesystem::create_directories(dir);
+  Status saved = (*sim)->SaveCheckpoint(path);
+  if (!saved.ok()) spdlog::warn("could not cache the packing: {}", saved.message());
+  return sim;
+}
+
+}  // namespace
+
+int RunLabBench(const LabBenchArgs& a) {
+  if (a.clumps < 2 || a.threads < 1 || a.steps < 1) {
+    spdlog::error("--clumps >= 2, --threads >= 1 and --steps >= 1 are required");
+    return 2;
+  }
+  auto packed = DensePacking(a);
+  if (!packed.ok()) {
+    spdlog::error("{}", packed.status().ToString());
+    return 1;
+  }
+  dem::Simulation& sim = **packed;
+  // Warm up (first rebuild, caches), then time.
+  if (Status s = sim.Step(50); !s.ok()) {
+    spdlog::error("{}", s.ToString());
+    return 1;
+  }
+  const auto phases0 = sim.phase_seconds();
+  const int64_t rebuilds0 = sim.neighbor_rebuilds();
+  const auto t0 = std::chrono::steady_clock::now();
+  if (Status s = sim.Step(a.steps); !s.ok()) {
+    spdlog::error("{}", s.ToString());
+    return 1;
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto phases1 = sim.phase_seconds();
+  const double per_step = wall / a.steps;
+  const double sps = static_cast<double>(sim.num_spheres()) * a.steps / wall;
+  const dem::ContactStats c = sim.Contacts();
+  const double contacts_per_sphere = 2.0 * c.sphere_contacts / sim.num_spheres();
+  const double bytes_per_sphere = static_cast<double>(sim.MemoryBytes()) / sim.num_spheres();
+  const double ns = (phases1[0] - phases0[0]) / a.steps, nf = (phases1[1] - phases0[1]) / a.steps,
+               ni = (phases1[2] - phases0[2]) / a.steps;
+  if (a.json) {
+    fmt::print(
+        "{{\"clumps\":{},\"spheres\":{},\"threads\":{},\"steps\":{},\"wall_time_s\":{:.6g},"
+        "\"sphere_steps_per_s\":{:.6g},\"time_per_step_s\":{:.6g},\"neighbor_s_per_step\":{:.6g},"
+        "\"forces_s_per_step\":{:.6g},\"integration_s_per_step\":{:.6g},\"rebuilds\":{},"
+        "\"contacts_per_sphere\":{:.4g},\"candidate_pairs\":{},\"bytes_per_sphere\":{:.1f},"
+        "\"dt_s\":{:.6g},\"skin_factor\":{}}}\n",
+        sim.num_bodies(), sim.num_spheres(), a.threads, a.steps, wall, sps, per_step, ns, nf, ni,
+        sim.neighbor_rebuilds() - rebuilds0, contacts_per_sphere, sim.candidate_pairs(),
+        bytes_per_sphere, sim.dt(), a.skin_factor);
+    return 0;
+  }
+  fmt::print("dense packing: {} clumps, {} spheres, {} threads, {} steps, dt {:.3e} s\n",
+             sim.num_bodies(), sim.num_spheres(), a.threads, a.steps, sim.dt());
+  fmt::print("  sphere-steps per second   {:.3e}\n", sps);
+  fmt::print("  time per step             {:.3f} ms  (neighbours {:.3f}, forces {:.3f}, integration {:.3f})\n",
+             per_step * 1e3, ns * 1e3, nf * 1e3, ni * 1e3);
+  fmt::print("  neighbour rebuilds        {}\n", sim.neighbor_rebuilds() - rebuilds0);
+  fmt::print("  contacts per sphere       {:.3f}  ({} candidate pairs)\n", contacts_per_sphere,
+             sim.candidate_pairs());
+  fmt::print("  memory per sphere         {:.0f} bytes\n", bytes_per_sphere);
+  return 0;
+}
+
+}  // namespace triax::client

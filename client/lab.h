@@ -1,0 +1,37 @@
+// `triax lab ...`: calibration and benchmark commands that run the engine in-process, with
+// no daemon. Each prints a human table, or one JSON object with snake_case keys and SI units.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace triax::client {
+
+struct LabClumpArgs {
+  bool json = false;
+};
+int RunLabClump(const LabClumpArgs& args);
+
+struct LabCollideArgs {
+  std::string with = "clump";   // clump | wall | sphere
+  double en = 0.79;
+  double speed_m_s = 0.5;
+  std::string law = "force";    // force | overlap
+  std::string effective_mass = "clump";  // clump | sphere (YADE)
+  double dt_factor = 0.2;
+  bool json = false;
+};
+int RunLabCollide(const LabCollideArgs& args);
+
+struct LabBenchArgs {
+  int clumps = 7500;
+  int threads = 2;
+  int64_t steps = 2000;
+  double skin_factor = 0.3;
+  double pressure_pa = 100e3;
+  std::string cache_dir = "";   // empty: $XDG_CACHE_HOME/triax or ~/.cache/triax
+  bool json = false;
+};
+int RunLabBench(const LabBenchArgs& args);
+
+}  // namespace triax::client

@@ -1,0 +1,158 @@
+#include "dem/calibration.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "core/units.h"
+#include "dem/simulation.h"
+
+namespace triax::dem {
+namespace {
+
+// Rotation taking unit vector `from` to unit vector `to`.
+Quat Align(const Vec3& from, const Vec3& to) { return Quat::FromTwoVectors(from, to); }
+
+}  // namespace
+
+Result<CollisionResult> RunHeadOnCollision(const CollisionSetup& s) {
+  if (!(s.restitution > 0.0 && s.restitution <= 1.0))
+    return Status::InvalidArgument(fmt::format("en: {} is outside (0, 1]", s.restitution));
+  if (!(s.impact_speed_m_s > 0.0 && std::isfinite(s.impact_speed_m_s)))
+    return Status::InvalidArgument(fmt::format("speed: {} must be > 0 m/s", s.impact_speed_m_s));
+  if (!(s.time_step_factor > 0.0 && s.time_step_factor <= 1.0))
+    return Status::InvalidArgument(
+        fmt::format("dt_factor: {} is outside (0, 1]", s.time_step_factor));
+
+  Material m;
+  m.particle_particle.friction_deg = {0.0, 0.0};
+  m.particle_particle.restitution = {s.restitution, s.restitution};
+  m.particle_wall.restitution = {s.restitution, s.restitution};
+  m.restitution_law = s.law;
+  m.effective_mass = s.effective_mass;
+  EngineOptions opt;
+  opt.time_step_factor = s.time_step_factor;
+  Simulation sim(m, opt);
+  const int id = sim.AddTemplate(s.body);
+
+  // The member sphere farthest from the centre of mass is the tip that hits first.
+  const auto& spheres = s.body.spheres();
+  int tip = 0;
+  for (int i = 0; i < static_cast<int>(spheres.size()); ++i)
+    if (spheres[i].center_m.norm() + spheres[i].radius_m >
+        spheres[tip].center_m.norm() + spheres[tip].radius_m)
+      tip = i;
+  const Vec3 tip_c = spheres[tip].center_m;
+  const double r = spheres[tip].radius_m;
+  const Vec3 tip_dir = tip_c.norm() > 0 ? Vec3(tip_c.normalized()) : Vec3::UnitX();
+  const double reach = tip_c.norm() + r;  // centre of mass to the tip's surface
+  const double gap = 0.05 * r;            // initial clearance [m]
+  const double v = s.impact_speed_m_s;
+  int a = 0;
+  const Vec3 x_axis = Vec3::UnitX();
+  double k_n = 0.0, m_eff = 0.0;
+  if (s.partner == CollisionPartner::kClump) {
+    a = sim.AddBody(id, Vec3(-(reach + 0.5 * gap), 0, 0), Align(tip_dir, x_axis), Vec3(0.5 * v, 0, 0));
+    sim.AddBody(id, Vec3(reach + 0.5 * gap, 0, 0), Align(tip_dir, -x_axis), Vec3(-0.5 * v, 0, 0));
+    k_n = m.particle_particle.k_n_n_per_m;
+  } else {
+    Wall w;
+    w.point_m = Vec3::Zero();
+    w.normal = x_axis;
+    sim.AddWall(w);
+    a = sim.AddBody(id, Vec3(reach + gap, 0, 0), Align(tip_dir, -x_axis), Vec3(-v, 0, 0));
+    k_n = m.particle_wall.k_n_n_per_m;
+  }
+  TRIAX_RETURN_IF_ERROR(sim.Initialize());
+  const bool pair = s.partner == CollisionPartner::kClump;
+  const double mass = s.body.mass_kg();
+  if (s.effective_mass == EffectiveMass::kMemberSphere) {
+    const double ms = 4.0 / 3.0 * kPi * r * r * r * s.body.density_kg_m3();
+    m_eff = pair ? 0.5 * ms : ms;
+  } else {
+    m_eff = pair ? 0.5 * mass : mass;
+  }
+  const double m_dyn = pair ? 0.5 * mass : mass;  // the mass that actually oscillates
+  Result<double> xi_law = DampingRatio(s.law, s.restitution);
+  TRIAX_RETURN_IF_ERROR(xi_law.status());
+  const double c_n = DampingCoefficient(*xi_law, m_eff, k_n);
+  const double omega0 = std::sqrt(k_n / m_dyn);
+  const double xi = c_n / (2.0 * std::sqrt(m_dyn * k_n));
+
+  CollisionResult out;
+  out.en_target = s.restitution;
+  out.xi = xi;
+  out.en_theory = RestitutionForceEnd(xi);
+  out.contact_time_theory_s = ContactPhaseForceEnd(xi) / omega0;
+  out.dt_s = sim.dt();
+  out.m_eff_kg = m_dyn;
+  out.k_n_n_per_m = k_n;
+  // Largest overlap of the damped oscillator: at the first zero of d(delta)/dt.
+  {
+    const double t_peak = [&] {
+      if (xi < 1.0) {
+        const double wd = omega0 * std::sqrt(1.0 - xi * xi);
+        return std::atan2(wd, xi * omega0) / wd;
+      }
+      if (xi == 1.0) return 1.0 / omega0;
+      const double om = omega0 * std::sqrt(xi * xi - 1.0);
+      return std::atanh(om / (xi * omega0)) / om;
+    }();
+    const double beta = xi * omega0;
+    double delta = 0.0;
+    if (xi < 1.0) {
+      const double wd = omega0 * std::sqrt(1.0 - xi * xi);
+      delta = v / wd * std::exp(-beta * t_peak) * std::sin(wd * t_peak);
+    } else if (xi == 1.0) {
+      delta = v * t_peak * std::exp(-beta * t_peak);
+    } else {
+      const double om = omega0 * std::sqrt(xi * xi - 1.0);
+      delta = v / om * std::exp(-beta * t_peak) * std::sinh(om * t_peak);
+    }
+    out.max_overlap_theory_m = delta;
+  }
+
+  auto rel_velocity = [&]() {
+    return pair ? sim.velocity(a).x() - sim.velocity(1).x() : -sim.velocity(a).x();
+  };
+  const double v_before = rel_velocity();
+  const int64_t max_steps = static_cast<int64_t>(100.0 * out.contact_time_theory_s / sim.dt()) +
+                            static_cast<int64_t>(4.0 * gap / v / sim.dt()) + 1000;
+  bool touched = false;
+  double t_start = 0.0;
+  // The first step's forces: contact begins part-way through a step, the duration is counted
+  // between the last force-free step before and the last step with force, and each end is
+  // refined by linear interpolation of F_n.
+  double f_prev = 0.0;
+  for (int64_t k = 0; k < max_steps; ++k) {
+    TRIAX_RETURN_IF_ERROR(sim.Step(1));
+    const double f = std::abs(sim.force(a).x());
+    double overlap = 0.0;
+    if (pair) {
+      const Vec3 d = sim.sphere_position(sim.num_spheres() / 2 + tip) - sim.sphere_position(tip);
+      overlap = 2.0 * r - d.norm();
+    } else {
+      overlap = r - sim.sphere_position(tip).x();
+    }
+    out.max_overlap_m = std::max(out.max_overlap_m, overlap);
+    if (!touched && f > 0.0) {
+      touched = true;
+      t_start = sim.time_s() - sim.dt();  // contact began within the last step
+      // Refine: at the previous step F was 0 by geometry; overlap grows linearly at speed v.
+      t_start = sim.time_s() - std::max(0.0, overlap) / v;
+    }
+    if (touched && f == 0.0 && f_prev > 0.0) {
+      // Ended within the last step: interpolate where F_n would cross 0.
+      out.contact_time_s = sim.time_s() - sim.dt() - t_start;
+      break;
+    }
+    f_prev = f;
+  }
+  if (!touched) return Status::Internal("collision: the bodies never touched");
+  // Integrate a few more steps so that both bodies are clear (no force) and read velocities.
+  out.en_measured = -rel_velocity() / v_before;
+  out.steps_per_contact = out.contact_time_theory_s / sim.dt();
+  return out;
+}
+
+}  // namespace triax::dem

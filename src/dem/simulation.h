@@ -1,0 +1,290 @@
+// Simulation: the DEM engine for rigid clumps between plane walls (SPEC §1, §2, §6).
+//
+// It owns the bodies (a structure of arrays), the walls, the neighbour lists with their
+// contact histories, the per-body material draws and the integrator state, and advances
+// them with Step(). It knows nothing of jobs, storage or networking; a protocol drives it
+// (moves walls, switches friction, samples diagnostics between steps).
+//
+// Hot loop, per step (velocity Verlet):
+//   1. half kick v += F/m dt/2, L += T dt/2 (L: angular momentum in the world frame);
+//      drift x += v dt; orientation q <- exp(omega_mid dt) q with omega from L at the mid
+//      orientation (exact for the isotropic tetrahedral clump, second order otherwise);
+//      member-sphere positions derived; walls moved by their imposed velocity;
+//   2. neighbour lists rebuilt only if a sphere moved more than half the skin since the last
+//      build (or a sphere and a wall together more than the skin); histories carried over;
+//   3. contact forces: sphere-sphere pairs of different clumps and sphere-wall pairs
+//      (contact_law.h), accumulated per thread into private per-body buffers, then summed
+//      in thread order;
+//   4. half kick with the new forces.
+// No allocation in steps 1, 3, 4; step 2 reuses its buffers.
+//
+// Determinism: for a fixed seed, bodies and thread count, results are bit-identical. The
+// pair lists do not depend on the thread count; only the order of the force sums does.
+// A checkpoint holds the whole state, so a run continued from it is bit-identical too.
+//
+// Failures (SPEC §6) are data: Step() stops at the first failing step and returns Aborted,
+// with failure() giving the reason. The engine checks per step, never per contact:
+// non-finite state, an overlap beyond the smaller radius, a sphere through a wall, energy
+// growing without work input.
+//
+// Thread safety: not thread-safe; one thread drives a Simulation (it forks its own team of
+// `threads` workers inside Step()). RequestStop() alone may be called from another thread.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/math.h"
+#include "core/rng.h"
+#include "core/status.h"
+#include "dem/clump_template.h"
+#include "dem/contact_law.h"
+#include "dem/material.h"
+#include "dem/time_step.h"
+#include "dem/walls.h"
+
+namespace triax::dem {
+
+struct EngineOptions {
+  // Worker threads for the force and integration loops, >= 1. Results are bit-identical for
+  // a fixed count; another count differs by rounding only.
+  int threads = 1;
+  // Neighbour-list skin as a multiple of the smallest sphere radius, > 0. A larger skin means
+  // fewer rebuilds but more candidate pairs per step; 0.3 was fastest in `triax lab bench`.
+  double skin_factor = 0.3;
+  // dt = time_step_factor * critical step (time_step.h), in (0, 10]. The critical step is a
+  // one-contact bound; 0.2 keeps the energy error of a dense gas under 1e-3. A factor above 1
+  // is refused by Initialize() unless allow_supercritical_dt (used by stability studies).
+  double time_step_factor = 0.2;
+  bool allow_supercritical_dt = false;
+  // Seed of the per-body material draws.
+  uint64_t seed = 1;
+};
+
+enum class EngineFailure {
+  kNone = 0,
+  kNonFinite = 1,          // NaN or Inf in positions, velocities or forces
+  kExcessiveOverlap = 2,   // a sphere-sphere overlap beyond the smaller radius
+  kThroughWall = 3,        // a sphere centre behind a wall plane
+  kEnergyGrowth = 4,       // energy grew beyond the work put in: unstable time step
+  kTimeStepTooLarge = 5,   // time_step_factor > 1 without allow_supercritical_dt
+};
+const char* EngineFailureName(EngineFailure f);
+
+// Contact counts per SPEC §4: a contact is a pair of bodies (particle-particle or
+// particle-wall) with at least one touching sphere pair.
+struct ContactStats {
+  int64_t particle_contacts = 0;  // particle-particle body pairs in contact
+  int64_t wall_contacts = 0;      // particle-wall body pairs in contact
+  int64_t sphere_contacts = 0;    // touching sphere pairs (both kinds)
+  int64_t rattlers = 0;           // particles with 0 or 1 contacts
+  double z = 0.0;                 // 2 particle_contacts / N
+  double z_m = 0.0;               // the same among non-rattlers: 2 C_m / (N - rattlers)
+  double mean_contact_force_n = 0.0;  // mean |force| over touching sphere pairs [N]
+  std::vector<int> contacts_per_body; // contacts of each body (tag order), walls included
+};
+
+struct EnergyBalance {
+  double kinetic_j = 0.0;         // translational + rotational
+  double elastic_j = 0.0;         // stored in the contact springs
+  double damping_j = 0.0;         // dissipated by the dashpots since start
+  double slip_j = 0.0;            // dissipated by Coulomb slip since start
+  double wall_work_j = 0.0;       // work done by the walls on the particles since start
+  double initial_j = 0.0;         // kinetic + elastic at Initialize()
+  // (kinetic + elastic + damping + slip) - (initial + wall_work): zero for exact integration.
+  double Error() const { return kinetic_j + elastic_j + damping_j + slip_j - initial_j - wall_work_j; }
+};
+
+class Simulation {
+ public:
+  Simulation(Material material, EngineOptions options);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  // ---- Scene set-up (before Initialize) ----
+  // Returns the template id.
+  int AddTemplate(ClumpTemplate t);
+  // Adds a clump of template `template_id` with its centre of mass at `position_m`,
+  // orientation q (body -> world), velocity [m/s] and angular velocity [rad/s].
+  // Returns the body's tag (its index; bodies are never reordered).
+  int AddBody(int template_id, const Vec3& position_m, const Quat& orientation,
+              const Vec3& velocity_m_s = Vec3::Zero(), const Vec3& angular_velocity_rad_s = Vec3::Zero());
+  int AddWall(const Wall& wall);
+
+  // Draws the per-body material, computes the time step and the first forces.
+  // Returns InvalidArgument for a bad material or options (field named), FailedPrecondition
+  // with failure() == kTimeStepTooLarge for a factor above 1 without the override.
+  Status Initialize();
+
+  // Advances n steps. Returns OK, Cancelled if RequestStop() was called (the state is that of
+  // a completed step), or Aborted with failure() set. REQUIRES: Initialize() succeeded.
+  Status Step(int64_t n = 1);
+  void RequestStop() { stop_requested_.store(true, std::memory_order_relaxed); }
+
+  // ---- Control between steps ----
+  Wall& wall(int i) { return walls_[i]; }
+  const Wall& wall(int i) const { return walls_[i]; }
+  int num_walls() const { return static_cast<int>(walls_.size()); }
+  // Sets every particle's particle-particle friction angle [deg] (compaction under phi_comp);
+  // RestoreDrawnFriction() goes back to the per-body draws (shear). Existing tangential forces
+  // are capped at the next step.
+  void SetParticleFriction(double friction_deg);
+  void RestoreDrawnFriction();
+  // Overwrites a body's velocity [m/s] (tests, calibration). Forces are not recomputed.
+  void SetVelocity(int body, const Vec3& v) { vel_[body] = v; }
+  void SetAngularVelocity(int body, const Vec3& w);
+
+  // ---- State ----
+  int num_bodies() const { return static_cast<int>(pos_.size()); }
+  int num_spheres() const { return static_cast<int>(sph_body_.size()); }
+  const Vec3& position(int b) const { return pos_[b]; }
+  const Quat& orientation(int b) const { return ori_[b]; }
+  const Vec3& velocity(int b) const { return vel_[b]; }
+  const Vec3& angular_velocity(int b) const { return angvel_[b]; }
+  const Vec3& angular_momentum(int b) const { return angmom_[b]; }
+  const Vec3& force(int b) const { return force_[b]; }
+  const Vec3& torque(int b) const { return torque_[b]; }
+  double mass(int b) const { return mass_[b]; }
+  const ClumpTemplate& body_template(int b) const { return templates_[tmpl_[b]]; }
+  Vec3 sphere_position(int s) const { return Vec3(sph_[s].x, sph_[s].y, sph_[s].z); }
+  double sphere_radius(int s) const { return sph_[s].r; }
+  int sphere_body(int s) const { return sph_body_[s]; }
+  double particle_friction_deg(int b) const;   // drawn value
+  double particle_restitution(int b) const { return en_pp_[b]; }
+  double wall_restitution(int b) const { return en_pw_[b]; }
+
+  double dt() const { return ts_.dt_s; }
+  const TimeStepInfo& time_step() const { return ts_; }
+  double time_s() const { return time_; }
+  int64_t step_count() const { return step_; }
+  EngineFailure failure() const { return failure_; }
+  const std::string& failure_message() const { return failure_message_; }
+  const Material& material() const { return material_; }
+  const EngineOptions& options() const { return options_; }
+  Rng& rng() { return rng_; }
+
+  // ---- Diagnostics (any step; O(contacts)) ----
+  ContactStats Contacts() const;
+  EnergyBalance Energy() const;
+  double KineticEnergy() const;
+  // SPEC §3: mean over particles of |net force| / mean |force| over touching sphere pairs.
+  // 0 when there is no contact.
+  double UnbalancedForce() const;
+  int64_t neighbor_rebuilds() const { return rebuilds_; }
+  int64_t candidate_pairs() const { return static_cast<int64_t>(pairs_.size()); }
+  // Seconds spent since Initialize in: neighbour search, forces, integration.
+  std::array<double, 3> phase_seconds() const { return phase_s_; }
+  // Bytes held by the engine's arrays (capacity), for the bench's bytes-per-sphere figure.
+  size_t MemoryBytes() const;
+
+  // ---- Checkpoints (snapshot.cc) ----
+  // Writes the whole state to `path` (atomically: a temporary file renamed over it).
+  // Returns Unavailable/DataLoss with the path's error on I/O failure.
+  Status SaveCheckpoint(const std::string& path) const;
+  // Rebuilds a Simulation from a checkpoint. `threads` > 0 overrides the saved count.
+  // Returns DataLoss for a corrupt, truncated or foreign file, naming what is wrong.
+  static Result<std::unique_ptr<Simulation>> LoadCheckpoint(const std::string& path,
+                                                            int threads = 0);
+  // The checkpoint as bytes / from bytes (what the file holds).
+  std::string SerializeState() const;
+  static Result<std::unique_ptr<Simulation>> DeserializeState(const std::string& bytes,
+                                                              int threads = 0);
+
+ private:
+  struct SphereWorld {  // 32 bytes: one cache-line half per gather in the pair loop
+    double x, y, z, r;
+  };
+  struct SpherePair {   // a candidate sphere-sphere pair (a < b) and its history
+    int32_t a, b;       // sphere indices
+    int32_t body_a, body_b;
+    double c_n;         // damping coefficient [N s/m]
+    double f_n;         // normal force at the last evaluation [N] (0: not touching)
+    Vec3 ft;            // tangential force history [N] on a
+  };
+  struct WallPair {     // a candidate sphere-wall pair and its history
+    int32_t sphere, wall, body, pad;
+    double c_n;
+    double f_n;
+    Vec3 ft;
+  };
+  struct ThreadAccum {
+    std::vector<Vec3> force, torque;
+    std::vector<Vec3> wall_force;
+    std::vector<double> wall_stiffness;
+    std::vector<int> wall_contacts;
+    double e_damp = 0, e_slip = 0, e_elastic = 0, wall_power = 0, max_overlap_ratio = 0;
+    bool through_wall = false;
+    std::vector<SpherePair> new_pairs;  // neighbour-build scratch
+  };
+
+  void UpdateOmega(int b);
+  void UpdateSpheres(int b_begin, int b_end, double& max_disp2);
+  bool NeedsRebuild(double max_disp2) const;
+  void RebuildNeighbors();
+  // Forces at the current state; dt [s] is the history increment (0: none, first evaluation).
+  void ComputeForces(double dt);
+  // c_n of a new pair; serial (called from the rebuild's merge). The memos hold the last
+  // (e_n, xi) solved, so fixed e_n costs one Newton solve per simulation.
+  double PairDamping(int body_a, int body_b, int sphere_a, int sphere_b);
+  double WallDamping(int body, int sphere);
+  double memo_pp_[2] = {-1.0, 0.0};
+  double memo_pw_[2] = {-1.0, 0.0};
+  Status CheckHealth();
+  Status Fail(EngineFailure f, std::string message);
+  int Threads() const { return options_.threads; }
+
+  Material material_;
+  EngineOptions options_;
+  std::vector<ClumpTemplate> templates_;
+  Rng rng_;
+  bool initialized_ = false;
+
+  // Bodies (SoA; index = tag).
+  std::vector<int32_t> tmpl_;
+  std::vector<Vec3> pos_, vel_, angmom_, angvel_, force_, torque_;
+  std::vector<Quat> ori_;
+  std::vector<double> mass_, inv_mass_;
+  std::vector<Vec3> inv_inertia_;     // principal, body frame [1/(kg m^2)]
+  std::vector<uint8_t> isotropic_;    // principal moments equal: omega = L / I
+  std::vector<int32_t> sph_begin_;    // first sphere of each body; size N+1
+  // Per-body material.
+  std::vector<double> phi_pp_drawn_deg_, tan_phi_pp_, tan_phi_pw_, en_pp_, en_pw_;
+
+  // Spheres.
+  std::vector<int32_t> sph_body_;
+  std::vector<Vec3> sph_local_;       // centre in the body frame [m]
+  std::vector<SphereWorld> sph_;      // world centre and radius
+  std::vector<Vec3> sph_ref_;         // world centre at the last neighbour build
+  double r_min_ = 0.0, r_max_ = 0.0, skin_ = 0.0;
+
+  std::vector<Wall> walls_;
+  std::vector<double> wall_ref_;      // wall offset along its normal at the last build
+
+  // Neighbour lists (sorted by (a, b) and (sphere, wall)); scratch for rebuilds.
+  std::vector<SpherePair> pairs_, pairs_old_;
+  std::vector<WallPair> wpairs_, wpairs_old_;
+  std::vector<int32_t> cell_start_, cell_items_, sph_cell_;
+
+  std::vector<ThreadAccum> acc_;
+  TimeStepInfo ts_;
+  double xi_pp_max_ = 0.0;
+  double time_ = 0.0;
+  int64_t step_ = 0;
+  int64_t rebuilds_ = 0;
+  EnergyBalance energy_;
+  double max_overlap_ratio_ = 0.0;
+  bool through_wall_ = false;
+  EngineFailure failure_ = EngineFailure::kNone;
+  std::string failure_message_;
+  std::atomic<bool> stop_requested_{false};
+  std::array<double, 3> phase_s_{0, 0, 0};
+
+  friend class SnapshotCodec;
+};
+
+}  // namespace triax::dem

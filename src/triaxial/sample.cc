@@ -1,0 +1,131 @@
+#include "triaxial/sample.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <fmt/format.h>
+
+#include "core/rng.h"
+
+namespace triax::protocol {
+
+Vec3 BoxLengths(const dem::Simulation& sim) {
+  Vec3 l;
+  for (int a = 0; a < 3; ++a) l[a] = sim.wall(2 * a + 1).point_m[a] - sim.wall(2 * a).point_m[a];
+  return l;
+}
+
+Vec3 WallStresses(const dem::Simulation& sim) {
+  const Vec3 l = BoxLengths(sim);
+  Vec3 s;
+  for (int a = 0; a < 3; ++a) {
+    const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
+    s[a] = 0.5 * (sim.wall(2 * a).NormalForce() + sim.wall(2 * a + 1).NormalForce()) / area;
+  }
+  return s;
+}
+
+Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate& t,
+                                                       const dem::Material& material,
+                                                       const dem::EngineOptions& options,
+                                                       const CloudSpec& spec) {
+  if (spec.n < 1) return Status::InvalidArgument(fmt::format("n: {} must be >= 1", spec.n));
+  if (!(spec.bounding_fraction > 0.0 && spec.bounding_fraction <= 0.3))
+    return Status::InvalidArgument(
+        fmt::format("bounding_fraction: {} is outside (0, 0.3]", spec.bounding_fraction));
+  const double rb = t.bounding_radius_m();
+  const double vb = 4.0 / 3.0 * M_PI * rb * rb * rb;
+  const double side = std::cbrt(spec.n * vb / spec.bounding_fraction);
+  Rng rng(spec.seed);
+  // Rejection sampling on a grid of cells of side 2 rb: one centre per cell at most.
+  const int nc = std::max(1, static_cast<int>(side / (2.0 * rb)));
+  const double cell = side / nc;
+  std::vector<std::vector<int>> grid(static_cast<size_t>(nc) * nc * nc);
+  std::vector<Vec3> centres;
+  centres.reserve(spec.n);
+  auto cell_of = [&](double v) { return std::clamp(static_cast<int>(v / cell), 0, nc - 1); };
+  int64_t attempts = 0;
+  const int64_t max_attempts = 200LL * spec.n + 10000;
+  while (static_cast<int>(centres.size()) < spec.n) {
+    if (++attempts > max_attempts)
+      return Status::ResourceExhausted(fmt::format(
+          "generation: placed {} of {} clumps; lower bounding_fraction", centres.size(), spec.n));
+    const Vec3 c(rng.Uniform(rb, side - rb), rng.Uniform(rb, side - rb), rng.Uniform(rb, side - rb));
+    const int cx = cell_of(c.x()), cy = cell_of(c.y()), cz = cell_of(c.z());
+    bool free = true;
+    for (int z = std::max(0, cz - 1); z <= std::min(nc - 1, cz + 1) && free; ++z)
+      for (int y = std::max(0, cy - 1); y <= std::min(nc - 1, cy + 1) && free; ++y)
+        for (int x = std::max(0, cx - 1); x <= std::min(nc - 1, cx + 1) && free; ++x)
+          for (int j : grid[(static_cast<size_t>(z) * nc + y) * nc + x])
+            if ((centres[j] - c).squaredNorm() < 4.0 * rb * rb) {
+              free = false;
+              break;
+            }
+    if (!free) continue;
+    grid[(static_cast<size_t>(cz) * nc + cy) * nc + cx].push_back(static_cast<int>(centres.size()));
+    centres.push_back(c);
+  }
+  std::vector<Quat> orient(spec.n);
+  for (Quat& q : orient) q = Quat(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal()).normalized();
+
+  auto sim = std::make_unique<dem::Simulation>(material, options);
+  const int id = sim->AddTemplate(t);
+  for (int a = 0; a < 3; ++a) {
+    dem::Wall lo, hi;
+    lo.normal = Vec3::Unit(a);
+    hi.point_m = Vec3::Constant(side);
+    hi.normal = -Vec3::Unit(a);
+    sim->AddWall(lo);
+    sim->AddWall(hi);
+  }
+  // Add in cell order (z, y, x of the generation grid), stable within a cell.
+  for (const auto& bucket : grid)
+    for (int j : bucket) sim->AddBody(id, centres[j], orient[j]);
+  return sim;
+}
+
+Result<CompactionResult> CompactIsotropic(dem::Simulation& sim, const CompactionSpec& spec,
+                                          const std::function<void(const CompactionResult&)>& progress) {
+  if (!(spec.pressure_pa > 0.0)) return Status::InvalidArgument("pressure_pa: must be > 0");
+  if (!(spec.gain > 0.0 && spec.gain <= 1.0)) return Status::InvalidArgument("gain: outside (0, 1]");
+  sim.SetParticleFriction(spec.friction_deg);
+  const double dt = sim.dt();
+  double v_clp_total = 0.0;
+  for (int b = 0; b < sim.num_bodies(); ++b) v_clp_total += sim.body_template(b).volume_m3();
+  CompactionResult r;
+  for (int64_t step = 0; step < spec.max_steps; ++step) {
+    const Vec3 l = BoxLengths(sim);
+    for (int w = 0; w < 6; ++w) {
+      const int a = w / 2;
+      const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
+      dem::Wall& wall = sim.wall(w);
+      const double f_err = spec.pressure_pa * area - wall.NormalForce();
+      double speed = wall.stiffness_n_per_m > 0.0
+                         ? spec.gain * f_err / (wall.stiffness_n_per_m * dt)
+                         : spec.max_wall_speed_m_s;
+      speed = std::clamp(speed, -spec.max_wall_speed_m_s, spec.max_wall_speed_m_s);
+      wall.velocity_m_s = wall.normal * speed;  // positive speed: into the sample
+    }
+    TRIAX_RETURN_IF_ERROR(sim.Step(1));
+    if ((step + 1) % spec.check_every == 0) {
+      const Vec3 s = WallStresses(sim);
+      const Vec3 lb = BoxLengths(sim);
+      r.steps = step + 1;
+      r.pressure_pa = s.mean();
+      r.unbalanced = sim.UnbalancedForce();
+      r.solid_fraction = v_clp_total / (lb.x() * lb.y() * lb.z());
+      if (progress) progress(r);
+      if (std::abs(r.pressure_pa / spec.pressure_pa - 1.0) < spec.pressure_tolerance &&
+          r.unbalanced < spec.unbalanced_max && r.unbalanced > 0.0) {
+        for (int w = 0; w < 6; ++w) sim.wall(w).velocity_m_s.setZero();
+        return r;
+      }
+    }
+  }
+  return Status(StatusCode::kDeadlineExceeded,
+                fmt::format("compaction: no equilibrium at {} Pa after {} steps", spec.pressure_pa,
+                            spec.max_steps));
+}
+
+}  // namespace triax::protocol

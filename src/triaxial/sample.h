@@ -1,0 +1,69 @@
+// Sample generation and isotropic compaction in a box of six walls (SPEC §3 steps 1-2).
+//
+// Walls are numbered 2a (the low wall of axis a, normal +e_a) and 2a+1 (the high wall,
+// normal -e_a). The box is the space between the wall planes.
+//
+// Compaction servo (stiffness-based, like YADE's TriaxialStressController): each wall moves
+// with the velocity that would cancel its force error through its own contacts' stiffness,
+// v = gain * (F_target - F) / (K_wall dt), capped at max_wall_speed; a wall without contacts
+// moves at the cap. The springs of the sample are in series with the wall's contacts, so
+// this under-corrects (never overshoots) for gain <= 1.
+//
+// Thread safety: functions on a Simulation the caller owns.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+
+#include "core/status.h"
+#include "dem/simulation.h"
+
+namespace triax::protocol {
+
+// Side lengths [m] between opposite walls.
+Vec3 BoxLengths(const dem::Simulation& sim);
+// Mean normal stress [Pa] on the two walls of each axis (force over the current face area).
+Vec3 WallStresses(const dem::Simulation& sim);
+
+struct CloudSpec {
+  int n = 1000;                       // clumps, >= 1
+  double bounding_fraction = 0.25;    // solid fraction of the bounding spheres in the cube
+  uint64_t seed = 1;
+};
+
+// A loose cloud: centres drawn uniformly in a cube (bounding spheres never overlap),
+// orientations uniformly random, at rest, with six walls on the cube's faces. The bodies
+// are added in cell order of their positions (better memory locality in the force loop).
+// Returns InvalidArgument naming n or bounding_fraction, ResourceExhausted when the
+// rejection sampler cannot place every clump.
+Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate& t,
+                                                       const dem::Material& material,
+                                                       const dem::EngineOptions& options,
+                                                       const CloudSpec& spec);
+
+struct CompactionSpec {
+  double pressure_pa = 100e3;      // target P_c [Pa], > 0
+  double friction_deg = 0.01;      // phi_comp [deg]
+  double gain = 0.25;              // servo gain, dimensionless, (0, 1]
+  double max_wall_speed_m_s = 1.0; // cap on each wall's speed [m/s]
+  double pressure_tolerance = 0.005;  // |P_w/P_c - 1| < this
+  double unbalanced_max = 1e-2;    // u_F < this
+  int64_t check_every = 200;       // steps between checks of the stop rule
+  int64_t max_steps = 5'000'000;
+};
+
+struct CompactionResult {
+  int64_t steps = 0;
+  double pressure_pa = 0.0;     // mean wall pressure at the end
+  double unbalanced = 0.0;
+  double solid_fraction = 0.0;  // N V_clp / V_box
+};
+
+// Compacts until both stop rules hold at a check. `progress` (may be empty) is called at
+// every check. Returns Aborted (engine failure) or DeadlineExceeded after max_steps.
+Result<CompactionResult> CompactIsotropic(dem::Simulation& sim, const CompactionSpec& spec,
+                                          const std::function<void(const CompactionResult&)>& progress = {});
+
+}  // namespace triax::protocol
