@@ -105,10 +105,17 @@ int Simulation::AddWall(const Wall& wall) {
   return static_cast<int>(walls_.size()) - 1;
 }
 
+void Simulation::SetVelocity(int b, const Vec3& v) {
+  energy_.initial_j += 0.5 * mass_[b] * (v.squaredNorm() - vel_[b].squaredNorm());
+  vel_[b] = v;
+}
+
 void Simulation::SetAngularVelocity(int b, const Vec3& w) {
+  const double before = 0.5 * angvel_[b].dot(angmom_[b]);
   const Mat3 r = ori_[b].toRotationMatrix();
   angmom_[b] = r * inv_inertia_[b].cwiseInverse().cwiseProduct(r.transpose() * w);
   UpdateOmega(b);
+  energy_.initial_j += 0.5 * angvel_[b].dot(angmom_[b]) - before;
 }
 
 double Simulation::particle_friction_deg(int b) const { return phi_pp_drawn_deg_[b]; }

@@ -135,8 +135,10 @@ class Simulation {
   // are capped at the next step.
   void SetParticleFriction(double friction_deg);
   void RestoreDrawnFriction();
-  // Overwrites a body's velocity [m/s] (tests, calibration). Forces are not recomputed.
-  void SetVelocity(int body, const Vec3& v) { vel_[body] = v; }
+  // Overwrite a body's velocity [m/s] or angular velocity [rad/s] (tests, calibration).
+  // Forces are not recomputed; the kinetic energy change is booked as work put in, so the
+  // energy balance (and its blow-up check) stays true.
+  void SetVelocity(int body, const Vec3& v);
   void SetAngularVelocity(int body, const Vec3& w);
 
   // ---- State ----
