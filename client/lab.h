@@ -18,7 +18,7 @@ struct LabCollideArgs {
   double speed_m_s = 0.5;
   std::string law = "force";    // force | overlap
   std::string effective_mass = "clump";  // clump | sphere (YADE)
-  double dt_factor = 0.2;
+  double dt_factor = 0.1;
   bool json = false;
 };
 int RunLabCollide(const LabCollideArgs& args);

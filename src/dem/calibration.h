@@ -24,7 +24,7 @@ struct CollisionSetup {
   RestitutionLaw law = RestitutionLaw::kForceEnd;
   EffectiveMass effective_mass = EffectiveMass::kWholeClump;
   double impact_speed_m_s = 0.5;          // relative approach speed [m/s], > 0
-  double time_step_factor = 0.2;          // as EngineOptions::time_step_factor
+  double time_step_factor = 0.1;          // as EngineOptions::time_step_factor
 };
 
 struct CollisionResult {

@@ -12,41 +12,56 @@
 // [a, e] are the exact polynomials (e^3 - a^3)/3, (e^4 - a^4)/4 u, (e^5 - a^5)/5 u u^T; only
 // the directions u are integrated numerically.
 //
-// Direction quadrature. For each piece the polar axis e3 points at the first ball that cuts
-// it, e1 towards the next one that is not collinear with it: the rule then rotates with the
-// input (rotating the spheres changes the results only by rounding) and the kinks that the
-// first cutter puts into the integrand lie on circles of constant polar angle. The polar
-// angle is split at those circles (the ray's tangent cone to B_j, sqrt-type, and the circle
-// dB_i n dB_j, a kink) and each panel is integrated by Gauss-Legendre in x = cos(theta) after
-// the substitution x = a + (b - a) s^2 (3 - 2 s): its derivative vanishes at both panel ends,
-// which turns an endpoint singularity ~ sqrt(x - a) into a smooth function of s. The azimuth
-// phi is integrated by the trapezoid rule, spectrally accurate for smooth periodic functions,
-// and of order h^2 to h^1.5 across the kinks of the other cutters. A piece with no cutter, or
-// one cutter, is axisymmetric about e3 and then integrated to rounding.
+// Direction quadrature. The direction integrand is smooth except across a few curves on the
+// sphere of directions, where the cut changes form:
+//  - the tangent cone of the ray to B_j (b^2 = q, inside B_i): a square-root singularity,
+//    the cut length being 2 sqrt(b^2 - q);
+//  - the circle dB_i n dB_j, where an end of the cut crosses r = R_i: a kink;
+//  - the rays through the circle dB_j n dB_k inside B_i, where the cuts of j and k start to
+//    overlap: a kink.
+// The first two are circles about w_j and are found in closed form, the third ("arcs") by a
+// grid search and bisection. Gauss-Legendre in x = cos(theta) runs on panels split at the
+// latitudes where the phi integral is not smooth (latitudes tangent to a circle or an arc, arc
+// end points, crossings of two circles); on each latitude the azimuth is split at its
+// crossings with the curves, each panel taking Gauss-Legendre nodes, and a latitude that
+// crosses none takes the trapezoid rule (spectral for smooth periodic functions). Every panel
+// [a, b] is mapped by t = a + (b - a) s^2 (3 - 2 s): dt/ds vanishes at both ends, which turns
+// an endpoint singularity ~ sqrt(t - a) into a smooth function of s.
+//
+// The polar axis of piece i points at its first cutter, e1 towards the next one not collinear
+// with it, so the rule rotates and translates with the input and the results are invariant to
+// rounding. A piece with no cutter or one cutter is axisymmetric and integrated to rounding.
+// Convergence (relative error of volume and principal moments against a rule 8x finer in
+// each angle): tetrahedral clump 3e-11 at the default resolution below, 2e-10 at half of it;
+// 40 random clumps of 2 to 6 spheres at most 1.1e-6 (the crossings of two arcs, and of an arc
+// with a circle, are not split and remain); the contract is 1e-4.
 #include "dem/clump_template.h"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <sstream>
+#include <string>
 #include <utility>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include "core/units.h"
 
 namespace triax::dem {
 namespace {
 
-// Quadrature resolution, chosen by a convergence study on the tetrahedral clump and on
-// asymmetric three-sphere clumps (relative error of volume and principal moments against a
-// 4x finer rule, see the test file): Gauss-Legendre nodes per pi of polar angle, with at
-// least opt.min_theta_nodes_per_panel in every panel, and trapezoid nodes in azimuth.
+// Quadrature resolution (see the convergence note above): Gauss-Legendre nodes per pi of
+// polar angle and per 2 pi of azimuth, spread over the panels in proportion to their length,
+// with a minimum per panel. Create() of the tetrahedral clump takes about 10 ms.
 struct QuadratureOptions {
-  int theta_nodes_per_pi = 256;
-  int min_theta_nodes_per_panel = 16;
-  int phi_nodes = 512;
+  int theta_nodes_per_pi = 128;
+  int min_theta_nodes_per_panel = 8;
+  int phi_nodes = 256;
   int min_phi_nodes_per_panel = 8;
 };
 constexpr QuadratureOptions kQuadrature;
@@ -54,7 +69,7 @@ constexpr QuadratureOptions kQuadrature;
 // Principal moments that agree to this relative spread are treated as isotropic: the axes
 // are then not determined by the geometry (only by quadrature noise) and the input axes are
 // kept, so that the body frame of e.g. the tetrahedral clump is its input frame.
-constexpr double kIsotropyTolerance = 1e-9;
+constexpr double kIsotropyTolerance = 1e-8;
 
 // Gauss-Legendre rule on [-1, 1]: nodes are the roots of P_n, found by Newton's method from
 // the asymptotic guess cos(pi (k + 3/4) / (n + 1/2)); P_n and P_n' by the three-term
@@ -104,6 +119,7 @@ QuadratureRule GaussLegendre(int n) {
 // One ball that may cut the piece of ball i, in the local frame of piece i.
 struct Cutter {
   Vec3 w;    // c_j - c_i [m]
+  double r;  // R_j [m]
   double q;  // |w|^2 - R_j^2 [m^2]; < 0 when c_i is inside ball j
 };
 
@@ -122,9 +138,12 @@ struct Circle {
 };
 
 // Feature circles of each cutter j, with y = u . w / d the cosine of the angle to c_j:
-//  - the tangent cone of the ray to ball j, b^2 = q, y = sqrt(q) / d: only when c_i lies
-//    outside ball j and the tangent point (at r = sqrt(q)) inside ball i; the cut length
-//    2 sqrt(b^2 - q) has a square-root singularity there;
+//  - the tangent cone of the ray to ball j, b^2 = q, y = sqrt(q) / d: when c_i lies outside
+//    ball j and the tangent point (at r = sqrt(q)) inside ball i; the cut length
+//    2 sqrt(b^2 - q) has a square-root singularity there. When c_i lies on the surface
+//    (q = 0) the cut [0, 2b] has a kink at y = 0, and just inside it (-q small) the cut ends
+//    at b + sqrt(b^2 - q), which bends on the angular scale sqrt(-q) / d around y = 0: a
+//    breakpoint there too puts the clustered panel-end nodes on the bend;
 //  - the circle where the surface of ball j crosses r = R_i, R_i^2 - 2 R_i d y + q = 0:
 //    a kink.
 std::vector<Circle> FeatureCircles(double radius, const std::vector<Cutter>& cutters) {
@@ -133,19 +152,161 @@ std::vector<Circle> FeatureCircles(double radius, const std::vector<Cutter>& cut
     const double d = cut.w.norm();
     if (d <= 1e-9 * radius) continue;  // concentric: the cut is the same along every ray
     const Vec3 axis = cut.w / d;
-    if (cut.q > 0.0 && cut.q < radius * radius) circles.push_back({axis, std::sqrt(cut.q) / d});
+    if (cut.q >= -0.01 * radius * radius && cut.q < radius * radius) {
+      circles.push_back({axis, std::sqrt(std::max(0.0, cut.q)) / d});
+    }
     const double y = (radius * radius + cut.q) / (2.0 * radius * d);
     if (y > -1.0 && y < 1.0) circles.push_back({axis, y});
   }
   return circles;
 }
 
+// The part inside ball i of the circle where the surfaces of two cutters j, k cross. A ray
+// through it is where the covered intervals of j and k start to overlap: a kink. The circle
+// has centre m = w_j + h n, n = (w_k - w_j) / D, h = (D^2 + R_j^2 - R_k^2) / (2 D), radius
+// rho = sqrt(R_j^2 - h^2); P(t) = m + rho (cos t e_a + sin t e_b) with e_a pointing from m
+// towards the projection of c_i on the circle's plane, so that
+// |P|^2 = |m|^2 + rho^2 - 2 rho |m_perp| cos t and the part inside ball i is |t| < t_max.
+struct Arc {
+  Vec3 m;
+  Vec3 ea;
+  Vec3 eb;
+  double rho;
+  double t_max;  // in (0, pi]
+  Vec3 At(double t) const { return m + rho * (std::cos(t) * ea + std::sin(t) * eb); }
+};
+
+std::vector<Arc> FeatureArcs(double radius, const std::vector<Cutter>& cutters) {
+  std::vector<Arc> arcs;
+  for (size_t j = 0; j < cutters.size(); ++j) {
+    for (size_t k = j + 1; k < cutters.size(); ++k) {
+      const Cutter& a = cutters[j];
+      const Cutter& b = cutters[k];
+      const Vec3 v = b.w - a.w;
+      const double dist = v.norm();
+      if (dist >= a.r + b.r || dist <= std::abs(a.r - b.r)) continue;  // surfaces don't cross
+      Arc arc;
+      const Vec3 n = v / dist;
+      const double h = (dist * dist + a.r * a.r - b.r * b.r) / (2.0 * dist);
+      arc.rho = std::sqrt(std::max(0.0, a.r * a.r - h * h));
+      arc.m = a.w + h * n;
+      const Vec3 m_perp = arc.m - arc.m.dot(n) * n;
+      const double m_perp_norm = m_perp.norm();
+      if (m_perp_norm > 1e-12 * radius) {
+        arc.ea = -m_perp / m_perp_norm;
+      } else {  // c_i on the circle's axis: every point is as far, any e_a
+        int k_min = 0;
+        n.cwiseAbs().minCoeff(&k_min);
+        const Vec3 e = Vec3::Unit(k_min);
+        arc.ea = (e - e.dot(n) * n).normalized();
+      }
+      arc.eb = n.cross(arc.ea);
+      const double far = arc.m.squaredNorm() + arc.rho * arc.rho - radius * radius;
+      const double lever = 2.0 * arc.rho * m_perp_norm;
+      if (far >= lever) continue;  // the whole circle is outside ball i
+      arc.t_max = far <= -lever ? kPi : std::acos(far / lever);
+      arcs.push_back(arc);
+    }
+  }
+  return arcs;
+}
+
+// Cosine of the polar angle of a point, 2 when it is (numerically) at the centre.
+inline double PolarCosine(const Vec3& p, double radius) {
+  const double len = p.norm();
+  return len > 1e-12 * radius ? p.z() / len : 2.0;
+}
+
+// Polar cosines where the integral over phi is not smooth because of an arc: its end points
+// and the extrema of the polar angle along it (where a latitude touches the arc), found on a
+// grid and refined by golden-section search.
+void AddArcBreakpoints(const Arc& arc, double radius, std::vector<double>* xs) {
+  auto polar = [&](double t) { return PolarCosine(arc.At(t), radius); };
+  if (arc.t_max < kPi) {
+    for (double t : {-arc.t_max, arc.t_max}) {
+      const double x = polar(t);
+      if (x <= 1.0) xs->push_back(x);
+    }
+  }
+  constexpr int kSamples = 128;
+  const double dt = 2.0 * arc.t_max / kSamples;
+  std::array<double, kSamples + 1> f;
+  for (int k = 0; k <= kSamples; ++k) f[k] = polar(-arc.t_max + k * dt);
+  for (int k = 1; k < kSamples; ++k) {
+    if (f[k] > 1.0 || f[k - 1] > 1.0 || f[k + 1] > 1.0) continue;
+    const bool is_max = f[k] >= f[k - 1] && f[k] >= f[k + 1];
+    const bool is_min = f[k] <= f[k - 1] && f[k] <= f[k + 1];
+    if (!is_max && !is_min) continue;
+    const double sign = is_max ? -1.0 : 1.0;  // minimise sign * polar
+    double lo = -arc.t_max + (k - 1) * dt;
+    double hi = lo + 2.0 * dt;
+    const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+    double t1 = hi - g * (hi - lo);
+    double t2 = lo + g * (hi - lo);
+    double f1 = sign * polar(t1);
+    double f2 = sign * polar(t2);
+    for (int iter = 0; iter < 80 && hi - lo > 1e-15; ++iter) {
+      if (f1 < f2) {
+        hi = t2;
+        t2 = t1;
+        f2 = f1;
+        t1 = hi - g * (hi - lo);
+        f1 = sign * polar(t1);
+      } else {
+        lo = t1;
+        t1 = t2;
+        f1 = f2;
+        t2 = lo + g * (hi - lo);
+        f2 = sign * polar(t2);
+      }
+    }
+    const double x = polar(0.5 * (lo + hi));
+    if (x <= 1.0) xs->push_back(x);
+  }
+}
+
+// Azimuths at which latitude x crosses an arc: roots of g(t) = P_z - x |P| on a grid, refined
+// by bisection.
+void AddArcAzimuths(const Arc& arc, double x, double radius, std::vector<double>* phis) {
+  auto g = [&](double t) {
+    const Vec3 p = arc.At(t);
+    return p.z() - x * p.norm();
+  };
+  constexpr int kSamples = 48;
+  const double dt = 2.0 * arc.t_max / kSamples;
+  double t_prev = -arc.t_max;
+  double g_prev = g(t_prev);
+  for (int k = 1; k <= kSamples; ++k) {
+    const double t = -arc.t_max + k * dt;
+    const double g_t = g(t);
+    if ((g_prev < 0.0) != (g_t < 0.0)) {
+      double lo = t_prev;
+      double hi = t;
+      const bool lo_negative = g_prev < 0.0;
+      for (int iter = 0; iter < 60 && hi - lo > 1e-15; ++iter) {
+        const double mid = 0.5 * (lo + hi);
+        if ((g(mid) < 0.0) == lo_negative) {
+          lo = mid;
+        } else {
+          hi = mid;
+        }
+      }
+      const Vec3 p = arc.At(0.5 * (lo + hi));
+      if (p.norm() > 1e-12 * radius) phis->push_back(std::atan2(p.y(), p.x()));
+    }
+    t_prev = t;
+    g_prev = g_t;
+  }
+}
+
 // Polar breakpoints x = cos(theta) where the integral over phi is not smooth: the latitudes
 // tangent to a feature circle (polar angle beta of its axis, angular radius gamma: theta =
 // |beta - gamma| and pi - |pi - beta - gamma|) and the latitudes of the points where two
 // feature circles cross (there the order of the phi breakpoints changes).
-std::vector<double> PolarBreakpoints(const std::vector<Circle>& circles) {
+std::vector<double> PolarBreakpoints(const std::vector<Circle>& circles,
+                                     const std::vector<Arc>& arcs, double radius) {
   std::vector<double> xs = {-1.0, 1.0};
+  for (const Arc& arc : arcs) AddArcBreakpoints(arc, radius, &xs);
   for (const Circle& k : circles) {
     const double beta = std::acos(std::clamp(k.axis.z(), -1.0, 1.0));
     const double gamma = std::acos(k.c);
@@ -205,8 +366,7 @@ class RuleCache {
 
 // Node k of rule `gl` mapped to the panel [a, b] by t = a + (b - a) s^2 (3 - 2 s),
 // s = (x_k + 1) / 2: dt = (b - a) 6 s (1 - s) ds vanishes at both ends (see the file comment).
-inline void PanelNode(const QuadratureRule& gl, int k, double a, double b, double* t,
-                      double* w) {
+inline void PanelNode(const QuadratureRule& gl, int k, double a, double b, double* t, double* w) {
   const double s = 0.5 * (gl.x[k] + 1.0);
   *t = a + (b - a) * s * s * (3.0 - 2.0 * s);
   *w = 0.5 * gl.w[k] * (b - a) * 6.0 * s * (1.0 - s);
@@ -267,7 +427,7 @@ class RayAccumulator {
     m2_[5] += w4 * u.y() * u.z();
   }
 
-  Moments Result() const {
+  Moments Sum() const {
     Moments out;
     out.m0 = m0_;
     out.m1 = Vec3(m1_[0], m1_[1], m1_[2]);
@@ -297,8 +457,16 @@ class RayAccumulator {
 // outside all cutters, in the local frame.
 Moments PieceMoments(double radius, const std::vector<Cutter>& cutters,
                      const QuadratureOptions& opt, RuleCache& rules) {
+  if (cutters.empty()) {
+    // A whole ball: V = 4/3 pi R^3, int x = 0, int x x^T = (4/15) pi R^5 Id.
+    Moments whole;
+    whole.m0 = 4.0 / 3.0 * kPi * radius * radius * radius;
+    whole.m2 = 4.0 / 15.0 * kPi * radius * radius * radius * radius * radius * Mat3::Identity();
+    return whole;
+  }
   const std::vector<Circle> circles = FeatureCircles(radius, cutters);
-  const std::vector<double> xs = PolarBreakpoints(circles);
+  const std::vector<Arc> arcs = FeatureArcs(radius, cutters);
+  const std::vector<double> xs = PolarBreakpoints(circles, arcs, radius);
 
   // Azimuths of the uniform rule, used on latitudes that cross no feature circle.
   const int n_phi = opt.phi_nodes;
@@ -323,9 +491,9 @@ Moments PieceMoments(double radius, const std::vector<Cutter>& cutters,
     const double xa = xs[p];
     const double xb = xs[p + 1];
     const double span = std::acos(xa) - std::acos(xb);
-    const int n_theta = RoundedNodeCount(std::max(
-        opt.min_theta_nodes_per_panel,
-        static_cast<int>(std::ceil(opt.theta_nodes_per_pi * span / kPi))));
+    const int n_theta = RoundedNodeCount(
+        std::max(opt.min_theta_nodes_per_panel,
+                 static_cast<int>(std::ceil(opt.theta_nodes_per_pi * span / kPi))));
     const QuadratureRule& gl_theta = rules.Get(n_theta);
     for (int t = 0; t < n_theta; ++t) {
       double x = 0.0;
@@ -343,9 +511,11 @@ Moments PieceMoments(double radius, const std::vector<Cutter>& cutters,
         if (arg <= -1.0 || arg >= 1.0) continue;
         const double delta = std::acos(arg);
         for (double phi : {axis_phi[c] - delta, axis_phi[c] + delta}) {
-          phis.push_back(phi - 2.0 * kPi * std::floor(phi / (2.0 * kPi)));
+          phis.push_back(phi);
         }
       }
+      for (const Arc& arc : arcs) AddArcAzimuths(arc, x, radius, &phis);
+      for (double& phi : phis) phi -= 2.0 * kPi * std::floor(phi / (2.0 * kPi));
 
       if (phis.empty()) {
         // Smooth and periodic in phi: the trapezoid rule.
@@ -375,7 +545,7 @@ Moments PieceMoments(double radius, const std::vector<Cutter>& cutters,
       }
     }
   }
-  return acc.Result();
+  return acc.Sum();
 }
 
 // Local frame of piece i, from the centres of its cutters (given relative to c_i, input
@@ -423,7 +593,7 @@ Moments UnionMoments(const std::vector<SphereSpec>& spheres, const Vec3& origin,
     const Vec3& ci = spheres[i].center_m;
     const double ri = spheres[i].radius_m;
     std::vector<Vec3> offsets;
-    std::vector<double> q;
+    std::vector<double> radii;
     bool swallowed = false;
     for (size_t j = 0; j < i; ++j) {
       const Vec3 w = spheres[j].center_m - ci;
@@ -435,7 +605,7 @@ Moments UnionMoments(const std::vector<SphereSpec>& spheres, const Vec3& origin,
       }
       if (d >= ri + rj) continue;  // disjoint: never cuts
       offsets.push_back(w);
-      q.push_back(w.squaredNorm() - rj * rj);
+      radii.push_back(rj);
     }
     if (swallowed) continue;
 
@@ -443,7 +613,8 @@ Moments UnionMoments(const std::vector<SphereSpec>& spheres, const Vec3& origin,
     std::vector<Cutter> cutters(offsets.size());
     for (size_t k = 0; k < offsets.size(); ++k) {
       cutters[k].w = frame.transpose() * offsets[k];
-      cutters[k].q = q[k];
+      cutters[k].r = radii[k];
+      cutters[k].q = offsets[k].squaredNorm() - radii[k] * radii[k];
     }
     const Moments local = PieceMoments(ri, cutters, opt, rules);
 
@@ -469,8 +640,8 @@ bool PositiveFinite(double v) { return std::isfinite(v) && v > 0.0; }
 
 }  // namespace
 
-Result<ClumpTemplate> ClumpTemplate::Create(std::vector<SphereSpec> spheres,
-                                            double density_kg_m3, std::string name) {
+Result<ClumpTemplate> ClumpTemplate::Create(std::vector<SphereSpec> spheres, double density_kg_m3,
+                                            std::string name) {
   if (spheres.empty()) return Status::InvalidArgument("spheres: must not be empty");
   for (size_t i = 0; i < spheres.size(); ++i) {
     const std::string field = "spheres[" + std::to_string(i) + "]";
@@ -561,8 +732,7 @@ ClumpTemplate ClumpTemplate::Tetrahedral(double sphere_radius_m, double outer_di
 }
 
 ClumpTemplate ClumpTemplate::Sphere(double radius_m, double density_kg_m3) {
-  Result<ClumpTemplate> r =
-      Create({SphereSpec{Vec3::Zero(), radius_m}}, density_kg_m3, "sphere");
+  Result<ClumpTemplate> r = Create({SphereSpec{Vec3::Zero(), radius_m}}, density_kg_m3, "sphere");
   if (!r.ok()) {
     std::fprintf(stderr, "ClumpTemplate::Sphere: %s\n", r.status().ToString().c_str());
     std::abort();
@@ -572,7 +742,9 @@ ClumpTemplate ClumpTemplate::Sphere(double radius_m, double density_kg_m3) {
 
 double ClumpTemplate::summed_sphere_volume_m3() const {
   double v = 0.0;
-  for (const SphereSpec& s : body_spheres_) v += 4.0 / 3.0 * kPi * s.radius_m * s.radius_m * s.radius_m;
+  for (const SphereSpec& s : body_spheres_) {
+    v += 4.0 / 3.0 * kPi * s.radius_m * s.radius_m * s.radius_m;
+  }
   return v;
 }
 

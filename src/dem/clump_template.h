@@ -9,8 +9,9 @@
 //
 // Quadrature: V = sum_i of the volume of sphere i not covered by spheres j < i. For sphere i
 // each ray from its centre is cut analytically by the other spheres (interval arithmetic),
-// so the radial integrals of 1, r, r^2 moments are exact; the directions are integrated by
-// Gauss-Legendre in cos(theta) times the trapezoid rule in phi.
+// so the radial integrals (of r^2, r^3, r^4 with the Jacobian) are exact; the directions are integrated by
+// Gauss-Legendre in cos(theta) times the trapezoid rule in phi, both split into panels where
+// the cut changes form (see clump_template.cc). An uncut sphere uses its closed form.
 //
 // Thread safety: immutable after Create(); share freely.
 #pragma once
@@ -36,6 +37,9 @@ class ClumpTemplate {
   static Result<ClumpTemplate> Create(std::vector<SphereSpec> spheres, double density_kg_m3,
                                       std::string name = "custom");
 
+  // REQUIRES (Tetrahedral, Sphere): positive finite sizes and outer_diameter_m >= 2
+  // sphere_radius_m; a violation aborts with a message (they are for built-in templates;
+  // user templates go through Create()).
   // SPEC §1: 4 spheres of radius sphere_radius_m on the vertices of a regular tetrahedron,
   // circumscribed by a sphere of diameter outer_diameter_m (defaults: the study's clump,
   // R = 3.101 mm, D = 10 mm, rho = 1111 kg/m^3).

@@ -57,9 +57,11 @@ struct EngineOptions {
   // fewer rebuilds but more candidate pairs per step; 0.3 was fastest in `triax lab bench`.
   double skin_factor = 0.3;
   // dt = time_step_factor * critical step (time_step.h), in (0, 10]. The critical step is a
-  // one-contact bound; 0.2 keeps the energy error of a dense gas under 1e-3. A factor above 1
-  // is refused by Initialize() unless allow_supercritical_dt (used by stability studies).
-  double time_step_factor = 0.2;
+  // one-contact bound, and a clump in a dense packing has ~15 sphere contacts (modes up to
+  // ~4x faster). 0.1 keeps the RMS energy error of a colliding gas of clumps near 6e-4
+  // (0.2: 1.4e-3; energy_test.cc) and gives dt ~ 5e-6 s for the study's material. A factor
+  // above 1 is refused by Initialize() unless allow_supercritical_dt (stability studies).
+  double time_step_factor = 0.1;
   bool allow_supercritical_dt = false;
   // Seed of the per-body material draws.
   uint64_t seed = 1;
