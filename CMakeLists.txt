@@ -40,7 +40,11 @@ find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(spdlog CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(Protobuf REQUIRED)   # module mode: Debian ships no protobuf-config.cmake
+find_package(gRPC CONFIG REQUIRED)
+find_package(SQLite3 REQUIRED)
 
+add_subdirectory(proto)
 add_subdirectory(src)
 add_subdirectory(client)
 

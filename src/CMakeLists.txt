@@ -12,4 +12,4 @@ target_link_libraries(triax_dem PUBLIC triax_core PRIVATE OpenMP::OpenMP_CXX spd
 # triax_protocol: generation, compaction, shear, measurements. Needs: dem, core.
 file(GLOB TRIAX_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/triaxial/*.cc)
 add_library(triax_protocol STATIC ${TRIAX_PROTOCOL_SOURCES})
-target_link_libraries(triax_protocol PUBLIC triax_dem PRIVATE spdlog::spdlog)
+target_link_libraries(triax_protocol PUBLIC triax_dem triax_proto_msgs PRIVATE spdlog::spdlog)

@@ -1,0 +1,57 @@
+// RunTriaxialTest: one drained triaxial test, from a JobSpec to a JobOutcome (SPEC §3-§4).
+// The entry point shared by the daemon's worker pool, `triax run --local` and the
+// standalone worker. Knows nothing of storage or networking: samples, checkpoints and the
+// outcome leave through the caller's callbacks.
+//
+// Thread safety: a run uses only its own objects; many runs may go on at once on different
+// threads. `stop` may be requested from any thread.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <stop_token>
+#include <string>
+
+#include "core/status.h"
+#include "triax/v1/triax.pb.h"
+
+namespace triax::protocol {
+
+// Fills every unset field of `spec` with the study's default (the values in triax.proto).
+v1::JobSpec WithDefaults(const v1::JobSpec& spec);
+
+// Checks every field of a spec (after WithDefaults) and returns InvalidArgument listing
+// every violation as "field.path: value is outside [lo, hi]" joined by "; ", or OK.
+// Runs nothing and changes nothing.
+Status ValidateJobSpec(const v1::JobSpec& spec);
+
+struct JobOutcome {
+  v1::JobState state = v1::JOB_STATE_UNSPECIFIED;  // COMPLETED, FAILED or CANCELLED
+  v1::FailureReason reason = v1::FAILURE_REASON_UNSPECIFIED;
+  std::string message;          // why it failed, for people
+  v1::JobResult result;         // filled when COMPLETED (partially otherwise)
+};
+
+struct RunCallbacks {
+  // Each sample as it is taken, in seq order. Must not block for long (the caller buffers).
+  std::function<void(const v1::Sample&)> on_sample;
+  // A checkpoint: opaque bytes from which ResumeTriaxialTest continues bit-identically;
+  // next_seq is the seq of the first sample the resumed run will emit. Samples with
+  // seq >= next_seq already delivered will be delivered again (same values).
+  std::function<void(const std::string& bytes, int64_t next_seq)> on_checkpoint;
+  double checkpoint_interval_s = 60.0;  // wall time between checkpoints; <= 0: never
+};
+
+// Runs the test. REQUIRES: ValidateJobSpec(WithDefaults(spec)).ok() (else it returns FAILED
+// with the validation message). Returns CANCELLED when `stop` is requested (within one
+// sample interval or ~0.1 s of engine time), FAILED with a reason on any engine or protocol
+// failure, COMPLETED with the summary otherwise. Never throws.
+JobOutcome RunTriaxialTest(const v1::JobSpec& spec, const RunCallbacks& callbacks,
+                           std::stop_token stop = {});
+
+// Continues a run from a checkpoint produced by on_checkpoint. A corrupt checkpoint gives
+// FAILED with reason INTERNAL and a message saying so (the caller may restart from zero).
+JobOutcome ResumeTriaxialTest(const std::string& checkpoint, const RunCallbacks& callbacks,
+                              std::stop_token stop = {});
+
+}  // namespace triax::protocol
