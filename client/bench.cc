@@ -25,7 +25,8 @@ std::string CacheDir(const std::string& given) {
 Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   const std::string dir = CacheDir(a.cache_dir);
   const std::string path =
-      fmt::format("{}/bench-packing-n{}-p{:.0f}-v1.ckpt", dir, a.clumps, a.pressure_pa);
+      fmt::format("{}/bench-packing-n{}-p{:.0f}-dt{}-v2.ckpt", dir, a.clumps, a.pressure_pa,
+                  dem::EngineOptions{}.time_step_factor);
   if (std::filesystem::exists(path)) {
     auto sim = dem::Simulation::LoadCheckpoint(path, a.threads);
     if (sim.ok()) return sim;

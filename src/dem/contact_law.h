@@ -40,7 +40,7 @@ struct ContactResult {
 };
 
 // REQUIRES: |n| = 1, delta > 0, dt > 0. `ft` [N] is the contact's tangential history, updated.
-inline ContactResult EvaluateLinearContact(const Vec3& n, double delta, const Vec3& v_rel,
+[[gnu::always_inline]] inline ContactResult EvaluateLinearContact(const Vec3& n, double delta, const Vec3& v_rel,
                                            double spin_n, const LawParams& p, double dt,
                                            Vec3& ft) {
   ContactResult r;
@@ -52,6 +52,12 @@ inline ContactResult EvaluateLinearContact(const Vec3& n, double delta, const Ve
   r.f_n = f_n;
   r.e_damp = (f_n - f_elastic) * delta_dot * dt;
 
+  if (p.tan_phi == 0.0) {  // frictionless (the study's walls): no tangential force at all
+    ft.setZero();
+    r.force = f_n * n;
+    r.e_elastic = 0.5 * f_elastic * delta;
+    return r;
+  }
   // Turn the history into the current tangent plane, keeping its magnitude.
   const double ft2_old = ft.squaredNorm();
   if (ft2_old > 0.0) {
