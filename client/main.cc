@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include "client/lab.h"
+#include "client/run_local.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"triax: drained triaxial DEM tests of clumped particles"};
@@ -39,10 +40,28 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
   bench_cmd->add_flag("--json", bench.json, "print one JSON object");
 
+  triax::client::RunLocalArgs run_args;
+  bool local = false;
+  auto* run = app.add_subcommand("run", "run one triaxial test in this process (the standalone worker)");
+  run->add_flag("--local", local, "run here, without a daemon (required for now)")->required();
+  run->add_option("spec", run_args.spec_path, "JobSpec as protobuf JSON (default: all defaults)");
+  run->add_option("--out", run_args.out_dir, "folder for samples.csv and result.json");
+  run->add_flag("--json", run_args.json, "print result.json's summary on stdout");
+  run->add_flag("--quiet", run_args.quiet, "no progress line");
+  run->add_option("--n", run_args.n, "number of clumps N");
+  run->add_option("--pc", run_args.pc_pa, "confining pressure P_c [Pa]");
+  run->add_option("--phi-comp", run_args.phi_comp_deg, "friction during compaction [deg]");
+  run->add_option("--target-e0", run_args.target_e0, "compact to this void ratio instead");
+  run->add_option("--inertial-number", run_args.inertial_number, "I_n of the shear strain rate");
+  run->add_option("--seed", run_args.seed, "seed of the cloud and the material draws");
+  run->add_option("--threads", run_args.threads, "engine threads");
+  run->add_option("--stop-strain", run_args.stop_strain, "axial strain at which shear stops");
+
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
   if (clump->parsed()) return triax::client::RunLabClump(clump_args);
   if (collide->parsed()) return triax::client::RunLabCollide(col);
   if (bench_cmd->parsed()) return triax::client::RunLabBench(bench);
+  if (run->parsed()) return triax::client::RunLocal(run_args);
   return 1;
 }

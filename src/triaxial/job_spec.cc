@@ -1,0 +1,147 @@
+// Defaults and validation of the job spec (triax.proto is the reference for both).
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "triaxial/runner.h"
+
+namespace triax::protocol {
+namespace {
+
+void DefaultContact(v1::ContactSpec* c, double kn, double phi_lo, double phi_hi, double e_lo,
+                    double e_hi) {
+  if (!c->has_k_n_n_per_m()) c->set_k_n_n_per_m(kn);
+  if (!c->has_kt_over_kn()) c->set_kt_over_kn(0.37);
+  if (!c->has_friction_deg_min()) c->set_friction_deg_min(phi_lo);
+  if (!c->has_friction_deg_max()) c->set_friction_deg_max(phi_hi);
+  if (!c->has_restitution_min()) c->set_restitution_min(e_lo);
+  if (!c->has_restitution_max()) c->set_restitution_max(e_hi);
+}
+
+class Checker {
+ public:
+  void Range(const std::string& field, double v, double lo, double hi, bool lo_open, bool hi_open) {
+    const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+    if (!ok)
+      Add(fmt::format("{}: {} is outside {}{}, {}{}", field, v, lo_open ? "(" : "[", lo, hi,
+                      hi_open ? ")" : "]"));
+  }
+  void Add(std::string s) { errors_.push_back(std::move(s)); }
+  Status Result() const {
+    if (errors_.empty()) return Status::Ok();
+    std::string all;
+    for (const auto& e : errors_) {
+      if (!all.empty()) all += "; ";
+      all += e;
+    }
+    return Status::InvalidArgument(all);
+  }
+
+ private:
+  std::vector<std::string> errors_;
+};
+
+void CheckContact(Checker& c, const std::string& p, const v1::ContactSpec& s) {
+  c.Range(p + ".k_n_n_per_m", s.k_n_n_per_m(), 0.0, 1e12, true, false);
+  c.Range(p + ".kt_over_kn", s.kt_over_kn(), 0.0, 10.0, false, false);
+  c.Range(p + ".friction_deg_min", s.friction_deg_min(), 0.0, 90.0, false, true);
+  c.Range(p + ".friction_deg_max", s.friction_deg_max(), 0.0, 90.0, false, true);
+  if (s.friction_deg_min() > s.friction_deg_max())
+    c.Add(fmt::format("{}.friction_deg_min: {} exceeds friction_deg_max {}", p, s.friction_deg_min(),
+                      s.friction_deg_max()));
+  c.Range(p + ".restitution_min", s.restitution_min(), 0.0, 1.0, true, false);
+  c.Range(p + ".restitution_max", s.restitution_max(), 0.0, 1.0, true, false);
+  if (s.restitution_min() > s.restitution_max())
+    c.Add(fmt::format("{}.restitution_min: {} exceeds restitution_max {}", p, s.restitution_min(),
+                      s.restitution_max()));
+}
+
+}  // namespace
+
+v1::JobSpec WithDefaults(const v1::JobSpec& in) {
+  v1::JobSpec s = in;
+  if (!s.has_num_clumps()) s.set_num_clumps(7500);
+  if (!s.has_confining_pressure_pa()) s.set_confining_pressure_pa(100e3);
+  if (!s.has_seed()) s.set_seed(1);
+  auto* c = s.mutable_compaction();
+  if (!c->has_friction_deg()) c->set_friction_deg(0.01);
+  if (!c->has_friction_deg_start()) c->set_friction_deg_start(27.0);
+  if (!c->has_max_wall_speed_m_s()) c->set_max_wall_speed_m_s(0.5);
+  if (!c->has_servo_gain()) c->set_servo_gain(0.25);
+  if (!c->has_pressure_tolerance()) c->set_pressure_tolerance(0.005);
+  if (!c->has_unbalanced_max()) c->set_unbalanced_max(1e-2);
+  if (!c->has_bounding_fraction()) c->set_bounding_fraction(0.2);
+  auto* sh = s.mutable_shear();
+  if (!sh->has_inertial_number()) sh->set_inertial_number(2e-4);
+  if (!sh->has_stop_strain()) sh->set_stop_strain(0.8);
+  if (!sh->has_critical_strain_max()) sh->set_critical_strain_max(sh->stop_strain());
+  if (!sh->has_critical_strain_min())
+    sh->set_critical_strain_min(sh->critical_strain_max() - 0.25 * sh->critical_strain_max());
+  if (!sh->has_servo_gain()) sh->set_servo_gain(0.25);
+  auto* m = s.mutable_material();
+  DefaultContact(m->mutable_particle_particle(), 58250.0, 28.0, 44.0, 0.74, 0.84);
+  DefaultContact(m->mutable_particle_wall(), 77666.0, 0.0, 0.0, 0.70, 0.82);
+  if (m->restitution_law() == v1::RESTITUTION_LAW_UNSPECIFIED)
+    m->set_restitution_law(v1::RESTITUTION_LAW_FORCE_END);
+  if (m->effective_mass() == v1::EFFECTIVE_MASS_UNSPECIFIED)
+    m->set_effective_mass(v1::EFFECTIVE_MASS_WHOLE_CLUMP);
+  auto* n = s.mutable_numerics();
+  if (!n->has_time_step_factor()) n->set_time_step_factor(0.1);
+  if (!n->has_skin_factor()) n->set_skin_factor(0.3);
+  if (!n->has_threads()) n->set_threads(1);
+  if (!n->has_allow_supercritical_dt()) n->set_allow_supercritical_dt(false);
+  auto* sa = s.mutable_sampling();
+  if (!sa->has_strain_interval()) sa->set_strain_interval(0.002);
+  if (!sa->has_compaction_interval_steps()) sa->set_compaction_interval_steps(2000);
+  auto* l = s.mutable_limits();
+  if (!l->has_max_steps()) l->set_max_steps(50'000'000);
+  return s;
+}
+
+Status ValidateJobSpec(const v1::JobSpec& s) {
+  Checker c;
+  if (s.name().size() > 200) c.Add(fmt::format("name: {} characters exceed 200", s.name().size()));
+  if (s.num_clumps() < 1 || s.num_clumps() > 200000)
+    c.Add(fmt::format("num_clumps: {} is outside [1, 200000]", s.num_clumps()));
+  c.Range("confining_pressure_pa", s.confining_pressure_pa(), 0.0, 1e8, true, false);
+  const auto& k = s.compaction();
+  c.Range("compaction.friction_deg", k.friction_deg(), 0.0, 90.0, false, true);
+  if (k.has_target_e0()) c.Range("compaction.target_e0", k.target_e0(), 0.3, 1.5, true, true);
+  c.Range("compaction.friction_deg_start", k.friction_deg_start(), 0.0, 90.0, false, true);
+  c.Range("compaction.max_wall_speed_m_s", k.max_wall_speed_m_s(), 0.0, 10.0, true, false);
+  c.Range("compaction.servo_gain", k.servo_gain(), 0.0, 1.0, true, false);
+  c.Range("compaction.pressure_tolerance", k.pressure_tolerance(), 0.0, 0.5, true, false);
+  c.Range("compaction.unbalanced_max", k.unbalanced_max(), 0.0, 1.0, true, false);
+  c.Range("compaction.bounding_fraction", k.bounding_fraction(), 0.0, 0.3, true, false);
+  const auto& h = s.shear();
+  c.Range("shear.inertial_number", h.inertial_number(), 0.0, 0.1, true, false);
+  c.Range("shear.stop_strain", h.stop_strain(), 0.0, 1.5, true, false);
+  c.Range("shear.critical_strain_max", h.critical_strain_max(), 0.0, h.stop_strain(), true, false);
+  c.Range("shear.critical_strain_min", h.critical_strain_min(), 0.0, h.critical_strain_max(), false,
+          true);
+  c.Range("shear.servo_gain", h.servo_gain(), 0.0, 1.0, true, false);
+  CheckContact(c, "material.particle_particle", s.material().particle_particle());
+  CheckContact(c, "material.particle_wall", s.material().particle_wall());
+  if (!v1::RestitutionLaw_IsValid(s.material().restitution_law()))
+    c.Add(fmt::format("material.restitution_law: {} is not a known law", static_cast<int>(s.material().restitution_law())));
+  if (!v1::EffectiveMass_IsValid(s.material().effective_mass()))
+    c.Add(fmt::format("material.effective_mass: {} is not known", static_cast<int>(s.material().effective_mass())));
+  const auto& n = s.numerics();
+  c.Range("numerics.time_step_factor", n.time_step_factor(), 0.0, 10.0, true, false);
+  c.Range("numerics.skin_factor", n.skin_factor(), 0.0, 10.0, true, false);
+  if (n.threads() < 1 || n.threads() > 64)
+    c.Add(fmt::format("numerics.threads: {} is outside [1, 64]", n.threads()));
+  c.Range("sampling.strain_interval", s.sampling().strain_interval(), 1e-5, 0.1, false, false);
+  if (s.sampling().compaction_interval_steps() < 10 || s.sampling().compaction_interval_steps() > 100'000'000)
+    c.Add(fmt::format("sampling.compaction_interval_steps: {} is outside [10, 100000000]",
+                      s.sampling().compaction_interval_steps()));
+  if (s.limits().has_wall_time_s())
+    c.Range("limits.wall_time_s", s.limits().wall_time_s(), 0.0, 1e9, true, false);
+  if (s.limits().max_steps() < 100 || s.limits().max_steps() > 10'000'000'000LL)
+    c.Add(fmt::format("limits.max_steps: {} is outside [100, 10000000000]", s.limits().max_steps()));
+  return c.Result();
+}
+
+}  // namespace triax::protocol

@@ -1,0 +1,52 @@
+#include "triaxial/measure.h"
+
+#include <cmath>
+
+#include "triaxial/sample.h"
+
+namespace triax::protocol {
+
+double ParticleVolume(const dem::Simulation& sim) {
+  double v = 0.0;
+  for (int b = 0; b < sim.num_bodies(); ++b) v += sim.body_template(b).volume_m3();
+  return v;
+}
+
+double VoidRatio(const dem::Simulation& sim) {
+  const Vec3 l = BoxLengths(sim);
+  return l.x() * l.y() * l.z() / ParticleVolume(sim) - 1.0;
+}
+
+v1::Sample Measure(const dem::Simulation& sim, const Vec3& l0, v1::Phase phase, int64_t seq,
+                   double wall_time_s) {
+  v1::Sample s;
+  s.set_seq(seq);
+  s.set_phase(phase);
+  s.set_step(sim.step_count());
+  s.set_time_s(sim.time_s());
+  const Vec3 l = BoxLengths(sim);
+  const Vec3 sigma = WallStresses(sim);
+  s.set_eps_ax(std::log(l0.z() / l.z()));
+  s.set_eps_v(std::log(l0.x() / l.x()) + std::log(l0.y() / l.y()) + std::log(l0.z() / l.z()));
+  s.set_sigma_x_pa(sigma.x());
+  s.set_sigma_y_pa(sigma.y());
+  s.set_sigma_z_pa(sigma.z());
+  s.set_p_pa(sigma.mean());
+  s.set_q_pa(sigma.z() - 0.5 * (sigma.x() + sigma.y()));
+  const double v_box = l.x() * l.y() * l.z();
+  const double v_part = ParticleVolume(sim);
+  const dem::ContactStats c = sim.Contacts();
+  const double v_clp = v_part / sim.num_bodies();  // one template in the study; mean otherwise
+  const double n_r = static_cast<double>(c.rattlers);
+  s.set_e(v_box / v_part - 1.0);
+  const double denom = v_part - n_r * v_clp;
+  s.set_e_wor(denom > 0.0 ? (v_box - v_part + n_r * v_clp) / denom : 0.0);
+  s.set_rattlers(c.rattlers);
+  s.set_z(c.z);
+  s.set_z_m(c.z_m);
+  s.set_unbalanced(sim.UnbalancedForce());
+  s.set_wall_time_s(wall_time_s);
+  return s;
+}
+
+}  // namespace triax::protocol

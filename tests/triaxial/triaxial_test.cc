@@ -1,0 +1,244 @@
+// The triaxial protocol (SPEC §3-§4) on small samples: servo, e_0 trends, measurements,
+// resume, cancellation, failures.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+#include <thread>
+
+#include "dem/simulation.h"
+#include "triaxial/measure.h"
+#include "triaxial/runner.h"
+#include "triaxial/sample.h"
+
+namespace triax::protocol {
+namespace {
+
+// A small, fast test: N clumps, shear fast (I_n 5e-4) and short.
+v1::JobSpec Small(int n, double pc, double phi_comp, double stop_strain) {
+  v1::JobSpec s;
+  s.set_num_clumps(n);
+  s.set_confining_pressure_pa(pc);
+  s.mutable_compaction()->set_friction_deg(phi_comp);
+  s.mutable_compaction()->set_max_wall_speed_m_s(1.0);
+  s.mutable_shear()->set_inertial_number(5e-4);
+  s.mutable_shear()->set_stop_strain(stop_strain);
+  s.mutable_shear()->set_critical_strain_min(0.5 * stop_strain);
+  s.mutable_sampling()->set_strain_interval(0.002);
+  s.mutable_sampling()->set_compaction_interval_steps(500);
+  s.set_seed(3);
+  return s;
+}
+
+struct Recorded {
+  JobOutcome outcome;
+  std::vector<v1::Sample> samples;
+};
+
+Recorded RunSpec(const v1::JobSpec& spec) {
+  Recorded r;
+  RunCallbacks cb;
+  cb.on_sample = [&](const v1::Sample& s) { r.samples.push_back(s); };
+  r.outcome = RunTriaxialTest(spec, cb);
+  return r;
+}
+
+double LastCompactionPressure(const Recorded& r) {
+  double p = 0.0;
+  for (const auto& s : r.samples)
+    if (s.phase() == v1::PHASE_COMPACTION) p = s.p_pa();
+  return p;
+}
+
+TEST(ServoTest, ReachesAndHoldsConfiningPressureAt1And100kPa) {
+  for (double pc : {1e3, 100e3}) {
+    Recorded r = RunSpec(Small(300, pc, 5.0, 0.03));
+    ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
+    // The last compaction sample is the state at the stop rule: 0.995 P_c < P_w < 1.005 P_c.
+    EXPECT_NEAR(LastCompactionPressure(r) / pc, 1.0, 0.005) << pc;
+    const v1::Sample* last = nullptr;
+    for (const auto& s : r.samples)
+      if (s.phase() == v1::PHASE_COMPACTION) last = &s;
+    ASSERT_NE(last, nullptr);
+    EXPECT_LT(last->unbalanced(), 1e-2);
+    // Shear: each lateral wall holds P_c within 1% RMS.
+    double sx = 0, sy = 0;
+    int n = 0;
+    for (const auto& s : r.samples) {
+      if (s.phase() != v1::PHASE_SHEAR) continue;
+      sx += std::pow(s.sigma_x_pa() / pc - 1.0, 2);
+      sy += std::pow(s.sigma_y_pa() / pc - 1.0, 2);
+      ++n;
+    }
+    ASSERT_GT(n, 10);
+    EXPECT_LT(std::sqrt(sx / n), 0.01) << "P_c " << pc;
+    EXPECT_LT(std::sqrt(sy / n), 0.01) << "P_c " << pc;
+    EXPECT_GT(r.outcome.result.q_peak_pa(), 0.0);
+  }
+}
+
+double E0(double pc, double phi) {
+  v1::JobSpec s = Small(250, pc, phi, 0.002);
+  Recorded r = RunSpec(s);
+  EXPECT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
+  return r.outcome.result.e0();
+}
+
+TEST(CompactionTest, E0FallsWithCompactionFrictionAndWithPressure) {
+  // SPEC §3 / Table 2: low phi_comp gives dense samples; at fixed phi_comp, higher P_c denser.
+  const double loose = E0(100e3, 27.0), dense = E0(100e3, 0.01);
+  EXPECT_GT(loose, dense + 0.03) << loose << " " << dense;
+  const double low_p = E0(1e3, 10.0), high_p = E0(400e3, 10.0);
+  EXPECT_GT(low_p, high_p) << low_p << " " << high_p;
+}
+
+TEST(CompactionTest, TargetE0ModeLowersFrictionUntilReached) {
+  v1::JobSpec s = Small(250, 100e3, 27.0, 0.002);
+  s.mutable_compaction()->set_target_e0(0.62);
+  Recorded r = RunSpec(s);
+  ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
+  EXPECT_LT(r.outcome.result.e0(), 0.62 + 0.02);
+  EXPECT_LT(r.outcome.result.compaction_friction_deg(), 27.0);
+}
+
+TEST(MeasureTest, StrainsVoidRatiosAndRattlersAgainstIndependentCounts) {
+  dem::EngineOptions opt;
+  CloudSpec cloud;
+  cloud.n = 150;
+  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
+  ASSERT_TRUE(sim.ok());
+  dem::Simulation& s = **sim;
+  ASSERT_TRUE(s.Initialize().ok());
+  const Vec3 l0 = BoxLengths(s);
+  CompactionSpec cs;
+  cs.pressure_pa = 10e3;
+  cs.friction_deg = 20.0;
+  ASSERT_TRUE(CompactIsotropic(s, cs).ok());
+  const v1::Sample m = Measure(s, l0, v1::PHASE_COMPACTION, 0, 0.0);
+  // Strains from the wall positions directly.
+  double eps_v = 0.0;
+  for (int a = 0; a < 3; ++a) eps_v += std::log(l0[a] / (s.wall(2 * a + 1).point_m[a] - s.wall(2 * a).point_m[a]));
+  EXPECT_NEAR(m.eps_v(), eps_v, 1e-12);
+  // Rattlers by brute force: body pairs with a touching sphere pair, plus wall contacts.
+  std::vector<int> contacts(s.num_bodies(), 0);
+  std::set<std::pair<int, int>> pairs;
+  int pp = 0;
+  for (int a = 0; a < s.num_spheres(); ++a) {
+    for (int b = a + 1; b < s.num_spheres(); ++b) {
+      const int ba = s.sphere_body(a), bb = s.sphere_body(b);
+      if (ba == bb) continue;
+      const double rs = s.sphere_radius(a) + s.sphere_radius(b);
+      if ((s.sphere_position(a) - s.sphere_position(b)).squaredNorm() < rs * rs &&
+          pairs.insert({std::min(ba, bb), std::max(ba, bb)}).second) {
+        ++contacts[ba];
+        ++contacts[bb];
+        ++pp;
+      }
+    }
+  }
+  std::set<std::pair<int, int>> wall_pairs;
+  for (int a = 0; a < s.num_spheres(); ++a)
+    for (int w = 0; w < 6; ++w)
+      if (s.wall(w).Distance(s.sphere_position(a)) < s.sphere_radius(a) &&
+          wall_pairs.insert({s.sphere_body(a), w}).second)
+        ++contacts[s.sphere_body(a)];
+  int rattlers = 0;
+  for (int c : contacts) rattlers += c <= 1;
+  EXPECT_EQ(m.rattlers(), rattlers);
+  EXPECT_NEAR(m.z(), 2.0 * pp / s.num_bodies(), 1e-12);
+  EXPECT_GT(pp, s.num_bodies());  // a loaded network
+  // Eq. 5 with the union volume of SPEC §1 and the box between the wall planes.
+  const Vec3 l = BoxLengths(s);
+  const double v_box = l.prod(), v_clp = dem::ClumpTemplate::Tetrahedral().volume_m3();
+  const double v_part = s.num_bodies() * v_clp;
+  EXPECT_NEAR(m.e(), v_box / v_part - 1.0, 1e-12);
+  EXPECT_NEAR(m.e_wor(), (v_box - v_part + rattlers * v_clp) / (v_part - rattlers * v_clp), 1e-12);
+  // Stresses: q and p from the wall stresses.
+  EXPECT_NEAR(m.p_pa(), (m.sigma_x_pa() + m.sigma_y_pa() + m.sigma_z_pa()) / 3, 1e-9);
+  EXPECT_NEAR(m.q_pa(), m.sigma_z_pa() - 0.5 * (m.sigma_x_pa() + m.sigma_y_pa()), 1e-9);
+  EXPECT_NEAR(m.p_pa() / 10e3, 1.0, 0.005);
+}
+
+TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
+  v1::JobSpec spec = Small(120, 50e3, 5.0, 0.04);
+  Recorded straight = RunSpec(spec);
+  ASSERT_EQ(straight.outcome.state, v1::JOB_STATE_COMPLETED) << straight.outcome.message;
+  // Checkpoint at every sample; keep the one taken in mid-shear.
+  std::vector<std::pair<std::string, int64_t>> ckpts;
+  RunCallbacks cb;
+  cb.checkpoint_interval_s = 1e-9;
+  cb.on_checkpoint = [&](const std::string& b, int64_t seq) { ckpts.emplace_back(b, seq); };
+  Recorded first = RunSpec(spec);  // reference count of samples
+  std::vector<v1::Sample> dummy;
+  cb.on_sample = [&](const v1::Sample& s) { dummy.push_back(s); };
+  JobOutcome o = RunTriaxialTest(spec, cb);
+  ASSERT_EQ(o.state, v1::JOB_STATE_COMPLETED);
+  ASSERT_GT(ckpts.size(), 10u);
+  const auto& [bytes, next_seq] = ckpts[ckpts.size() * 2 / 3];
+  std::vector<v1::Sample> resumed;
+  RunCallbacks cb2;
+  cb2.on_sample = [&](const v1::Sample& s) { resumed.push_back(s); };
+  JobOutcome o2 = ResumeTriaxialTest(bytes, cb2);
+  ASSERT_EQ(o2.state, v1::JOB_STATE_COMPLETED) << o2.message;
+  ASSERT_EQ(resumed.front().seq(), next_seq);
+  ASSERT_EQ(static_cast<int64_t>(resumed.size()), static_cast<int64_t>(straight.samples.size()) - next_seq);
+  for (const auto& s : resumed) {
+    v1::Sample a = s, b = straight.samples[s.seq()];
+    a.clear_wall_time_s();
+    b.clear_wall_time_s();
+    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << s.seq();
+  }
+  EXPECT_EQ(o2.result.q_crit_pa(), straight.outcome.result.q_crit_pa());
+  EXPECT_EQ(o2.result.e_crit(), straight.outcome.result.e_crit());
+  // A corrupt checkpoint is refused with a reason.
+  std::string bad = bytes;
+  bad[bad.size() / 2] ^= 1;
+  JobOutcome o3 = ResumeTriaxialTest(bad, cb2);
+  EXPECT_EQ(o3.state, v1::JOB_STATE_FAILED);
+  EXPECT_NE(o3.message.find("checkpoint"), std::string::npos);
+}
+
+TEST(CancelTest, StopFromAnotherThreadEndsTheRunPromptly) {
+  v1::JobSpec spec = Small(400, 100e3, 5.0, 0.8);
+  std::stop_source stop;
+  JobOutcome o;
+  std::thread t([&] { o = RunTriaxialTest(spec, RunCallbacks{}, stop.get_token()); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto t0 = std::chrono::steady_clock::now();
+  stop.request_stop();
+  t.join();
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(o.state, v1::JOB_STATE_CANCELLED);
+  EXPECT_LT(waited, 1.0);
+}
+
+TEST(FailureTest, TooSmallSampleWallTimeAndTimeStepEndWithReasons) {
+  Recorded tiny = RunSpec(Small(1, 10e3, 5.0, 0.1));
+  EXPECT_EQ(tiny.outcome.state, v1::JOB_STATE_FAILED);
+  EXPECT_EQ(tiny.outcome.reason, v1::FAILURE_REASON_SAMPLE_TOO_SMALL) << tiny.outcome.message;
+
+  v1::JobSpec slow = Small(300, 100e3, 5.0, 0.8);
+  slow.mutable_limits()->set_wall_time_s(0.3);
+  Recorded timed = RunSpec(slow);
+  EXPECT_EQ(timed.outcome.reason, v1::FAILURE_REASON_WALL_TIME_LIMIT) << timed.outcome.message;
+
+  v1::JobSpec big_dt = Small(100, 100e3, 5.0, 0.1);
+  big_dt.mutable_numerics()->set_time_step_factor(2.0);
+  Recorded refused = RunSpec(big_dt);
+  EXPECT_EQ(refused.outcome.reason, v1::FAILURE_REASON_TIME_STEP_TOO_LARGE);
+  big_dt.mutable_numerics()->set_allow_supercritical_dt(true);
+  big_dt.mutable_numerics()->set_time_step_factor(5.0);
+  Recorded blown = RunSpec(big_dt);
+  EXPECT_EQ(blown.outcome.state, v1::JOB_STATE_FAILED);
+  EXPECT_TRUE(blown.outcome.reason == v1::FAILURE_REASON_ENERGY_GROWTH ||
+              blown.outcome.reason == v1::FAILURE_REASON_NON_FINITE ||
+              blown.outcome.reason == v1::FAILURE_REASON_EXCESSIVE_OVERLAP ||
+              blown.outcome.reason == v1::FAILURE_REASON_THROUGH_WALL)
+      << v1::FailureReason_Name(blown.outcome.reason) << ": " << blown.outcome.message;
+  for (const auto& s : blown.samples) {
+    EXPECT_TRUE(std::isfinite(s.q_pa()) && std::isfinite(s.e()) && std::isfinite(s.p_pa()));
+  }
+}
+
+}  // namespace
+}  // namespace triax::protocol
