@@ -217,7 +217,11 @@ class TestRun {
   // steady error F_err = v K dt / gain whenever the wall must keep moving (a dilating sample
   // in shear); relative to P_c it grows as 1/sqrt(P_c) at fixed I_n (6% at 1 kPa), which the
   // integral removes over ~1/kIntegral steps. Both parts and their sum are capped.
-  void Servo(std::initializer_list<int> walls, double target_pa, double gain, double cap, bool integral) {
+  // dead_band > 0 (compaction): a wall within that relative stress error stands still, so
+  // the servo stops feeding jitter into a sample that is settling (u_F falls ~10x faster at
+  // 0.25 kPa with phi_comp = 0.01 deg than with an always-moving wall).
+  void Servo(std::initializer_list<int> walls, double target_pa, double gain, double cap, bool integral,
+             double dead_band = 0.0) {
     constexpr double kIntegral = 0.01;
     const Vec3 l = BoxLengths(*sim_);
     const double dt = sim_->dt();
@@ -228,6 +232,7 @@ class TestRun {
       const double f_err = target_pa * area - wall.NormalForce();
       double speed = wall.stiffness_n_per_m > 0.0 ? gain * f_err / (wall.stiffness_n_per_m * dt) : cap;
       speed = std::clamp(speed, -cap, cap);
+      if (std::abs(f_err) < dead_band * target_pa * area) speed = 0.0;
       if (integral && wall.stiffness_n_per_m > 0.0) {
         double& vi = st_.servo_integral[w];
         vi = std::clamp(vi + kIntegral * speed, -cap, cap);
@@ -250,7 +255,8 @@ class TestRun {
                     fmt::format("compaction did not reach {} Pa with u_F < {} in {} steps (P_w = {:.4g} Pa)",
                                 pc, k.unbalanced_max(), spec_.limits().max_steps(),
                                 WallStresses(*sim_).mean()));
-      Servo({0, 1, 2, 3, 4, 5}, pc, k.servo_gain(), k.max_wall_speed_m_s(), false);
+      Servo({0, 1, 2, 3, 4, 5}, pc, k.servo_gain(), k.max_wall_speed_m_s(), false,
+            0.5 * k.pressure_tolerance());
       Status s = sim_->Step(1);
       if (!s.ok()) return EngineStop(s);
       const int64_t step = sim_->step_count();
