@@ -1,6 +1,7 @@
 // `triax lab bench`: steps per second of a dense packing, like `yade --performance`.
 #include <chrono>
 #include <cstdlib>
+#include <cstdio>
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -71,6 +72,29 @@ int RunLabBench(const LabBenchArgs& a) {
     return 1;
   }
   dem::Simulation& sim = **packed;
+  if (!a.export_path.empty()) {
+    // Text form for peers: "# box" then 3 lines lo hi per axis; "# spheres" then one line per
+    // member sphere: clump_id x y z r [m]; then the material line.
+    FILE* f = std::fopen(a.export_path.c_str(), "w");
+    if (!f) {
+      spdlog::error("--export: cannot write {}", a.export_path);
+      return 2;
+    }
+    std::fprintf(f, "# triax packing: %d clumps, %d spheres, density %.6g kg/m3, dt %.9g s\n",
+                 sim.num_bodies(), sim.num_spheres(), sim.body_template(0).density_kg_m3(), sim.dt());
+    std::fprintf(f, "# clump mass %.9g kg, principal inertia %.9g kg m2\n", sim.mass(0),
+                 sim.body_template(0).principal_moments_kgm2().x());
+    std::fprintf(f, "# box lo hi per axis [m]\n");
+    for (int ax = 0; ax < 3; ++ax)
+      std::fprintf(f, "%.12g %.12g\n", sim.wall(2 * ax).point_m[ax], sim.wall(2 * ax + 1).point_m[ax]);
+    std::fprintf(f, "# clump_id x y z r [m]\n");
+    for (int s = 0; s < sim.num_spheres(); ++s) {
+      const Vec3 x = sim.sphere_position(s);
+      std::fprintf(f, "%d %.12g %.12g %.12g %.12g\n", sim.sphere_body(s), x.x(), x.y(), x.z(),
+                   sim.sphere_radius(s));
+    }
+    std::fclose(f);
+  }
   // Warm up (first rebuild, caches), then time.
   if (Status s = sim.Step(50); !s.ok()) {
     spdlog::error("{}", s.ToString());

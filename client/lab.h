@@ -30,6 +30,7 @@ struct LabBenchArgs {
   double skin_factor = 0.3;
   double pressure_pa = 100e3;
   std::string cache_dir = "";   // empty: $XDG_CACHE_HOME/triax or ~/.cache/triax
+  std::string export_path = ""; // write the packing as text (for peers: YADE, LIGGGHTS)
   bool json = false;
 };
 int RunLabBench(const LabBenchArgs& args);

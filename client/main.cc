@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--skin", bench.skin_factor, "neighbour skin / smallest sphere radius");
   bench_cmd->add_option("--pressure", bench.pressure_pa, "confining pressure of the packing [Pa]");
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
+  bench_cmd->add_option("--export", bench.export_path, "write the packing's spheres and box as text");
   bench_cmd->add_flag("--json", bench.json, "print one JSON object");
 
   triax::client::RunLocalArgs run_args;
