@@ -13,3 +13,8 @@ target_link_libraries(triax_dem PUBLIC triax_core PRIVATE OpenMP::OpenMP_CXX spd
 file(GLOB TRIAX_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/triaxial/*.cc)
 add_library(triax_protocol STATIC ${TRIAX_PROTOCOL_SOURCES})
 target_link_libraries(triax_protocol PUBLIC triax_dem triax_proto_msgs PRIVATE spdlog::spdlog)
+
+# triax_analysis: CSL fits, RVE error, Pareto front; pure functions. Needs: core.
+file(GLOB TRIAX_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/*.cc)
+add_library(triax_analysis STATIC ${TRIAX_ANALYSIS_SOURCES})
+target_link_libraries(triax_analysis PUBLIC triax_core PRIVATE fmt::fmt)
