@@ -12,6 +12,12 @@
 //
 // Conventions (core/units.h): n points from B to A; the returned force acts on A (B gets
 // the opposite); v_rel is the velocity of A's material point at the contact minus B's.
+// Two velocities enter: v_rel at the half step (the displacement over the step is
+// v_rel dt exactly, so it drives the tangential spring) and vn_now, the normal relative
+// velocity predicted at the force's own time t_{n+1} (v_{n+1/2} + a_n dt/2), which drives the
+// dashpot. Using the half-step velocity in the dashpot lags it by dt/2, which adds a damping
+// error of relative size xi omega0 dt: a first-order bias in the restitution (-0.5% at 160
+// steps per contact for e_n = 0.5) that the prediction removes.
 // Energies: damping work (F_n - K_n delta) * d(delta)/dt * dt and slip work, both >= 0 up to
 // the integrator's O(dt) error, are accumulated for the energy balance.
 //
@@ -41,11 +47,11 @@ struct ContactResult {
 
 // REQUIRES: |n| = 1, delta > 0, dt > 0. `ft` [N] is the contact's tangential history, updated.
 [[gnu::always_inline]] inline ContactResult EvaluateLinearContact(const Vec3& n, double delta, const Vec3& v_rel,
-                                           double spin_n, const LawParams& p, double dt,
-                                           Vec3& ft) {
+                                           double vn_now, double spin_n, const LawParams& p,
+                                           double dt, Vec3& ft) {
   ContactResult r;
   const double vn = v_rel.dot(n);
-  const double delta_dot = -vn;
+  const double delta_dot = -vn_now;
   const double f_elastic = p.k_n * delta;
   double f_n = f_elastic + p.c_n * delta_dot;
   if (f_n < 0.0) f_n = 0.0;

@@ -32,6 +32,21 @@ Vec3 OmegaFromL(const Quat& q, const Vec3& inv_i, const Vec3& l) {
   return r * inv_i.cwiseProduct(r.transpose() * l);
 }
 
+// Leapfrog applies the force evaluated at t_{n+1} over [t_{n+1/2}, t_{n+3/2}]. A contact
+// that began at t_{n+1} - tau, inside the last step, has a dashpot force that jumps to
+// c_n v0 at onset, so its true impulse over that window plus the part of [t_n, t_{n+1/2}]
+// after onset is c_n v0 (dt/2 + tau): the first evaluation's dashpot is scaled by
+// 1/2 + tau/dt, tau = delta / (d delta/dt). Without it the onset phase makes a random error
+// of relative size ~ xi omega0 dt in the restitution (0.9% at 180 steps per contact for
+// e_n = 0.5); with it the error is second order. Returns 1 for a contact already touching.
+inline double OnsetDampingScale(double f_n_prev, const Vec3& ft_prev, double delta, double vn_now,
+                                double dt) {
+  if (f_n_prev > 0.0 || dt <= 0.0 || vn_now >= 0.0) return 1.0;
+  if (ft_prev.x() != 0.0 || ft_prev.y() != 0.0 || ft_prev.z() != 0.0) return 1.0;
+  const double tau = delta / -vn_now;
+  return tau < dt ? 0.5 + tau / dt : 1.0;
+}
+
 // Damping ratio with a one-entry memo: fixed e_n (or a repeated mean) costs one solve.
 double DampingRatioCached(RestitutionLaw law, double e, double& last_e, double& last_xi) {
   if (e == last_e) return last_xi;
@@ -79,6 +94,8 @@ int Simulation::AddBody(int template_id, const Vec3& position_m, const Quat& ori
   const Mat3 r = q.toRotationMatrix();
   angmom_.push_back(r * moments.cwiseProduct(r.transpose() * angular_velocity_rad_s));
   angvel_.push_back(angular_velocity_rad_s);
+  vel_now_.push_back(velocity_m_s);
+  angvel_now_.push_back(angular_velocity_rad_s);
   force_.push_back(Vec3::Zero());
   torque_.push_back(Vec3::Zero());
   mass_.push_back(t.mass_kg());
@@ -209,6 +226,8 @@ Status Simulation::Initialize() {
     a.wall_contacts.assign(walls_.size(), 0);
   }
   for (int b = 0; b < n; ++b) UpdateOmega(b);
+  vel_now_ = vel_;
+  angvel_now_ = angvel_;
   double max_disp2 = 0.0;
   UpdateSpheres(0, n, max_disp2);
   RebuildNeighbors();
@@ -440,11 +459,13 @@ void Simulation::ComputeForces(double dt) {
       const Vec3 arm_a = c - pos_[A];
       const Vec3 arm_b = c - pos_[B];
       const Vec3 v_rel = vel_[A] + angvel_[A].cross(arm_a) - vel_[B] - angvel_[B].cross(arm_b);
+      const double vn_now =
+          (vel_now_[A] + angvel_now_[A].cross(arm_a) - vel_now_[B] - angvel_now_[B].cross(arm_b)).dot(nrm);
       const double spin_n = 0.5 * (angvel_[A] + angvel_[B]).dot(nrm);
       LawParams lp = pp_base;
-      lp.c_n = p.c_n;
+      lp.c_n = p.c_n * OnsetDampingScale(p.f_n, p.ft, delta, vn_now, dt);
       lp.tan_phi = std::min(tan_phi_pp_[A], tan_phi_pp_[B]);
-      const ContactResult r = EvaluateLinearContact(nrm, delta, v_rel, spin_n, lp, dt, p.ft);
+      const ContactResult r = EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
       p.f_n = r.f_n;
       f[A] += r.force;
       tq[A] += arm_a.cross(r.force);
@@ -474,11 +495,12 @@ void Simulation::ComputeForces(double dt) {
       const int A = p.body;
       const Vec3 arm_a = c - pos_[A];
       const Vec3 v_rel = vel_[A] + angvel_[A].cross(arm_a) - w.velocity_m_s;
+      const double vn_now = (vel_now_[A] + angvel_now_[A].cross(arm_a) - w.velocity_m_s).dot(nrm);
       const double spin_n = 0.5 * angvel_[A].dot(nrm);
       LawParams lp = pw_base;
-      lp.c_n = p.c_n;
+      lp.c_n = p.c_n * OnsetDampingScale(p.f_n, p.ft, delta, vn_now, dt);
       lp.tan_phi = tan_phi_pw_[A];
-      const ContactResult r = EvaluateLinearContact(nrm, delta, v_rel, spin_n, lp, dt, p.ft);
+      const ContactResult r = EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
       p.f_n = r.f_n;
       f[A] += r.force;
       tq[A] += arm_a.cross(r.force);
@@ -569,6 +591,11 @@ Status Simulation::Step(int64_t nsteps) {
           ori_[b] = (RotationQuat(w_mid * dt) * ori_[b]).normalized();
           angvel_[b] = OmegaFromL(ori_[b], inv_inertia_[b], angmom_[b]);
         }
+        // Velocities predicted at t_{n+1} for the dashpots (contact_law.h).
+        vel_now_[b] = vel_[b] + force_[b] * (inv_mass_[b] * half);
+        const Vec3 l_now = angmom_[b] + torque_[b] * half;
+        angvel_now_[b] = isotropic_[b] ? Vec3(l_now * inv_inertia_[b].x())
+                                       : OmegaFromL(ori_[b], inv_inertia_[b], l_now);
         UpdateSpheres(b, b + 1, max_disp2);
       }
     }
@@ -700,7 +727,8 @@ double Simulation::UnbalancedForce() const {
 
 size_t Simulation::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  size_t bytes = cap(tmpl_) + cap(pos_) + cap(vel_) + cap(angmom_) + cap(angvel_) + cap(force_) +
+  size_t bytes = cap(tmpl_) + cap(pos_) + cap(vel_) + cap(angmom_) + cap(angvel_) + cap(vel_now_) +
+                 cap(angvel_now_) + cap(force_) +
                  cap(torque_) + cap(ori_) + cap(mass_) + cap(inv_mass_) + cap(inv_inertia_) +
                  cap(isotropic_) + cap(sph_begin_) + cap(phi_pp_drawn_deg_) + cap(tan_phi_pp_) +
                  cap(tan_phi_pw_) + cap(en_pp_) + cap(en_pw_) + cap(sph_body_) + cap(sph_local_) +

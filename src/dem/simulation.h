@@ -251,6 +251,9 @@ class Simulation {
   // Bodies (SoA; index = tag).
   std::vector<int32_t> tmpl_;
   std::vector<Vec3> pos_, vel_, angmom_, angvel_, force_, torque_;
+  // Velocities predicted at the force evaluation time (v + F/m dt/2, omega of L + T dt/2):
+  // derived in each step's drift, used only by the dashpots.
+  std::vector<Vec3> vel_now_, angvel_now_;
   std::vector<Quat> ori_;
   std::vector<double> mass_, inv_mass_;
   std::vector<Vec3> inv_inertia_;     // principal, body frame [1/(kg m^2)]

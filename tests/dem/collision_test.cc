@@ -2,10 +2,11 @@
 //
 // Reference: the force-ended damped oscillator, e = RestitutionForceEnd(xi), with xi from the
 // law's damping for the body's effective mass (restitution_test.cc checks that function
-// against an independent RK4 integration). Tolerance 0.5% (the issue's), with the time step
-// small enough for the contact onset error, O(xi omega0 dt), to stay below it: heavily damped
-// contacts (e_n = 0.05, xi = 1.95) take the finest step because their force jumps to c_n v0
-// at first touch.
+// against an independent RK4 integration). Tolerances: 0.5% (the issue's) at the default time
+// step (30-80 steps per contact; measured at most 0.26%), and 1e-3 at a fifth of it (150-400
+// steps per contact; measured at most 0.01%). The engine's onset correction of the dashpot
+// (simulation.cc, OnsetDampingScale) is what makes this second order: without it the phase
+// of the first touch within a step gave errors up to 0.9%.
 #include <gtest/gtest.h>
 
 #include "dem/calibration.h"
@@ -20,27 +21,27 @@ struct Case {
   const char* name;
 };
 
-double FactorFor(double e) { return e < 0.1 ? 0.005 : 0.02; }
-
-class RestitutionCollisionTest : public ::testing::TestWithParam<std::tuple<int, double, double>> {};
+class RestitutionCollisionTest
+    : public ::testing::TestWithParam<std::tuple<int, double, double, double>> {};
 
 TEST_P(RestitutionCollisionTest, ForceLawMeasuresTargetOverlapLawMeasuresTheory) {
   const Case cases[] = {{CollisionPartner::kClump, false, "clump"},
                         {CollisionPartner::kWall, false, "wall"},
                         {CollisionPartner::kClump, true, "sphere"}};
-  const auto [ci, e, speed] = GetParam();
+  const auto [ci, e, speed, factor] = GetParam();
+  const double tol = factor < 0.05 ? 1e-3 : 5e-3;
   const Case& c = cases[ci];
   CollisionSetup s;
   s.partner = c.partner;
   if (c.single_sphere) s.body = ClumpTemplate::Sphere(3.101e-3, 1111.0);
   s.restitution = e;
   s.impact_speed_m_s = speed;
-  s.time_step_factor = FactorFor(e);
+  s.time_step_factor = factor;
 
   s.law = RestitutionLaw::kForceEnd;
   Result<CollisionResult> f = RunHeadOnCollision(s);
   ASSERT_TRUE(f.ok()) << f.status().ToString();
-  EXPECT_NEAR(f->en_measured / e, 1.0, 5e-3) << c.name << " e_n=" << e << " v=" << speed;
+  EXPECT_NEAR(f->en_measured / e, 1.0, tol) << c.name << " e_n=" << e << " v=" << speed;
   // The contact lasts the damped oscillator's force-ended time, to a few steps.
   EXPECT_NEAR(f->contact_time_s, f->contact_time_theory_s, 3.0 * f->dt_s) << c.name;
   // Largest overlap: of the oscillator, to 1% (sampled at steps, O(dt) at the peak).
@@ -50,7 +51,7 @@ TEST_P(RestitutionCollisionTest, ForceLawMeasuresTargetOverlapLawMeasuresTheory)
   Result<CollisionResult> o = RunHeadOnCollision(s);
   ASSERT_TRUE(o.ok()) << o.status().ToString();
   const double predicted = RestitutionForceEnd(*DampingRatioOverlapEnd(e));
-  EXPECT_NEAR(o->en_measured / predicted, 1.0, 5e-3) << c.name << " e_n=" << e;
+  EXPECT_NEAR(o->en_measured / predicted, 1.0, tol) << c.name << " e_n=" << e;
   if (e < 0.999) {
     EXPECT_GT(predicted, e);  // the force-ended contact of the closed-form c_n restitutes more
   }
@@ -59,7 +60,8 @@ TEST_P(RestitutionCollisionTest, ForceLawMeasuresTargetOverlapLawMeasuresTheory)
 INSTANTIATE_TEST_SUITE_P(AllCases, RestitutionCollisionTest,
                          ::testing::Combine(::testing::Values(0, 1, 2),
                                             ::testing::Values(0.05, 0.5, 0.79, 0.99),
-                                            ::testing::Values(0.1, 1.0)));
+                                            ::testing::Values(0.1, 1.0),
+                                            ::testing::Values(0.1, 0.02)));
 
 TEST(CollisionTest, YadeOverlapLawValueAt079) {
   // YADE (overlap-based c_n, force-ended contacts) measures 0.7999 for e_n = 0.79.

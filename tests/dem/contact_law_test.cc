@@ -36,7 +36,7 @@ TEST(ContactLawTest, NeverAttractive) {
   // Separating fast at small overlap: K_n delta + c_n d(delta)/dt < 0 is clamped to 0.
   LawParams p{1000.0, 370.0, 5.0, 0.5};
   Vec3 ft = Vec3::Zero();
-  ContactResult r = EvaluateLinearContact(Vec3::UnitX(), 1e-6, Vec3(10.0, 0, 0), 0.0, p, 1e-6, ft);
+  ContactResult r = EvaluateLinearContact(Vec3::UnitX(), 1e-6, Vec3(10.0, 0, 0), 10.0, 0.0, p, 1e-6, ft);
   EXPECT_EQ(r.f_n, 0.0);
   EXPECT_EQ(r.force.norm(), 0.0);
 }
@@ -51,7 +51,7 @@ TEST(ContactLawTest, SlidingStartsAtTanPhiTimesFn) {
   const double limit = tan_phi * k_n * delta;
   bool slipped = false;
   for (int k = 1; k <= 200; ++k) {
-    ContactResult r = EvaluateLinearContact(Vec3::UnitZ(), delta, Vec3(v, 0, 0), 0.0, p, dt, ft);
+    ContactResult r = EvaluateLinearContact(Vec3::UnitZ(), delta, Vec3(v, 0, 0), 0.0, 0.0, p, dt, ft);
     const double expected = std::min(k_t * v * dt * k, limit);
     EXPECT_NEAR(ft.norm(), expected, 1e-12 * limit) << "step " << k;
     EXPECT_LE(ft.norm(), limit * (1 + 1e-15));
@@ -86,7 +86,7 @@ TEST(ContactLawTest, TangentialForceTurnsWithRigidlyRotatedPair) {
     for (int k = 1; k <= steps; ++k) {
       const Quat q(Eigen::AngleAxisd(omega * dt * k, axis));
       const Vec3 n = q * n0;
-      EvaluateLinearContact(n, 1e-4, Vec3::Zero(), omega * axis.dot(n), p, dt, ft);
+      EvaluateLinearContact(n, 1e-4, Vec3::Zero(), 0.0, omega * axis.dot(n), p, dt, ft);
     }
     const Vec3 expected = Quat(Eigen::AngleAxisd(total, axis)) * ft0;
     EXPECT_NEAR(ft.norm(), ft0.norm(), 1e-12);
