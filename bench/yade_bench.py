@@ -194,6 +194,22 @@ def contact_stats():
     return ss, sw, max_pen
 
 
+def phys_sample():
+    """kn, ks/kn, cn, tan(phi) of one particle-particle and one particle-wall contact."""
+    out = {}
+    for i in O.interactions:
+        if not i.isReal:
+            continue
+        key = "pp" if O.bodies[i.id1].isClumpMember and O.bodies[i.id2].isClumpMember else "pw"
+        if key not in out:
+            p = i.phys
+            out[key] = {"kn": round(p.kn, 3), "ks_over_kn": round(p.ks / p.kn, 4),
+                        "cn": p.cn, "tan_phi": round(p.tangensOfFrictionAngle, 4)}
+        if len(out) == 2:
+            break
+    return out
+
+
 def bench(opts, pos):
     if len(pos) < 2:
         print("usage: yade -n -x bench/yade_bench.py PACKING STEPS [--warmup W] [--sphere-mass]",
@@ -249,7 +265,7 @@ def bench(opts, pos):
         "walls_after_warmup": walls_after_warmup, "walls_end": walls_end,
         "mean_wall_stress_pa": round(mean_stress, 1), "sane": sane,
         "effective_mass": "sphere" if opts["sphere_mass"] else "clump",
-        "build_s": round(build_s, 2)}), flush=True)
+        "contact_phys": phys_sample(), "build_s": round(build_s, 2)}), flush=True)
     if not sane:
         print("WARNING: packing not sane (mean wall stress %.0f Pa, max overlap/r %.3f)"
               % (mean_stress, max_pen2 / radius), file=sys.stderr)

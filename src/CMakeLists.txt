@@ -2,12 +2,12 @@
 file(GLOB TRIAX_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cc)
 add_library(triax_core STATIC ${TRIAX_CORE_SOURCES})
 target_include_directories(triax_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(triax_core PUBLIC Eigen3::Eigen)
+target_link_libraries(triax_core PUBLIC Eigen3::Eigen Threads::Threads)
 
 # triax_dem: the DEM engine. Needs: core. Knows nothing of SQL or gRPC.
 file(GLOB TRIAX_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cc)
 add_library(triax_dem STATIC ${TRIAX_DEM_SOURCES})
-target_link_libraries(triax_dem PUBLIC triax_core PRIVATE OpenMP::OpenMP_CXX spdlog::spdlog)
+target_link_libraries(triax_dem PUBLIC triax_core PRIVATE spdlog::spdlog)
 
 # triax_protocol: generation, compaction, shear, measurements. Needs: dem, core.
 file(GLOB TRIAX_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/triaxial/*.cc)

@@ -1,7 +1,5 @@
 #include "dem/simulation.h"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -217,14 +215,7 @@ Status Simulation::Initialize() {
     return Status::FailedPrecondition(failure_message_);
   }
 
-  acc_.assign(options_.threads, ThreadAccum{});
-  for (ThreadAccum& a : acc_) {
-    a.force.assign(n, Vec3::Zero());
-    a.torque.assign(n, Vec3::Zero());
-    a.wall_force.assign(walls_.size(), Vec3::Zero());
-    a.wall_stiffness.assign(walls_.size(), 0.0);
-    a.wall_contacts.assign(walls_.size(), 0);
-  }
+  SetUpThreads();
   for (int b = 0; b < n; ++b) UpdateOmega(b);
   vel_now_ = vel_;
   angvel_now_ = angvel_;
@@ -239,6 +230,21 @@ Status Simulation::Initialize() {
   spdlog::debug("engine initialised: {} bodies, {} spheres, dt {:.4g} s (crit {:.4g} s)", n,
                 num_spheres(), ts_.dt_s, ts_.dt_crit_s);
   return Status::Ok();
+}
+
+void Simulation::SetUpThreads() {
+  const int n = num_bodies();
+  team_ = std::make_unique<ThreadTeam>(options_.threads);
+  acc_.assign(options_.threads, ThreadAccum{});
+  for (ThreadAccum& a : acc_) {
+    if (options_.threads > 1) {
+      a.force.assign(n, Vec3::Zero());
+      a.torque.assign(n, Vec3::Zero());
+    }
+    a.wall_force.assign(walls_.size(), Vec3::Zero());
+    a.wall_stiffness.assign(walls_.size(), 0.0);
+    a.wall_contacts.assign(walls_.size(), 0);
+  }
 }
 
 void Simulation::UpdateOmega(int b) {
@@ -334,15 +340,14 @@ void Simulation::RebuildNeighbors() {
 
   pairs_old_.swap(pairs_);
   const double skin = skin_;
-  const int threads = Threads();
-#pragma omp parallel num_threads(threads) if (threads > 1)
-  {
-    ThreadAccum& acc = acc_[omp_get_thread_num()];
+  team_->Run([&](int member) {
+    ThreadAccum& acc = acc_[member];
     acc.new_pairs.clear();
     std::vector<int32_t> local;
     local.reserve(64);
-#pragma omp for schedule(static)
-    for (int a = 0; a < ns; ++a) {
+    int64_t a_begin = 0, a_end = 0;
+    ThreadTeam::Range(ns, member, team_->size(), a_begin, a_end);
+    for (int a = static_cast<int>(a_begin); a < a_end; ++a) {
       const SphereWorld sa = sph_[a];
       const int body_a = sph_body_[a];
       const int c = sph_cell_[a];
@@ -364,7 +369,7 @@ void Simulation::RebuildNeighbors() {
       std::sort(local.begin(), local.end());
       for (int b : local) acc.new_pairs.push_back({a, b, body_a, sph_body_[b], 0.0, 0.0, Vec3::Zero()});
     }
-  }
+  });
   size_t total = 0;
   for (const ThreadAccum& a : acc_) total += a.new_pairs.size();
   pairs_.clear();
@@ -425,10 +430,8 @@ void Simulation::ComputeForces(double dt) {
                           0.0};
   const int64_t np = static_cast<int64_t>(pairs_.size());
   const int64_t nwp = static_cast<int64_t>(wpairs_.size());
-#pragma omp parallel num_threads(threads) if (threads > 1)
-  {
-    const int tid = omp_get_thread_num();
-    ThreadAccum& acc = acc_[tid];
+  team_->Run([&](int member) {
+    ThreadAccum& acc = acc_[member];
     Vec3* f = threads == 1 ? force_.data() : acc.force.data();
     Vec3* tq = threads == 1 ? torque_.data() : acc.torque.data();
     std::fill(f, f + n, Vec3::Zero());
@@ -438,8 +441,9 @@ void Simulation::ComputeForces(double dt) {
     std::fill(acc.wall_contacts.begin(), acc.wall_contacts.end(), 0);
     double e_damp = 0, e_slip = 0, e_el = 0, wall_power = 0, max_ratio = 0;
     bool through = false;
-#pragma omp for schedule(static) nowait
-    for (int64_t i = 0; i < np; ++i) {
+    int64_t p_begin = 0, p_end = 0;
+    ThreadTeam::Range(np, member, threads, p_begin, p_end);
+    for (int64_t i = p_begin; i < p_end; ++i) {
       SpherePair& p = pairs_[i];
       const SphereWorld& sa = sph_[p.a];
       const SphereWorld& sb = sph_[p.b];
@@ -476,8 +480,8 @@ void Simulation::ComputeForces(double dt) {
       e_el += r.e_elastic;
       max_ratio = std::max(max_ratio, delta / std::min(sa.r, sb.r));
     }
-#pragma omp for schedule(static) nowait
-    for (int64_t i = 0; i < nwp; ++i) {
+    ThreadTeam::Range(nwp, member, threads, p_begin, p_end);
+    for (int64_t i = p_begin; i < p_end; ++i) {
       WallPair& p = wpairs_[i];
       const Wall& w = walls_[p.wall];
       const SphereWorld& s = sph_[p.sphere];
@@ -519,10 +523,13 @@ void Simulation::ComputeForces(double dt) {
     acc.wall_power = wall_power;
     acc.max_overlap_ratio = max_ratio;
     acc.through_wall = through;
-    if (threads > 1) {
-#pragma omp barrier
-#pragma omp for schedule(static)
-      for (int b = 0; b < n; ++b) {
+  });
+  if (threads > 1) {
+    // Sum the members' buffers in member order (fixed order: bit-identical for a fixed size).
+    team_->Run([&](int member) {
+      int64_t b_begin = 0, b_end = 0;
+      ThreadTeam::Range(n, member, threads, b_begin, b_end);
+      for (int64_t b = b_begin; b < b_end; ++b) {
         Vec3 fs = acc_[0].force[b], ts = acc_[0].torque[b];
         for (int t = 1; t < threads; ++t) {
           fs += acc_[t].force[b];
@@ -531,7 +538,7 @@ void Simulation::ComputeForces(double dt) {
         force_[b] = fs;
         torque_[b] = ts;
       }
-    }
+    });
   }
   double e_damp = 0, e_slip = 0, e_el = 0, wall_power = 0;
   max_overlap_ratio_ = 0.0;
@@ -573,11 +580,11 @@ Status Simulation::Step(int64_t nsteps) {
       return Status::Cancelled("stop requested");
     }
     const auto t0 = Clock::now();
-    double max_disp2 = 0.0;
-#pragma omp parallel num_threads(threads) if (threads > 1) reduction(max : max_disp2)
-    {
-#pragma omp for schedule(static)
-      for (int b = 0; b < n; ++b) {
+    team_->Run([&](int member) {
+      double max_disp2 = 0.0;
+      int64_t b_begin = 0, b_end = 0;
+      ThreadTeam::Range(n, member, threads, b_begin, b_end);
+      for (int b = static_cast<int>(b_begin); b < b_end; ++b) {
         vel_[b] += force_[b] * (inv_mass_[b] * half);
         angmom_[b] += torque_[b] * half;
         pos_[b] += vel_[b] * dt;
@@ -598,25 +605,31 @@ Status Simulation::Step(int64_t nsteps) {
                                        : OmegaFromL(ori_[b], inv_inertia_[b], l_now);
         UpdateSpheres(b, b + 1, max_disp2);
       }
-    }
+      acc_[member].max_disp2 = max_disp2;
+    });
+    double max_disp2 = 0.0;
+    for (const ThreadAccum& a : acc_) max_disp2 = std::max(max_disp2, a.max_disp2);
     for (Wall& w : walls_) w.point_m += w.velocity_m_s * dt;
     const auto t1 = Clock::now();
     if (NeedsRebuild(max_disp2)) RebuildNeighbors();
     const auto t2 = Clock::now();
     ComputeForces(dt);
     const auto t3 = Clock::now();
-    bool finite = true;
-#pragma omp parallel num_threads(threads) if (threads > 1) reduction(&& : finite)
-    {
-#pragma omp for schedule(static)
-      for (int b = 0; b < n; ++b) {
+    team_->Run([&](int member) {
+      bool ok = true;
+      int64_t b_begin = 0, b_end = 0;
+      ThreadTeam::Range(n, member, threads, b_begin, b_end);
+      for (int b = static_cast<int>(b_begin); b < b_end; ++b) {
         vel_[b] += force_[b] * (inv_mass_[b] * half);
         angmom_[b] += torque_[b] * half;
         UpdateOmega(b);
         const double probe = pos_[b].sum() + vel_[b].sum() + angmom_[b].sum();
-        finite = finite && std::isfinite(probe);
+        ok = ok && std::isfinite(probe);
       }
-    }
+      acc_[member].finite = ok;
+    });
+    bool finite = true;
+    for (const ThreadAccum& a : acc_) finite = finite && a.finite;
     const auto t4 = Clock::now();
     phase_s_[0] += Seconds(t1, t2);
     phase_s_[1] += Seconds(t2, t3);

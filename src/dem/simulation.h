@@ -28,7 +28,8 @@
 // growing without work input.
 //
 // Thread safety: not thread-safe; one thread drives a Simulation (it forks its own team of
-// `threads` workers inside Step()). RequestStop() alone may be called from another thread.
+// team of `threads` members, core/thread_team.h, for its loops). RequestStop() alone may be
+// called from another thread.
 #pragma once
 
 #include <array>
@@ -41,6 +42,7 @@
 #include "core/math.h"
 #include "core/rng.h"
 #include "core/status.h"
+#include "core/thread_team.h"
 #include "dem/clump_template.h"
 #include "dem/contact_law.h"
 #include "dem/material.h"
@@ -222,10 +224,13 @@ class Simulation {
     std::vector<double> wall_stiffness;
     std::vector<int> wall_contacts;
     double e_damp = 0, e_slip = 0, e_elastic = 0, wall_power = 0, max_overlap_ratio = 0;
+    double max_disp2 = 0;
     bool through_wall = false;
+    bool finite = true;
     std::vector<SpherePair> new_pairs;  // neighbour-build scratch
   };
 
+  void SetUpThreads();  // the team and the per-member buffers
   void UpdateOmega(int b);
   void UpdateSpheres(int b_begin, int b_end, double& max_disp2);
   bool NeedsRebuild(double max_disp2) const;
@@ -277,7 +282,8 @@ class Simulation {
   std::vector<WallPair> wpairs_, wpairs_old_;
   std::vector<int32_t> cell_start_, cell_items_, sph_cell_;
 
-  std::vector<ThreadAccum> acc_;
+  std::unique_ptr<ThreadTeam> team_;
+  std::vector<ThreadAccum> acc_;  // one per team member
   TimeStepInfo ts_;
   double xi_pp_max_ = 0.0;
   double time_ = 0.0;

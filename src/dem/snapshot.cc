@@ -224,14 +224,7 @@ class SnapshotCodec {
     s.rng_.set_state(rng_state);
     // Derived state, recomputed by the same code as in a live run.
     const int nb = static_cast<int>(n);
-    s.acc_.assign(s.options_.threads, Simulation::ThreadAccum{});
-    for (auto& a : s.acc_) {
-      a.force.assign(nb, Vec3::Zero());
-      a.torque.assign(nb, Vec3::Zero());
-      a.wall_force.assign(s.walls_.size(), Vec3::Zero());
-      a.wall_stiffness.assign(s.walls_.size(), 0.0);
-      a.wall_contacts.assign(s.walls_.size(), 0);
-    }
+    s.SetUpThreads();
     for (int i = 0; i < nb; ++i) s.UpdateOmega(i);
     double unused = 0.0;
     s.UpdateSpheres(0, nb, unused);
