@@ -3,7 +3,7 @@
 // Reference: the force-ended damped oscillator, e = RestitutionForceEnd(xi), with xi from the
 // law's damping for the body's effective mass (restitution_test.cc checks that function
 // against an independent RK4 integration). Tolerances: 0.5% (the issue's) at the default time
-// step (30-80 steps per contact; measured at most 0.26%), and 1e-3 at a fifth of it (150-400
+// step (30-80 steps per contact; measured at most 0.29%), and 1e-3 at a fifth of it (150-400
 // steps per contact; measured at most 0.01%). The engine's onset correction of the dashpot
 // (simulation.cc, OnsetDampingScale) is what makes this second order: without it the phase
 // of the first touch within a step gave errors up to 0.9%.
