@@ -1,0 +1,61 @@
+// Campaign expansion (SPEC §5): a base job spec and sweep axes -> the list of job specs,
+// and the study's presets. Pure functions; the daemon stores and queues what they return.
+//
+// Thread safety: pure functions.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "triax/v1/triax.pb.h"
+
+namespace triax::protocol {
+
+// One swept parameter. `field` is one of:
+//   confining_pressure_pa, num_clumps, seed, compaction.friction_deg, compaction.target_e0,
+//   compaction.max_wall_speed_m_s, shear.inertial_number, numerics.time_step_factor,
+//   numerics.skin_factor, material.restitution (sets both contact types' e_n to one value),
+//   servo_gain (compaction and shear).
+struct SweepAxis {
+  std::string field;
+  std::vector<double> values;
+};
+
+enum class SweepMode {
+  kCrossProduct = 0,  // every combination (the study's S1, S2)
+  kOneAtATime = 1,    // the base job, then each axis varied alone (speed-accuracy)
+};
+
+// Sets one sweepable field. InvalidArgument naming the field if it is not sweepable.
+Status SetSweepField(v1::JobSpec& spec, const std::string& field, double value);
+// The names accepted by SetSweepField.
+const std::vector<std::string>& SweepableFields();
+
+// The jobs of a campaign, in a fixed order (the last axis varies fastest). Each job is the
+// base with its axis values set, then WithDefaults, then ValidateJobSpec: the first invalid
+// job fails the whole expansion with InvalidArgument naming "axes[i].values[j]" and the
+// spec's own message. ResourceExhausted when more than max_jobs would result; nothing
+// partial is returned.
+Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
+                                                const std::vector<SweepAxis>& axes,
+                                                SweepMode mode = SweepMode::kCrossProduct,
+                                                size_t max_jobs = 5000);
+
+struct CampaignPreset {
+  std::string name;
+  std::string description;  // states N, I_n and the point counts actually used
+  v1::JobSpec base;
+  std::vector<SweepAxis> axes;
+  SweepMode mode = SweepMode::kCrossProduct;
+};
+
+// The study's campaigns at scale 1, or scaled down for one machine with 0 < scale < 1:
+// N times scale (at least 200), I_n divided by scale (at most 1e-2), point counts times
+// scale (at least 3). Presets: "s1" (RVE: N = 500..20000 step 500, P_c = 100 kPa, e_0 0.60),
+// "s2" (CSL: N = 7500, 7 P_c x 15 phi_comp from 0.01 to 27 deg), "speed-accuracy" (I_n,
+// time-step factor, N and skin around a reference), "stability" (time-step factor x e_n x
+// servo gain on a small sample). InvalidArgument for an unknown name or scale.
+Result<CampaignPreset> MakePreset(const std::string& name, double scale = 1.0);
+
+}  // namespace triax::protocol

@@ -1,0 +1,99 @@
+// Campaign expansion and the study's presets.
+#include "triaxial/campaign.h"
+
+#include <gtest/gtest.h>
+
+namespace triax::protocol {
+namespace {
+
+TEST(CampaignTest, CrossProductInFixedOrderWithFieldsSet) {
+  v1::JobSpec base;
+  base.set_num_clumps(300);
+  auto jobs = ExpandCampaign(base, {{"confining_pressure_pa", {1e3, 2e3}},
+                                    {"compaction.friction_deg", {0.01, 10, 27}}});
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  ASSERT_EQ(jobs->size(), 6u);
+  // The last axis varies fastest.
+  EXPECT_EQ((*jobs)[0].confining_pressure_pa(), 1e3);
+  EXPECT_EQ((*jobs)[0].compaction().friction_deg(), 0.01);
+  EXPECT_EQ((*jobs)[2].compaction().friction_deg(), 27);
+  EXPECT_EQ((*jobs)[3].confining_pressure_pa(), 2e3);
+  for (const auto& j : *jobs) {
+    EXPECT_EQ(j.num_clumps(), 300);              // the base is kept
+    EXPECT_EQ(j.shear().stop_strain(), 0.8);     // defaults filled
+  }
+}
+
+TEST(CampaignTest, OneAtATimeStartsWithTheBase) {
+  v1::JobSpec base;
+  auto jobs = ExpandCampaign(base, {{"shear.inertial_number", {1e-3, 1e-2}}, {"numerics.skin_factor", {1.0}}},
+                             SweepMode::kOneAtATime);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 4u);
+  EXPECT_EQ((*jobs)[0].shear().inertial_number(), 2e-4);
+  EXPECT_EQ((*jobs)[2].shear().inertial_number(), 1e-2);
+  EXPECT_EQ((*jobs)[3].numerics().skin_factor(), 1.0);
+  EXPECT_EQ((*jobs)[3].shear().inertial_number(), 2e-4);
+}
+
+TEST(CampaignTest, BadAxesAreRefusedNamingTheFieldAndNothingIsReturned) {
+  v1::JobSpec base;
+  auto r = ExpandCampaign(base, {{"colour", {1}}});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("colour"), std::string::npos);
+  r = ExpandCampaign(base, {{"confining_pressure_pa", {1e3, -5}}});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("axes[0].values[1]"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("confining_pressure_pa: -5 is outside"), std::string::npos);
+  r = ExpandCampaign(base, {{"num_clumps", {}}});
+  EXPECT_FALSE(r.ok());
+  r = ExpandCampaign(base, {{"num_clumps", {10.5}}});
+  EXPECT_FALSE(r.ok());
+  std::vector<double> many(100, 1000.0);
+  r = ExpandCampaign(base, {{"num_clumps", many}, {"seed", many}}, SweepMode::kCrossProduct, 5000);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted);
+}
+
+TEST(PresetTest, StudyPresetsAtFullScale) {
+  auto s2 = MakePreset("s2");
+  ASSERT_TRUE(s2.ok());
+  auto jobs = ExpandCampaign(s2->base, s2->axes, s2->mode);
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  EXPECT_EQ(jobs->size(), 105u);  // 7 P_c x 15 phi_comp
+  EXPECT_EQ((*jobs)[0].num_clumps(), 7500);
+  EXPECT_EQ((*jobs)[0].confining_pressure_pa(), 250);
+  EXPECT_NEAR((*jobs)[14].compaction().friction_deg(), 27.0, 1e-12);
+  EXPECT_NEAR((*jobs)[0].compaction().friction_deg(), 0.01, 1e-12);
+  auto s1 = MakePreset("s1");
+  ASSERT_TRUE(s1.ok());
+  jobs = ExpandCampaign(s1->base, s1->axes, s1->mode);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 40u);  // N = 500 .. 20000 step 500
+  EXPECT_EQ(jobs->front().num_clumps(), 500);
+  EXPECT_EQ(jobs->back().num_clumps(), 20000);
+  EXPECT_EQ(jobs->front().compaction().target_e0(), 0.60);
+  for (const char* name : {"speed-accuracy", "stability"}) {
+    auto p = MakePreset(name);
+    ASSERT_TRUE(p.ok()) << name;
+    EXPECT_TRUE(ExpandCampaign(p->base, p->axes, p->mode).ok()) << name;
+  }
+}
+
+TEST(PresetTest, ScaledPresetsShrinkAndSaySo) {
+  auto s2 = MakePreset("s2", 0.2);
+  ASSERT_TRUE(s2.ok());
+  auto jobs = ExpandCampaign(s2->base, s2->axes, s2->mode);
+  ASSERT_TRUE(jobs.ok());
+  EXPECT_EQ(jobs->size(), 21u);  // 7 x 3
+  EXPECT_EQ((*jobs)[0].num_clumps(), 1500);
+  EXPECT_NEAR((*jobs)[0].shear().inertial_number(), 1e-3, 1e-15);
+  EXPECT_NE(s2->description.find("N = 1500"), std::string::npos) << s2->description;
+  EXPECT_FALSE(MakePreset("s3").ok());
+  EXPECT_FALSE(MakePreset("s2", 0.0).ok());
+  EXPECT_FALSE(MakePreset("s2", 2.0).ok());
+}
+
+}  // namespace
+}  // namespace triax::protocol
