@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Plots q and eps_V against eps_ax from a samples.csv of `triax run --local` (shear phase).
+# Usage: bench/plot_samples.sh DIR/samples.csv OUT.png [TITLE]
+set -euo pipefail
+CSV="$1"; OUT="$2"; TITLE="${3:-triaxial test}"
+TMP=$(mktemp)
+grep '^shear,' "$CSV" | tr ',' ' ' > "$TMP"
+gnuplot <<GP
+set terminal pngcairo size 1100,450 font ",10" noenhanced
+set output "$OUT"
+set multiplot layout 1,2 title "$TITLE"
+set xlabel "axial strain eps_ax (-)"
+set ylabel "deviatoric stress q (kPa)"
+set grid
+plot "$TMP" using 4:(\$5/1000) with lines lw 2 title "q"
+set ylabel "volumetric strain eps_V (-), contraction > 0"
+plot "$TMP" using 4:7 with lines lw 2 lc rgb "#c0392b" title "eps_V"
+unset multiplot
+GP
+rm -f "$TMP"
+echo "wrote $OUT"
