@@ -2,7 +2,7 @@
 # Validation against Table 2 of the study: e_0 after isotropic compaction with phi_comp =
 # 0.01 deg and 27 deg at each of the seven confining pressures. Compaction only (the shear
 # stops at eps_ax = 0.002). Prints a markdown table beside the study's range.
-# Usage: bench/table2.sh N [THREADS]     (the study: N = 7500)
+# Usage: [PCS="100000 400000"] bench/table2.sh N [THREADS]     (the study: N = 7500)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 N="${1:-1000}"
@@ -13,7 +13,7 @@ declare -A HI=([250]=0.722 [2000]=0.730 [10000]=0.718 [40000]=0.703 [100000]=0.6
 OUT=$(mktemp -d)
 echo "| P_c (kPa) | e_0 at phi_comp 0.01 deg | e_0 at 27 deg | study (Table 2) | wall time (s) |"
 echo "|---|---|---|---|---|"
-for PC in 250 2000 10000 40000 100000 200000 400000; do
+for PC in ${PCS:-250 2000 10000 40000 100000 200000 400000}; do
   row=()
   t0=$(date +%s)
   for PHI in 0.01 27; do
