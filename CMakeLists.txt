@@ -46,6 +46,7 @@ find_package(SQLite3 REQUIRED)
 
 add_subdirectory(proto)
 add_subdirectory(src)
+add_subdirectory(server)
 add_subdirectory(client)
 
 if(TRIAX_BUILD_TESTS)

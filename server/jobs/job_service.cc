@@ -1,0 +1,209 @@
+#include "server/jobs/job_service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+namespace triax::server {
+namespace {
+
+constexpr size_t kMaxNameChars = 200;
+constexpr int32_t kMaxPriority = 1000;
+constexpr int32_t kMaxPageSize = 1000;
+constexpr int32_t kDefaultPageSize = 100;
+constexpr int32_t kMaxSamplesLimit = 100000;
+constexpr size_t kMaxIdChars = 64;
+
+Status CheckId(const std::string& id) {
+  if (id.empty()) return Status::InvalidArgument("id: must not be empty");
+  if (id.size() > kMaxIdChars) return Status::InvalidArgument("id: longer than 64 characters");
+  return Status::Ok();
+}
+
+}  // namespace
+
+JobService::JobService(Store* store, RunnerFns runner, ServiceOptions opt)
+    : store_(store), runner_(std::move(runner)), opt_(std::move(opt)), rng_(std::random_device{}()) {
+  pool_ = std::make_unique<WorkerPool>(store_, &queue_, &hub_, runner_, opt_.worker);
+}
+
+JobService::~JobService() { Shutdown(); }
+
+Status JobService::Start() {
+  auto jobs = store_->UnfinishedJobs();
+  if (!jobs.ok()) return jobs.status();
+  int resumed = 0, queued = 0;
+  for (const JobRecord& j : *jobs) {
+    const bool was_running = j.state == v1::JOB_STATE_RUNNING;
+    queue_.Push(j.id, j.spec.priority(), j.order, was_running);
+    (was_running ? resumed : queued)++;
+  }
+  if (resumed + queued > 0)
+    spdlog::info("recovery: {} running job(s) to resume, {} queued job(s) re-queued", resumed, queued);
+  pool_->Start();
+  accepting_ = true;
+  return Status::Ok();
+}
+
+void JobService::Shutdown() {
+  accepting_ = false;
+  queue_.Close();
+  pool_->Stop();
+}
+
+std::string JobService::NewId() {
+  std::lock_guard lock(mu_);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "j-%012llx",
+                static_cast<unsigned long long>(rng_() & 0xffffffffffffULL));
+  return buf;
+}
+
+Result<std::string> JobService::Submit(const v1::JobSpec& in) {
+  if (!accepting_) return Status::Unavailable("the daemon is shutting down");
+  // Service-level fields first, then the runner's own validation.
+  std::vector<std::string> bad;
+  if (in.name().size() > kMaxNameChars)
+    bad.push_back("name: " + std::to_string(in.name().size()) + " characters is outside [0, 200]");
+  if (in.priority() < -kMaxPriority || in.priority() > kMaxPriority)
+    bad.push_back("priority: " + std::to_string(in.priority()) + " is outside [-1000, 1000]");
+  if (!in.campaign_id().empty()) bad.push_back("campaign_id: must be empty (set by the daemon)");
+  v1::JobSpec spec = in;
+  if (!spec.numerics().has_threads()) spec.mutable_numerics()->set_threads(opt_.threads_per_job);
+  spec = runner_.with_defaults(spec);
+  if (Status st = runner_.validate(spec); !st.ok()) {
+    if (st.code() != StatusCode::kInvalidArgument) return st;
+    bad.push_back(st.message());
+  }
+  if (!bad.empty()) {
+    std::string m;
+    for (const auto& b : bad) m += (m.empty() ? "" : "; ") + b;
+    return Status::InvalidArgument(m);
+  }
+  if (spec.num_clumps() > opt_.max_clumps) {
+    return Status::ResourceExhausted("num_clumps: " + std::to_string(spec.num_clumps()) +
+                                     " exceeds this daemon's job size limit of " +
+                                     std::to_string(opt_.max_clumps));
+  }
+  if (static_cast<int64_t>(queue_.Size()) >= opt_.max_queue) {
+    return Status::ResourceExhausted("the queue is full (" + std::to_string(opt_.max_queue) +
+                                     " jobs waiting); try again later");
+  }
+  JobRecord rec;
+  rec.state = v1::JOB_STATE_QUEUED;
+  rec.spec = spec;
+  rec.created_unix_ms = NowUnixMs();
+  Status st;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    rec.id = NewId();
+    st = store_->CreateJob(&rec);
+    if (st.code() != StatusCode::kAlreadyExists) break;
+  }
+  if (!st.ok()) return st;
+  queue_.Push(rec.id, spec.priority(), rec.order);
+  spdlog::info("job {}: queued (N={}, P_c={} Pa, priority {})", rec.id, spec.num_clumps(),
+               spec.confining_pressure_pa(), spec.priority());
+  return rec.id;
+}
+
+Result<v1::Job> JobService::Get(const std::string& id) {
+  TRIAX_RETURN_IF_ERROR(CheckId(id));
+  auto rec = store_->GetJob(id);
+  if (!rec.ok()) return rec.status();
+  return ToJobProto(*rec);
+}
+
+Result<v1::ListJobsResponse> JobService::List(const v1::ListJobsRequest& req) {
+  if (req.page_size() < 0 || req.page_size() > kMaxPageSize)
+    return Status::InvalidArgument("page_size: " + std::to_string(req.page_size()) +
+                                   " is outside [0, 1000]");
+  if (!v1::JobState_IsValid(req.state()))
+    return Status::InvalidArgument("state: " + std::to_string(req.state()) + " is not a JobState");
+  JobFilter f;
+  f.state = req.state();
+  f.campaign_id = req.campaign_id();
+  const int32_t page = req.page_size() == 0 ? kDefaultPageSize : req.page_size();
+  f.limit = page + 1;
+  if (!req.page_token().empty()) {
+    const std::string& t = req.page_token();
+    int64_t v = -1;
+    auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+    if (ec != std::errc() || p != t.data() + t.size() || v < 0)
+      return Status::InvalidArgument("page_token: not a token from a previous ListJobs");
+    f.after_order = v;
+  }
+  auto jobs = store_->ListJobs(f);
+  if (!jobs.ok()) return jobs.status();
+  v1::ListJobsResponse resp;
+  for (int32_t i = 0; i < static_cast<int32_t>(jobs->size()) && i < page; ++i)
+    *resp.add_jobs() = ToJobProto((*jobs)[i]);
+  if (static_cast<int32_t>(jobs->size()) > page)
+    resp.set_next_page_token(std::to_string((*jobs)[page - 1].order));
+  return resp;
+}
+
+Result<v1::Job> JobService::Cancel(const std::string& id, int wait_ms) {
+  TRIAX_RETURN_IF_ERROR(CheckId(id));
+  auto rec = store_->GetJob(id);
+  if (!rec.ok()) return rec.status();
+  if (IsFinal(rec->state)) {
+    return Status::FailedPrecondition("job " + id + " has already ended (" +
+                                      v1::JobState_Name(rec->state).substr(10) + ")");
+  }
+  if (queue_.Remove(id)) {
+    FinalState fin{v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
+    TRIAX_RETURN_IF_ERROR(store_->FinishJob(id, {}, fin));
+    hub_.PublishState(id);
+    spdlog::info("job {}: cancelled while queued", id);
+  } else {
+    (void)pool_->Cancel(id);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait_ms);
+    while (std::chrono::steady_clock::now() < deadline) {
+      auto r = store_->GetJob(id);
+      if (!r.ok()) return r.status();
+      if (IsFinal(r->state)) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  return Get(id);
+}
+
+Result<v1::GetSamplesResponse> JobService::GetSamples(const v1::GetSamplesRequest& req) {
+  TRIAX_RETURN_IF_ERROR(CheckId(req.id()));
+  if (req.from_seq() < 0)
+    return Status::InvalidArgument("from_seq: " + std::to_string(req.from_seq()) + " is negative");
+  if (req.limit() < 0 || req.limit() > kMaxSamplesLimit)
+    return Status::InvalidArgument("limit: " + std::to_string(req.limit()) + " is outside [0, 100000]");
+  auto s = store_->GetSamples(req.id(), req.from_seq(), req.limit() == 0 ? kMaxSamplesLimit : req.limit());
+  if (!s.ok()) return s.status();
+  v1::GetSamplesResponse resp;
+  for (auto& x : *s) *resp.add_samples() = std::move(x);
+  return resp;
+}
+
+Result<std::unique_ptr<WatchCursor>> JobService::Watch(const v1::WatchJobRequest& req,
+                                                       std::function<void()> notify) {
+  TRIAX_RETURN_IF_ERROR(CheckId(req.id()));
+  if (req.from_seq() < 0)
+    return Status::InvalidArgument("from_seq: " + std::to_string(req.from_seq()) + " is negative");
+  auto rec = store_->GetJob(req.id());
+  if (!rec.ok()) return rec.status();
+  return std::make_unique<WatchCursor>(store_, &hub_, req.id(), req.from_seq(), opt_.watcher_buffer,
+                                       std::move(notify));
+}
+
+v1::ServerInfo JobService::Info() {
+  v1::ServerInfo info;
+  info.set_version(opt_.version);
+  info.set_workers(pool_->NumWorkers());
+  info.set_threads_per_job(opt_.threads_per_job);
+  info.set_queued(static_cast<int32_t>(queue_.Size()));
+  info.set_running(pool_->NumRunning());
+  info.set_database(opt_.database_name);
+  return info;
+}
+
+}  // namespace triax::server

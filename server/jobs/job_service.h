@@ -1,0 +1,79 @@
+// JobService: the daemon's domain handlers (submit, get, list, cancel, watch, samples,
+// info) over the Store, the JobQueue, the WorkerPool and the ProgressHub, with recovery on
+// start. It speaks proto messages but knows nothing of gRPC: server/rpc is a thin shell over
+// it, and tests call it directly.
+//
+// Error codes: INVALID_ARGUMENT naming the field and its range (nothing is stored),
+// NOT_FOUND for an unknown id, FAILED_PRECONDITION to cancel a finished job,
+// RESOURCE_EXHAUSTED for a full queue or a job over the size limit, UNAVAILABLE while
+// shutting down, and the store's codes (INTERNAL, DATA_LOSS, UNAVAILABLE) on its failures.
+//
+// Thread safety: every method may be called from any thread.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+
+#include "server/jobs/job_queue.h"
+#include "server/jobs/progress_hub.h"
+#include "server/jobs/runner_fns.h"
+#include "server/jobs/watch_cursor.h"
+#include "server/jobs/worker_pool.h"
+#include "server/store/store.h"
+
+namespace triax::server {
+
+struct ServiceOptions {
+  WorkerOptions worker;
+  int threads_per_job = 1;          // T: numerics.threads of a job that leaves it unset
+  int64_t max_queue = 10000;        // queued jobs at most; more: RESOURCE_EXHAUSTED
+  int32_t max_clumps = 200000;      // job size limit (num_clumps); more: RESOURCE_EXHAUSTED
+  size_t watcher_buffer = 256;      // samples queued per watcher before it resyncs from the store
+  std::string database_name;        // for GetServerInfo (file name only)
+  std::string version = "0.1.0";
+};
+
+class JobService {
+ public:
+  // `store` is borrowed and must outlive the service.
+  JobService(Store* store, RunnerFns runner, ServiceOptions opt);
+  ~JobService();  // Shutdown()
+
+  // Re-queues the stored QUEUED jobs and the RUNNING ones (they resume from their last
+  // checkpoint, or from the start), then starts the workers.
+  Status Start();
+  // Stops accepting jobs (UNAVAILABLE), stops the running ones (left RUNNING, checkpointed
+  // where the runner does so) and joins the workers. Idempotent.
+  void Shutdown();
+
+  Result<std::string> Submit(const v1::JobSpec& spec);
+  Result<v1::Job> Get(const std::string& id);
+  Result<v1::ListJobsResponse> List(const v1::ListJobsRequest& req);
+  // Waits up to `wait_ms` for a running job to end, then returns the job as stored.
+  Result<v1::Job> Cancel(const std::string& id, int wait_ms = 2000);
+  Result<v1::GetSamplesResponse> GetSamples(const v1::GetSamplesRequest& req);
+  Result<std::unique_ptr<WatchCursor>> Watch(const v1::WatchJobRequest& req,
+                                             std::function<void()> notify);
+  v1::ServerInfo Info();
+
+  ProgressHub* hub() { return &hub_; }
+
+ private:
+  std::string NewId();
+
+  Store* store_;
+  RunnerFns runner_;
+  ServiceOptions opt_;
+  JobQueue queue_;
+  ProgressHub hub_;
+  std::unique_ptr<WorkerPool> pool_;
+  std::atomic<bool> accepting_{false};
+  std::mutex mu_;
+  std::mt19937_64 rng_;  // GUARDED_BY(mu_)
+};
+
+}  // namespace triax::server

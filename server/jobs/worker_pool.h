@@ -1,0 +1,78 @@
+// WorkerPool: K std::jthreads that take jobs from the JobQueue and run them, one at a time
+// each, through the injected runner. A worker stores every sample in batched transactions
+// (a batch is committed when it holds `sample_batch` samples, `flush_interval_s` has passed,
+// at a checkpoint and at the end), then publishes it to the ProgressHub. Checkpoints are
+// stored with the samples before them in one transaction, so a resume never leaves a gap.
+// A job whose runner throws ends FAILED (INTERNAL); the worker goes on.
+//
+// Stopping: Cancel(id) requests the job's stop_token and the job ends CANCELLED. Stop()
+// (daemon shutdown) requests every running job's stop and joins the workers: those jobs stay
+// RUNNING in the store, with their samples and last checkpoint, and resume on the next start.
+//
+// Thread safety: public methods may be called from any thread; running_ is guarded by mu_.
+#pragma once
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <stop_token>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server/jobs/job_queue.h"
+#include "server/jobs/progress_hub.h"
+#include "server/jobs/runner_fns.h"
+#include "server/store/store.h"
+
+namespace triax::server {
+
+struct WorkerOptions {
+  int workers = 1;                      // K, >= 1
+  double checkpoint_interval_s = 60.0;  // wall time between checkpoints; <= 0: never
+  int sample_batch = 64;                // samples per transaction, at most
+  double flush_interval_s = 0.2;        // longest a sample waits before its commit [s]
+};
+
+class WorkerPool {
+ public:
+  // Borrowed pointers must outlive the pool.
+  WorkerPool(Store* store, JobQueue* queue, ProgressHub* hub, RunnerFns runner, WorkerOptions opt);
+  ~WorkerPool();  // Stop()
+
+  void Start();
+  // Stops every running job (left RUNNING for resume) and joins the workers. Idempotent.
+  void Stop();
+
+  enum class CancelResult { kRunning, kNotRunning };
+  // Requests the stop of a running job (or of one a worker has just taken).
+  CancelResult Cancel(const std::string& id);
+  int NumRunning() const;
+  int NumWorkers() const { return opt_.workers; }
+
+ private:
+  struct Running {
+    std::stop_source stop;
+    bool cancelled = false;
+  };
+  void WorkerLoop(std::stop_token stop);
+  void RunJob(const std::string& id);
+
+  Store* store_;
+  JobQueue* queue_;
+  ProgressHub* hub_;
+  RunnerFns runner_;
+  WorkerOptions opt_;
+
+  mutable std::mutex mu_;
+  std::map<std::string, std::shared_ptr<Running>> running_;  // GUARDED_BY(mu_)
+  std::set<std::string> pending_cancel_;                     // GUARDED_BY(mu_)
+  bool stopping_ = false;                                    // GUARDED_BY(mu_)
+  std::vector<std::jthread> threads_;                        // touched by Start/Stop only
+};
+
+int64_t NowUnixMs();
+
+}  // namespace triax::server

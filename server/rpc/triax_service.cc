@@ -1,0 +1,238 @@
+#include "server/rpc/triax_service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+
+#include "server/rpc/auth.h"
+#include "server/rpc/status_conversion.h"
+
+namespace triax::server {
+
+Executor::Executor() {
+  thread_ = std::thread([this] {
+    std::unique_lock lock(mu_);
+    for (;;) {
+      cv_.wait(lock, [&] { return stop_ || !tasks_.empty(); });
+      if (tasks_.empty()) return;  // stop_ and drained
+      auto f = std::move(tasks_.front());
+      tasks_.pop_front();
+      lock.unlock();
+      f();
+      lock.lock();
+    }
+  });
+}
+
+Executor::~Executor() { Stop(); }
+
+void Executor::Post(std::function<void()> f) {
+  {
+    std::lock_guard lock(mu_);
+    tasks_.push_back(std::move(f));
+  }
+  cv_.notify_one();
+}
+
+void Executor::Stop() {
+  {
+    std::lock_guard lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_one();
+  if (thread_.joinable()) thread_.join();
+}
+
+namespace {
+
+template <typename F>
+grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const std::string& token, F&& body) {
+  auto* reactor = ctx->DefaultReactor();
+  Status st = CheckToken(*ctx, token);
+  if (st.ok()) st = body();
+  reactor->Finish(ToGrpcStatus(st));
+  return reactor;
+}
+
+// One watcher. Reference counted: OnDone and every pending executor task hold a reference.
+class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchEvent> {
+ public:
+  WatchReactor(JobService* jobs, Executor* ex, const v1::WatchJobRequest& req, Status auth)
+      : ex_(ex) {
+    std::lock_guard lock(mu_);
+    if (!auth.ok()) {
+      finished_ = true;
+      Finish(ToGrpcStatus(auth));
+      return;
+    }
+    auto cur = jobs->Watch(req, [this] { Notify(); });
+    if (!cur.ok()) {
+      finished_ = true;
+      Finish(ToGrpcStatus(cur.status()));
+      return;
+    }
+    cursor_ = std::move(*cur);
+    PumpLocked();
+  }
+
+  void OnWriteDone(bool ok) override {
+    std::lock_guard lock(mu_);
+    writing_ = false;
+    if (!ok || cancelled_) {
+      FinishLocked(grpc::Status(grpc::StatusCode::CANCELLED, "the watcher went away"));
+      return;
+    }
+    PumpLocked();
+  }
+
+  void OnCancel() override {
+    std::lock_guard lock(mu_);
+    cancelled_ = true;
+    if (!writing_) FinishLocked(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled"));
+  }
+
+  void OnDone() override {
+    {
+      std::lock_guard lock(mu_);
+      if (cursor_) cursor_->Close();  // no Notify after this
+    }
+    Unref();
+  }
+
+ private:
+  void Notify() {  // from a worker thread, under the hub's lock: cheap
+    if (scheduled_.exchange(true)) return;
+    refs_.fetch_add(1);
+    ex_->Post([this] {
+      scheduled_ = false;
+      {
+        std::lock_guard lock(mu_);
+        PumpLocked();
+      }
+      Unref();
+    });
+  }
+
+  void Unref() {
+    if (refs_.fetch_sub(1) == 1) delete this;
+  }
+
+  void FinishLocked(const grpc::Status& st) {
+    if (finished_) return;
+    finished_ = true;
+    if (cursor_) cursor_->Close();
+    Finish(st);
+  }
+
+  void PumpLocked() {
+    if (writing_ || finished_ || !cursor_) return;
+    if (cancelled_) {
+      FinishLocked(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled"));
+      return;
+    }
+    ev_.Clear();
+    auto k = cursor_->Next(&ev_);
+    if (!k.ok()) {
+      FinishLocked(ToGrpcStatus(k.status()));
+      return;
+    }
+    switch (*k) {
+      case WatchCursor::Kind::kEvent:
+        writing_ = true;
+        StartWrite(&ev_);
+        break;
+      case WatchCursor::Kind::kEnd:
+        FinishLocked(grpc::Status::OK);
+        break;
+      case WatchCursor::Kind::kWait:
+      default:
+        break;
+    }
+  }
+
+  Executor* ex_;
+  std::atomic<int> refs_{1};
+  std::atomic<bool> scheduled_{false};
+  std::recursive_mutex mu_;
+  std::unique_ptr<WatchCursor> cursor_;  // GUARDED_BY(mu_)
+  v1::WatchEvent ev_;                    // GUARDED_BY(mu_); alive until OnWriteDone
+  bool writing_ = false;                 // GUARDED_BY(mu_)
+  bool finished_ = false;                // GUARDED_BY(mu_)
+  bool cancelled_ = false;               // GUARDED_BY(mu_)
+};
+
+}  // namespace
+
+TriaxServiceImpl::TriaxServiceImpl(JobService* jobs, std::string token)
+    : jobs_(jobs), token_(std::move(token)) {}
+
+TriaxServiceImpl::~TriaxServiceImpl() { executor_.Stop(); }
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::SubmitJob(grpc::CallbackServerContext* ctx,
+                                                      const v1::SubmitJobRequest* req,
+                                                      v1::SubmitJobResponse* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto id = jobs_->Submit(req->spec());
+    if (!id.ok()) return id.status();
+    resp->set_id(*id);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
+                                                   const v1::GetJobRequest* req, v1::Job* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto j = jobs_->Get(req->id());
+    if (!j.ok()) return j.status();
+    *resp = std::move(*j);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
+                                                     const v1::ListJobsRequest* req,
+                                                     v1::ListJobsResponse* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto r = jobs_->List(*req);
+    if (!r.ok()) return r.status();
+    *resp = std::move(*r);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
+                                                      const v1::CancelJobRequest* req, v1::Job* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto j = jobs_->Cancel(req->id());
+    if (!j.ok()) return j.status();
+    *resp = std::move(*j);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerWriteReactor<v1::WatchEvent>* TriaxServiceImpl::WatchJob(grpc::CallbackServerContext* ctx,
+                                                                     const v1::WatchJobRequest* req) {
+  return new WatchReactor(jobs_, &executor_, *req, CheckToken(*ctx, token_));
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::GetSamples(grpc::CallbackServerContext* ctx,
+                                                       const v1::GetSamplesRequest* req,
+                                                       v1::GetSamplesResponse* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto r = jobs_->GetSamples(*req);
+    if (!r.ok()) return r.status();
+    *resp = std::move(*r);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::GetServerInfo(grpc::CallbackServerContext* ctx,
+                                                          const v1::GetServerInfoRequest*,
+                                                          v1::ServerInfo* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    *resp = jobs_->Info();
+    return Status::Ok();
+  });
+}
+
+}  // namespace triax::server

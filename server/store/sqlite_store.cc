@@ -1,0 +1,554 @@
+#include "server/store/sqlite_store.h"
+
+#include <sqlite3.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <vector>
+
+namespace triax::server {
+namespace {
+
+// Migrations: kMigrations[i] takes the schema from version i to i+1. Only ever append.
+const char* const kMigrations[] = {
+    R"sql(
+CREATE TABLE campaigns(
+  id TEXT PRIMARY KEY,
+  name TEXT NOT NULL,
+  spec BLOB,
+  created_unix_ms INTEGER NOT NULL);
+CREATE TABLE jobs(
+  job_order INTEGER PRIMARY KEY AUTOINCREMENT,
+  id TEXT NOT NULL UNIQUE,
+  state INTEGER NOT NULL,
+  priority INTEGER NOT NULL,
+  campaign_id TEXT NOT NULL DEFAULT '',
+  name TEXT NOT NULL DEFAULT '',
+  spec BLOB NOT NULL,
+  created_unix_ms INTEGER NOT NULL,
+  started_unix_ms INTEGER NOT NULL DEFAULT 0,
+  finished_unix_ms INTEGER NOT NULL DEFAULT 0,
+  attempts INTEGER NOT NULL DEFAULT 0,
+  failure_reason INTEGER NOT NULL DEFAULT 0,
+  error TEXT NOT NULL DEFAULT '',
+  num_samples INTEGER NOT NULL DEFAULT 0);
+CREATE INDEX jobs_by_state ON jobs(state, job_order);
+CREATE INDEX jobs_by_campaign ON jobs(campaign_id, job_order);
+CREATE TABLE samples(
+  job_order INTEGER NOT NULL REFERENCES jobs(job_order),
+  seq INTEGER NOT NULL,
+  phase INTEGER NOT NULL,
+  step INTEGER NOT NULL,
+  time_s REAL, eps_ax REAL, q_pa REAL, p_pa REAL, eps_v REAL, e REAL, e_wor REAL,
+  rattlers INTEGER, z REAL, z_m REAL, unbalanced REAL,
+  sigma_x_pa REAL, sigma_y_pa REAL, sigma_z_pa REAL, wall_time_s REAL,
+  PRIMARY KEY(job_order, seq)) WITHOUT ROWID;
+CREATE TABLE checkpoints(
+  job_order INTEGER PRIMARY KEY REFERENCES jobs(job_order),
+  next_seq INTEGER NOT NULL,
+  data BLOB NOT NULL,
+  saved_unix_ms INTEGER NOT NULL);
+CREATE TABLE results(
+  job_order INTEGER PRIMARY KEY REFERENCES jobs(job_order),
+  e0 REAL, q_peak_pa REAL, q_crit_pa REAL, p_crit_pa REAL, m_crit REAL, e_crit REAL,
+  e_wor_crit REAL, z_crit REAL, z_m_crit REAL, rattler_fraction_crit REAL,
+  steps INTEGER, wall_time_s REAL,
+  data BLOB NOT NULL);
+)sql",
+};
+static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
+
+constexpr char kJobColumns[] =
+    "job_order, id, state, spec, created_unix_ms, started_unix_ms, finished_unix_ms, attempts, "
+    "failure_reason, error, num_samples, "
+    "(SELECT data FROM results r WHERE r.job_order = jobs.job_order)";
+
+constexpr char kSampleColumns[] =
+    "seq, phase, step, time_s, eps_ax, q_pa, p_pa, eps_v, e, e_wor, rattlers, z, z_m, "
+    "unbalanced, sigma_x_pa, sigma_y_pa, sigma_z_pa, wall_time_s";
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// Resets a cached statement when the scope ends.
+struct Reset {
+  sqlite3_stmt* s;
+  ~Reset() {
+    if (s) {
+      sqlite3_reset(s);
+      sqlite3_clear_bindings(s);
+    }
+  }
+};
+
+std::string Blob(sqlite3_stmt* s, int col) {
+  const void* p = sqlite3_column_blob(s, col);
+  const int n = sqlite3_column_bytes(s, col);
+  return p ? std::string(static_cast<const char*>(p), n) : std::string();
+}
+
+std::string Text(sqlite3_stmt* s, int col) {
+  const unsigned char* p = sqlite3_column_text(s, col);
+  return p ? std::string(reinterpret_cast<const char*>(p)) : std::string();
+}
+
+void BindBlob(sqlite3_stmt* s, int i, const std::string& b) {
+  sqlite3_bind_blob(s, i, b.data(), static_cast<int>(b.size()), SQLITE_TRANSIENT);
+}
+void BindText(sqlite3_stmt* s, int i, const std::string& t) {
+  sqlite3_bind_text(s, i, t.data(), static_cast<int>(t.size()), SQLITE_TRANSIENT);
+}
+
+v1::Sample ReadSample(sqlite3_stmt* s, int c) {
+  v1::Sample x;
+  x.set_seq(sqlite3_column_int64(s, c + 0));
+  x.set_phase(static_cast<v1::Phase>(sqlite3_column_int(s, c + 1)));
+  x.set_step(sqlite3_column_int64(s, c + 2));
+  x.set_time_s(sqlite3_column_double(s, c + 3));
+  x.set_eps_ax(sqlite3_column_double(s, c + 4));
+  x.set_q_pa(sqlite3_column_double(s, c + 5));
+  x.set_p_pa(sqlite3_column_double(s, c + 6));
+  x.set_eps_v(sqlite3_column_double(s, c + 7));
+  x.set_e(sqlite3_column_double(s, c + 8));
+  x.set_e_wor(sqlite3_column_double(s, c + 9));
+  x.set_rattlers(sqlite3_column_int64(s, c + 10));
+  x.set_z(sqlite3_column_double(s, c + 11));
+  x.set_z_m(sqlite3_column_double(s, c + 12));
+  x.set_unbalanced(sqlite3_column_double(s, c + 13));
+  x.set_sigma_x_pa(sqlite3_column_double(s, c + 14));
+  x.set_sigma_y_pa(sqlite3_column_double(s, c + 15));
+  x.set_sigma_z_pa(sqlite3_column_double(s, c + 16));
+  x.set_wall_time_s(sqlite3_column_double(s, c + 17));
+  return x;
+}
+
+}  // namespace
+
+Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) {
+  sqlite3* db = nullptr;
+  const int rc = sqlite3_open_v2(path.c_str(), &db,
+                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                                 nullptr);
+  if (rc != SQLITE_OK) {
+    spdlog::error("store: cannot open {}: {}", path, db ? sqlite3_errmsg(db) : "out of memory");
+    if (db) sqlite3_close(db);
+    return Status::Unavailable("cannot open the database");
+  }
+  std::unique_ptr<SqliteStore> store(new SqliteStore(db));
+  std::lock_guard lock(store->mu_);
+  sqlite3_busy_timeout(db, 5000);
+  TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
+  TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA synchronous=FULL"));
+  TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA foreign_keys=ON"));
+  TRIAX_RETURN_IF_ERROR(store->Migrate());
+  return store;
+}
+
+SqliteStore::~SqliteStore() {
+  std::lock_guard lock(mu_);
+  for (auto& [sql, s] : stmts_) sqlite3_finalize(s);
+  sqlite3_close(db_);
+}
+
+Status SqliteStore::Exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    spdlog::error("store: {} failed: {}", std::string(sql).substr(0, 60), err ? err : "?");
+    sqlite3_free(err);
+    return Status::Internal("database error");
+  }
+  return Status::Ok();
+}
+
+Status SqliteStore::Migrate() {
+  sqlite3_stmt* s = Prepare("PRAGMA user_version");
+  if (!s) return Error("read schema version");
+  Reset r{s};
+  if (sqlite3_step(s) != SQLITE_ROW) return Error("read schema version");
+  const int version = sqlite3_column_int(s, 0);
+  if (version > kSchemaVersion) {
+    spdlog::error("store: schema version {} is newer than this daemon's {}", version, kSchemaVersion);
+    return Status::DataLoss("the database comes from a newer triaxd");
+  }
+  for (int v = version; v < kSchemaVersion; ++v) {
+    TRIAX_RETURN_IF_ERROR(Begin());
+    Status st = Exec(kMigrations[v]);
+    if (st.ok()) st = Exec(("PRAGMA user_version=" + std::to_string(v + 1)).c_str());
+    if (!st.ok()) {
+      Rollback();
+      return Status::DataLoss("schema migration failed (not a triax database?)");
+    }
+    TRIAX_RETURN_IF_ERROR(Commit());
+    spdlog::info("store: migrated schema to version {}", v + 1);
+  }
+  return Status::Ok();
+}
+
+sqlite3_stmt* SqliteStore::Prepare(const char* sql) {
+  auto it = stmts_.find(sql);
+  if (it != stmts_.end()) return it->second;
+  sqlite3_stmt* s = nullptr;
+  if (sqlite3_prepare_v3(db_, sql, -1, SQLITE_PREPARE_PERSISTENT, &s, nullptr) != SQLITE_OK) {
+    spdlog::error("store: prepare failed: {}: {}", sqlite3_errmsg(db_), sql);
+    return nullptr;
+  }
+  stmts_.emplace(sql, s);
+  return s;
+}
+
+Status SqliteStore::Error(const char* what) {
+  const int code = sqlite3_errcode(db_);
+  spdlog::error("store: {}: {} ({})", what, sqlite3_errmsg(db_), code);
+  if (code == SQLITE_BUSY || code == SQLITE_LOCKED) return Status::Unavailable("database busy");
+  if (code == SQLITE_CORRUPT || code == SQLITE_NOTADB) return Status::DataLoss("database corrupt");
+  return Status::Internal("database error");
+}
+
+Status SqliteStore::Begin() { return Exec("BEGIN IMMEDIATE"); }
+Status SqliteStore::Commit() { return Exec("COMMIT"); }
+void SqliteStore::Rollback() {
+  if (!sqlite3_get_autocommit(db_)) (void)Exec("ROLLBACK");
+}
+Status SqliteStore::WriteGuard() { return bg_error_; }
+Status SqliteStore::Fail(Status s) {
+  Rollback();
+  // Domain errors (unknown id, wrong state, gap) are the caller's; others stick.
+  if (s.code() != StatusCode::kNotFound && s.code() != StatusCode::kFailedPrecondition &&
+      s.code() != StatusCode::kAlreadyExists && s.code() != StatusCode::kDataLoss) {
+    bg_error_ = s;
+  }
+  return s;
+}
+
+Result<int64_t> SqliteStore::OrderOf(const std::string& id, v1::JobState* state) {
+  sqlite3_stmt* s = Prepare("SELECT job_order, state FROM jobs WHERE id = ?");
+  if (!s) return Error("prepare");
+  Reset r{s};
+  BindText(s, 1, id);
+  const int rc = sqlite3_step(s);
+  if (rc == SQLITE_DONE) return Status::NotFound("no job with id \"" + id.substr(0, 64) + "\"");
+  if (rc != SQLITE_ROW) return Error("find job");
+  if (state) *state = static_cast<v1::JobState>(sqlite3_column_int(s, 1));
+  return sqlite3_column_int64(s, 0);
+}
+
+Status SqliteStore::CreateJob(JobRecord* rec) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  sqlite3_stmt* s = Prepare(
+      "INSERT INTO jobs(id, state, priority, campaign_id, name, spec, created_unix_ms) "
+      "VALUES(?, ?, ?, ?, ?, ?, ?)");
+  if (!s) return Fail(Error("prepare"));
+  Reset r{s};
+  BindText(s, 1, rec->id);
+  sqlite3_bind_int(s, 2, static_cast<int>(rec->state));
+  sqlite3_bind_int(s, 3, rec->spec.priority());
+  BindText(s, 4, rec->spec.campaign_id());
+  BindText(s, 5, rec->spec.name());
+  BindBlob(s, 6, rec->spec.SerializeAsString());
+  sqlite3_bind_int64(s, 7, rec->created_unix_ms);
+  const int rc = sqlite3_step(s);  // autocommit: one durable transaction
+  if (rc == SQLITE_CONSTRAINT) return Status(StatusCode::kAlreadyExists, "job id exists");
+  if (rc != SQLITE_DONE) return Fail(Error("insert job"));
+  rec->order = sqlite3_last_insert_rowid(db_);
+  return Status::Ok();
+}
+
+Result<std::vector<JobRecord>> SqliteStore::QueryJobs(const std::string& where, const JobFilter& f) {
+  const std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs WHERE " + where +
+                          " ORDER BY job_order LIMIT ?4";
+  sqlite3_stmt* s = Prepare(sql.c_str());
+  if (!s) return Error("prepare");
+  Reset r{s};
+  sqlite3_bind_int(s, 1, static_cast<int>(f.state));
+  BindText(s, 2, f.campaign_id);
+  sqlite3_bind_int64(s, 3, f.after_order);
+  sqlite3_bind_int(s, 4, f.limit);
+  std::vector<JobRecord> out;
+  int rc;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    JobRecord j;
+    j.order = sqlite3_column_int64(s, 0);
+    j.id = Text(s, 1);
+    j.state = static_cast<v1::JobState>(sqlite3_column_int(s, 2));
+    if (!j.spec.ParseFromString(Blob(s, 3))) return Status::DataLoss("stored spec is corrupt");
+    j.created_unix_ms = sqlite3_column_int64(s, 4);
+    j.started_unix_ms = sqlite3_column_int64(s, 5);
+    j.finished_unix_ms = sqlite3_column_int64(s, 6);
+    j.attempts = sqlite3_column_int(s, 7);
+    j.failure_reason = static_cast<v1::FailureReason>(sqlite3_column_int(s, 8));
+    j.error = Text(s, 9);
+    j.num_samples = sqlite3_column_int64(s, 10);
+    if (sqlite3_column_type(s, 11) != SQLITE_NULL) {
+      v1::JobResult res;
+      if (!res.ParseFromString(Blob(s, 11))) return Status::DataLoss("stored result is corrupt");
+      j.result = std::move(res);
+    }
+    out.push_back(std::move(j));
+  }
+  if (rc != SQLITE_DONE) return Error("list jobs");
+  // Last samples, one indexed lookup each.
+  for (JobRecord& j : out) {
+    if (j.num_samples == 0) continue;
+    sqlite3_stmt* q = Prepare(
+        (std::string("SELECT ") + kSampleColumns + " FROM samples WHERE job_order = ? AND seq = ?")
+            .c_str());
+    if (!q) return Error("prepare");
+    Reset rq{q};
+    sqlite3_bind_int64(q, 1, j.order);
+    sqlite3_bind_int64(q, 2, j.num_samples - 1);
+    if (sqlite3_step(q) == SQLITE_ROW) j.last_sample = ReadSample(q, 0);
+  }
+  return out;
+}
+
+Result<JobRecord> SqliteStore::GetJob(const std::string& id) {
+  std::lock_guard lock(mu_);
+  sqlite3_stmt* s = Prepare("SELECT job_order FROM jobs WHERE id = ?");
+  if (!s) return Error("prepare");
+  int64_t order;
+  {
+    Reset r{s};
+    BindText(s, 1, id);
+    const int rc = sqlite3_step(s);
+    if (rc == SQLITE_DONE) return Status::NotFound("no job with id \"" + id.substr(0, 64) + "\"");
+    if (rc != SQLITE_ROW) return Error("get job");
+    order = sqlite3_column_int64(s, 0);
+  }
+  JobFilter f;
+  f.after_order = order - 1;
+  f.limit = 1;
+  auto jobs = QueryJobs("?1 = ?1 AND ?2 = ?2 AND job_order > ?3", f);
+  if (!jobs.ok()) return jobs.status();
+  if (jobs->empty()) return Status::NotFound("no job with id \"" + id.substr(0, 64) + "\"");
+  return std::move(jobs->front());
+}
+
+Result<std::vector<JobRecord>> SqliteStore::ListJobs(const JobFilter& f) {
+  std::lock_guard lock(mu_);
+  return QueryJobs("(?1 = 0 OR state = ?1) AND (?2 = '' OR campaign_id = ?2) AND job_order > ?3", f);
+}
+
+Result<std::vector<JobRecord>> SqliteStore::UnfinishedJobs() {
+  std::lock_guard lock(mu_);
+  JobFilter f;
+  f.limit = 1 << 30;
+  return QueryJobs("state IN (1, 2) AND ?1 = ?1 AND ?2 = ?2 AND job_order > ?3", f);
+}
+
+Result<int64_t> SqliteStore::CountJobs(v1::JobState state) {
+  std::lock_guard lock(mu_);
+  sqlite3_stmt* s = Prepare("SELECT COUNT(*) FROM jobs WHERE state = ?");
+  if (!s) return Error("prepare");
+  Reset r{s};
+  sqlite3_bind_int(s, 1, static_cast<int>(state));
+  if (sqlite3_step(s) != SQLITE_ROW) return Error("count jobs");
+  return sqlite3_column_int64(s, 0);
+}
+
+Status SqliteStore::MarkRunning(const std::string& id, int64_t now_unix_ms) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  v1::JobState state;
+  auto order = OrderOf(id, &state);
+  if (!order.ok()) return order.status();
+  if (state != v1::JOB_STATE_QUEUED && state != v1::JOB_STATE_RUNNING)
+    return Status::FailedPrecondition("job already finished");
+  sqlite3_stmt* s = Prepare(
+      "UPDATE jobs SET state = 2, attempts = attempts + 1, "
+      "started_unix_ms = CASE WHEN started_unix_ms = 0 THEN ? ELSE started_unix_ms END "
+      "WHERE job_order = ?");
+  if (!s) return Fail(Error("prepare"));
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, now_unix_ms);
+  sqlite3_bind_int64(s, 2, *order);
+  if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("mark running"));
+  return Status::Ok();
+}
+
+Status SqliteStore::InsertSamples(int64_t order, std::span<const v1::Sample> samples) {
+  if (samples.empty()) return Status::Ok();
+  sqlite3_stmt* n = Prepare("SELECT num_samples FROM jobs WHERE job_order = ?");
+  if (!n) return Error("prepare");
+  int64_t next;
+  {
+    Reset r{n};
+    sqlite3_bind_int64(n, 1, order);
+    if (sqlite3_step(n) != SQLITE_ROW) return Error("read sample count");
+    next = sqlite3_column_int64(n, 0);
+  }
+  sqlite3_stmt* s = Prepare(
+      "INSERT INTO samples(job_order, seq, phase, step, time_s, eps_ax, q_pa, p_pa, eps_v, e, "
+      "e_wor, rattlers, z, z_m, unbalanced, sigma_x_pa, sigma_y_pa, sigma_z_pa, wall_time_s) "
+      "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  if (!s) return Error("prepare");
+  const int64_t before = next;
+  for (const v1::Sample& x : samples) {
+    if (x.seq() < next) continue;  // a resumed run repeats stored samples
+    if (x.seq() > next) {
+      spdlog::error("store: sample gap in job #{}: got seq {}, expected {}", order, x.seq(), next);
+      return Status::DataLoss("sample sequence has a gap");
+    }
+    Reset r{s};
+    sqlite3_bind_int64(s, 1, order);
+    sqlite3_bind_int64(s, 2, x.seq());
+    sqlite3_bind_int(s, 3, x.phase());
+    sqlite3_bind_int64(s, 4, x.step());
+    sqlite3_bind_double(s, 5, x.time_s());
+    sqlite3_bind_double(s, 6, x.eps_ax());
+    sqlite3_bind_double(s, 7, x.q_pa());
+    sqlite3_bind_double(s, 8, x.p_pa());
+    sqlite3_bind_double(s, 9, x.eps_v());
+    sqlite3_bind_double(s, 10, x.e());
+    sqlite3_bind_double(s, 11, x.e_wor());
+    sqlite3_bind_int64(s, 12, x.rattlers());
+    sqlite3_bind_double(s, 13, x.z());
+    sqlite3_bind_double(s, 14, x.z_m());
+    sqlite3_bind_double(s, 15, x.unbalanced());
+    sqlite3_bind_double(s, 16, x.sigma_x_pa());
+    sqlite3_bind_double(s, 17, x.sigma_y_pa());
+    sqlite3_bind_double(s, 18, x.sigma_z_pa());
+    sqlite3_bind_double(s, 19, x.wall_time_s());
+    if (sqlite3_step(s) != SQLITE_DONE) return Error("insert sample");
+    ++next;
+  }
+  if (next == before) return Status::Ok();
+  sqlite3_stmt* u = Prepare("UPDATE jobs SET num_samples = ? WHERE job_order = ?");
+  if (!u) return Error("prepare");
+  Reset r{u};
+  sqlite3_bind_int64(u, 1, next);
+  sqlite3_bind_int64(u, 2, order);
+  if (sqlite3_step(u) != SQLITE_DONE) return Error("update sample count");
+  return Status::Ok();
+}
+
+Status SqliteStore::AppendSamples(const std::string& id, std::span<const v1::Sample> samples) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  if (samples.empty()) return Status::Ok();
+  auto order = OrderOf(id, nullptr);
+  if (!order.ok()) return order.status();
+  if (Status st = Begin(); !st.ok()) return Fail(st);
+  if (Status st = InsertSamples(*order, samples); !st.ok()) return Fail(st);
+  if (Status st = Commit(); !st.ok()) return Fail(st);
+  return Status::Ok();
+}
+
+Status SqliteStore::SaveCheckpoint(const std::string& id, std::span<const v1::Sample> samples,
+                                   const Checkpoint& ck) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  v1::JobState state;
+  auto order = OrderOf(id, &state);
+  if (!order.ok()) return order.status();
+  if (Status st = Begin(); !st.ok()) return Fail(st);
+  if (Status st = InsertSamples(*order, samples); !st.ok()) return Fail(st);
+  sqlite3_stmt* s = Prepare(
+      "INSERT OR REPLACE INTO checkpoints(job_order, next_seq, data, saved_unix_ms) "
+      "VALUES(?, ?, ?, ?)");
+  if (!s) return Fail(Error("prepare"));
+  {
+    Reset r{s};
+    sqlite3_bind_int64(s, 1, *order);
+    sqlite3_bind_int64(s, 2, ck.next_seq);
+    BindBlob(s, 3, ck.bytes);
+    sqlite3_bind_int64(s, 4, NowMs());
+    if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("save checkpoint"));
+  }
+  if (Status st = Commit(); !st.ok()) return Fail(st);
+  return Status::Ok();
+}
+
+Result<std::optional<Checkpoint>> SqliteStore::LoadCheckpoint(const std::string& id) {
+  std::lock_guard lock(mu_);
+  auto order = OrderOf(id, nullptr);
+  if (!order.ok()) return order.status();
+  sqlite3_stmt* s = Prepare("SELECT next_seq, data FROM checkpoints WHERE job_order = ?");
+  if (!s) return Error("prepare");
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, *order);
+  const int rc = sqlite3_step(s);
+  if (rc == SQLITE_DONE) return std::optional<Checkpoint>();
+  if (rc != SQLITE_ROW) return Error("load checkpoint");
+  Checkpoint ck;
+  ck.next_seq = sqlite3_column_int64(s, 0);
+  ck.bytes = Blob(s, 1);
+  return std::optional<Checkpoint>(std::move(ck));
+}
+
+Status SqliteStore::FinishJob(const std::string& id, std::span<const v1::Sample> samples,
+                              const FinalState& fin) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  v1::JobState state;
+  auto order = OrderOf(id, &state);
+  if (!order.ok()) return order.status();
+  if (state != v1::JOB_STATE_QUEUED && state != v1::JOB_STATE_RUNNING)
+    return Status::FailedPrecondition("job already finished");
+  if (Status st = Begin(); !st.ok()) return Fail(st);
+  if (Status st = InsertSamples(*order, samples); !st.ok()) return Fail(st);
+  sqlite3_stmt* s = Prepare(
+      "UPDATE jobs SET state = ?, failure_reason = ?, error = ?, finished_unix_ms = ? "
+      "WHERE job_order = ?");
+  if (!s) return Fail(Error("prepare"));
+  {
+    Reset r{s};
+    sqlite3_bind_int(s, 1, fin.state);
+    sqlite3_bind_int(s, 2, fin.reason);
+    BindText(s, 3, fin.error);
+    sqlite3_bind_int64(s, 4, fin.finished_unix_ms);
+    sqlite3_bind_int64(s, 5, *order);
+    if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("finish job"));
+  }
+  if (fin.result) {
+    const v1::JobResult& res = *fin.result;
+    sqlite3_stmt* q = Prepare(
+        "INSERT OR REPLACE INTO results(job_order, e0, q_peak_pa, q_crit_pa, p_crit_pa, m_crit, "
+        "e_crit, e_wor_crit, z_crit, z_m_crit, rattler_fraction_crit, steps, wall_time_s, data) "
+        "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+    if (!q) return Fail(Error("prepare"));
+    Reset r{q};
+    sqlite3_bind_int64(q, 1, *order);
+    sqlite3_bind_double(q, 2, res.e0());
+    sqlite3_bind_double(q, 3, res.q_peak_pa());
+    sqlite3_bind_double(q, 4, res.q_crit_pa());
+    sqlite3_bind_double(q, 5, res.p_crit_pa());
+    sqlite3_bind_double(q, 6, res.m_crit());
+    sqlite3_bind_double(q, 7, res.e_crit());
+    sqlite3_bind_double(q, 8, res.e_wor_crit());
+    sqlite3_bind_double(q, 9, res.z_crit());
+    sqlite3_bind_double(q, 10, res.z_m_crit());
+    sqlite3_bind_double(q, 11, res.rattler_fraction_crit());
+    sqlite3_bind_int64(q, 12, res.steps());
+    sqlite3_bind_double(q, 13, res.wall_time_s());
+    BindBlob(q, 14, res.SerializeAsString());
+    if (sqlite3_step(q) != SQLITE_DONE) return Fail(Error("store result"));
+  }
+  if (Status st = Commit(); !st.ok()) return Fail(st);
+  return Status::Ok();
+}
+
+Result<std::vector<v1::Sample>> SqliteStore::GetSamples(const std::string& id, int64_t from_seq,
+                                                        int32_t limit) {
+  std::lock_guard lock(mu_);
+  auto order = OrderOf(id, nullptr);
+  if (!order.ok()) return order.status();
+  sqlite3_stmt* s = Prepare((std::string("SELECT ") + kSampleColumns +
+                             " FROM samples WHERE job_order = ? AND seq >= ? ORDER BY seq LIMIT ?")
+                                .c_str());
+  if (!s) return Error("prepare");
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, *order);
+  sqlite3_bind_int64(s, 2, from_seq);
+  sqlite3_bind_int(s, 3, limit);
+  std::vector<v1::Sample> out;
+  int rc;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) out.push_back(ReadSample(s, 0));
+  if (rc != SQLITE_DONE) return Error("read samples");
+  return out;
+}
+
+}  // namespace triax::server

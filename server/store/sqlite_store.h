@@ -1,0 +1,67 @@
+// SqliteStore: the Store in one SQLite file (WAL, synchronous=FULL), schema in schema.md.
+//
+// Thread safety: one connection guarded by mu_; every method locks it, so calls from many
+// threads are serialised. Writes use BEGIN IMMEDIATE ... COMMIT, rolled back on any error.
+// A failed write sticks (bg_error_): later writes return it until the store is reopened.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "server/store/store.h"
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace triax::server {
+
+class SqliteStore final : public Store {
+ public:
+  // Opens (creating if needed) the database at `path` and migrates it to the current
+  // schema. Unavailable when the file cannot be opened; DataLoss when it is not a triax
+  // database or comes from a newer version.
+  static Result<std::unique_ptr<SqliteStore>> Open(const std::string& path);
+  ~SqliteStore() override;
+
+  // Current schema version (PRAGMA user_version).
+  static constexpr int kSchemaVersion = 1;
+
+  Status CreateJob(JobRecord* rec) override;
+  Result<JobRecord> GetJob(const std::string& id) override;
+  Result<std::vector<JobRecord>> ListJobs(const JobFilter& f) override;
+  Result<std::vector<JobRecord>> UnfinishedJobs() override;
+  Result<int64_t> CountJobs(v1::JobState state) override;
+  Status MarkRunning(const std::string& id, int64_t now_unix_ms) override;
+  Status AppendSamples(const std::string& id, std::span<const v1::Sample> samples) override;
+  Status SaveCheckpoint(const std::string& id, std::span<const v1::Sample> samples,
+                        const Checkpoint& ck) override;
+  Result<std::optional<Checkpoint>> LoadCheckpoint(const std::string& id) override;
+  Status FinishJob(const std::string& id, std::span<const v1::Sample> samples,
+                   const FinalState& fin) override;
+  Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
+                                             int32_t limit) override;
+
+ private:
+  explicit SqliteStore(sqlite3* db) : db_(db) {}
+  Status Migrate();
+  Status Exec(const char* sql);                      // REQUIRES: mu_ held (or in Open)
+  sqlite3_stmt* Prepare(const char* sql);            // cached; REQUIRES: mu_ held
+  Status Error(const char* what);                    // REQUIRES: mu_ held
+  Status Begin();                                    // REQUIRES: mu_ held
+  Status Commit();                                   // REQUIRES: mu_ held
+  void Rollback();                                   // REQUIRES: mu_ held
+  Status WriteGuard();                               // REQUIRES: mu_ held
+  Status Fail(Status s);                             // rollback + sticky; REQUIRES: mu_ held
+  Result<int64_t> OrderOf(const std::string& id, v1::JobState* state);  // REQUIRES: mu_ held
+  Status InsertSamples(int64_t order, std::span<const v1::Sample> samples);  // REQUIRES: mu_ held
+  Result<std::vector<JobRecord>> QueryJobs(const std::string& where, const JobFilter& f);
+
+  std::mutex mu_;
+  sqlite3* db_;                                      // GUARDED_BY(mu_)
+  std::map<std::string, sqlite3_stmt*> stmts_;       // GUARDED_BY(mu_)
+  Status bg_error_;                                  // GUARDED_BY(mu_): sticky write error
+};
+
+}  // namespace triax::server

@@ -1,0 +1,96 @@
+// Store: the durable record of jobs, their specs, states, samples, checkpoints and results.
+// The service's only persistence interface; SqliteStore implements it, tests inject fakes.
+// It sees records (proto messages, ids, states), never engine internals.
+//
+// Thread safety: every method may be called from any thread; implementations serialise
+// internally (one mutex).
+// Durability contract: a method that returns OK has committed its change (a crash after the
+// return loses nothing it wrote). A failed write sticks: every later write returns the same
+// error until the store is reopened.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "triax/v1/triax.pb.h"
+
+namespace triax::server {
+
+// A job as stored. `spec` is the resolved spec (defaults filled).
+struct JobRecord {
+  std::string id;
+  int64_t order = 0;  // submission order (monotonic), assigned by the store
+  v1::JobState state = v1::JOB_STATE_QUEUED;
+  v1::JobSpec spec;
+  std::optional<v1::JobResult> result;
+  v1::FailureReason failure_reason = v1::FAILURE_REASON_UNSPECIFIED;
+  std::string error;
+  int64_t created_unix_ms = 0;
+  int64_t started_unix_ms = 0;
+  int64_t finished_unix_ms = 0;
+  int32_t attempts = 0;        // how many times a worker started (or resumed) it
+  int64_t num_samples = 0;     // stored samples: seq 0 .. num_samples-1
+  std::optional<v1::Sample> last_sample;
+};
+
+struct JobFilter {
+  v1::JobState state = v1::JOB_STATE_UNSPECIFIED;  // UNSPECIFIED: any
+  std::string campaign_id;                          // empty: any
+  int64_t after_order = 0;                          // paging cursor: order > after_order
+  int32_t limit = 100;
+};
+
+struct Checkpoint {
+  std::string bytes;
+  int64_t next_seq = 0;
+};
+
+struct FinalState {
+  v1::JobState state = v1::JOB_STATE_UNSPECIFIED;  // COMPLETED, FAILED or CANCELLED
+  v1::FailureReason reason = v1::FAILURE_REASON_UNSPECIFIED;
+  std::string error;
+  std::optional<v1::JobResult> result;
+  int64_t finished_unix_ms = 0;
+};
+
+class Store {
+ public:
+  virtual ~Store() = default;
+
+  // Stores a new QUEUED job; fills rec->order. AlreadyExists for a duplicate id.
+  virtual Status CreateJob(JobRecord* rec) = 0;
+  // NotFound for an unknown id.
+  virtual Result<JobRecord> GetJob(const std::string& id) = 0;
+  // Jobs matching `f`, in submission order, at most f.limit.
+  virtual Result<std::vector<JobRecord>> ListJobs(const JobFilter& f) = 0;
+  // Jobs in state QUEUED or RUNNING, in submission order (for recovery on start).
+  virtual Result<std::vector<JobRecord>> UnfinishedJobs() = 0;
+  // Number of jobs per state: QUEUED and RUNNING.
+  virtual Result<int64_t> CountJobs(v1::JobState state) = 0;
+
+  // QUEUED/RUNNING -> RUNNING; sets started_unix_ms (first start only) and attempts += 1.
+  // NotFound; FailedPrecondition when the job is already final.
+  virtual Status MarkRunning(const std::string& id, int64_t now_unix_ms) = 0;
+  // Appends samples in one transaction. Samples whose seq is already stored are ignored
+  // (a resumed run repeats them with the same values). DataLoss if a seq would leave a gap.
+  virtual Status AppendSamples(const std::string& id, std::span<const v1::Sample> samples) = 0;
+  // Appends `samples` (as AppendSamples) and replaces the checkpoint, in one transaction.
+  // REQUIRES: every sample with seq < ck.next_seq is stored or in `samples`.
+  virtual Status SaveCheckpoint(const std::string& id, std::span<const v1::Sample> samples,
+                                const Checkpoint& ck) = 0;
+  // The last checkpoint, or nullopt where none was saved.
+  virtual Result<std::optional<Checkpoint>> LoadCheckpoint(const std::string& id) = 0;
+  // Appends `samples` and sets the final state, result and error, in one transaction.
+  // FailedPrecondition when the job is already final.
+  virtual Status FinishJob(const std::string& id, std::span<const v1::Sample> samples,
+                           const FinalState& fin) = 0;
+  // Stored samples with seq >= from_seq, in order, at most `limit`.
+  virtual Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
+                                                     int32_t limit) = 0;
+};
+
+}  // namespace triax::server

@@ -1,0 +1,203 @@
+// triaxd: the triax daemon. Flags (CLI11) -> store, job service, gRPC server; loopback by
+// default; SIGTERM/SIGINT stop taking jobs, stop the running ones at a checkpoint (they
+// resume on the next start) and exit 0.
+//
+// Signals are blocked in every thread and taken synchronously by the main thread (sigwait).
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include "server/jobs/job_service.h"
+#include "server/jobs/runner_fns.h"
+#include "server/rpc/auth.h"
+#include "server/rpc/triax_service.h"
+#include "server/store/sqlite_store.h"
+
+namespace {
+
+std::string DefaultDbPath() {
+  std::filesystem::path base;
+  if (const char* x = std::getenv("XDG_DATA_HOME"); x && *x) base = x;
+  else if (const char* h = std::getenv("HOME"); h && *h) base = std::filesystem::path(h) / ".local/share";
+  else base = ".";
+  return (base / "triax" / "triax.db").string();
+}
+
+bool ReadFile(const std::string& path, std::string* out) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return false;
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  *out = ss.str();
+  return true;
+}
+
+std::string Trim(std::string s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"triaxd: the triax daemon (a queue of triaxial DEM jobs, stored in SQLite, served over gRPC)"};
+  std::string listen = "127.0.0.1:50051";
+  std::string db = DefaultDbPath();
+  const int cores = std::max(1u, std::thread::hardware_concurrency());
+  int workers = 0;
+  int threads_per_job = 1;
+  double checkpoint_interval_s = 60;
+  std::string token_file, tls_cert, tls_key, port_file, log_level = "info";
+  int64_t max_queue = 10000;
+  int max_request_bytes = 4 << 20;
+  int max_clumps = 200000;
+  int sample_batch = 64;
+  double flush_interval_s = 0.2;
+  int watcher_buffer = 256;
+  app.add_option("--listen", listen,
+                 "address:port to serve on; 127.0.0.1:0 picks a free port. Anything but loopback "
+                 "needs --token-file")
+      ->capture_default_str();
+  app.add_option("--db", db, "SQLite database file (created with its directory if missing)")->capture_default_str();
+  app.add_option("--workers", workers, "K: jobs run at once (default: cores / threads-per-job, at least 1)")
+      ->check(CLI::Range(0, 1024));
+  app.add_option("--threads-per-job", threads_per_job,
+                 "T: engine threads of a job whose spec leaves numerics.threads unset")
+      ->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--checkpoint-interval", checkpoint_interval_s,
+                 "wall seconds between checkpoints of a running job; <= 0: never")->capture_default_str();
+  app.add_option("--token-file", token_file,
+                 "file holding the bearer token every call must carry (metadata "
+                 "'authorization: Bearer TOKEN'); required off loopback")->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", tls_cert, "PEM certificate chain: serve TLS (with --tls-key)")->check(CLI::ExistingFile);
+  app.add_option("--tls-key", tls_key, "PEM private key (with --tls-cert)")->check(CLI::ExistingFile);
+  app.add_option("--max-queue", max_queue, "queued jobs at most; more get RESOURCE_EXHAUSTED")
+      ->check(CLI::Range(int64_t{1}, int64_t{10'000'000}))->capture_default_str();
+  app.add_option("--max-request-bytes", max_request_bytes,
+                 "largest request message; larger ones get RESOURCE_EXHAUSTED")
+      ->check(CLI::Range(1024, 1 << 30))->capture_default_str();
+  app.add_option("--max-clumps", max_clumps, "job size limit: num_clumps above it get RESOURCE_EXHAUSTED")
+      ->check(CLI::Range(1, 200000))->capture_default_str();
+  app.add_option("--sample-batch", sample_batch, "samples per store transaction, at most")
+      ->check(CLI::Range(1, 100000))->capture_default_str();
+  app.add_option("--flush-interval", flush_interval_s,
+                 "longest a sample waits for its commit [s]; what a kill -9 can lose (resume re-creates it)")
+      ->check(CLI::Range(0.0, 60.0))->capture_default_str();
+  app.add_option("--watcher-buffer", watcher_buffer,
+                 "samples queued per watcher; a slower watcher catches up from the store")
+      ->check(CLI::Range(1, 1000000))->capture_default_str();
+  app.add_option("--port-file", port_file, "write the bound port to this file once listening");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  if (workers == 0) workers = std::max(1, cores / threads_per_job);
+  if (tls_cert.empty() != tls_key.empty()) {
+    std::cerr << "triaxd: --tls-cert and --tls-key go together\n";
+    return 2;
+  }
+  std::string token;
+  if (!token_file.empty()) {
+    if (!ReadFile(token_file, &token) || Trim(token).empty()) {
+      std::cerr << "triaxd: cannot read a token from " << token_file << "\n";
+      return 2;
+    }
+    token = Trim(token);
+  }
+  if (!triax::server::IsLoopbackAddress(listen) && token.empty()) {
+    std::cerr << "triaxd: refusing to listen on " << listen
+              << " without --token-file (only loopback addresses may go without a token)\n";
+    return 2;
+  }
+
+  // Block the stop signals in every thread created from here on; main takes them below.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+
+  std::error_code ec;
+  if (auto dir = std::filesystem::path(db).parent_path(); !dir.empty())
+    std::filesystem::create_directories(dir, ec);
+  auto store = triax::server::SqliteStore::Open(db);
+  if (!store.ok()) {
+    std::cerr << "triaxd: " << store.status().ToString() << " (" << db << ")\n";
+    return 1;
+  }
+
+  triax::server::ServiceOptions opt;
+  opt.worker.workers = workers;
+  opt.worker.checkpoint_interval_s = checkpoint_interval_s;
+  opt.worker.sample_batch = sample_batch;
+  opt.worker.flush_interval_s = flush_interval_s;
+  opt.threads_per_job = threads_per_job;
+  opt.max_queue = max_queue;
+  opt.max_clumps = max_clumps;
+  opt.watcher_buffer = static_cast<size_t>(watcher_buffer);
+  opt.database_name = std::filesystem::path(db).filename().string();
+  triax::server::JobService jobs(store->get(), triax::server::ProtocolRunner(), opt);
+  triax::server::TriaxServiceImpl service(&jobs, token);
+
+  std::shared_ptr<grpc::ServerCredentials> creds;
+  if (!tls_cert.empty()) {
+    grpc::SslServerCredentialsOptions ssl;
+    grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+    if (!ReadFile(tls_key, &pair.private_key) || !ReadFile(tls_cert, &pair.cert_chain)) {
+      std::cerr << "triaxd: cannot read the TLS key or certificate\n";
+      return 2;
+    }
+    ssl.pem_key_cert_pairs.push_back(pair);
+    creds = grpc::SslServerCredentials(ssl);
+  } else {
+    if (!triax::server::IsLoopbackAddress(listen))
+      spdlog::warn("serving {} without TLS: the token travels in clear text", listen);
+    creds = grpc::InsecureServerCredentials();
+  }
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(listen, creds, &port);
+  builder.SetMaxReceiveMessageSize(max_request_bytes);
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || port == 0) {
+    std::cerr << "triaxd: cannot listen on " << listen << "\n";
+    return 1;
+  }
+  if (triax::Status st = jobs.Start(); !st.ok()) {
+    std::cerr << "triaxd: recovery failed: " << st.ToString() << "\n";
+    server->Shutdown();
+    return 1;
+  }
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  std::cout << "listening on " << host << ":" << port << std::endl;
+  if (!port_file.empty()) {
+    const std::string tmp = port_file + ".tmp";
+    { std::ofstream(tmp) << port << "\n"; }
+    std::filesystem::rename(tmp, port_file, ec);
+  }
+  spdlog::info("triaxd {} serving {}:{} ({}), db {}, {} worker(s) x {} thread(s), checkpoint every {} s",
+               opt.version, host, port, tls_cert.empty() ? "plaintext" : "TLS", db, workers,
+               threads_per_job, checkpoint_interval_s);
+
+  int sig = 0;
+  sigwait(&sigs, &sig);
+  spdlog::info("signal {}: stopping (running jobs resume on the next start)", sig);
+  jobs.Shutdown();
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  server->Wait();
+  spdlog::info("stopped");
+  return 0;
+}
