@@ -1,9 +1,13 @@
-// triax: the command-line client. `lab` commands run the engine in-process (no daemon).
+// triax: the command-line client. `lab` commands run the engine in-process (no daemon);
+// the others talk to a triaxd (--server, default the local daemon).
 // CLI11 is confined to this file (it is the most expensive header to compile).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <cstdlib>
+
 #include "client/lab.h"
+#include "client/remote.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"triax: drained triaxial DEM tests of clumped particles"};
@@ -39,10 +43,73 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
   bench_cmd->add_flag("--json", bench.json, "print one JSON object");
 
+  triax::client::RemoteOptions remote;
+  if (const char* t = std::getenv("TRIAX_TOKEN")) remote.token = t;
+  if (const char* s = std::getenv("TRIAX_SERVER")) remote.server = s;
+  app.add_option("--server", remote.server, "daemon address (or $TRIAX_SERVER)")->capture_default_str();
+  app.add_option("--token", remote.token, "bearer token (or $TRIAX_TOKEN)");
+  app.add_option("--ca-file", remote.ca_file, "PEM root certificates: connect with TLS");
+
+  triax::client::SubmitArgs sub;
+  auto* submit = app.add_subcommand("submit", "submit a job (JSON spec file and/or flags); prints its id");
+  submit->add_option("spec", sub.spec_file, "JobSpec as JSON (protobuf JSON mapping, snake_case keys)");
+  submit->add_option("--name", sub.name, "job name");
+  submit->add_option("--clumps", sub.clumps, "number of clumps N");
+  submit->add_option("--pressure", sub.pressure_pa, "confining pressure P_c [Pa]");
+  submit->add_option("--inertial-number", sub.inertial_number, "shear inertial number I_n");
+  submit->add_option("--stop-strain", sub.stop_strain, "axial strain at which shear stops");
+  submit->add_option("--threads", sub.threads, "engine threads for this job");
+  submit->add_option("--seed", sub.seed, "random seed");
+  submit->add_option("--priority", sub.priority, "larger runs first, in [-1000, 1000]");
+  submit->add_flag("--watch", sub.watch, "watch the job after submitting it");
+
+  triax::client::WatchArgs wa;
+  auto* watch = app.add_subcommand("watch", "follow a job live: progress bar, eps_ax, q, eps_V, rattlers, ETA");
+  watch->add_option("id", wa.id, "job id")->required();
+  watch->add_option("--from-seq", wa.from_seq, "first sample wanted");
+  watch->add_flag("--lines", wa.lines, "one line per sample, even on a terminal");
+
+  triax::client::ListArgs la;
+  auto* list = app.add_subcommand("list", "list jobs, oldest first");
+  list->add_option("--state", la.state, "QUEUED, RUNNING, COMPLETED, FAILED or CANCELLED");
+  list->add_option("--campaign", la.campaign, "campaign id");
+  list->add_option("--limit", la.limit, "print at most this many");
+  list->add_flag("--json", la.json, "print a JSON array of jobs");
+
+  triax::client::ShowArgs sa;
+  auto* show = app.add_subcommand("show", "show one job (state, error, spec, result)");
+  show->add_option("id", sa.id, "job id")->required();
+  show->add_flag("--json", sa.json, "print the job as one JSON object");
+
+  std::string cancel_id;
+  auto* cancel = app.add_subcommand("cancel", "cancel a queued or running job");
+  cancel->add_option("id", cancel_id, "job id")->required();
+
+  triax::client::ExportArgs ea;
+  auto* exp = app.add_subcommand("export", "export a job's samples");
+  exp->add_option("id", ea.id, "job id")->required();
+  exp->add_option("--format", ea.format, "csv or json")->check(CLI::IsMember({"csv", "json"}))->capture_default_str();
+  exp->add_option("-o,--output", ea.output, "output file (default stdout)");
+
+  triax::client::PlotArgs pa;
+  auto* plot = app.add_subcommand("plot", "plot q, eps_V, e, e_WOR and rattlers against eps_ax (gnuplot)");
+  plot->add_option("id", pa.id, "job id")->required();
+  plot->add_option("-o,--output", pa.output, "FILE.png or FILE.svg")->required();
+
+  auto* info = app.add_subcommand("info", "the daemon's version, workers and queue");
+
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
   if (clump->parsed()) return triax::client::RunLabClump(clump_args);
   if (collide->parsed()) return triax::client::RunLabCollide(col);
   if (bench_cmd->parsed()) return triax::client::RunLabBench(bench);
+  if (submit->parsed()) return triax::client::RunSubmit(remote, sub);
+  if (watch->parsed()) return triax::client::RunWatch(remote, wa);
+  if (list->parsed()) return triax::client::RunList(remote, la);
+  if (show->parsed()) return triax::client::RunShow(remote, sa);
+  if (cancel->parsed()) return triax::client::RunCancel(remote, cancel_id);
+  if (exp->parsed()) return triax::client::RunExport(remote, ea);
+  if (plot->parsed()) return triax::client::RunPlot(remote, pa);
+  if (info->parsed()) return triax::client::RunInfo(remote);
   return 1;
 }

@@ -12,3 +12,14 @@ endfunction()
 triax_test_folder(core_tests core triax_core)
 triax_test_folder(dem_tests dem triax_dem)
 triax_test_folder(triaxial_tests triaxial triax_protocol)
+
+# The service (server/): store, jobs, rpc over an in-process channel, e2e with real processes.
+triax_test_folder(store_tests store triax_store)
+triax_test_folder(jobs_tests jobs triax_jobs)
+triax_test_folder(rpc_tests rpc triax_rpc)
+triax_test_folder(e2e_tests e2e triax_proto)
+if(TARGET e2e_tests)
+  target_compile_definitions(e2e_tests PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>"
+                                               TRIAX_CLI_PATH="$<TARGET_FILE:triax>")
+  add_dependencies(e2e_tests triaxd triax)
+endif()

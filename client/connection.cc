@@ -1,0 +1,126 @@
+// Shared helpers of the remote commands: channel, context (token, deadline), errors, JSON.
+#include <google/protobuf/util/json_util.h>
+#include <grpcpp/grpcpp.h>
+
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "client/remote.h"
+
+namespace triax::client {
+
+std::unique_ptr<v1::Triax::Stub> MakeStub(const RemoteOptions& o) {
+  std::shared_ptr<grpc::ChannelCredentials> creds;
+  if (!o.ca_file.empty()) {
+    grpc::SslCredentialsOptions ssl;
+    std::ifstream f(o.ca_file);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    ssl.pem_root_certs = ss.str();
+    creds = grpc::SslCredentials(ssl);
+  } else {
+    creds = grpc::InsecureChannelCredentials();
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(256 << 20);
+  return v1::Triax::NewStub(grpc::CreateCustomChannel(o.server, creds, args));
+}
+
+void PrepareContext(grpc::ClientContext* ctx, const RemoteOptions& o, int timeout_s) {
+  if (!o.token.empty()) ctx->AddMetadata("authorization", "Bearer " + o.token);
+  if (timeout_s > 0) ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(timeout_s));
+}
+
+int PrintError(const grpc::Status& s) {
+  static const char* const kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT",
+                                       "DEADLINE_EXCEEDED", "NOT_FOUND", "ALREADY_EXISTS",
+                                       "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
+                                       "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
+                                       "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
+                                       "UNAUTHENTICATED"};
+  const int c = static_cast<int>(s.error_code());
+  std::cerr << "triax: " << (c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN") << ": " << s.error_message()
+            << "\n";
+  return 1;
+}
+
+std::string StateName(v1::JobState s) {
+  const std::string n = v1::JobState_Name(s);
+  return n.rfind("JOB_STATE_", 0) == 0 ? n.substr(10) : n;
+}
+std::string ReasonName(v1::FailureReason r) {
+  if (r == v1::FAILURE_REASON_UNSPECIFIED) return "";
+  const std::string n = v1::FailureReason_Name(r);
+  return n.rfind("FAILURE_REASON_", 0) == 0 ? n.substr(15) : n;
+}
+std::string PhaseName(v1::Phase p) {
+  const std::string n = v1::Phase_Name(p);
+  return n.rfind("PHASE_", 0) == 0 ? n.substr(6) : n;
+}
+
+std::string MessageToJson(const google::protobuf::Message& m) {
+  google::protobuf::util::JsonPrintOptions opt;
+  opt.preserve_proto_field_names = true;
+  opt.always_print_primitive_fields = true;
+  std::string out;
+  (void)google::protobuf::util::MessageToJsonString(m, &out, opt);
+  return out;
+}
+
+namespace {
+std::string Quote(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': o += "\\\""; break;
+      case '\\': o += "\\\\"; break;
+      case '\n': o += "\\n"; break;
+      case '\t': o += "\\t"; break;
+      case '\r': o += "\\r"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          o += buf;
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o + "\"";
+}
+}  // namespace
+
+std::string JobToJson(const v1::Job& j) {
+  std::ostringstream os;
+  os.precision(17);
+  os << "{\"id\":" << Quote(j.id()) << ",\"state\":" << Quote(StateName(j.state()))
+     << ",\"failure_reason\":" << Quote(ReasonName(j.failure_reason())) << ",\"error\":" << Quote(j.error())
+     << ",\"spec\":" << MessageToJson(j.spec()) << ",\"result\":"
+     << (j.state() == v1::JOB_STATE_COMPLETED ? MessageToJson(j.result()) : std::string("null"))
+     << ",\"created_unix_ms\":" << j.created_unix_ms() << ",\"started_unix_ms\":" << j.started_unix_ms()
+     << ",\"finished_unix_ms\":" << j.finished_unix_ms() << ",\"num_samples\":" << j.num_samples()
+     << ",\"progress\":" << j.progress() << ",\"eta_s\":" << j.eta_s() << "}";
+  return os.str();
+}
+
+grpc::Status FetchSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
+                          v1::GetSamplesResponse* out) {
+  out->Clear();
+  for (;;) {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o, 120);
+    v1::GetSamplesRequest req;
+    req.set_id(id);
+    req.set_from_seq(out->samples_size());
+    req.set_limit(100000);
+    v1::GetSamplesResponse page;
+    grpc::Status st = stub->GetSamples(&ctx, req, &page);
+    if (!st.ok()) return st;
+    for (auto& s : *page.mutable_samples()) *out->add_samples() = std::move(s);
+    if (page.samples_size() < 100000) return grpc::Status::OK;
+  }
+}
+
+}  // namespace triax::client

@@ -1,0 +1,166 @@
+// SqliteStore: schema and migration, job records, batched samples (idempotent repeats, no
+// gaps), checkpoints committed with their samples, final states, persistence across reopen.
+#include "server/store/sqlite_store.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "testutil/service_fakes.h"
+
+namespace triax::server {
+namespace {
+
+class SqliteStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = ::testing::TempDir() + "/store_test_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".db";
+    std::filesystem::remove(path_);
+    Reopen();
+  }
+  void Reopen() {
+    store_.reset();
+    auto s = SqliteStore::Open(path_);
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    store_ = std::move(*s);
+  }
+  JobRecord NewJob(const std::string& id, int priority = 0) {
+    JobRecord r;
+    r.id = id;
+    r.spec.set_name("job " + id);
+    r.spec.set_num_clumps(20);
+    r.spec.set_priority(priority);
+    r.created_unix_ms = 1000;
+    EXPECT_TRUE(store_->CreateJob(&r).ok());
+    return r;
+  }
+  std::vector<v1::Sample> Samples(int64_t from, int64_t to) {
+    std::vector<v1::Sample> v;
+    for (int64_t i = from; i < to; ++i) v.push_back(testutil::FakeSample(1, i, 100));
+    return v;
+  }
+  std::string path_;
+  std::unique_ptr<SqliteStore> store_;
+};
+
+TEST_F(SqliteStoreTest, CreateGetAndPersistAcrossReopen) {
+  JobRecord r = NewJob("a");
+  EXPECT_GT(r.order, 0);
+  Reopen();
+  auto got = store_->GetJob("a");
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(got->state, v1::JOB_STATE_QUEUED);
+  EXPECT_EQ(got->spec.name(), "job a");
+  EXPECT_EQ(got->spec.num_clumps(), 20);
+  EXPECT_EQ(store_->GetJob("nope").status().code(), StatusCode::kNotFound);
+  JobRecord dup;
+  dup.id = "a";
+  EXPECT_EQ(store_->CreateJob(&dup).code(), StatusCode::kAlreadyExists);
+}
+
+TEST_F(SqliteStoreTest, WalModeAndSchemaVersion) {
+  NewJob("a");
+  EXPECT_TRUE(std::filesystem::exists(path_ + "-wal"));
+  // Reopening an up-to-date database runs no migration and keeps the data.
+  Reopen();
+  EXPECT_TRUE(store_->GetJob("a").ok());
+}
+
+TEST_F(SqliteStoreTest, ListFiltersAndPages) {
+  for (int i = 0; i < 5; ++i) NewJob("j" + std::to_string(i));
+  ASSERT_TRUE(store_->FinishJob("j1", {}, {v1::JOB_STATE_CANCELLED, {}, "x", {}, 5}).ok());
+  JobFilter f;
+  f.limit = 2;
+  auto p1 = store_->ListJobs(f);
+  ASSERT_TRUE(p1.ok());
+  ASSERT_EQ(p1->size(), 2u);
+  EXPECT_EQ((*p1)[0].id, "j0");
+  f.after_order = (*p1)[1].order;
+  auto p2 = store_->ListJobs(f);
+  ASSERT_EQ(p2->size(), 2u);
+  EXPECT_EQ((*p2)[0].id, "j2");
+  JobFilter q;
+  q.state = v1::JOB_STATE_CANCELLED;
+  auto c = store_->ListJobs(q);
+  ASSERT_EQ(c->size(), 1u);
+  EXPECT_EQ((*c)[0].id, "j1");
+  auto un = store_->UnfinishedJobs();
+  EXPECT_EQ(un->size(), 4u);
+  EXPECT_EQ(*store_->CountJobs(v1::JOB_STATE_QUEUED), 4);
+}
+
+TEST_F(SqliteStoreTest, SamplesAreIdempotentAndGapFree) {
+  NewJob("a");
+  auto s = Samples(0, 10);
+  ASSERT_TRUE(store_->AppendSamples("a", s).ok());
+  // A resumed run repeats 5..9 and goes on: the repeats are ignored.
+  auto again = Samples(5, 15);
+  ASSERT_TRUE(store_->AppendSamples("a", again).ok());
+  auto all = store_->GetSamples("a", 0, 1000);
+  ASSERT_TRUE(all.ok());
+  ASSERT_EQ(all->size(), 15u);
+  for (int i = 0; i < 15; ++i) {
+    EXPECT_EQ((*all)[i].seq(), i);
+    EXPECT_EQ((*all)[i].q_pa(), testutil::FakeSample(1, i, 100).q_pa());
+    EXPECT_EQ((*all)[i].phase(), testutil::FakeSample(1, i, 100).phase());
+  }
+  // A gap is refused and changes nothing.
+  auto gap = Samples(20, 22);
+  EXPECT_EQ(store_->AppendSamples("a", gap).code(), StatusCode::kDataLoss);
+  EXPECT_EQ(store_->GetJob("a")->num_samples, 15);
+  EXPECT_EQ(store_->GetJob("a")->last_sample->seq(), 14);
+  EXPECT_EQ(store_->GetSamples("a", 10, 3)->size(), 3u);
+  EXPECT_EQ(store_->AppendSamples("nope", s).code(), StatusCode::kNotFound);
+}
+
+TEST_F(SqliteStoreTest, CheckpointCommitsItsSamples) {
+  NewJob("a");
+  EXPECT_FALSE(store_->LoadCheckpoint("a")->has_value());
+  auto s = Samples(0, 8);
+  ASSERT_TRUE(store_->SaveCheckpoint("a", s, {"bytes-8", 8}).ok());
+  ASSERT_TRUE(store_->SaveCheckpoint("a", {}, {"bytes-8b", 8}).ok());
+  Reopen();
+  auto ck = store_->LoadCheckpoint("a");
+  ASSERT_TRUE(ck.ok() && ck->has_value());
+  EXPECT_EQ((*ck)->bytes, "bytes-8b");
+  EXPECT_EQ((*ck)->next_seq, 8);
+  EXPECT_EQ(store_->GetJob("a")->num_samples, 8);
+}
+
+TEST_F(SqliteStoreTest, RunningThenFinishedWithResult) {
+  NewJob("a");
+  ASSERT_TRUE(store_->MarkRunning("a", 2000).ok());
+  ASSERT_TRUE(store_->MarkRunning("a", 3000).ok());  // a resume: started stays, attempts grows
+  auto r = store_->GetJob("a");
+  EXPECT_EQ(r->state, v1::JOB_STATE_RUNNING);
+  EXPECT_EQ(r->started_unix_ms, 2000);
+  EXPECT_EQ(r->attempts, 2);
+  FinalState fin;
+  fin.state = v1::JOB_STATE_COMPLETED;
+  fin.result = v1::JobResult();
+  fin.result->set_q_crit_pa(42e3);
+  fin.finished_unix_ms = 4000;
+  auto tail = Samples(0, 3);
+  ASSERT_TRUE(store_->FinishJob("a", tail, fin).ok());
+  Reopen();
+  r = store_->GetJob("a");
+  EXPECT_EQ(r->state, v1::JOB_STATE_COMPLETED);
+  ASSERT_TRUE(r->result.has_value());
+  EXPECT_EQ(r->result->q_crit_pa(), 42e3);
+  EXPECT_EQ(r->num_samples, 3);
+  EXPECT_EQ(store_->FinishJob("a", {}, fin).code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(store_->MarkRunning("a", 1).code(), StatusCode::kFailedPrecondition);
+}
+
+TEST_F(SqliteStoreTest, RefusesAFileThatIsNotADatabase) {
+  store_.reset();
+  const std::string bad = ::testing::TempDir() + "/not_a_db.db";
+  { std::ofstream(bad) << "this is not sqlite, just some text that is long enough to be a header....."; }
+  auto s = SqliteStore::Open(bad);
+  EXPECT_FALSE(s.ok());
+}
+
+}  // namespace
+}  // namespace triax::server
