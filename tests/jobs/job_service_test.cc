@@ -1,0 +1,337 @@
+// JobService without a network: submit -> run -> complete; validation stores nothing;
+// FIFO within a priority; a throwing runner fails only its job; cancel of queued and running
+// jobs; watchers (late, slow, many) all get the same gap-free sequence; crash at every store
+// write (CrashingStore) and restart: no acknowledged job or stored sample lost, every job
+// completes with samples 0..n-1; shutdown then restart resumes from the checkpoint.
+#include "server/jobs/job_service.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "server/store/sqlite_store.h"
+#include "testutil/service_fakes.h"
+
+namespace triax::server {
+namespace {
+
+using namespace std::chrono_literals;
+
+class JobServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = ::testing::TempDir() + "/jobs_test_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".db";
+    std::filesystem::remove(path_);
+    auto s = SqliteStore::Open(path_);
+    ASSERT_TRUE(s.ok());
+    store_ = std::move(*s);
+  }
+
+  std::unique_ptr<JobService> Make(RunnerFns r, int workers = 1, Store* store = nullptr) {
+    ServiceOptions o;
+    o.worker.workers = workers;
+    o.worker.sample_batch = 4;
+    o.worker.flush_interval_s = 0.01;
+    o.worker.checkpoint_interval_s = 0;  // the fake runner checkpoints on its own schedule
+    auto svc = std::make_unique<JobService>(store ? store : store_.get(), std::move(r), o);
+    EXPECT_TRUE(svc->Start().ok());
+    return svc;
+  }
+
+  static v1::JobSpec Tiny(uint64_t seed = 1) {
+    v1::JobSpec s;
+    s.set_num_clumps(20);
+    s.set_seed(seed);
+    return s;
+  }
+
+  static v1::Job WaitFinal(JobService& svc, const std::string& id, std::chrono::seconds limit = 30s) {
+    const auto end = std::chrono::steady_clock::now() + limit;
+    v1::Job j;
+    while (std::chrono::steady_clock::now() < end) {
+      auto r = svc.Get(id);
+      EXPECT_TRUE(r.ok());
+      j = *r;
+      if (IsFinal(j.state())) return j;
+      std::this_thread::sleep_for(5ms);
+    }
+    ADD_FAILURE() << "job " << id << " did not finish";
+    return j;
+  }
+
+  // Drains a cursor by polling (as the reactor does on notify); returns the samples' seqs
+  // and the final job state.
+  static std::vector<int64_t> Drain(WatchCursor& c, v1::JobState* final_state,
+                                    std::chrono::microseconds pause = 0us) {
+    std::vector<int64_t> seqs;
+    const auto end = std::chrono::steady_clock::now() + 30s;
+    while (std::chrono::steady_clock::now() < end) {
+      v1::WatchEvent ev;
+      auto k = c.Next(&ev);
+      EXPECT_TRUE(k.ok());
+      if (!k.ok() || *k == WatchCursor::Kind::kEnd) break;
+      if (*k == WatchCursor::Kind::kWait) {
+        std::this_thread::sleep_for(1ms);
+        continue;
+      }
+      if (ev.has_sample()) seqs.push_back(ev.sample().seq());
+      if (ev.has_job()) *final_state = ev.job().state();
+      if (pause.count()) std::this_thread::sleep_for(pause);
+    }
+    return seqs;
+  }
+
+  static void ExpectContinuous(const std::vector<int64_t>& seqs, int n) {
+    ASSERT_EQ(static_cast<int>(seqs.size()), n);
+    for (int i = 0; i < n; ++i) ASSERT_EQ(seqs[i], i);
+  }
+
+  void ExpectStoredContinuous(const std::string& id, int n, uint64_t seed = 1) {
+    auto s = store_->GetSamples(id, 0, 100000);
+    ASSERT_TRUE(s.ok());
+    std::vector<int64_t> seqs;
+    for (auto& x : *s) {
+      seqs.push_back(x.seq());
+      EXPECT_EQ(x.q_pa(), testutil::FakeSample(seed, x.seq(), n).q_pa());
+    }
+    ExpectContinuous(seqs, n);
+  }
+
+  std::string path_;
+  std::unique_ptr<SqliteStore> store_;
+};
+
+TEST_F(JobServiceTest, SubmitRunsToCompletionAndStoresEverything) {
+  auto svc = Make(testutil::FakeRunner());
+  auto id = svc->Submit(Tiny());
+  ASSERT_TRUE(id.ok()) << id.status().ToString();
+  v1::Job j = WaitFinal(*svc, *id);
+  EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(j.result().q_crit_pa(), 39000.0);
+  EXPECT_EQ(j.num_samples(), 40);
+  EXPECT_EQ(j.progress(), 1.0);
+  EXPECT_EQ(j.spec().numerics().threads(), 1);  // resolved and stored with the job
+  EXPECT_GT(j.finished_unix_ms(), 0);
+  ExpectStoredContinuous(*id, 40);
+}
+
+TEST_F(JobServiceTest, InvalidSpecStoresNothing) {
+  auto svc = Make(testutil::FakeRunner());
+  v1::JobSpec bad = Tiny();
+  bad.set_num_clumps(0);
+  bad.set_confining_pressure_pa(-1);
+  auto id = svc->Submit(bad);
+  ASSERT_EQ(id.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(id.status().message().find("num_clumps: 0 is outside [1, 200000]"), std::string::npos);
+  EXPECT_NE(id.status().message().find("confining_pressure_pa"), std::string::npos);
+  EXPECT_EQ(store_->ListJobs({})->size(), 0u);
+}
+
+TEST_F(JobServiceTest, FifoWithinPriority) {
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 3;
+  auto svc = Make(testutil::FakeRunner(fo), 1);
+  std::vector<std::string> ids;
+  for (int p : {0, 0, 5, 0, 5}) {
+    v1::JobSpec s = Tiny();
+    s.set_priority(p);
+    ids.push_back(*svc->Submit(s));
+  }
+  for (auto& id : ids) WaitFinal(*svc, id);
+  std::vector<std::pair<int64_t, std::string>> started;
+  for (auto& id : ids) started.push_back({svc->Get(id)->started_unix_ms(), id});
+  // The first may start before the others are queued; after it: 5, 5, then 0, 0 in order.
+  const auto s = [&](int i) { return svc->Get(ids[i])->started_unix_ms(); };
+  EXPECT_LE(s(2), s(4));
+  EXPECT_LE(s(4), s(1));
+  EXPECT_LE(s(1), s(3));
+}
+
+TEST_F(JobServiceTest, ThrowingRunnerFailsOnlyItsJob) {
+  testutil::FakeRunnerOptions fo;
+  fo.throw_at_half = true;
+  auto svc = Make(testutil::FakeRunner(fo));
+  auto a = svc->Submit(Tiny());
+  v1::Job j = WaitFinal(*svc, *a);
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(j.failure_reason(), v1::FAILURE_REASON_INTERNAL);
+  EXPECT_FALSE(j.error().empty());
+  EXPECT_EQ(j.num_samples(), 20);  // what it produced before throwing is kept
+  // The worker lives on.
+  auto b = svc->Submit(Tiny());
+  EXPECT_EQ(WaitFinal(*svc, *b).state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(svc->Info().running(), 0);
+}
+
+TEST_F(JobServiceTest, CancelQueuedAndRunning) {
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 100000;
+  fo.period = 2ms;
+  auto svc = Make(testutil::FakeRunner(fo), 1);
+  auto running = *svc->Submit(Tiny());
+  auto queued = *svc->Submit(Tiny());
+  while (svc->Get(running)->state() != v1::JOB_STATE_RUNNING) std::this_thread::sleep_for(2ms);
+  auto q = svc->Cancel(queued);
+  ASSERT_TRUE(q.ok());
+  EXPECT_EQ(q->state(), v1::JOB_STATE_CANCELLED);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = svc->Cancel(running);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
+  EXPECT_EQ(svc->Cancel(running).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(svc->Cancel("j-unknown").status().code(), StatusCode::kNotFound);
+  // The worker is free again.
+  EXPECT_EQ(svc->Info().running(), 0);
+}
+
+TEST_F(JobServiceTest, LateSlowAndManyWatchersGetTheSameSequence) {
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 300;
+  fo.period = 200us;
+  auto svc = Make(testutil::FakeRunner(fo));
+  auto id = *svc->Submit(Tiny());
+  v1::WatchJobRequest req;
+  req.set_id(id);
+  std::vector<std::thread> threads;
+  std::vector<std::vector<int64_t>> got(12);
+  std::vector<v1::JobState> states(12);
+  for (int w = 0; w < 12; ++w) {
+    threads.emplace_back([&, w] {
+      if (w >= 8) std::this_thread::sleep_for(std::chrono::milliseconds(20 * (w - 7)));  // late
+      auto c = svc->Watch(req, [] {});
+      ASSERT_TRUE(c.ok());
+      // Watchers 4..7 are slow: their 256-sample queue overflows and they resync.
+      got[w] = Drain(**c, &states[w], w >= 4 && w < 8 ? 300us : 0us);
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int w = 0; w < 12; ++w) {
+    SCOPED_TRACE(w);
+    ExpectContinuous(got[w], 300);
+    EXPECT_EQ(states[w], v1::JOB_STATE_COMPLETED);
+  }
+  // A watcher after the end gets the whole history and the final state.
+  auto c = svc->Watch(req, [] {});
+  v1::JobState st{};
+  ExpectContinuous(Drain(**c, &st), 300);
+  EXPECT_EQ(st, v1::JOB_STATE_COMPLETED);
+  // from_seq skips the start.
+  req.set_from_seq(290);
+  auto d = svc->Watch(req, [] {});
+  auto tail = Drain(**d, &st);
+  ASSERT_EQ(tail.size(), 10u);
+  EXPECT_EQ(tail.front(), 290);
+  EXPECT_EQ(svc->hub()->NumSubscribers(), 0u);
+}
+
+TEST_F(JobServiceTest, CrashAtEveryWriteThenRestartLosesNothing) {
+  // Count the writes of a clean run of two jobs, then crash at each of them in turn.
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 24;
+  fo.checkpoint_every = 7;
+  int64_t total_writes;
+  {
+    testutil::CrashingStore counting(store_.get(), 1 << 30);
+    auto svc = Make(testutil::FakeRunner(fo), 1, &counting);
+    auto a = *svc->Submit(Tiny(1));
+    auto b = *svc->Submit(Tiny(2));
+    WaitFinal(*svc, a);
+    WaitFinal(*svc, b);
+    svc->Shutdown();
+    total_writes = counting.writes();
+  }
+  ASSERT_GT(total_writes, 8);
+  for (int64_t crash_at = 0; crash_at < total_writes; ++crash_at) {
+    SCOPED_TRACE("crash at write " + std::to_string(crash_at));
+    const std::string path = path_ + "." + std::to_string(crash_at);
+    std::filesystem::remove(path);
+    std::vector<std::string> acked;
+    {
+      auto db = SqliteStore::Open(path);
+      testutil::CrashingStore crashing(db->get(), crash_at);
+      auto svc = Make(testutil::FakeRunner(fo), 1, &crashing);
+      for (uint64_t seed : {1, 2}) {
+        auto id = svc->Submit(Tiny(seed));
+        if (id.ok()) acked.push_back(*id);
+      }
+      // Let it run into the crash, then "kill" it.
+      const auto end = std::chrono::steady_clock::now() + 5s;
+      while (!crashing.crashed() && std::chrono::steady_clock::now() < end)
+        std::this_thread::sleep_for(1ms);
+      std::this_thread::sleep_for(5ms);
+      svc->Shutdown();
+    }
+    auto db = SqliteStore::Open(path);
+    ASSERT_TRUE(db.ok());
+    auto svc = Make(testutil::FakeRunner(fo), 1, db->get());
+    for (const std::string& id : acked) {
+      v1::Job j = WaitFinal(*svc, id);
+      EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED);
+      auto s = (*db)->GetSamples(id, 0, 1000);
+      ASSERT_EQ(s->size(), 24u);
+      for (int i = 0; i < 24; ++i) {
+        ASSERT_EQ((*s)[i].seq(), i);
+        ASSERT_EQ((*s)[i].q_pa(), testutil::FakeSample(j.spec().seed(), i, 24).q_pa());
+      }
+    }
+    svc->Shutdown();
+    svc.reset();
+    db->reset();
+    std::filesystem::remove(path);
+    std::filesystem::remove(path + "-wal");
+    std::filesystem::remove(path + "-shm");
+  }
+}
+
+TEST_F(JobServiceTest, ShutdownThenRestartResumesFromCheckpoint) {
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 400;
+  fo.period = 1ms;
+  fo.checkpoint_every = 50;
+  std::string id;
+  {
+    auto svc = Make(testutil::FakeRunner(fo));
+    id = *svc->Submit(Tiny());
+    while (svc->Get(id)->num_samples() < 120) std::this_thread::sleep_for(2ms);
+    svc->Shutdown();
+    EXPECT_EQ(svc->Submit(Tiny()).status().code(), StatusCode::kUnavailable);
+  }
+  auto rec = store_->GetJob(id);
+  EXPECT_EQ(rec->state, v1::JOB_STATE_RUNNING);
+  EXPECT_TRUE(store_->LoadCheckpoint(id)->has_value());
+  auto svc = Make(testutil::FakeRunner(fo));
+  v1::Job j = WaitFinal(*svc, id);
+  EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(store_->GetJob(id)->attempts, 2);
+  auto s = store_->GetSamples(id, 0, 1000);
+  ASSERT_EQ(s->size(), 400u);
+  for (int i = 0; i < 400; ++i) ASSERT_EQ((*s)[i].seq(), i);
+}
+
+TEST_F(JobServiceTest, ListPagingAndBadArguments) {
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 1;
+  auto svc = Make(testutil::FakeRunner(fo));
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(svc->Submit(Tiny()).ok());
+  v1::ListJobsRequest req;
+  req.set_page_size(2);
+  std::vector<std::string> ids;
+  do {
+    auto r = svc->List(req);
+    ASSERT_TRUE(r.ok());
+    for (auto& j : r->jobs()) ids.push_back(j.id());
+    req.set_page_token(r->next_page_token());
+  } while (!req.page_token().empty());
+  EXPECT_EQ(ids.size(), 5u);
+  req.set_page_size(5000);
+  EXPECT_EQ(svc->List(req).status().code(), StatusCode::kInvalidArgument);
+  req.set_page_size(1);
+  req.set_page_token("garbage");
+  EXPECT_EQ(svc->List(req).status().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace triax::server
