@@ -1,0 +1,311 @@
+// server/rpc over a real gRPC channel on 127.0.0.1 (in-process server, fake runner): each
+// rejection's code and the field it names, with the database unchanged afterwards; the
+// token check; 50 concurrent watchers receiving identical sequences.
+#include "server/rpc/triax_service.h"
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "server/rpc/auth.h"
+#include "server/store/sqlite_store.h"
+#include "testutil/service_fakes.h"
+
+namespace triax::server {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct Options {
+  std::string token;
+  int64_t max_queue = 10000;
+  int32_t max_clumps = 100000;
+  int max_request_bytes = 1 << 20;
+  testutil::FakeRunnerOptions runner;
+};
+
+class InProcServer {
+ public:
+  InProcServer(const std::string& name, const Options& o) {
+    path_ = ::testing::TempDir() + "/rpc_test_" + name + ".db";
+    std::filesystem::remove(path_);
+    store_ = std::move(SqliteStore::Open(path_).value());
+    ServiceOptions so;
+    so.worker.workers = 1;
+    so.worker.sample_batch = 8;
+    so.worker.flush_interval_s = 0.01;
+    so.max_queue = o.max_queue;
+    so.max_clumps = o.max_clumps;
+    jobs_ = std::make_unique<JobService>(store_.get(), testutil::FakeRunner(o.runner), so);
+    EXPECT_TRUE(jobs_->Start().ok());
+    impl_ = std::make_unique<TriaxServiceImpl>(jobs_.get(), o.token);
+    grpc::ServerBuilder b;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port_);
+    b.SetMaxReceiveMessageSize(o.max_request_bytes);
+    b.RegisterService(impl_.get());
+    server_ = b.BuildAndStart();
+    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port_), grpc::InsecureChannelCredentials());
+    stub_ = v1::Triax::NewStub(channel_);
+  }
+  ~InProcServer() {
+    jobs_->Shutdown();
+    server_->Shutdown(std::chrono::system_clock::now() + 1s);
+    server_->Wait();
+    impl_.reset();
+    jobs_.reset();
+  }
+  v1::Triax::Stub* stub() { return stub_.get(); }
+  SqliteStore* store() { return store_.get(); }
+
+  // Everything a request could have changed: jobs, their states and sample counts.
+  std::string Fingerprint() {
+    JobFilter f;
+    f.limit = 100000;
+    std::string s;
+    auto jobs = store_->ListJobs(f);
+    EXPECT_TRUE(jobs.ok());
+    if (!jobs.ok()) return "error";
+    for (const auto& j : jobs.value())
+      s += j.id + ":" + std::to_string(j.state) + ":" + std::to_string(j.num_samples) + ";";
+    return s;
+  }
+
+  std::string WaitFinal(const std::string& id) {
+    for (int i = 0; i < 3000; ++i) {
+      auto j = store_->GetJob(id);
+      if (j.ok() && IsFinal(j->state)) return id;
+      std::this_thread::sleep_for(5ms);
+    }
+    ADD_FAILURE() << "not finished: " << id;
+    return id;
+  }
+
+ private:
+  std::string path_;
+  std::unique_ptr<SqliteStore> store_;
+  std::unique_ptr<JobService> jobs_;
+  std::unique_ptr<TriaxServiceImpl> impl_;
+  std::unique_ptr<grpc::Server> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::Triax::Stub> stub_;
+  int port_ = 0;
+};
+
+v1::JobSpec Tiny() {
+  v1::JobSpec s;
+  s.set_num_clumps(20);
+  s.mutable_shear()->set_inertial_number(0.05);
+  s.mutable_shear()->set_stop_strain(0.05);
+  return s;
+}
+
+grpc::Status Submit(v1::Triax::Stub* stub, const v1::JobSpec& spec, std::string* id = nullptr,
+                    const std::string& token = "") {
+  grpc::ClientContext ctx;
+  if (!token.empty()) ctx.AddMetadata("authorization", token);
+  v1::SubmitJobRequest req;
+  *req.mutable_spec() = spec;
+  v1::SubmitJobResponse resp;
+  grpc::Status st = stub->SubmitJob(&ctx, req, &resp);
+  if (id) *id = resp.id();
+  return st;
+}
+
+grpc::Status WatchAll(v1::Triax::Stub* stub, const std::string& id, std::vector<std::string>* events,
+                      const std::string& token = "") {
+  grpc::ClientContext ctx;
+  if (!token.empty()) ctx.AddMetadata("authorization", token);
+  ctx.set_deadline(std::chrono::system_clock::now() + 60s);
+  v1::WatchJobRequest req;
+  req.set_id(id);
+  auto reader = stub->WatchJob(&ctx, req);
+  v1::WatchEvent ev;
+  while (reader->Read(&ev)) {
+    if (ev.has_sample()) events->push_back("s" + std::to_string(ev.sample().seq()) + ":" +
+                                           std::to_string(ev.sample().q_pa()));
+    else events->push_back("j" + std::to_string(ev.job().state()));
+  }
+  return reader->Finish();
+}
+
+struct BadCase {
+  std::string what;
+  std::function<grpc::Status(v1::Triax::Stub*)> call;
+  grpc::StatusCode code;
+  std::string field;  // must appear in the message
+};
+
+TEST(TriaxServiceRpc, RejectsBadRequestsNamingTheFieldAndChangesNothing) {
+  Options o;
+  o.runner.samples = 5;
+  InProcServer srv("bad", o);
+  std::string done_id;
+  ASSERT_TRUE(Submit(srv.stub(), Tiny(), &done_id).ok());
+  srv.WaitFinal(done_id);
+
+  auto spec = [](std::function<void(v1::JobSpec*)> edit) {
+    return [edit](v1::Triax::Stub* stub) {
+      v1::JobSpec s = Tiny();
+      edit(&s);
+      return Submit(stub, s);
+    };
+  };
+  using C = grpc::StatusCode;
+  std::vector<BadCase> cases = {
+      {"num_clumps 0", spec([](auto* s) { s->set_num_clumps(0); }), C::INVALID_ARGUMENT, "num_clumps: 0 is outside [1, 200000]"},
+      {"num_clumps 300000", spec([](auto* s) { s->set_num_clumps(300000); }), C::INVALID_ARGUMENT, "num_clumps"},
+      {"num_clumps over the daemon's limit", spec([](auto* s) { s->set_num_clumps(150000); }), C::RESOURCE_EXHAUSTED, "num_clumps"},
+      {"pressure 0", spec([](auto* s) { s->set_confining_pressure_pa(0); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
+      {"pressure < 0", spec([](auto* s) { s->set_confining_pressure_pa(-5); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
+      {"pressure 2e8", spec([](auto* s) { s->set_confining_pressure_pa(2e8); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
+      {"pressure NaN", spec([](auto* s) { s->set_confining_pressure_pa(std::nan("")); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
+      {"inertial number 0", spec([](auto* s) { s->mutable_shear()->set_inertial_number(0); }), C::INVALID_ARGUMENT, "shear.inertial_number"},
+      {"inertial number 0.5", spec([](auto* s) { s->mutable_shear()->set_inertial_number(0.5); }), C::INVALID_ARGUMENT, "shear.inertial_number"},
+      {"stop strain 0", spec([](auto* s) { s->mutable_shear()->set_stop_strain(0); }), C::INVALID_ARGUMENT, "shear.stop_strain"},
+      {"stop strain 2", spec([](auto* s) { s->mutable_shear()->set_stop_strain(2); }), C::INVALID_ARGUMENT, "shear.stop_strain"},
+      {"threads 0", spec([](auto* s) { s->mutable_numerics()->set_threads(0); }), C::INVALID_ARGUMENT, "numerics.threads"},
+      {"threads 100", spec([](auto* s) { s->mutable_numerics()->set_threads(100); }), C::INVALID_ARGUMENT, "numerics.threads"},
+      {"name too long", spec([](auto* s) { s->set_name(std::string(201, 'x')); }), C::INVALID_ARGUMENT, "name"},
+      {"priority 5000", spec([](auto* s) { s->set_priority(5000); }), C::INVALID_ARGUMENT, "priority"},
+      {"campaign_id set", spec([](auto* s) { s->set_campaign_id("c1"); }), C::INVALID_ARGUMENT, "campaign_id"},
+      {"oversized request", spec([](auto* s) { s->set_name(std::string(2 << 20, 'x')); }), C::RESOURCE_EXHAUSTED, ""},
+      {"get unknown id", [](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::GetJobRequest r; r.set_id("j-000000000000"); v1::Job j;
+         return st->GetJob(&c, r, &j); }, C::NOT_FOUND, "j-000000000000"},
+      {"get empty id", [](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::GetJobRequest r; v1::Job j;
+         return st->GetJob(&c, r, &j); }, C::INVALID_ARGUMENT, "id"},
+      {"cancel unknown id", [](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::CancelJobRequest r; r.set_id("j-nope"); v1::Job j;
+         return st->CancelJob(&c, r, &j); }, C::NOT_FOUND, "j-nope"},
+      {"cancel a finished job", [&](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::CancelJobRequest r; r.set_id(done_id); v1::Job j;
+         return st->CancelJob(&c, r, &j); }, C::FAILED_PRECONDITION, "COMPLETED"},
+      {"watch unknown id", [](v1::Triax::Stub* st) {
+         std::vector<std::string> ev; return WatchAll(st, "j-nope", &ev); }, C::NOT_FOUND, "j-nope"},
+      {"watch from_seq -1", [&](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::WatchJobRequest r; r.set_id(done_id); r.set_from_seq(-1);
+         auto rd = st->WatchJob(&c, r); v1::WatchEvent e; while (rd->Read(&e)) {} return rd->Finish(); },
+       C::INVALID_ARGUMENT, "from_seq"},
+      {"samples of unknown id", [](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::GetSamplesRequest r; r.set_id("j-nope"); v1::GetSamplesResponse s;
+         return st->GetSamples(&c, r, &s); }, C::NOT_FOUND, "j-nope"},
+      {"samples limit too large", [&](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::GetSamplesRequest r; r.set_id(done_id); r.set_limit(200001); v1::GetSamplesResponse s;
+         return st->GetSamples(&c, r, &s); }, C::INVALID_ARGUMENT, "limit"},
+      {"list page_size 5000", [](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::ListJobsRequest r; r.set_page_size(5000); v1::ListJobsResponse s;
+         return st->ListJobs(&c, r, &s); }, C::INVALID_ARGUMENT, "page_size"},
+      {"list bad page_token", [](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::ListJobsRequest r; r.set_page_token("zzz"); v1::ListJobsResponse s;
+         return st->ListJobs(&c, r, &s); }, C::INVALID_ARGUMENT, "page_token"},
+      {"list unknown state", [](v1::Triax::Stub* st) {
+         grpc::ClientContext c; v1::ListJobsRequest r; r.set_state(static_cast<v1::JobState>(99)); v1::ListJobsResponse s;
+         return st->ListJobs(&c, r, &s); }, C::INVALID_ARGUMENT, "state"},
+  };
+  ASSERT_GE(cases.size(), 20u);
+  const std::string before = srv.Fingerprint();
+  for (const BadCase& c : cases) {
+    SCOPED_TRACE(c.what);
+    grpc::Status st = c.call(srv.stub());
+    EXPECT_EQ(st.error_code(), c.code) << st.error_message();
+    EXPECT_NE(st.error_message().find(c.field), std::string::npos) << st.error_message();
+    EXPECT_LE(st.error_message().size(), 1024u);
+  }
+  EXPECT_EQ(srv.Fingerprint(), before);
+}
+
+TEST(TriaxServiceRpc, QueueLimit) {
+  Options o;
+  o.max_queue = 2;
+  o.runner.samples = 100000;
+  o.runner.period = 1ms;
+  InProcServer srv("queue", o);
+  std::string first;
+  ASSERT_TRUE(Submit(srv.stub(), Tiny(), &first).ok());
+  while (srv.store()->GetJob(first)->state != v1::JOB_STATE_RUNNING) std::this_thread::sleep_for(2ms);
+  ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
+  ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
+  const std::string before = srv.Fingerprint();
+  grpc::Status st = Submit(srv.stub(), Tiny());
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_NE(st.error_message().find("queue"), std::string::npos);
+  EXPECT_EQ(srv.Fingerprint(), before);
+}
+
+TEST(TriaxServiceRpc, TokenRequiredWhenConfigured) {
+  Options o;
+  o.token = "s3cret-token";
+  o.runner.samples = 5;
+  InProcServer srv("auth", o);
+  EXPECT_EQ(Submit(srv.stub(), Tiny()).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Submit(srv.stub(), Tiny(), nullptr, "Bearer wrong").error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Submit(srv.stub(), Tiny(), nullptr, "s3cret-token").error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  std::vector<std::string> ev;
+  EXPECT_EQ(WatchAll(srv.stub(), "j-x", &ev).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  {
+    grpc::ClientContext c;
+    v1::ServerInfo info;
+    EXPECT_EQ(srv.stub()->GetServerInfo(&c, {}, &info).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  }
+  EXPECT_EQ(srv.Fingerprint(), "");
+  std::string id;
+  ASSERT_TRUE(Submit(srv.stub(), Tiny(), &id, "Bearer s3cret-token").ok());
+  srv.WaitFinal(id);
+  ev.clear();
+  EXPECT_TRUE(WatchAll(srv.stub(), id, &ev, "Bearer s3cret-token").ok());
+  EXPECT_EQ(ev.size(), 5u + 2u);
+}
+
+TEST(TriaxServiceRpc, FiftyConcurrentWatchersGetIdenticalSequences) {
+  Options o;
+  o.runner.samples = 200;
+  o.runner.period = 2ms;
+  InProcServer srv("watchers", o);
+  std::string id;
+  ASSERT_TRUE(Submit(srv.stub(), Tiny(), &id).ok());
+  constexpr int kWatchers = 50;
+  std::vector<std::vector<std::string>> got(kWatchers);
+  std::vector<grpc::Status> st(kWatchers);
+  std::vector<std::thread> threads;
+  for (int w = 0; w < kWatchers; ++w) {
+    threads.emplace_back([&, w] {
+      if (w % 10 == 9) std::this_thread::sleep_for(std::chrono::milliseconds(30 * w));  // late ones
+      st[w] = WatchAll(srv.stub(), id, &got[w]);
+    });
+  }
+  for (auto& t : threads) t.join();
+  std::vector<std::string> samples_only;
+  for (const auto& e : got[0]) if (e[0] == 's') samples_only.push_back(e);
+  ASSERT_EQ(samples_only.size(), 200u);
+  for (int i = 0; i < 200; ++i) ASSERT_EQ(samples_only[i].substr(0, samples_only[i].find(':')), "s" + std::to_string(i));
+  EXPECT_EQ(got[0].back(), "j" + std::to_string(v1::JOB_STATE_COMPLETED));
+  for (int w = 0; w < kWatchers; ++w) {
+    SCOPED_TRACE(w);
+    EXPECT_TRUE(st[w].ok()) << st[w].error_message();
+    std::vector<std::string> s;
+    for (const auto& e : got[w]) if (e[0] == 's') s.push_back(e);
+    EXPECT_EQ(s, samples_only);
+    EXPECT_EQ(got[w].back(), got[0].back());
+  }
+}
+
+TEST(Auth, ConstantTimeEqualsAndLoopback) {
+  EXPECT_TRUE(ConstantTimeEquals("abc", "abc"));
+  EXPECT_FALSE(ConstantTimeEquals("abc", "abd"));
+  EXPECT_FALSE(ConstantTimeEquals("abc", "abcd"));
+  EXPECT_FALSE(ConstantTimeEquals("", "a"));
+  EXPECT_TRUE(IsLoopbackAddress("127.0.0.1:50051"));
+  EXPECT_TRUE(IsLoopbackAddress("localhost:1"));
+  EXPECT_TRUE(IsLoopbackAddress("[::1]:50051"));
+  EXPECT_TRUE(IsLoopbackAddress("unix:/tmp/triax.sock"));
+  EXPECT_FALSE(IsLoopbackAddress("0.0.0.0:50051"));
+  EXPECT_FALSE(IsLoopbackAddress("[::]:50051"));
+  EXPECT_FALSE(IsLoopbackAddress("10.1.2.3:50051"));
+}
+
+}  // namespace
+}  // namespace triax::server
