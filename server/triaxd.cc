@@ -5,6 +5,7 @@
 // Signals are blocked in every thread and taken synchronously by the main thread (sigwait).
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -101,6 +102,8 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
+  // Logs go to stderr; stdout carries only the "listening on HOST:PORT" line.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("triaxd"));
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (workers == 0) workers = std::max(1, cores / threads_per_job);
   if (tls_cert.empty() != tls_key.empty()) {

@@ -1,0 +1,320 @@
+// End to end: a real triaxd process on an ephemeral 127.0.0.1 port with a temporary
+// database, driven through gRPC and the `triax` CLI. Specs are tiny (N 30, I_n 0.05,
+// stop strain 0.05-0.1) and timeouts generous (60 s) so the real runner fits too.
+#include <google/protobuf/util/json_util.h>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "testutil/triaxd_process.h"
+#include "triax/v1/triax.grpc.pb.h"
+
+namespace triax {
+namespace {
+
+using namespace std::chrono_literals;
+using testutil::RunCommand;
+using testutil::TriaxdProcess;
+
+constexpr auto kJobTimeout = 60s;
+
+class E2eTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/e2e_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    db_ = dir_ + "/triax.db";
+  }
+
+  void StartDaemon(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {"--listen", "127.0.0.1:0", "--db", db_, "--workers", "1",
+                                     "--checkpoint-interval", "0.2", "--flush-interval", "0.05"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    daemon_ = TriaxdProcess::Start(TRIAXD_PATH, args, dir_ + "/triaxd.log");
+    ASSERT_TRUE(daemon_) << "triaxd did not start; log: " << Log();
+    stub_ = v1::Triax::NewStub(grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
+  }
+
+  std::string Log() {
+    std::ifstream f(dir_ + "/triaxd.log");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  }
+
+  std::string Cli(const std::string& args, int* rc = nullptr) {
+    auto r = RunCommand(std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " " + args);
+    if (rc) *rc = r.rc;
+    return r.out;
+  }
+
+  static v1::JobSpec Tiny(double stop_strain = 0.05, const std::string& name = "") {
+    v1::JobSpec s;
+    s.set_name(name);
+    s.set_num_clumps(30);
+    s.mutable_shear()->set_inertial_number(0.05);
+    s.mutable_shear()->set_stop_strain(stop_strain);
+    return s;
+  }
+
+  std::string Submit(const v1::JobSpec& spec) {
+    grpc::ClientContext ctx;
+    v1::SubmitJobRequest req;
+    *req.mutable_spec() = spec;
+    v1::SubmitJobResponse resp;
+    grpc::Status st = stub_->SubmitJob(&ctx, req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp.id();
+  }
+
+  v1::Job Get(const std::string& id, grpc::Status* out = nullptr) {
+    grpc::ClientContext ctx;
+    v1::GetJobRequest req;
+    req.set_id(id);
+    v1::Job j;
+    grpc::Status st = stub_->GetJob(&ctx, req, &j);
+    if (out) *out = st;
+    return j;
+  }
+
+  v1::Job WaitFinal(const std::string& id) {
+    const auto end = std::chrono::steady_clock::now() + kJobTimeout;
+    v1::Job j;
+    while (std::chrono::steady_clock::now() < end) {
+      j = Get(id);
+      if (j.state() >= v1::JOB_STATE_COMPLETED) return j;
+      std::this_thread::sleep_for(20ms);
+    }
+    ADD_FAILURE() << "job " << id << " did not finish: " << v1::JobState_Name(j.state());
+    return j;
+  }
+
+  std::vector<v1::Sample> Samples(const std::string& id) {
+    grpc::ClientContext ctx;
+    v1::GetSamplesRequest req;
+    req.set_id(id);
+    v1::GetSamplesResponse resp;
+    EXPECT_TRUE(stub_->GetSamples(&ctx, req, &resp).ok());
+    return {resp.samples().begin(), resp.samples().end()};
+  }
+
+  // Every event of a watch, as text (sample seq and values, job states).
+  std::vector<std::string> Watch(const std::string& id) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + kJobTimeout);
+    v1::WatchJobRequest req;
+    req.set_id(id);
+    auto reader = stub_->WatchJob(&ctx, req);
+    std::vector<std::string> ev;
+    v1::WatchEvent e;
+    while (reader->Read(&e)) {
+      if (e.has_sample()) {
+        v1::Sample s = e.sample();
+        s.clear_wall_time_s();
+        std::string text = "S";
+        text += s.SerializeAsString();
+        ev.push_back(std::move(text));
+      } else {
+        std::string text = "J";
+        text += v1::JobState_Name(e.job().state());
+        ev.push_back(std::move(text));
+      }
+    }
+    EXPECT_TRUE(reader->Finish().ok());
+    return ev;
+  }
+
+  static void ExpectContinuous(const std::vector<v1::Sample>& s) {
+    ASSERT_FALSE(s.empty());
+    for (size_t i = 0; i < s.size(); ++i) ASSERT_EQ(s[i].seq(), static_cast<int64_t>(i));
+  }
+
+  static std::vector<std::string> SampleEvents(const std::vector<std::string>& ev) {
+    std::vector<std::string> out;
+    for (const auto& e : ev) if (e[0] == 'S') out.push_back(e);
+    return out;
+  }
+
+  std::string dir_, db_;
+  std::unique_ptr<TriaxdProcess> daemon_;
+  std::unique_ptr<v1::Triax::Stub> stub_;
+};
+
+TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
+  StartDaemon();
+  const std::string id = Submit(Tiny());
+  std::vector<std::string> early;
+  std::thread t([&] { early = Watch(id); });
+  v1::Job j = WaitFinal(id);
+  t.join();
+  EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED) << j.error();
+  EXPECT_GT(j.result().steps(), 0);
+  auto samples = Samples(id);
+  ExpectContinuous(samples);
+  EXPECT_EQ(static_cast<int64_t>(samples.size()), j.num_samples());
+  ASSERT_FALSE(early.empty());
+  EXPECT_EQ(early.front()[0], 'J');
+  EXPECT_EQ(early.back(), "JJOB_STATE_COMPLETED");
+  EXPECT_EQ(SampleEvents(early).size(), samples.size());
+  // A late watcher gets the same sequence of samples.
+  EXPECT_EQ(SampleEvents(Watch(id)), SampleEvents(early));
+
+  // The CLI: show --json, export, list, plot.
+  int rc;
+  std::string out = Cli("show " + id + " --json", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("\"id\":\"" + id + "\""), std::string::npos);
+  EXPECT_NE(out.find("\"state\":\"COMPLETED\""), std::string::npos);
+  EXPECT_NE(out.find("\"result\":{"), std::string::npos);
+  EXPECT_NE(out.find("\"num_clumps\":30"), std::string::npos);
+  EXPECT_NE(out.find("\"q_crit_pa\""), std::string::npos);
+  out = Cli("export " + id + " --format csv", &rc);
+  ASSERT_EQ(rc, 0);
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), static_cast<long>(samples.size()) + 1);
+  EXPECT_EQ(out.rfind("seq,phase,step,", 0), 0u);
+  out = Cli("export " + id + " --format json -o " + dir_ + "/x.json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_GT(std::filesystem::file_size(dir_ + "/x.json"), 100u);
+  out = Cli("list", &rc);
+  EXPECT_EQ(rc, 0);
+  EXPECT_NE(out.find(id), std::string::npos);
+  if (RunCommand("command -v gnuplot").rc == 0) {
+    for (const char* ext : {".png", ".svg"}) {
+      const std::string f = dir_ + "/plot" + ext;
+      out = Cli("plot " + id + " -o " + f, &rc);
+      EXPECT_EQ(rc, 0) << out;
+      EXPECT_TRUE(std::filesystem::exists(f) && std::filesystem::file_size(f) > 1000) << f;
+    }
+  }
+}
+
+TEST_F(E2eTest, CliSubmitWatchAndErrors) {
+  StartDaemon();
+  int rc;
+  std::string out = Cli("submit --clumps 30 --inertial-number 0.05 --stop-strain 0.05 --watch", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("COMPLETED"), std::string::npos) << out;
+  // Rejected requests: the server's message, non-zero exit, nothing stored.
+  out = Cli("submit --clumps 0", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("INVALID_ARGUMENT"), std::string::npos) << out;
+  EXPECT_NE(out.find("num_clumps: 0 is outside [1, 200000]"), std::string::npos) << out;
+  { std::ofstream(dir_ + "/bad.json") << "{\"num_clumps\": 30, \"shear\": {"; }
+  out = Cli("submit " + dir_ + "/bad.json", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("not a valid job spec"), std::string::npos) << out;
+  { std::ofstream(dir_ + "/unknown.json") << "{\"num_clumps\": 30, \"no_such_field\": 1}"; }
+  out = Cli("submit " + dir_ + "/unknown.json", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("no_such_field"), std::string::npos) << out;
+  { std::ofstream(dir_ + "/good.json") << "{\"name\": \"from-file\", \"num_clumps\": 30, \"shear\": {\"inertial_number\": 0.05, \"stop_strain\": 0.05}}"; }
+  out = Cli("submit " + dir_ + "/good.json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  out = Cli("show j-doesnotexist", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("NOT_FOUND"), std::string::npos) << out;
+  out = Cli("list --json", &rc);
+  EXPECT_EQ(std::count(out.begin(), out.end(), '{') > 0, true);
+  // Exactly two jobs were stored: the --watch one and good.json.
+  grpc::ClientContext ctx;
+  v1::ListJobsResponse list;
+  ASSERT_TRUE(stub_->ListJobs(&ctx, v1::ListJobsRequest(), &list).ok());
+  EXPECT_EQ(list.jobs_size(), 2);
+}
+
+TEST_F(E2eTest, KillNineThenRestartLosesNoAcknowledgedJobAndResumes) {
+  StartDaemon();
+  std::vector<std::string> ids = {Submit(Tiny(0.1, "a")), Submit(Tiny(0.1, "b")), Submit(Tiny(0.05, "c"))};
+  // Kill it while the first job is running with samples stored.
+  const auto end = std::chrono::steady_clock::now() + kJobTimeout;
+  while (std::chrono::steady_clock::now() < end && Get(ids[0]).num_samples() < 15)
+    std::this_thread::sleep_for(5ms);
+  const v1::Job before = Get(ids[0]);
+  daemon_->Signal(SIGKILL);
+  EXPECT_EQ(daemon_->Wait(), 128 + SIGKILL);
+  StartDaemon();
+  for (const auto& id : ids) {
+    grpc::Status st;
+    Get(id, &st);
+    ASSERT_TRUE(st.ok()) << "acknowledged job lost: " << id;
+  }
+  for (const auto& id : ids) {
+    v1::Job j = WaitFinal(id);
+    EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED) << id << ": " << j.error();
+    auto s = Samples(id);
+    ExpectContinuous(s);
+    EXPECT_EQ(static_cast<int64_t>(s.size()), j.num_samples());
+  }
+  EXPECT_GE(Get(ids[0]).num_samples(), before.num_samples());
+  EXPECT_NE(Log().find("resum"), std::string::npos);
+}
+
+TEST_F(E2eTest, SigtermCheckpointsAndRestartResumes) {
+  StartDaemon();
+  const std::string id = Submit(Tiny(0.1));
+  const auto end = std::chrono::steady_clock::now() + kJobTimeout;
+  while (std::chrono::steady_clock::now() < end && Get(id).num_samples() < 10) std::this_thread::sleep_for(5ms);
+  daemon_->Signal(SIGTERM);
+  EXPECT_EQ(daemon_->Wait(), 0);
+  EXPECT_NE(Log().find("resumes on the next start"), std::string::npos) << Log();
+  StartDaemon();
+  v1::Job j = WaitFinal(id);
+  EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED);
+  ExpectContinuous(Samples(id));
+}
+
+TEST_F(E2eTest, CancelQueuedAndRunning) {
+  StartDaemon();
+  v1::JobSpec slow = Tiny(0.5, "fake:slow");  // long enough to be cancelled while running
+  const std::string running = Submit(slow);
+  const std::string queued = Submit(Tiny());
+  const auto end = std::chrono::steady_clock::now() + kJobTimeout;
+  while (std::chrono::steady_clock::now() < end && Get(running).state() != v1::JOB_STATE_RUNNING)
+    std::this_thread::sleep_for(5ms);
+  int rc;
+  std::string out = Cli("cancel " + queued, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("CANCELLED"), std::string::npos) << out;
+  const auto t0 = std::chrono::steady_clock::now();
+  out = Cli("cancel " + running, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("CANCELLED"), std::string::npos) << out;
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 1500ms);  // within a second, plus the CLI's start
+  EXPECT_EQ(Get(running).state(), v1::JOB_STATE_CANCELLED);
+  out = Cli("cancel " + running, &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("FAILED_PRECONDITION"), std::string::npos) << out;
+  // The worker is free: a new job completes.
+  EXPECT_EQ(WaitFinal(Submit(Tiny())).state(), v1::JOB_STATE_COMPLETED);
+}
+
+TEST_F(E2eTest, NonLoopbackNeedsATokenFile) {
+  int status = 0;
+  auto d = TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "0.0.0.0:0", "--db", db_}, dir_ + "/triaxd.log", &status);
+  EXPECT_FALSE(d);
+  EXPECT_EQ(status, 2);
+  EXPECT_FALSE(std::filesystem::exists(db_));  // refused before touching anything
+  // With a token file every call needs the token (checked here on loopback: no traffic
+  // leaves the machine in tests).
+  { std::ofstream(dir_ + "/token") << "tok-123456\n"; }
+  StartDaemon({"--token-file", dir_ + "/token"});
+  int rc;
+  std::string out = Cli("list", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("UNAUTHENTICATED"), std::string::npos) << out;
+  out = Cli("--token wrong list", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("UNAUTHENTICATED"), std::string::npos) << out;
+  out = Cli("--token tok-123456 info", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("\"workers\":1"), std::string::npos) << out;
+  auto r = RunCommand("TRIAX_TOKEN=tok-123456 " + std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " list");
+  EXPECT_EQ(r.rc, 0) << r.out;
+}
+
+}  // namespace
+}  // namespace triax
