@@ -199,7 +199,7 @@ int main(int argc, char** argv) {
   sigwait(&sigs, &sig);
   spdlog::info("signal {}: stopping (running jobs resume on the next start)", sig);
   jobs.Shutdown();
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(500));  // then watchers are cancelled
   server->Wait();
   spdlog::info("stopped");
   return 0;

@@ -23,3 +23,10 @@ if(TARGET e2e_tests)
                                                TRIAX_CLI_PATH="$<TARGET_FILE:triax>")
   add_dependencies(e2e_tests triaxd triax)
 endif()
+
+# The service benchmark (not a test): build/tests/service_bench
+add_executable(service_bench bench/service_bench.cc)
+target_include_directories(service_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(service_bench PRIVATE triax_store triax_jobs triax_proto)
+target_compile_definitions(service_bench PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>")
+add_dependencies(service_bench triaxd)
