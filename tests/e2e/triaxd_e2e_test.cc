@@ -269,7 +269,8 @@ TEST_F(E2eTest, SigtermCheckpointsAndRestartResumes) {
 
 TEST_F(E2eTest, CancelQueuedAndRunning) {
   StartDaemon();
-  v1::JobSpec slow = Tiny(0.5, "fake:slow");  // long enough to be cancelled while running
+  v1::JobSpec slow = Tiny(1.5, "fake:slow");  // long enough to be cancelled while running
+  slow.mutable_shear()->set_inertial_number(2e-4);
   const std::string running = Submit(slow);
   const std::string queued = Submit(Tiny());
   const auto end = std::chrono::steady_clock::now() + kJobTimeout;
@@ -314,6 +315,26 @@ TEST_F(E2eTest, NonLoopbackNeedsATokenFile) {
   EXPECT_NE(out.find("\"workers\":1"), std::string::npos) << out;
   auto r = RunCommand("TRIAX_TOKEN=tok-123456 " + std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " list");
   EXPECT_EQ(r.rc, 0) << r.out;
+}
+
+TEST_F(E2eTest, TlsWithTokenOffTheDefaults) {
+  if (RunCommand("command -v openssl").rc != 0) GTEST_SKIP() << "no openssl to make a certificate";
+  auto r = RunCommand("openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
+                      "-addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " + dir_ + "/key.pem -out " +
+                      dir_ + "/cert.pem");
+  ASSERT_EQ(r.rc, 0) << r.out;
+  { std::ofstream(dir_ + "/token") << "tls-token\n"; }
+  StartDaemon({"--tls-cert", dir_ + "/cert.pem", "--tls-key", dir_ + "/key.pem", "--token-file", dir_ + "/token"});
+  const std::string cli = std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " --ca-file " + dir_ + "/cert.pem";
+  r = RunCommand(cli + " --token tls-token info");
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("\"version\""), std::string::npos) << r.out;
+  r = RunCommand(cli + " info");
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("UNAUTHENTICATED"), std::string::npos) << r.out;
+  // A plaintext client cannot talk to a TLS daemon.
+  r = RunCommand(std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " --token tls-token info");
+  EXPECT_NE(r.rc, 0);
 }
 
 }  // namespace

@@ -165,6 +165,18 @@ TEST_F(JobServiceTest, ThrowingRunnerFailsOnlyItsJob) {
   EXPECT_EQ(svc->Info().running(), 0);
 }
 
+TEST_F(JobServiceTest, FailedRunKeepsItsReasonAndTheNextJobRuns) {
+  testutil::FakeRunnerOptions fo;
+  fo.fail_at_half = true;
+  auto svc = Make(testutil::FakeRunner(fo));
+  v1::Job j = WaitFinal(*svc, *svc->Submit(Tiny()));
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(j.failure_reason(), v1::FAILURE_REASON_NON_FINITE);
+  EXPECT_EQ(j.error(), "non-finite velocity (fake)");
+  EXPECT_FALSE(j.has_result());
+  EXPECT_EQ(WaitFinal(*svc, *svc->Submit(Tiny())).state(), v1::JOB_STATE_FAILED);
+}
+
 TEST_F(JobServiceTest, CancelQueuedAndRunning) {
   testutil::FakeRunnerOptions fo;
   fo.samples = 100000;

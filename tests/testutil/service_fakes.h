@@ -20,6 +20,7 @@ struct FakeRunnerOptions {
   std::chrono::microseconds period{1000};    // between samples
   int checkpoint_every = 10;                 // samples between checkpoints; 0: never
   bool throw_at_half = false;                // the runner throws halfway
+  bool fail_at_half = false;                 // the runner returns FAILED (NON_FINITE) halfway
 };
 
 // Sample values are a pure function of (seed, seq), so repeats are identical.
@@ -45,6 +46,12 @@ inline server::RunnerFns FakeRunner(FakeRunnerOptions o = {}) {
         return out;
       }
       if (o.throw_at_half && seq == o.samples / 2) throw std::runtime_error("fake blow-up");
+      if (o.fail_at_half && seq == o.samples / 2) {
+        out.state = v1::JOB_STATE_FAILED;
+        out.reason = v1::FAILURE_REASON_NON_FINITE;
+        out.message = "non-finite velocity (fake)";
+        return out;
+      }
       std::this_thread::sleep_for(o.period);
       cb.on_sample(FakeSample(spec.seed(), seq, o.samples));
       if (o.checkpoint_every > 0 && (seq + 1) % o.checkpoint_every == 0 && cb.on_checkpoint) {
