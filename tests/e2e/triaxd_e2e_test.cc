@@ -192,6 +192,31 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   }
 }
 
+TEST_F(E2eTest, FiftyConcurrentWatchersGetIdenticalSequences) {
+  StartDaemon();
+  const std::string id = Submit(Tiny(0.1));
+  constexpr int kWatchers = 50;
+  std::vector<std::vector<std::string>> got(kWatchers);
+  std::vector<std::thread> threads;
+  for (int w = 0; w < kWatchers; ++w) {
+    threads.emplace_back([&, w] {
+      if (w % 5 == 4) std::this_thread::sleep_for(std::chrono::milliseconds(20 * w));  // some join late
+      got[w] = Watch(id);
+    });
+  }
+  for (auto& t : threads) t.join();
+  const auto samples = Samples(id);
+  ExpectContinuous(samples);
+  const auto reference = SampleEvents(got[0]);
+  EXPECT_EQ(reference.size(), samples.size());
+  for (int w = 0; w < kWatchers; ++w) {
+    SCOPED_TRACE(w);
+    EXPECT_EQ(SampleEvents(got[w]), reference);
+    ASSERT_FALSE(got[w].empty());
+    EXPECT_EQ(got[w].back(), "JJOB_STATE_COMPLETED");
+  }
+}
+
 TEST_F(E2eTest, CliSubmitWatchAndErrors) {
   StartDaemon();
   int rc;
