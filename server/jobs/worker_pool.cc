@@ -77,8 +77,13 @@ class SampleSink {
   void Add(const v1::Sample& s) {
     ++emitted_;
     if (s.seq() < next_seq_) return;  // already stored (a resume repeats them)
+    if (!error_.ok()) return;
     if (s.seq() > next_seq_) {
+      // Keep what came before the hole, then stop: a gap is a runner bug.
       spdlog::error("job {}: runner skipped from seq {} to {}", id_, next_seq_, s.seq());
+      Flush();
+      Commit(Status::DataLoss("the runner skipped samples"));
+      return;
     }
     next_seq_ = s.seq() + 1;
     pending_.push_back(s);
@@ -222,7 +227,14 @@ void WorkerPool::RunJob(const std::string& id) {
     std::lock_guard lock(mu_);
     cancelled = run->cancelled;
   }
-  if (!sink.error().ok()) {
+  if (sink.error().code() == StatusCode::kDataLoss) {
+    // The runner broke the sample sequence (a gap): a bug, not a store failure.
+    out = {};
+    out.state = v1::JOB_STATE_FAILED;
+    out.reason = v1::FAILURE_REASON_INTERNAL;
+    out.message = "internal error (the runner skipped samples)";
+    cancelled = false;
+  } else if (!sink.error().ok()) {
     // The store refuses writes: leave the job as stored; it resumes after a restart.
     unregister();
     return;

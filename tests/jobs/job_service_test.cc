@@ -177,6 +177,25 @@ TEST_F(JobServiceTest, FailedRunKeepsItsReasonAndTheNextJobRuns) {
   EXPECT_EQ(WaitFinal(*svc, *svc->Submit(Tiny())).state(), v1::JOB_STATE_FAILED);
 }
 
+TEST_F(JobServiceTest, RunnerThatSkipsSamplesFailsItsJob) {
+  RunnerFns r = testutil::FakeRunner();
+  r.run = [](const v1::JobSpec& spec, const protocol::RunCallbacks& cb, std::stop_token stop) {
+    for (int64_t seq : {0, 1, 2, 5, 6}) {
+      if (stop.stop_requested()) break;
+      cb.on_sample(testutil::FakeSample(spec.seed(), seq, 10));
+    }
+    protocol::JobOutcome out;
+    out.state = stop.stop_requested() ? v1::JOB_STATE_CANCELLED : v1::JOB_STATE_COMPLETED;
+    return out;
+  };
+  auto svc = Make(r);
+  v1::Job j = WaitFinal(*svc, *svc->Submit(Tiny()));
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(j.failure_reason(), v1::FAILURE_REASON_INTERNAL);
+  EXPECT_EQ(j.num_samples(), 3);
+  EXPECT_TRUE(svc->Submit(Tiny()).ok());  // the store still takes writes
+}
+
 TEST_F(JobServiceTest, CancelQueuedAndRunning) {
   testutil::FakeRunnerOptions fo;
   fo.samples = 100000;
