@@ -55,9 +55,15 @@ int RunPlot(const RemoteOptions& o, const PlotArgs& a) {
     all.precision(10);
     for (const v1::Sample& s : samples.samples()) all << s.p_pa() / 1e3 << ' ' << s.q_pa() / 1e3 << '\n';
   }
-  const std::string title = job.id() + (job.spec().name().empty() ? "" : " (" + job.spec().name() + ")") +
-                            ": N = " + std::to_string(job.spec().num_clumps()) + ", P_c = " +
-                            std::to_string(job.spec().confining_pressure_pa() / 1e3) + " kPa";
+  char pc[32];
+  std::snprintf(pc, sizeof pc, "%g", job.spec().confining_pressure_pa() / 1e3);
+  std::string name = job.spec().name();
+  for (char& c : name) {
+    if (c == '"' || c == '\\' || c == '_' || c == '^' || c == '{' || c == '}') c = ' ';  // no gnuplot markup
+  }
+  std::string title = job.id();
+  if (!name.empty()) title += " (" + name + ")";
+  title += ": N = " + std::to_string(job.spec().num_clumps()) + ", P_c = " + pc + " kPa";
   {
     std::ofstream g(dir / "plot.gp");
     g << "set terminal " << terminal << "\n"
