@@ -9,6 +9,10 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -134,6 +138,13 @@ int main(int argc, char** argv) {
   std::error_code ec;
   if (auto dir = std::filesystem::path(db).parent_path(); !dir.empty())
     std::filesystem::create_directories(dir, ec);
+  // One daemon per database: two would run the same jobs.
+  const std::string lock_path = db + ".lock";
+  const int lock_fd = open(lock_path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (lock_fd < 0 || flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+    std::cerr << "triaxd: " << db << " is in use by another triaxd (cannot lock " << lock_path << ")\n";
+    return 1;
+  }
   auto store = triax::server::SqliteStore::Open(db);
   if (!store.ok()) {
     std::cerr << "triaxd: " << store.status().ToString() << " (" << db << ")\n";

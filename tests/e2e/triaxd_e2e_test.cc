@@ -318,6 +318,16 @@ TEST_F(E2eTest, CancelQueuedAndRunning) {
   EXPECT_EQ(WaitFinal(Submit(Tiny())).state(), v1::JOB_STATE_COMPLETED);
 }
 
+TEST_F(E2eTest, OneDaemonPerDatabase) {
+  StartDaemon();
+  int status = 0;
+  auto second = TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", db_}, dir_ + "/second.log", &status);
+  EXPECT_FALSE(second);
+  EXPECT_EQ(status, 1);
+  // The first one is unaffected.
+  EXPECT_EQ(WaitFinal(Submit(Tiny())).state(), v1::JOB_STATE_COMPLETED);
+}
+
 TEST_F(E2eTest, NonLoopbackNeedsATokenFile) {
   int status = 0;
   auto d = TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "0.0.0.0:0", "--db", db_}, dir_ + "/triaxd.log", &status);
