@@ -305,11 +305,17 @@ TEST_F(E2eTest, CancelQueuedAndRunning) {
   std::string out = Cli("cancel " + queued, &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("CANCELLED"), std::string::npos) << out;
-  const auto t0 = std::chrono::steady_clock::now();
-  out = Cli("cancel " + running, &rc);
-  EXPECT_EQ(rc, 0) << out;
-  EXPECT_NE(out.find("CANCELLED"), std::string::npos) << out;
-  EXPECT_LT(std::chrono::steady_clock::now() - t0, 1500ms);  // within a second, plus the CLI's start
+  {
+    // Timed on the RPC itself (a CLI process start can take long on a loaded machine).
+    const auto t0 = std::chrono::steady_clock::now();
+    grpc::ClientContext ctx;
+    v1::CancelJobRequest req;
+    req.set_id(running);
+    v1::Job j;
+    ASSERT_TRUE(stub_->CancelJob(&ctx, req, &j).ok());
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 1000ms);
+    EXPECT_EQ(j.state(), v1::JOB_STATE_CANCELLED);
+  }
   EXPECT_EQ(Get(running).state(), v1::JOB_STATE_CANCELLED);
   out = Cli("cancel " + running, &rc);
   EXPECT_NE(rc, 0);
