@@ -17,8 +17,7 @@ int RunList(const RemoteOptions& o, const ListArgs& a) {
   auto stub = MakeStub(o);
   std::string token;
   int printed = 0;
-  if (a.json) std::printf("[");
-  else std::printf("%-16s %-10s %7s %10s %8s %6s  %s\n", "ID", "STATE", "N", "P_c[kPa]", "SAMPLES", "PROG", "NAME");
+  bool first_page = true;
   do {
     grpc::ClientContext ctx;
     PrepareContext(&ctx, o);
@@ -30,6 +29,11 @@ int RunList(const RemoteOptions& o, const ListArgs& a) {
     v1::ListJobsResponse resp;
     grpc::Status st = stub->ListJobs(&ctx, req, &resp);
     if (!st.ok()) return PrintError(st);
+    if (first_page) {
+      first_page = false;
+      if (a.json) std::printf("[");
+      else std::printf("%-16s %-10s %7s %10s %8s %6s  %s\n", "ID", "STATE", "N", "P_c[kPa]", "SAMPLES", "PROG", "NAME");
+    }
     for (const v1::Job& j : resp.jobs()) {
       if (a.limit > 0 && printed >= a.limit) break;
       if (a.json) {

@@ -12,6 +12,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"triax: drained triaxial DEM tests of clumped particles"};
   app.require_subcommand(1);
+  app.fallthrough();  // --server, --token, --ca-file also after the command
   auto* lab = app.add_subcommand("lab", "calibration and benchmarks, run locally (no daemon)");
   lab->require_subcommand(1);
 
