@@ -87,9 +87,14 @@ class SampleSink {
     }
     next_seq_ = s.seq() + 1;
     pending_.push_back(s);
-    const double waited =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - last_flush_).count();
-    if (static_cast<int>(pending_.size()) >= batch_ || waited >= flush_s_) Flush();
+    // Commit when the batch is full or the oldest pending sample has waited flush_s; and at
+    // once when samples are sparse (as far apart as flush_s): nothing else would come to
+    // flush this one, and a watcher should not wait a whole sample interval for it.
+    const auto now = std::chrono::steady_clock::now();
+    const double waited = std::chrono::duration<double>(now - last_flush_).count();
+    const double gap = std::chrono::duration<double>(now - last_add_).count();
+    last_add_ = now;
+    if (static_cast<int>(pending_.size()) >= batch_ || waited >= flush_s_ || gap >= flush_s_) Flush();
   }
 
   void Flush() { Commit(store_->AppendSamples(id_, pending_)); }
@@ -131,6 +136,7 @@ class SampleSink {
   double flush_s_;
   std::stop_source* stop_;
   std::chrono::steady_clock::time_point last_flush_;
+  std::chrono::steady_clock::time_point last_add_ = std::chrono::steady_clock::now();
   std::vector<v1::Sample> pending_;
   int64_t emitted_ = 0;
   Status error_;

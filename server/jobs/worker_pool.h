@@ -1,7 +1,8 @@
 // WorkerPool: K std::jthreads that take jobs from the JobQueue and run them, one at a time
 // each, through the injected runner. A worker stores every sample in batched transactions
 // (a batch is committed when it holds `sample_batch` samples, `flush_interval_s` has passed,
-// at a checkpoint and at the end), then publishes it to the ProgressHub. Checkpoints are
+// samples come `flush_interval_s` or more apart, at a checkpoint and at the end), then
+// publishes it to the ProgressHub. Checkpoints are
 // stored with the samples before them in one transaction, so a resume never leaves a gap.
 // A job whose runner throws ends FAILED (INTERNAL); the worker goes on.
 //

@@ -61,6 +61,12 @@ class JobServiceTest : public ::testing::Test {
     return j;
   }
 
+  // The worker lets go of a job just after storing its final state.
+  static bool WaitIdle(JobService& svc) {
+    for (int i = 0; i < 2000 && svc.Info().running() != 0; ++i) std::this_thread::sleep_for(1ms);
+    return svc.Info().running() == 0;
+  }
+
   // Drains a cursor by polling (as the reactor does on notify); returns the samples' seqs
   // and the final job state.
   static std::vector<int64_t> Drain(WatchCursor& c, v1::JobState* final_state,
@@ -162,7 +168,7 @@ TEST_F(JobServiceTest, ThrowingRunnerFailsOnlyItsJob) {
   // The worker lives on.
   auto b = svc->Submit(Tiny());
   EXPECT_EQ(WaitFinal(*svc, *b).state(), v1::JOB_STATE_FAILED);
-  EXPECT_EQ(svc->Info().running(), 0);
+  EXPECT_TRUE(WaitIdle(*svc));
 }
 
 TEST_F(JobServiceTest, FailedRunKeepsItsReasonAndTheNextJobRuns) {
@@ -215,7 +221,7 @@ TEST_F(JobServiceTest, CancelQueuedAndRunning) {
   EXPECT_EQ(svc->Cancel(running).status().code(), StatusCode::kFailedPrecondition);
   EXPECT_EQ(svc->Cancel("j-unknown").status().code(), StatusCode::kNotFound);
   // The worker is free again.
-  EXPECT_EQ(svc->Info().running(), 0);
+  EXPECT_TRUE(WaitIdle(*svc));
 }
 
 TEST_F(JobServiceTest, LateSlowAndManyWatchersGetTheSameSequence) {
