@@ -34,6 +34,8 @@ class WatchCursor {
   // Unsubscribes; after it returns `notify` is never called again.
   void Close();
   int64_t next_seq() const { return next_seq_; }
+  // True when the next Next() returns an event at once (one is already buffered).
+  bool HasBuffered() const { return !buffer_.empty() || (final_job_.has_value() && !done_); }
 
  private:
   Status CatchUp(bool until_empty);

@@ -137,10 +137,14 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchEvent> {
       return;
     }
     switch (*k) {
-      case WatchCursor::Kind::kEvent:
+      case WatchCursor::Kind::kEvent: {
         writing_ = true;
-        StartWrite(&ev_);
+        // More already waiting: let gRPC coalesce them into fewer frames and syscalls.
+        grpc::WriteOptions opts;
+        if (cursor_->HasBuffered()) opts.set_buffer_hint();
+        StartWrite(&ev_, opts);
         break;
+      }
       case WatchCursor::Kind::kEnd:
         FinishLocked(grpc::Status::OK);
         break;
