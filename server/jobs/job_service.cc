@@ -73,6 +73,11 @@ Result<std::string> JobService::Submit(const v1::JobSpec& in) {
   if (!in.campaign_id().empty()) bad.push_back("campaign_id: must be empty (set by the daemon)");
   v1::JobSpec spec = in;
   if (!spec.numerics().has_threads()) spec.mutable_numerics()->set_threads(opt_.threads_per_job);
+  if (spec.numerics().threads() > opt_.threads_per_job && spec.numerics().threads() <= 64) {
+    // Each job gets at most T threads (--threads-per-job): K workers x T fill the machine.
+    bad.push_back("numerics.threads: " + std::to_string(spec.numerics().threads()) + " is outside [1, " +
+                  std::to_string(opt_.threads_per_job) + "] (this daemon's --threads-per-job)");
+  }
   spec = runner_.with_defaults(spec);
   if (Status st = runner_.validate(spec); !st.ok()) {
     if (st.code() != StatusCode::kInvalidArgument) return st;

@@ -168,6 +168,7 @@ TEST(TriaxServiceRpc, RejectsBadRequestsNamingTheFieldAndChangesNothing) {
       {"stop strain 2", spec([](auto* s) { s->mutable_shear()->set_stop_strain(2); }), C::INVALID_ARGUMENT, "shear.stop_strain"},
       {"threads 0", spec([](auto* s) { s->mutable_numerics()->set_threads(0); }), C::INVALID_ARGUMENT, "numerics.threads"},
       {"threads 100", spec([](auto* s) { s->mutable_numerics()->set_threads(100); }), C::INVALID_ARGUMENT, "numerics.threads"},
+      {"threads over --threads-per-job", spec([](auto* s) { s->mutable_numerics()->set_threads(4); }), C::INVALID_ARGUMENT, "numerics.threads: 4 is outside [1, 1]"},
       {"name too long", spec([](auto* s) { s->set_name(std::string(201, 'x')); }), C::INVALID_ARGUMENT, "name"},
       {"priority 5000", spec([](auto* s) { s->set_priority(5000); }), C::INVALID_ARGUMENT, "priority"},
       {"campaign_id set", spec([](auto* s) { s->set_campaign_id("c1"); }), C::INVALID_ARGUMENT, "campaign_id"},
