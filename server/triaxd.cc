@@ -208,7 +208,12 @@ int main(int argc, char** argv) {
 
   int sig = 0;
   sigwait(&sigs, &sig);
-  spdlog::info("signal {}: stopping (running jobs resume on the next start)", sig);
+  spdlog::info("signal {}: stopping (running jobs resume on the next start); a second signal exits at once", sig);
+  std::thread([sigs] {
+    int again = 0;
+    sigwait(&sigs, &again);
+    std::_Exit(130);  // what is committed stays; the next start resumes from it
+  }).detach();
   jobs.Shutdown();
   server->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(500));  // then watchers are cancelled
   server->Wait();
