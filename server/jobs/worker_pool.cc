@@ -3,7 +3,9 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <exception>
+#include <optional>
 
 namespace triax::server {
 
@@ -66,80 +68,153 @@ void WorkerPool::WorkerLoop(std::stop_token stop) {
 
 namespace {
 
-// Batches samples between commits; drops the ones a resumed run repeats.
+// Batches samples between commits and commits them on its own writer thread, so the runner
+// never waits for the disk (runner.h: on_sample must not block; the caller buffers).
+// Drops the samples a resumed run repeats. A batch is committed when it holds `batch`
+// samples, when its oldest sample has waited `flush_s`, at once when samples come
+// `flush_s` or more apart (sparse), and with a checkpoint (all pending samples plus the
+// checkpoint in one transaction, so a resume never leaves a gap). Close() commits a pending
+// checkpoint and joins the writer; what is left goes into the job's final transaction.
+//
+// Thread safety: Add/Checkpoint from the runner thread; the writer thread; mu_ guards the
+// queue. After Close(), TakePending/Published/error from the worker thread only.
 class SampleSink {
  public:
   SampleSink(Store* store, ProgressHub* hub, std::string id, int64_t next_seq, int batch,
              double flush_s, std::stop_source* stop)
       : store_(store), hub_(hub), id_(std::move(id)), next_seq_(next_seq), batch_(batch),
-        flush_s_(flush_s), stop_(stop), last_flush_(std::chrono::steady_clock::now()) {}
+        flush_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(flush_s))),
+        stop_(stop) {
+    writer_ = std::thread([this] { WriterLoop(); });
+  }
+  ~SampleSink() { Close(); }
 
-  void Add(const v1::Sample& s) {
+  void Add(const v1::Sample& s) {  // runner thread
     ++emitted_;
+    if (gap_) return;
     if (s.seq() < next_seq_) return;  // already stored (a resume repeats them)
-    if (!error_.ok()) return;
     if (s.seq() > next_seq_) {
       // Keep what came before the hole, then stop: a gap is a runner bug.
       spdlog::error("job {}: runner skipped from seq {} to {}", id_, next_seq_, s.seq());
-      Flush();
-      Commit(Status::DataLoss("the runner skipped samples"));
+      gap_ = true;
+      stop_->request_stop();
       return;
     }
     next_seq_ = s.seq() + 1;
-    pending_.push_back(s);
-    // Commit when the batch is full or the oldest pending sample has waited flush_s; and at
-    // once when samples are sparse (as far apart as flush_s): nothing else would come to
-    // flush this one, and a watcher should not wait a whole sample interval for it.
     const auto now = std::chrono::steady_clock::now();
-    const double waited = std::chrono::duration<double>(now - last_flush_).count();
-    const double gap = std::chrono::duration<double>(now - last_add_).count();
+    const bool sparse = now - last_add_ >= flush_;
     last_add_ = now;
-    if (static_cast<int>(pending_.size()) >= batch_ || waited >= flush_s_ || gap >= flush_s_) Flush();
+    {
+      std::lock_guard lock(mu_);
+      if (pending_.empty()) oldest_ = now;
+      pending_.push_back(s);
+      if (sparse || static_cast<int>(pending_.size()) >= batch_) flush_now_ = true;
+    }
+    cv_.notify_one();
   }
 
-  void Flush() { Commit(store_->AppendSamples(id_, pending_)); }
-
-  void Checkpoint(const std::string& bytes, int64_t next_seq) {
-    server::Checkpoint ck{bytes, next_seq};
-    Commit(store_->SaveCheckpoint(id_, pending_, ck));
+  void Checkpoint(const std::string& bytes, int64_t next_seq) {  // runner thread
+    if (gap_) return;
+    {
+      std::lock_guard lock(mu_);
+      ck_ = server::Checkpoint{bytes, next_seq};  // a newer one supersedes an uncommitted one
+    }
+    cv_.notify_one();
   }
 
-  // The samples still pending, for the final transaction; Published() after it commits.
+  // Commits a pending checkpoint (with its samples) and stops the writer. Idempotent.
+  void Close() {
+    {
+      std::lock_guard lock(mu_);
+      closing_ = true;
+    }
+    cv_.notify_one();
+    if (writer_.joinable()) writer_.join();
+  }
+
+  // REQUIRES: Close(). The samples not yet committed, for the final transaction.
   std::span<const v1::Sample> Pending() const { return pending_; }
+  // REQUIRES: Close(). After the final transaction committed them.
   void Published() {
     hub_->PublishSamples(id_, pending_);
     pending_.clear();
   }
+  // REQUIRES: Close(). Commits what is pending (shutdown: the job stays RUNNING).
+  void FlushPending() {
+    if (!error_.ok() || pending_.empty()) return;
+    if (Status st = store_->AppendSamples(id_, pending_); st.ok()) hub_->PublishSamples(id_, pending_);
+    else RecordError(std::move(st));
+    pending_.clear();
+  }
   int64_t emitted() const { return emitted_; }
-  const Status& error() const { return error_; }
+  // REQUIRES: Close(). DataLoss when the runner left a gap; a store error otherwise.
+  Status error() const {
+    if (gap_) return Status::DataLoss("the runner skipped samples");
+    return error_;
+  }
 
  private:
-  void Commit(Status st) {
-    last_flush_ = std::chrono::steady_clock::now();
-    if (!st.ok()) {
-      if (error_.ok()) {
-        spdlog::error("job {}: store write failed: {}; stopping the job", id_, st.ToString());
-        error_ = st;
+  void WriterLoop() {
+    std::unique_lock lock(mu_);
+    for (;;) {
+      const auto ready = [&] {
+        return closing_ || ck_.has_value() || flush_now_ ||
+               (!pending_.empty() && std::chrono::steady_clock::now() - oldest_ >= flush_);
+      };
+      if (pending_.empty()) cv_.wait(lock, ready);
+      else cv_.wait_until(lock, oldest_ + flush_, ready);
+      if (!error_.ok()) {  // the store refuses writes: keep nothing more
+        pending_.clear();
+        ck_.reset();
+        if (closing_) return;
+        continue;
       }
-      stop_->request_stop();
+      if (closing_ && !ck_) return;  // the rest goes into the final transaction
+      if (!ready()) continue;
+      std::vector<v1::Sample> batch = std::move(pending_);
       pending_.clear();
-      return;
+      std::optional<server::Checkpoint> ck = std::move(ck_);
+      ck_.reset();
+      flush_now_ = false;
+      lock.unlock();
+      Status st = ck ? store_->SaveCheckpoint(id_, batch, *ck) : store_->AppendSamples(id_, batch);
+      if (st.ok()) hub_->PublishSamples(id_, batch);  // committed first, then streamed
+      lock.lock();
+      if (!st.ok()) RecordError(std::move(st));
     }
-    Published();
+  }
+
+  // REQUIRES: mu_ held, or Close() done.
+  void RecordError(Status st) {
+    if (error_.ok()) {
+      spdlog::error("job {}: store write failed: {}; stopping the job", id_, st.ToString());
+      error_ = std::move(st);
+    }
+    stop_->request_stop();
   }
 
   Store* store_;
   ProgressHub* hub_;
   std::string id_;
+  // Runner thread only:
   int64_t next_seq_;
-  int batch_;
-  double flush_s_;
-  std::stop_source* stop_;
-  std::chrono::steady_clock::time_point last_flush_;
-  std::chrono::steady_clock::time_point last_add_ = std::chrono::steady_clock::now();
-  std::vector<v1::Sample> pending_;
   int64_t emitted_ = 0;
-  Status error_;
+  bool gap_ = false;
+  std::chrono::steady_clock::time_point last_add_ = std::chrono::steady_clock::now();
+  const int batch_;
+  const std::chrono::steady_clock::duration flush_;
+  std::stop_source* stop_;
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<v1::Sample> pending_;               // GUARDED_BY(mu_)
+  std::optional<server::Checkpoint> ck_;          // GUARDED_BY(mu_)
+  std::chrono::steady_clock::time_point oldest_;  // GUARDED_BY(mu_)
+  bool flush_now_ = false;                        // GUARDED_BY(mu_)
+  bool closing_ = false;                          // GUARDED_BY(mu_)
+  Status error_;                                  // GUARDED_BY(mu_) until Close()
+  std::thread writer_;
 };
 
 }  // namespace
@@ -227,6 +302,7 @@ void WorkerPool::RunJob(const std::string& id) {
     spdlog::warn("job {}: resume failed ({}); restarting from the start", id, out.message);
     call(false);
   }
+  sink.Close();
 
   bool cancelled;
   {
@@ -247,7 +323,7 @@ void WorkerPool::RunJob(const std::string& id) {
   }
   if (out.state == v1::JOB_STATE_CANCELLED && !cancelled) {
     // Daemon shutdown: keep it RUNNING with its samples and checkpoint, for the next start.
-    sink.Flush();
+    sink.FlushPending();
     spdlog::info("job {}: stopped for shutdown; it resumes on the next start", id);
     unregister();
     return;
