@@ -1,5 +1,6 @@
 // WorkerPool: K std::jthreads that take jobs from the JobQueue and run them, one at a time
-// each, through the injected runner. A worker stores every sample in batched transactions
+// each, through the injected runner. A worker stores every sample in batched transactions,
+// committed by a writer thread of the job so that the runner never waits for the disk
 // (a batch is committed when it holds `sample_batch` samples, `flush_interval_s` has passed,
 // samples come `flush_interval_s` or more apart, at a checkpoint and at the end), then
 // publishes it to the ProgressHub. Checkpoints are
