@@ -132,6 +132,13 @@ class TestRun {
     return o;
   }
 
+  // Stops at the top of a step (the protocol state is that of a step boundary), handing the
+  // caller a checkpoint first, so a daemon that stops jobs on SIGTERM resumes them exactly.
+  JobOutcome CancelledAtStepBoundary() {
+    if (cb_.on_checkpoint) cb_.on_checkpoint(Encode(), st_.next_seq);
+    return Cancelled();
+  }
+
   JobOutcome Cancelled() {
     JobOutcome o;
     o.state = v1::JOB_STATE_CANCELLED;
@@ -151,7 +158,6 @@ class TestRun {
   JobOutcome Loop() {
     segment_start_ = Clock::now();
     last_checkpoint_ = segment_start_;
-    std::stop_callback on_stop(stop_, [this] { sim_->RequestStop(); });
     if (st_.phase == PhaseId::kCompaction) {
       if (std::optional<JobOutcome> o = Compact()) return *o;
       if (std::optional<JobOutcome> o = StartShear()) return *o;
@@ -165,9 +171,9 @@ class TestRun {
     return done;
   }
 
-  // Common per-check duties: cancellation, wall-time limit. Returns an outcome to stop.
+  // Common per-check duties: the wall-time limit. Returns an outcome to stop. (Cancellation
+  // is polled at the top of every step instead: one atomic load, at a clean state.)
   std::optional<JobOutcome> Check() {
-    if (stop_.stop_requested()) return Cancelled();
     if (spec_.limits().has_wall_time_s() && WallTime() > spec_.limits().wall_time_s())
       return Fail(v1::FAILURE_REASON_WALL_TIME_LIMIT,
                   fmt::format("wall time {:.1f} s passed the limit {:.1f} s", WallTime(),
@@ -255,6 +261,7 @@ class TestRun {
                     fmt::format("compaction did not reach {} Pa with u_F < {} in {} steps (P_w = {:.4g} Pa)",
                                 pc, k.unbalanced_max(), spec_.limits().max_steps(),
                                 WallStresses(*sim_).mean()));
+      if (stop_.stop_requested()) return CancelledAtStepBoundary();
       Servo({0, 1, 2, 3, 4, 5}, pc, k.servo_gain(), k.max_wall_speed_m_s(), false,
             0.5 * k.pressure_tolerance());
       Status s = sim_->Step(1);
@@ -320,6 +327,7 @@ class TestRun {
         return Fail(v1::FAILURE_REASON_STEP_LIMIT,
                     fmt::format("shear did not reach eps_ax = {} in {} steps", h.stop_strain(),
                                 spec_.limits().max_steps()));
+      if (stop_.stop_requested()) return CancelledAtStepBoundary();
       Servo({0, 1, 2, 3}, pc, h.servo_gain(), cap, true);
       const double lz = BoxLengths(*sim_).z();
       sim_->wall(4).velocity_m_s.setZero();

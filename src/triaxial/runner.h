@@ -43,8 +43,9 @@ struct RunCallbacks {
 };
 
 // Runs the test. REQUIRES: ValidateJobSpec(WithDefaults(spec)).ok() (else it returns FAILED
-// with the validation message). Returns CANCELLED when `stop` is requested (within one
-// sample interval or ~0.1 s of engine time), FAILED with a reason on any engine or protocol
+// with the validation message). Returns CANCELLED when `stop` is requested (polled every
+// step; before returning it calls on_checkpoint with the state at that step boundary, so a
+// resume continues exactly), FAILED with a reason on any engine or protocol
 // failure, COMPLETED with the summary otherwise. Never throws.
 JobOutcome RunTriaxialTest(const v1::JobSpec& spec, const RunCallbacks& callbacks,
                            std::stop_token stop = {});
