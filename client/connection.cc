@@ -123,4 +123,15 @@ grpc::Status FetchSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const s
   }
 }
 
+grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
+                                v1::Job* job, v1::GetSamplesResponse* samples) {
+  grpc::ClientContext ctx;
+  PrepareContext(&ctx, o);
+  v1::GetJobRequest req;
+  req.set_id(id);
+  grpc::Status st = stub->GetJob(&ctx, req, job);
+  if (!st.ok()) return st;
+  return FetchSamples(stub, o, id, samples);
+}
+
 }  // namespace triax::client

@@ -17,16 +17,9 @@ int RunExport(const RemoteOptions& o, const ExportArgs& a) {
   }
   auto stub = MakeStub(o);
   v1::Job job;
-  {
-    grpc::ClientContext ctx;
-    PrepareContext(&ctx, o);
-    v1::GetJobRequest req;
-    req.set_id(a.id);
-    grpc::Status st = stub->GetJob(&ctx, req, &job);
-    if (!st.ok()) return PrintError(st);
-  }
   v1::GetSamplesResponse samples;
-  if (grpc::Status st = FetchSamples(stub.get(), o, a.id, &samples); !st.ok()) return PrintError(st);
+  if (grpc::Status st = FetchJobAndSamples(stub.get(), o, a.id, &job, &samples); !st.ok())
+    return PrintError(st);
   std::ofstream file;
   if (!a.output.empty()) {
     file.open(a.output);

@@ -25,16 +25,9 @@ int RunPlot(const RemoteOptions& o, const PlotArgs& a) {
   }
   auto stub = MakeStub(o);
   v1::Job job;
-  {
-    grpc::ClientContext ctx;
-    PrepareContext(&ctx, o);
-    v1::GetJobRequest req;
-    req.set_id(a.id);
-    grpc::Status st = stub->GetJob(&ctx, req, &job);
-    if (!st.ok()) return PrintError(st);
-  }
   v1::GetSamplesResponse samples;
-  if (grpc::Status st = FetchSamples(stub.get(), o, a.id, &samples); !st.ok()) return PrintError(st);
+  if (grpc::Status st = FetchJobAndSamples(stub.get(), o, a.id, &job, &samples); !st.ok())
+    return PrintError(st);
   const int n = std::max(1, job.spec().num_clumps());
   char dir_tmpl[] = "/tmp/triax-plot-XXXXXX";
   if (!mkdtemp(dir_tmpl)) {

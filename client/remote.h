@@ -37,6 +37,9 @@ std::string MessageToJson(const google::protobuf::Message& m);
 // Fetches every stored sample of a job. Returns the status of the first failed call.
 grpc::Status FetchSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
                           v1::GetSamplesResponse* out);
+// The job and every stored sample of it (export, plot).
+grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
+                                v1::Job* job, v1::GetSamplesResponse* samples);
 
 // ---- the commands
 struct SubmitArgs {

@@ -456,27 +456,25 @@ class TestRun {
   Clock::time_point last_checkpoint_ = Clock::now();
 };
 
+JobOutcome InternalFailure(std::string message) {
+  JobOutcome o;
+  o.state = v1::JOB_STATE_FAILED;
+  o.reason = v1::FAILURE_REASON_INTERNAL;
+  o.message = std::move(message);
+  return o;
+}
+
 }  // namespace
 
 JobOutcome RunTriaxialTest(const v1::JobSpec& spec_in, const RunCallbacks& callbacks,
                            std::stop_token stop) {
   const v1::JobSpec spec = WithDefaults(spec_in);
-  if (Status s = ValidateJobSpec(spec); !s.ok()) {
-    JobOutcome o;
-    o.state = v1::JOB_STATE_FAILED;
-    o.reason = v1::FAILURE_REASON_INTERNAL;
-    o.message = s.message();
-    return o;
-  }
+  if (Status s = ValidateJobSpec(spec); !s.ok()) return InternalFailure(s.message());
   try {
     TestRun run(spec, callbacks, std::move(stop));
     return run.Start();
   } catch (const std::exception& e) {
-    JobOutcome o;
-    o.state = v1::JOB_STATE_FAILED;
-    o.reason = v1::FAILURE_REASON_INTERNAL;
-    o.message = fmt::format("internal error: {}", e.what());
-    return o;
+    return InternalFailure(fmt::format("internal error: {}", e.what()));
   }
 }
 
@@ -486,11 +484,7 @@ JobOutcome ResumeTriaxialTest(const std::string& checkpoint, const RunCallbacks&
     TestRun run(v1::JobSpec{}, callbacks, std::move(stop));
     return run.Resume(checkpoint);
   } catch (const std::exception& e) {
-    JobOutcome o;
-    o.state = v1::JOB_STATE_FAILED;
-    o.reason = v1::FAILURE_REASON_INTERNAL;
-    o.message = fmt::format("internal error: {}", e.what());
-    return o;
+    return InternalFailure(fmt::format("internal error: {}", e.what()));
   }
 }
 
