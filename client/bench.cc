@@ -95,7 +95,11 @@ int RunLabBench(const LabBenchArgs& a) {
     }
     std::fclose(f);
   }
-  // Warm up (first rebuild, caches), then time.
+  // Warm up: one neighbour build (timed on its own: a static packing never needs one, but a
+  // shear rebuilds every few hundred steps) and a few steps; then time.
+  const auto tb = std::chrono::steady_clock::now();
+  sim.RebuildNeighborListsNow();
+  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
   if (Status s = sim.Step(50); !s.ok()) {
     spdlog::error("{}", s.ToString());
     return 1;
@@ -122,10 +126,10 @@ int RunLabBench(const LabBenchArgs& a) {
         "\"sphere_steps_per_s\":{:.6g},\"time_per_step_s\":{:.6g},\"neighbor_s_per_step\":{:.6g},"
         "\"forces_s_per_step\":{:.6g},\"integration_s_per_step\":{:.6g},\"rebuilds\":{},"
         "\"contacts_per_sphere\":{:.4g},\"candidate_pairs\":{},\"bytes_per_sphere\":{:.1f},"
-        "\"dt_s\":{:.6g},\"skin_factor\":{}}}\n",
+        "\"dt_s\":{:.6g},\"skin_factor\":{},\"neighbor_build_s\":{:.6g}}}\n",
         sim.num_bodies(), sim.num_spheres(), a.threads, a.steps, wall, sps, per_step, ns, nf, ni,
         sim.neighbor_rebuilds() - rebuilds0, contacts_per_sphere, sim.candidate_pairs(),
-        bytes_per_sphere, sim.dt(), a.skin_factor);
+        bytes_per_sphere, sim.dt(), a.skin_factor, build_s);
     return 0;
   }
   fmt::print("dense packing: {} clumps, {} spheres, {} threads, {} steps, dt {:.3e} s\n",
@@ -133,7 +137,8 @@ int RunLabBench(const LabBenchArgs& a) {
   fmt::print("  sphere-steps per second   {:.3e}\n", sps);
   fmt::print("  time per step             {:.3f} ms  (neighbours {:.3f}, forces {:.3f}, integration {:.3f})\n",
              per_step * 1e3, ns * 1e3, nf * 1e3, ni * 1e3);
-  fmt::print("  neighbour rebuilds        {}\n", sim.neighbor_rebuilds() - rebuilds0);
+  fmt::print("  neighbour rebuilds        {} in the timed steps; one full build takes {:.2f} ms\n",
+             sim.neighbor_rebuilds() - rebuilds0, build_s * 1e3);
   fmt::print("  contacts per sphere       {:.3f}  ({} candidate pairs)\n", contacts_per_sphere,
              sim.candidate_pairs());
   fmt::print("  memory per sphere         {:.0f} bytes\n", bytes_per_sphere);

@@ -145,6 +145,10 @@ class Simulation {
   void SetVelocity(int body, const Vec3& v);
   void SetAngularVelocity(int body, const Vec3& w);
 
+  // Rebuilds the neighbour lists now (histories kept). For benchmarks: a static packing
+  // never triggers a rebuild, so its cost and scratch memory would not show otherwise.
+  void RebuildNeighborListsNow() { RebuildNeighbors(); }
+
   // ---- State ----
   int num_bodies() const { return static_cast<int>(pos_.size()); }
   int num_spheres() const { return static_cast<int>(sph_body_.size()); }
