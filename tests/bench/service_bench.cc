@@ -30,7 +30,7 @@ double NowMs() {
 v1::JobSpec Tiny(double stop_strain) {
   v1::JobSpec s;
   s.set_num_clumps(30);
-  s.mutable_shear()->set_inertial_number(0.05);
+  s.mutable_shear()->set_inertial_number(5e-3);  // faster shear loses P_c: SERVO_STALLED
   s.mutable_shear()->set_stop_strain(stop_strain);
   return s;
 }
@@ -96,7 +96,7 @@ int main(int argc, char** argv) {
     auto stub = v1::Triax::NewStub(ch);
     grpc::ClientContext sctx;
     v1::SubmitJobRequest req;
-    *req.mutable_spec() = Tiny(0.2);  // ~110 samples, 20 ms apart (fake runner)
+    *req.mutable_spec() = Tiny(0.2);  // ~106 samples
     v1::SubmitJobResponse resp;
     if (!stub->SubmitJob(&sctx, req, &resp).ok()) return 1;
     std::vector<std::vector<double>> lat(watchers);
