@@ -637,10 +637,11 @@ Status Simulation::Step(int64_t nsteps) {
     time_ += dt;
     ++step_;
     if (!finite) return Fail(EngineFailure::kNonFinite, "a position, velocity or angular momentum is not finite");
+    // Behind a wall first: it also makes the overlap exceed the radius, and is the more telling.
+    if (through_wall_) return Fail(EngineFailure::kThroughWall, "a sphere centre passed behind a wall");
     if (max_overlap_ratio_ > 1.0)
       return Fail(EngineFailure::kExcessiveOverlap,
                   fmt::format("a contact overlap reached {:.3g} times the sphere radius", max_overlap_ratio_));
-    if (through_wall_) return Fail(EngineFailure::kThroughWall, "a sphere centre passed behind a wall");
     if ((step_ & 63) == 0) TRIAX_RETURN_IF_ERROR(CheckHealth());
   }
   return Status::Ok();

@@ -1,6 +1,7 @@
 // Determinism, checkpoints and failure detection (SPEC §6).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -169,6 +170,40 @@ TEST(TimeStepTest, StopRequestEndsStepCleanly) {
   EXPECT_EQ(sim->step_count(), 0);
   EXPECT_TRUE(sim->Step(10).ok());
   EXPECT_EQ(sim->step_count(), 10);
+}
+
+}  // namespace
+}  // namespace triax::dem
+
+namespace triax::dem {
+namespace {
+
+TEST(BlowUpTest, ParticleThroughAWallIsCaught) {
+  // A sphere fired at a wall so fast that one step carries its centre behind the plane
+  // (v dt > R): the engine stops with kThroughWall, never a NaN.
+  Material m = testutil::FixedMaterial(0.0, 0.9, 0.9);
+  Simulation sim(m, EngineOptions{});
+  const int t = sim.AddTemplate(ClumpTemplate::Sphere(3.101e-3, 1111.0));
+  Wall w;
+  w.normal = Vec3::UnitZ();
+  sim.AddWall(w);
+  sim.AddBody(t, Vec3(0, 0, 4e-3), Quat::Identity(), Vec3(0, 0, -2000.0));
+  ASSERT_TRUE(sim.Initialize().ok());
+  Status s = sim.Step(100);
+  ASSERT_EQ(s.code(), StatusCode::kAborted);
+  EXPECT_EQ(sim.failure(), EngineFailure::kThroughWall) << EngineFailureName(sim.failure());
+  EXPECT_TRUE(std::isfinite(sim.position(0).z()));
+}
+
+TEST(BlowUpTest, ExcessiveOverlapIsCaught) {
+  // Two spheres driven into each other at 500 m/s: the overlap passes the radius.
+  Simulation sim(testutil::FixedMaterial(0.0, 0.9, 0.9), EngineOptions{});
+  const int t = sim.AddTemplate(ClumpTemplate::Sphere(3.101e-3, 1111.0));
+  sim.AddBody(t, Vec3(0, 0, 0), Quat::Identity(), Vec3(500, 0, 0));
+  sim.AddBody(t, Vec3(6.3e-3, 0, 0), Quat::Identity(), Vec3(-500, 0, 0));
+  ASSERT_TRUE(sim.Initialize().ok());
+  EXPECT_EQ(sim.Step(1000).code(), StatusCode::kAborted);
+  EXPECT_EQ(sim.failure(), EngineFailure::kExcessiveOverlap);
 }
 
 }  // namespace
