@@ -1,11 +1,11 @@
 // `triax lab bench`: steps per second of a dense packing, like `yade --performance`.
-#include <chrono>
-#include <cstdlib>
-#include <cstdio>
-#include <filesystem>
-
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 
 #include "client/lab.h"
 #include "dem/simulation.h"
@@ -25,9 +25,8 @@ std::string CacheDir(const std::string& given) {
 // checkpointed, so a second run starts from the file.
 Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   const std::string dir = CacheDir(a.cache_dir);
-  const std::string path =
-      fmt::format("{}/bench-packing-n{}-p{:.0f}-dt{}-v2.ckpt", dir, a.clumps, a.pressure_pa,
-                  dem::EngineOptions{}.time_step_factor);
+  const std::string path = fmt::format("{}/bench-packing-n{}-p{:.0f}-dt{}-v2.ckpt", dir, a.clumps,
+                                       a.pressure_pa, dem::EngineOptions{}.time_step_factor);
   if (std::filesystem::exists(path)) {
     auto sim = dem::Simulation::LoadCheckpoint(path, a.threads);
     if (sim.ok()) return sim;
@@ -40,7 +39,8 @@ Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   opt.skin_factor = a.skin_factor;
   protocol::CloudSpec cloud;
   cloud.n = a.clumps;
-  auto sim = protocol::GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
+  auto sim =
+      protocol::GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
   if (!sim.ok()) return sim.status();
   TRIAX_RETURN_IF_ERROR((*sim)->Initialize());
   protocol::CompactionSpec cs;
@@ -48,8 +48,8 @@ Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   cs.friction_deg = 0.5;
   auto r = protocol::CompactIsotropic(**sim, cs, [](const protocol::CompactionResult& p) {
     if (p.steps % 5000 == 0)
-      fmt::print(stderr, "  step {:>8}  P_w {:10.1f} Pa  u_F {:.3e}  solid fraction {:.4f}\n", p.steps,
-                 p.pressure_pa, p.unbalanced, p.solid_fraction);
+      fmt::print(stderr, "  step {:>8}  P_w {:10.1f} Pa  u_F {:.3e}  solid fraction {:.4f}\n",
+                 p.steps, p.pressure_pa, p.unbalanced, p.solid_fraction);
   });
   if (!r.ok()) return r.status();
   (*sim)->RestoreDrawnFriction();
@@ -81,12 +81,14 @@ int RunLabBench(const LabBenchArgs& a) {
       return 2;
     }
     std::fprintf(f, "# triax packing: %d clumps, %d spheres, density %.6g kg/m3, dt %.9g s\n",
-                 sim.num_bodies(), sim.num_spheres(), sim.body_template(0).density_kg_m3(), sim.dt());
+                 sim.num_bodies(), sim.num_spheres(), sim.body_template(0).density_kg_m3(),
+                 sim.dt());
     std::fprintf(f, "# clump mass %.9g kg, principal inertia %.9g kg m2\n", sim.mass(0),
                  sim.body_template(0).principal_moments_kgm2().x());
     std::fprintf(f, "# box lo hi per axis [m]\n");
     for (int ax = 0; ax < 3; ++ax)
-      std::fprintf(f, "%.12g %.12g\n", sim.wall(2 * ax).point_m[ax], sim.wall(2 * ax + 1).point_m[ax]);
+      std::fprintf(f, "%.12g %.12g\n", sim.wall(2 * ax).point_m[ax],
+                   sim.wall(2 * ax + 1).point_m[ax]);
     std::fprintf(f, "# clump_id x y z r [m]\n");
     for (int s = 0; s < sim.num_spheres(); ++s) {
       const Vec3 x = sim.sphere_position(s);
@@ -99,7 +101,8 @@ int RunLabBench(const LabBenchArgs& a) {
   // shear rebuilds every few hundred steps) and a few steps; then time.
   const auto tb = std::chrono::steady_clock::now();
   sim.RebuildNeighborListsNow();
-  const double build_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
+  const double build_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
   if (Status s = sim.Step(50); !s.ok()) {
     spdlog::error("{}", s.ToString());
     return 1;
@@ -135,8 +138,10 @@ int RunLabBench(const LabBenchArgs& a) {
   fmt::print("dense packing: {} clumps, {} spheres, {} threads, {} steps, dt {:.3e} s\n",
              sim.num_bodies(), sim.num_spheres(), a.threads, a.steps, sim.dt());
   fmt::print("  sphere-steps per second   {:.3e}\n", sps);
-  fmt::print("  time per step             {:.3f} ms  (neighbours {:.3f}, forces {:.3f}, integration {:.3f})\n",
-             per_step * 1e3, ns * 1e3, nf * 1e3, ni * 1e3);
+  fmt::print(
+      "  time per step             {:.3f} ms  (neighbours {:.3f}, forces {:.3f}, integration "
+      "{:.3f})\n",
+      per_step * 1e3, ns * 1e3, nf * 1e3, ni * 1e3);
   fmt::print("  neighbour rebuilds        {} in the timed steps; one full build takes {:.2f} ms\n",
              sim.neighbor_rebuilds() - rebuilds0, build_s * 1e3);
   fmt::print("  contacts per sphere       {:.3f}  ({} candidate pairs)\n", contacts_per_sphere,

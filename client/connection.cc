@@ -29,15 +29,27 @@ std::unique_ptr<v1::Triax::Stub> MakeStub(const RemoteOptions& o) {
 
 void PrepareContext(grpc::ClientContext* ctx, const RemoteOptions& o, int timeout_s) {
   if (!o.token.empty()) ctx->AddMetadata("authorization", "Bearer " + o.token);
-  if (timeout_s > 0) ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(timeout_s));
+  if (timeout_s > 0)
+    ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(timeout_s));
 }
 
 int PrintError(const grpc::Status& s) {
-  static const char* const kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT",
-                                       "DEADLINE_EXCEEDED", "NOT_FOUND", "ALREADY_EXISTS",
-                                       "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
-                                       "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
-                                       "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
+  static const char* const kNames[] = {"OK",
+                                       "CANCELLED",
+                                       "UNKNOWN",
+                                       "INVALID_ARGUMENT",
+                                       "DEADLINE_EXCEEDED",
+                                       "NOT_FOUND",
+                                       "ALREADY_EXISTS",
+                                       "PERMISSION_DENIED",
+                                       "RESOURCE_EXHAUSTED",
+                                       "FAILED_PRECONDITION",
+                                       "ABORTED",
+                                       "OUT_OF_RANGE",
+                                       "UNIMPLEMENTED",
+                                       "INTERNAL",
+                                       "UNAVAILABLE",
+                                       "DATA_LOSS",
                                        "UNAUTHENTICATED"};
   const int c = static_cast<int>(s.error_code());
   std::cerr << "triax: " << (c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN") << ": " << s.error_message()
@@ -73,11 +85,21 @@ std::string Quote(const std::string& s) {
   std::string o = "\"";
   for (char c : s) {
     switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
-      case '\r': o += "\\r"; break;
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
+      case '\r':
+        o += "\\r";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
@@ -96,10 +118,12 @@ std::string JobToJson(const v1::Job& j) {
   std::ostringstream os;
   os.precision(17);
   os << "{\"id\":" << Quote(j.id()) << ",\"state\":" << Quote(StateName(j.state()))
-     << ",\"failure_reason\":" << Quote(ReasonName(j.failure_reason())) << ",\"error\":" << Quote(j.error())
-     << ",\"spec\":" << MessageToJson(j.spec()) << ",\"result\":"
+     << ",\"failure_reason\":" << Quote(ReasonName(j.failure_reason()))
+     << ",\"error\":" << Quote(j.error()) << ",\"spec\":" << MessageToJson(j.spec())
+     << ",\"result\":"
      << (j.state() == v1::JOB_STATE_COMPLETED ? MessageToJson(j.result()) : std::string("null"))
-     << ",\"created_unix_ms\":" << j.created_unix_ms() << ",\"started_unix_ms\":" << j.started_unix_ms()
+     << ",\"created_unix_ms\":" << j.created_unix_ms()
+     << ",\"started_unix_ms\":" << j.started_unix_ms()
      << ",\"finished_unix_ms\":" << j.finished_unix_ms() << ",\"num_samples\":" << j.num_samples()
      << ",\"progress\":" << j.progress() << ",\"eta_s\":" << j.eta_s() << "}";
   return os.str();
@@ -123,8 +147,9 @@ grpc::Status FetchSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const s
   }
 }
 
-grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
-                                v1::Job* job, v1::GetSamplesResponse* samples) {
+grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o,
+                                const std::string& id, v1::Job* job,
+                                v1::GetSamplesResponse* samples) {
   grpc::ClientContext ctx;
   PrepareContext(&ctx, o);
   v1::GetJobRequest req;

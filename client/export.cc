@@ -35,10 +35,10 @@ int RunExport(const RemoteOptions& o, const ExportArgs& a) {
            "sigma_x_pa,sigma_y_pa,sigma_z_pa,wall_time_s\n";
     for (const v1::Sample& s : samples.samples()) {
       out << s.seq() << ',' << PhaseName(s.phase()) << ',' << s.step() << ',' << s.time_s() << ','
-          << s.eps_ax() << ',' << s.q_pa() << ',' << s.p_pa() << ',' << s.eps_v() << ',' << s.e() << ','
-          << s.e_wor() << ',' << s.rattlers() << ',' << s.z() << ',' << s.z_m() << ',' << s.unbalanced()
-          << ',' << s.sigma_x_pa() << ',' << s.sigma_y_pa() << ',' << s.sigma_z_pa() << ','
-          << s.wall_time_s() << '\n';
+          << s.eps_ax() << ',' << s.q_pa() << ',' << s.p_pa() << ',' << s.eps_v() << ',' << s.e()
+          << ',' << s.e_wor() << ',' << s.rattlers() << ',' << s.z() << ',' << s.z_m() << ','
+          << s.unbalanced() << ',' << s.sigma_x_pa() << ',' << s.sigma_y_pa() << ','
+          << s.sigma_z_pa() << ',' << s.wall_time_s() << '\n';
     }
   } else {
     out << "{\"job\":" << JobToJson(job) << ",\"samples\":[";

@@ -22,11 +22,12 @@ int RunLabClump(const LabClumpArgs& args) {
         t.bounding_radius_m());
     return 0;
   }
-  fmt::print("template            {} ({} spheres of radius {:.4g} mm)\n", t.name(), t.spheres().size(),
-             t.spheres()[0].radius_m * 1e3);
+  fmt::print("template            {} ({} spheres of radius {:.4g} mm)\n", t.name(),
+             t.spheres().size(), t.spheres()[0].radius_m * 1e3);
   fmt::print("density             {:.6g} kg/m^3\n", t.density_kg_m3());
   fmt::print("union volume        {:.6e} m^3   (sum of spheres {:.6e}: +{:.1f}%)\n", t.volume_m3(),
-             t.summed_sphere_volume_m3(), 100.0 * (t.summed_sphere_volume_m3() / t.volume_m3() - 1.0));
+             t.summed_sphere_volume_m3(),
+             100.0 * (t.summed_sphere_volume_m3() / t.volume_m3() - 1.0));
   fmt::print("mass                {:.6e} kg\n", t.mass_kg());
   fmt::print("principal moments   {:.6e} {:.6e} {:.6e} kg m^2\n", I.x(), I.y(), I.z());
   fmt::print("bounding radius     {:.6e} m\n", t.bounding_radius_m());
@@ -92,7 +93,8 @@ int RunLabCollide(const LabCollideArgs& args) {
              c.contact_time_theory_s);
   fmt::print("  largest overlap       {:.4e} m (theory {:.4e} m)\n", c.max_overlap_m,
              c.max_overlap_theory_m);
-  fmt::print("  time step             {:.4e} s, {:.1f} steps per contact\n", c.dt_s, c.steps_per_contact);
+  fmt::print("  time step             {:.4e} s, {:.1f} steps per contact\n", c.dt_s,
+             c.steps_per_contact);
   return 0;
 }
 

@@ -13,10 +13,10 @@ struct LabClumpArgs {
 int RunLabClump(const LabClumpArgs& args);
 
 struct LabCollideArgs {
-  std::string with = "clump";   // clump | wall | sphere
+  std::string with = "clump";  // clump | wall | sphere
   double en = 0.79;
   double speed_m_s = 0.5;
-  std::string law = "force";    // force | overlap
+  std::string law = "force";             // force | overlap
   std::string effective_mass = "clump";  // clump | sphere (YADE)
   double dt_factor = 0.1;
   bool json = false;
@@ -29,8 +29,8 @@ struct LabBenchArgs {
   int64_t steps = 2000;
   double skin_factor = 0.3;
   double pressure_pa = 100e3;
-  std::string cache_dir = "";   // empty: $XDG_CACHE_HOME/triax or ~/.cache/triax
-  std::string export_path = ""; // write the packing as text (for peers: YADE, LIGGGHTS)
+  std::string cache_dir = "";    // empty: $XDG_CACHE_HOME/triax or ~/.cache/triax
+  std::string export_path = "";  // write the packing as text (for peers: YADE, LIGGGHTS)
   bool json = false;
 };
 int RunLabBench(const LabBenchArgs& args);

@@ -11,7 +11,8 @@ namespace triax::client {
 int RunList(const RemoteOptions& o, const ListArgs& a) {
   v1::JobState state = v1::JOB_STATE_UNSPECIFIED;
   if (!a.state.empty() && !v1::JobState_Parse("JOB_STATE_" + a.state, &state)) {
-    std::cerr << "triax: --state: " << a.state << " is not one of QUEUED, RUNNING, COMPLETED, FAILED, CANCELLED\n";
+    std::cerr << "triax: --state: " << a.state
+              << " is not one of QUEUED, RUNNING, COMPLETED, FAILED, CANCELLED\n";
     return 2;
   }
   auto stub = MakeStub(o);
@@ -31,17 +32,21 @@ int RunList(const RemoteOptions& o, const ListArgs& a) {
     if (!st.ok()) return PrintError(st);
     if (first_page) {
       first_page = false;
-      if (a.json) std::printf("[");
-      else std::printf("%-16s %-10s %7s %10s %8s %6s  %s\n", "ID", "STATE", "N", "P_c[kPa]", "SAMPLES", "PROG", "NAME");
+      if (a.json)
+        std::printf("[");
+      else
+        std::printf("%-16s %-10s %7s %10s %8s %6s  %s\n", "ID", "STATE", "N", "P_c[kPa]", "SAMPLES",
+                    "PROG", "NAME");
     }
     for (const v1::Job& j : resp.jobs()) {
       if (a.limit > 0 && printed >= a.limit) break;
       if (a.json) {
         std::printf("%s%s", printed ? "," : "", JobToJson(j).c_str());
       } else {
-        std::printf("%-16s %-10s %7d %10.4g %8lld %5.0f%%  %s\n", j.id().c_str(), StateName(j.state()).c_str(),
-                    j.spec().num_clumps(), j.spec().confining_pressure_pa() / 1e3,
-                    static_cast<long long>(j.num_samples()), 100 * j.progress(), j.spec().name().c_str());
+        std::printf("%-16s %-10s %7d %10.4g %8lld %5.0f%%  %s\n", j.id().c_str(),
+                    StateName(j.state()).c_str(), j.spec().num_clumps(),
+                    j.spec().confining_pressure_pa() / 1e3, static_cast<long long>(j.num_samples()),
+                    100 * j.progress(), j.spec().name().c_str());
       }
       ++printed;
     }

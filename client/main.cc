@@ -1,14 +1,14 @@
 // triax: the command-line client. `lab` commands run the engine in-process (no daemon);
 // the others talk to a triaxd (--server, default the local daemon).
 // CLI11 is confined to this file (it is the most expensive header to compile).
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdlib>
 
 #include "client/lab.h"
-#include "client/run_local.h"
 #include "client/remote.h"
+#include "client/run_local.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"triax: drained triaxial DEM tests of clumped particles"};
@@ -22,15 +22,19 @@ int main(int argc, char** argv) {
   clump->add_flag("--json", clump_args.json, "print one JSON object");
 
   triax::client::LabCollideArgs col;
-  auto* collide = lab->add_subcommand("collide", "head-on collision: measured vs target restitution");
+  auto* collide =
+      lab->add_subcommand("collide", "head-on collision: measured vs target restitution");
   collide->add_option("--with", col.with, "partner: clump, wall, or sphere (two single spheres)")
       ->check(CLI::IsMember({"clump", "wall", "sphere"}));
   collide->add_option("--en", col.en, "target normal restitution, in (0, 1]");
   collide->add_option("--speed", col.speed_m_s, "relative impact speed [m/s]");
-  collide->add_option("--law", col.law, "end of contact: force (Schwager-Poeschel) or overlap (closed form)")
+  collide
+      ->add_option("--law", col.law,
+                   "end of contact: force (Schwager-Poeschel) or overlap (closed form)")
       ->check(CLI::IsMember({"force", "overlap"}));
-  collide->add_option("--effective-mass", col.effective_mass,
-                      "mass for c_n: clump (whole clumps) or sphere (YADE: member spheres)")
+  collide
+      ->add_option("--effective-mass", col.effective_mass,
+                   "mass for c_n: clump (whole clumps) or sphere (YADE: member spheres)")
       ->check(CLI::IsMember({"clump", "sphere"}));
   collide->add_option("--dt-factor", col.dt_factor, "time step / critical time step, in (0, 1]");
   collide->add_flag("--json", col.json, "print one JSON object");
@@ -43,12 +47,14 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--skin", bench.skin_factor, "neighbour skin / smallest sphere radius");
   bench_cmd->add_option("--pressure", bench.pressure_pa, "confining pressure of the packing [Pa]");
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
-  bench_cmd->add_option("--export", bench.export_path, "write the packing's spheres and box as text");
+  bench_cmd->add_option("--export", bench.export_path,
+                        "write the packing's spheres and box as text");
   bench_cmd->add_flag("--json", bench.json, "print one JSON object");
 
   triax::client::RunLocalArgs run_args;
   bool local = false;
-  auto* run = app.add_subcommand("run", "run one triaxial test in this process (the standalone worker)");
+  auto* run =
+      app.add_subcommand("run", "run one triaxial test in this process (the standalone worker)");
   run->add_flag("--local", local, "run here, without a daemon (required for now)")->required();
   run->add_option("spec", run_args.spec_path, "JobSpec as protobuf JSON (default: all defaults)");
   run->add_option("--out", run_args.out_dir, "folder for samples.csv and result.json");
@@ -65,13 +71,16 @@ int main(int argc, char** argv) {
   triax::client::RemoteOptions remote;
   if (const char* t = std::getenv("TRIAX_TOKEN")) remote.token = t;
   if (const char* s = std::getenv("TRIAX_SERVER")) remote.server = s;
-  app.add_option("--server", remote.server, "daemon address (or $TRIAX_SERVER)")->capture_default_str();
+  app.add_option("--server", remote.server, "daemon address (or $TRIAX_SERVER)")
+      ->capture_default_str();
   app.add_option("--token", remote.token, "bearer token (or $TRIAX_TOKEN)");
   app.add_option("--ca-file", remote.ca_file, "PEM root certificates: connect with TLS");
 
   triax::client::SubmitArgs sub;
-  auto* submit = app.add_subcommand("submit", "submit a job (JSON spec file and/or flags); prints its id");
-  submit->add_option("spec", sub.spec_file, "JobSpec as JSON (protobuf JSON mapping, snake_case keys)");
+  auto* submit =
+      app.add_subcommand("submit", "submit a job (JSON spec file and/or flags); prints its id");
+  submit->add_option("spec", sub.spec_file,
+                     "JobSpec as JSON (protobuf JSON mapping, snake_case keys)");
   submit->add_option("--name", sub.name, "job name");
   submit->add_option("--clumps", sub.clumps, "number of clumps N");
   submit->add_option("--pressure", sub.pressure_pa, "confining pressure P_c [Pa]");
@@ -83,7 +92,8 @@ int main(int argc, char** argv) {
   submit->add_flag("--watch", sub.watch, "watch the job after submitting it");
 
   triax::client::WatchArgs wa;
-  auto* watch = app.add_subcommand("watch", "follow a job live: progress bar, eps_ax, q, eps_V, rattlers, ETA");
+  auto* watch = app.add_subcommand(
+      "watch", "follow a job live: progress bar, eps_ax, q, eps_V, rattlers, ETA");
   watch->add_option("id", wa.id, "job id")->required();
   watch->add_option("--from-seq", wa.from_seq, "first sample wanted");
   watch->add_flag("--lines", wa.lines, "one line per sample, even on a terminal");
@@ -107,11 +117,14 @@ int main(int argc, char** argv) {
   triax::client::ExportArgs ea;
   auto* exp = app.add_subcommand("export", "export a job's samples");
   exp->add_option("id", ea.id, "job id")->required();
-  exp->add_option("--format", ea.format, "csv or json")->check(CLI::IsMember({"csv", "json"}))->capture_default_str();
+  exp->add_option("--format", ea.format, "csv or json")
+      ->check(CLI::IsMember({"csv", "json"}))
+      ->capture_default_str();
   exp->add_option("-o,--output", ea.output, "output file (default stdout)");
 
   triax::client::PlotArgs pa;
-  auto* plot = app.add_subcommand("plot", "plot q, eps_V, e, e_WOR and rattlers against eps_ax (gnuplot)");
+  auto* plot =
+      app.add_subcommand("plot", "plot q, eps_V, e, e_WOR and rattlers against eps_ax (gnuplot)");
   plot->add_option("id", pa.id, "job id")->required();
   plot->add_option("-o,--output", pa.output, "FILE.png or FILE.svg")->required();
 

@@ -17,8 +17,10 @@ namespace triax::client {
 int RunPlot(const RemoteOptions& o, const PlotArgs& a) {
   const std::string ext = std::filesystem::path(a.output).extension().string();
   std::string terminal;
-  if (ext == ".png") terminal = "pngcairo size 1400,1000 font ',11'";
-  else if (ext == ".svg") terminal = "svg size 1400,1000 dynamic font ',11'";
+  if (ext == ".png")
+    terminal = "pngcairo size 1400,1000 font ',11'";
+  else if (ext == ".svg")
+    terminal = "svg size 1400,1000 dynamic font ',11'";
   else {
     std::cerr << "triax: -o: " << a.output << " must end in .png or .svg\n";
     return 2;
@@ -41,18 +43,21 @@ int RunPlot(const RemoteOptions& o, const PlotArgs& a) {
     d << "# eps_ax q_kpa eps_v e e_wor rattler_fraction p_kpa\n";
     for (const v1::Sample& s : samples.samples()) {
       if (s.phase() != v1::PHASE_SHEAR) continue;
-      d << s.eps_ax() << ' ' << s.q_pa() / 1e3 << ' ' << s.eps_v() << ' ' << s.e() << ' ' << s.e_wor() << ' '
-        << static_cast<double>(s.rattlers()) / n << ' ' << s.p_pa() / 1e3 << '\n';
+      d << s.eps_ax() << ' ' << s.q_pa() / 1e3 << ' ' << s.eps_v() << ' ' << s.e() << ' '
+        << s.e_wor() << ' ' << static_cast<double>(s.rattlers()) / n << ' ' << s.p_pa() / 1e3
+        << '\n';
     }
     std::ofstream all(dir / "all.dat");
     all.precision(10);
-    for (const v1::Sample& s : samples.samples()) all << s.p_pa() / 1e3 << ' ' << s.q_pa() / 1e3 << '\n';
+    for (const v1::Sample& s : samples.samples())
+      all << s.p_pa() / 1e3 << ' ' << s.q_pa() / 1e3 << '\n';
   }
   char pc[32];
   std::snprintf(pc, sizeof pc, "%g", job.spec().confining_pressure_pa() / 1e3);
   std::string name = job.spec().name();
   for (char& c : name) {
-    if (c == '"' || c == '\\' || c == '_' || c == '^' || c == '{' || c == '}') c = ' ';  // no gnuplot markup
+    if (c == '"' || c == '\\' || c == '_' || c == '^' || c == '{' || c == '}')
+      c = ' ';  // no gnuplot markup
   }
   std::string title = job.id();
   if (!name.empty()) title += " (" + name + ")";
@@ -65,19 +70,26 @@ int RunPlot(const RemoteOptions& o, const PlotArgs& a) {
       << "set grid\nset key top left\n"
       << "set multiplot layout 2,2 title \"" << title << "\"\n"
       << "set xlabel 'axial strain {/Symbol e}_{ax} [-]'\n"
-      << "set ylabel 'deviatoric stress q [kPa]'\nset y2label 'volumetric strain {/Symbol e}_V [-]'\n"
+      << "set ylabel 'deviatoric stress q [kPa]'\nset y2label 'volumetric strain {/Symbol e}_V "
+         "[-]'\n"
       << "set ytics nomirror\nset y2tics\n"
-      << "plot '" << (dir / "shear.dat").string() << "' using 1:2 with lines lw 2 title 'q', '' using 1:3 axes x1y2 with lines lw 2 title '{/Symbol e}_V'\n"
+      << "plot '" << (dir / "shear.dat").string()
+      << "' using 1:2 with lines lw 2 title 'q', '' using 1:3 axes x1y2 with lines lw 2 title "
+         "'{/Symbol e}_V'\n"
       << "unset y2label\nunset y2tics\nset ytics mirror\n"
       << "set ylabel 'void ratio [-]'\n"
-      << "plot '" << (dir / "shear.dat").string() << "' using 1:4 with lines lw 2 title 'e', '' using 1:5 with lines lw 2 title 'e_{WOR}'\n"
+      << "plot '" << (dir / "shear.dat").string()
+      << "' using 1:4 with lines lw 2 title 'e', '' using 1:5 with lines lw 2 title 'e_{WOR}'\n"
       << "set ylabel 'rattler fraction [-]'\n"
-      << "plot '" << (dir / "shear.dat").string() << "' using 1:6 with lines lw 2 title 'rattlers / N'\n"
+      << "plot '" << (dir / "shear.dat").string()
+      << "' using 1:6 with lines lw 2 title 'rattlers / N'\n"
       << "set xlabel 'mean stress p [kPa]'\nset ylabel 'deviatoric stress q [kPa]'\n"
-      << "plot '" << (dir / "all.dat").string() << "' using 1:2 with lines lw 2 title 'stress path'\n"
+      << "plot '" << (dir / "all.dat").string()
+      << "' using 1:2 with lines lw 2 title 'stress path'\n"
       << "unset multiplot\n";
   }
-  const std::string cmd = "gnuplot '" + (dir / "plot.gp").string() + "' 2>'" + (dir / "gnuplot.err").string() + "'";
+  const std::string cmd =
+      "gnuplot '" + (dir / "plot.gp").string() + "' 2>'" + (dir / "gnuplot.err").string() + "'";
   const int rc = std::system(cmd.c_str());
   if (rc != 0) {
     std::ifstream err(dir / "gnuplot.err");

@@ -17,8 +17,8 @@ namespace triax::client {
 
 struct RemoteOptions {
   std::string server = "127.0.0.1:50051";
-  std::string token;     // --token or $TRIAX_TOKEN; sent as "authorization: Bearer TOKEN"
-  std::string ca_file;   // PEM roots: use TLS
+  std::string token;    // --token or $TRIAX_TOKEN; sent as "authorization: Bearer TOKEN"
+  std::string ca_file;  // PEM roots: use TLS
 };
 
 // ---- connection.cc: shared helpers
@@ -38,8 +38,9 @@ std::string MessageToJson(const google::protobuf::Message& m);
 grpc::Status FetchSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
                           v1::GetSamplesResponse* out);
 // The job and every stored sample of it (export, plot).
-grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
-                                v1::Job* job, v1::GetSamplesResponse* samples);
+grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o,
+                                const std::string& id, v1::Job* job,
+                                v1::GetSamplesResponse* samples);
 
 // ---- the commands
 struct SubmitArgs {
@@ -67,7 +68,7 @@ int RunWatch(const RemoteOptions& o, const WatchArgs& a);
 struct ListArgs {
   std::string state;  // empty: any; else QUEUED, RUNNING, COMPLETED, FAILED, CANCELLED
   std::string campaign;
-  int limit = 0;      // 0: all
+  int limit = 0;  // 0: all
   bool json = false;
 };
 int RunList(const RemoteOptions& o, const ListArgs& a);

@@ -1,5 +1,8 @@
 #include "client/run_local.h"
 
+#include <fmt/format.h>
+#include <google/protobuf/util/json_util.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -8,10 +11,6 @@
 #include <fstream>
 #include <sstream>
 #include <stop_token>
-
-#include <fmt/format.h>
-#include <google/protobuf/util/json_util.h>
-#include <spdlog/spdlog.h>
 
 #include "triaxial/report.h"
 #include "triaxial/runner.h"
@@ -83,8 +82,9 @@ int RunLocal(const RunLocalArgs& a) {
       const double el = s.wall_time_s() - shear_wall0;
       const std::string eta = frac > 0.002 ? fmt::format("{:.0f} s", el * (1 - frac) / frac) : "?";
       const int bar = static_cast<int>(frac * 20);
-      line = fmt::format("shear [{:<20}] eps_ax {:.4f}  q {:9.1f} Pa  eps_v {:+.4f}  rattlers {:5}  ETA {}",
-                         std::string(bar, '#'), s.eps_ax(), s.q_pa(), s.eps_v(), s.rattlers(), eta);
+      line = fmt::format(
+          "shear [{:<20}] eps_ax {:.4f}  q {:9.1f} Pa  eps_v {:+.4f}  rattlers {:5}  ETA {}",
+          std::string(bar, '#'), s.eps_ax(), s.q_pa(), s.eps_v(), s.rattlers(), eta);
     }
     if (tty) {
       fmt::print(stderr, "\r{:<110}", line);
@@ -102,12 +102,14 @@ int RunLocal(const RunLocalArgs& a) {
   if (tty && !a.quiet) fmt::print(stderr, "\n");
   csv.close();
   const std::string result = protocol::ResultToJson(o.result);
-  const char* state = o.state == v1::JOB_STATE_COMPLETED ? "COMPLETED"
-                      : o.state == v1::JOB_STATE_CANCELLED ? "CANCELLED" : "FAILED";
+  const char* state = o.state == v1::JOB_STATE_COMPLETED   ? "COMPLETED"
+                      : o.state == v1::JOB_STATE_CANCELLED ? "CANCELLED"
+                                                           : "FAILED";
   {
     std::ofstream rj(a.out_dir + "/result.json");
-    rj << fmt::format("{{\"state\":\"{}\",\"failure_reason\":\"{}\",\"error\":\"{}\",\"result\":{}}}\n", state,
-                      v1::FailureReason_Name(o.reason), o.message, result);
+    rj << fmt::format(
+        "{{\"state\":\"{}\",\"failure_reason\":\"{}\",\"error\":\"{}\",\"result\":{}}}\n", state,
+        v1::FailureReason_Name(o.reason), o.message, result);
   }
   if (a.json) fmt::print("{}\n", result);
   if (o.state != v1::JOB_STATE_COMPLETED) {
@@ -116,13 +118,16 @@ int RunLocal(const RunLocalArgs& a) {
   }
   if (!a.json) {
     const auto& r = o.result;
-    fmt::print("completed: e0 {:.4f}  q_peak {:.1f} Pa at eps_ax {:.3f}  q_crit {:.1f} Pa  p_crit {:.1f} Pa  "
-               "M {:.3f}  e_crit {:.4f}  e_WOR {:.4f}  Z {:.3f}  rattlers {:.1f}%\n",
-               r.e0(), r.q_peak_pa(), r.eps_ax_peak(), r.q_crit_pa(), r.p_crit_pa(), r.m_crit(),
-               r.e_crit(), r.e_wor_crit(), r.z_crit(), 100 * r.rattler_fraction_crit());
-    fmt::print("  {} steps (dt {:.3e} s), wall time {:.1f} s (compaction {:.1f} s); wrote {}/samples.csv, "
-               "{}/result.json\n", r.steps(), r.dt_s(), r.wall_time_s(), r.compaction().wall_time_s(),
-               a.out_dir, a.out_dir);
+    fmt::print(
+        "completed: e0 {:.4f}  q_peak {:.1f} Pa at eps_ax {:.3f}  q_crit {:.1f} Pa  p_crit {:.1f} "
+        "Pa  "
+        "M {:.3f}  e_crit {:.4f}  e_WOR {:.4f}  Z {:.3f}  rattlers {:.1f}%\n",
+        r.e0(), r.q_peak_pa(), r.eps_ax_peak(), r.q_crit_pa(), r.p_crit_pa(), r.m_crit(),
+        r.e_crit(), r.e_wor_crit(), r.z_crit(), 100 * r.rattler_fraction_crit());
+    fmt::print(
+        "  {} steps (dt {:.3e} s), wall time {:.1f} s (compaction {:.1f} s); wrote {}/samples.csv, "
+        "{}/result.json\n",
+        r.steps(), r.dt_s(), r.wall_time_s(), r.compaction().wall_time_s(), a.out_dir, a.out_dir);
   }
   return 0;
 }

@@ -9,10 +9,10 @@
 namespace triax::client {
 
 struct RunLocalArgs {
-  std::string spec_path;        // protobuf-JSON JobSpec; empty: all defaults
+  std::string spec_path;  // protobuf-JSON JobSpec; empty: all defaults
   std::string out_dir = ".";
-  bool json = false;            // print result.json to stdout as well
-  bool quiet = false;           // no progress line
+  bool json = false;   // print result.json to stdout as well
+  bool quiet = false;  // no progress line
   std::optional<int> n;
   std::optional<double> pc_pa, phi_comp_deg, target_e0, inertial_number, stop_strain;
   std::optional<unsigned long long> seed;

@@ -23,19 +23,22 @@ int RunShow(const RemoteOptions& o, const ShowArgs& a) {
   std::printf("id        %s\nname      %s\nstate     %s\n", j.id().c_str(), j.spec().name().c_str(),
               StateName(j.state()).c_str());
   if (j.state() == v1::JOB_STATE_FAILED)
-    std::printf("reason    %s\nerror     %s\n", ReasonName(j.failure_reason()).c_str(), j.error().c_str());
+    std::printf("reason    %s\nerror     %s\n", ReasonName(j.failure_reason()).c_str(),
+                j.error().c_str());
   std::printf("N         %d\nP_c       %g kPa\nseed      %llu\nsamples   %lld\nprogress  %.1f%%\n",
               j.spec().num_clumps(), j.spec().confining_pressure_pa() / 1e3,
-              static_cast<unsigned long long>(j.spec().seed()), static_cast<long long>(j.num_samples()),
-              100 * j.progress());
+              static_cast<unsigned long long>(j.spec().seed()),
+              static_cast<long long>(j.num_samples()), 100 * j.progress());
   if (j.state() == v1::JOB_STATE_COMPLETED) {
     const v1::JobResult& r = j.result();
-    std::printf("e0        %.4f\nq_peak    %.4g kPa at eps_ax %.4f\nq_crit    %.4g kPa\np_crit    %.4g kPa\n"
-                "M_crit    %.4f\ne_crit    %.4f\ne_WOR     %.4f\nZ_crit    %.3f\nrattlers  %.1f%%\n"
-                "steps     %lld\nwall      %.1f s\ndt        %.3g s\n",
-                r.e0(), r.q_peak_pa() / 1e3, r.eps_ax_peak(), r.q_crit_pa() / 1e3, r.p_crit_pa() / 1e3,
-                r.m_crit(), r.e_crit(), r.e_wor_crit(), r.z_crit(), 100 * r.rattler_fraction_crit(),
-                static_cast<long long>(r.steps()), r.wall_time_s(), r.dt_s());
+    std::printf(
+        "e0        %.4f\nq_peak    %.4g kPa at eps_ax %.4f\nq_crit    %.4g kPa\np_crit    %.4g "
+        "kPa\n"
+        "M_crit    %.4f\ne_crit    %.4f\ne_WOR     %.4f\nZ_crit    %.3f\nrattlers  %.1f%%\n"
+        "steps     %lld\nwall      %.1f s\ndt        %.3g s\n",
+        r.e0(), r.q_peak_pa() / 1e3, r.eps_ax_peak(), r.q_crit_pa() / 1e3, r.p_crit_pa() / 1e3,
+        r.m_crit(), r.e_crit(), r.e_wor_crit(), r.z_crit(), 100 * r.rattler_fraction_crit(),
+        static_cast<long long>(r.steps()), r.wall_time_s(), r.dt_s());
   }
   return 0;
 }

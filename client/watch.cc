@@ -16,9 +16,12 @@ namespace {
 std::string Eta(double s) {
   if (s < 0) return "--";
   char buf[32];
-  if (s < 60) std::snprintf(buf, sizeof buf, "%.0fs", s);
-  else if (s < 3600) std::snprintf(buf, sizeof buf, "%.0fm%02.0fs", std::floor(s / 60), std::fmod(s, 60));
-  else std::snprintf(buf, sizeof buf, "%.0fh%02.0fm", std::floor(s / 3600), std::fmod(s / 60, 60));
+  if (s < 60)
+    std::snprintf(buf, sizeof buf, "%.0fs", s);
+  else if (s < 3600)
+    std::snprintf(buf, sizeof buf, "%.0fm%02.0fs", std::floor(s / 60), std::fmod(s, 60));
+  else
+    std::snprintf(buf, sizeof buf, "%.0fh%02.0fm", std::floor(s / 3600), std::fmod(s / 60, 60));
   return buf;
 }
 
@@ -55,14 +58,18 @@ int RunWatch(const RemoteOptions& o, const WatchArgs& a) {
       const int fill = static_cast<int>(progress * kWidth);
       std::string bar(fill, '#');
       bar += std::string(kWidth - fill, '.');
-      std::printf("\r[%s] %3.0f%% %-10s eps_ax=%.4f q=%.4g kPa eps_V=%+.4f rattlers=%lld (%.1f%%) ETA %s   ",
-                  bar.c_str(), 100 * progress, PhaseName(s.phase()).c_str(), s.eps_ax(), s.q_pa() / 1e3,
-                  s.eps_v(), static_cast<long long>(s.rattlers()), rat, Eta(eta).c_str());
+      std::printf(
+          "\r[%s] %3.0f%% %-10s eps_ax=%.4f q=%.4g kPa eps_V=%+.4f rattlers=%lld (%.1f%%) ETA %s  "
+          " ",
+          bar.c_str(), 100 * progress, PhaseName(s.phase()).c_str(), s.eps_ax(), s.q_pa() / 1e3,
+          s.eps_v(), static_cast<long long>(s.rattlers()), rat, Eta(eta).c_str());
       std::fflush(stdout);
     } else {
-      std::printf("seq=%lld phase=%s eps_ax=%.6f q_kpa=%.6g eps_v=%.6f rattlers=%lld progress=%.3f eta_s=%.1f\n",
-                  static_cast<long long>(s.seq()), PhaseName(s.phase()).c_str(), s.eps_ax(), s.q_pa() / 1e3,
-                  s.eps_v(), static_cast<long long>(s.rattlers()), progress, eta);
+      std::printf(
+          "seq=%lld phase=%s eps_ax=%.6f q_kpa=%.6g eps_v=%.6f rattlers=%lld progress=%.3f "
+          "eta_s=%.1f\n",
+          static_cast<long long>(s.seq()), PhaseName(s.phase()).c_str(), s.eps_ax(), s.q_pa() / 1e3,
+          s.eps_v(), static_cast<long long>(s.rattlers()), progress, eta);
     }
   }
   grpc::Status st = reader->Finish();

@@ -3,16 +3,15 @@
 // resume on the next start) and exit 0.
 //
 // Signals are blocked in every thread and taken synchronously by the main thread (sigwait).
+#include <fcntl.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
-
-#include <CLI/CLI.hpp>
-#include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
@@ -31,9 +30,12 @@ namespace {
 
 std::string DefaultDbPath() {
   std::filesystem::path base;
-  if (const char* x = std::getenv("XDG_DATA_HOME"); x && *x) base = x;
-  else if (const char* h = std::getenv("HOME"); h && *h) base = std::filesystem::path(h) / ".local/share";
-  else base = ".";
+  if (const char* x = std::getenv("XDG_DATA_HOME"); x && *x)
+    base = x;
+  else if (const char* h = std::getenv("HOME"); h && *h)
+    base = std::filesystem::path(h) / ".local/share";
+  else
+    base = ".";
   return (base / "triax" / "triax.db").string();
 }
 
@@ -56,7 +58,9 @@ std::string Trim(std::string s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"triaxd: the triax daemon (a queue of triaxial DEM jobs, stored in SQLite, served over gRPC)"};
+  CLI::App app{
+      "triaxd: the triax daemon (a queue of triaxial DEM jobs, stored in SQLite, served over "
+      "gRPC)"};
   std::string listen = "127.0.0.1:50051";
   std::string db = DefaultDbPath();
   const int cores = std::max(1u, std::thread::hardware_concurrency());
@@ -74,36 +78,52 @@ int main(int argc, char** argv) {
                  "address:port to serve on; 127.0.0.1:0 picks a free port. Anything but loopback "
                  "needs --token-file")
       ->capture_default_str();
-  app.add_option("--db", db, "SQLite database file (created with its directory if missing)")->capture_default_str();
-  app.add_option("--workers", workers, "K: jobs run at once (default: cores / threads-per-job, at least 1)")
+  app.add_option("--db", db, "SQLite database file (created with its directory if missing)")
+      ->capture_default_str();
+  app.add_option("--workers", workers,
+                 "K: jobs run at once (default: cores / threads-per-job, at least 1)")
       ->check(CLI::Range(0, 1024));
   app.add_option("--threads-per-job", threads_per_job,
                  "T: engine threads of a job whose spec leaves numerics.threads unset")
-      ->check(CLI::Range(1, 64))->capture_default_str();
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   app.add_option("--checkpoint-interval", checkpoint_interval_s,
-                 "wall seconds between checkpoints of a running job; <= 0: never")->capture_default_str();
+                 "wall seconds between checkpoints of a running job; <= 0: never")
+      ->capture_default_str();
   app.add_option("--token-file", token_file,
                  "file holding the bearer token every call must carry (metadata "
-                 "'authorization: Bearer TOKEN'); required off loopback")->check(CLI::ExistingFile);
-  app.add_option("--tls-cert", tls_cert, "PEM certificate chain: serve TLS (with --tls-key)")->check(CLI::ExistingFile);
-  app.add_option("--tls-key", tls_key, "PEM private key (with --tls-cert)")->check(CLI::ExistingFile);
+                 "'authorization: Bearer TOKEN'); required off loopback")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-cert", tls_cert, "PEM certificate chain: serve TLS (with --tls-key)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--tls-key", tls_key, "PEM private key (with --tls-cert)")
+      ->check(CLI::ExistingFile);
   app.add_option("--max-queue", max_queue, "queued jobs at most; more get RESOURCE_EXHAUSTED")
-      ->check(CLI::Range(int64_t{1}, int64_t{10'000'000}))->capture_default_str();
+      ->check(CLI::Range(int64_t{1}, int64_t{10'000'000}))
+      ->capture_default_str();
   app.add_option("--max-request-bytes", max_request_bytes,
                  "largest request message; larger ones get RESOURCE_EXHAUSTED")
-      ->check(CLI::Range(1024, 1 << 30))->capture_default_str();
-  app.add_option("--max-clumps", max_clumps, "job size limit: num_clumps above it get RESOURCE_EXHAUSTED")
-      ->check(CLI::Range(1, 200000))->capture_default_str();
+      ->check(CLI::Range(1024, 1 << 30))
+      ->capture_default_str();
+  app.add_option("--max-clumps", max_clumps,
+                 "job size limit: num_clumps above it get RESOURCE_EXHAUSTED")
+      ->check(CLI::Range(1, 200000))
+      ->capture_default_str();
   app.add_option("--sample-batch", sample_batch, "samples per store transaction, at most")
-      ->check(CLI::Range(1, 100000))->capture_default_str();
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   app.add_option("--flush-interval", flush_interval_s,
-                 "longest a sample waits for its commit [s]; what a kill -9 can lose (resume re-creates it)")
-      ->check(CLI::Range(0.0, 60.0))->capture_default_str();
+                 "longest a sample waits for its commit [s]; what a kill -9 can lose (resume "
+                 "re-creates it)")
+      ->check(CLI::Range(0.0, 60.0))
+      ->capture_default_str();
   app.add_option("--watcher-buffer", watcher_buffer,
                  "samples queued per watcher; a slower watcher catches up from the store")
-      ->check(CLI::Range(1, 1000000))->capture_default_str();
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
   app.add_option("--port-file", port_file, "write the bound port to this file once listening");
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   // Logs go to stderr; stdout carries only the "listening on HOST:PORT" line.
@@ -142,7 +162,8 @@ int main(int argc, char** argv) {
   const std::string lock_path = db + ".lock";
   const int lock_fd = open(lock_path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
   if (lock_fd < 0 || flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
-    std::cerr << "triaxd: " << db << " is in use by another triaxd (cannot lock " << lock_path << ")\n";
+    std::cerr << "triaxd: " << db << " is in use by another triaxd (cannot lock " << lock_path
+              << ")\n";
     return 1;
   }
   auto store = triax::server::SqliteStore::Open(db);
@@ -202,20 +223,24 @@ int main(int argc, char** argv) {
     { std::ofstream(tmp) << port << "\n"; }
     std::filesystem::rename(tmp, port_file, ec);
   }
-  spdlog::info("triaxd {} serving {}:{} ({}), db {}, {} worker(s) x {} thread(s), checkpoint every {} s",
-               opt.version, host, port, tls_cert.empty() ? "plaintext" : "TLS", db, workers,
-               threads_per_job, checkpoint_interval_s);
+  spdlog::info(
+      "triaxd {} serving {}:{} ({}), db {}, {} worker(s) x {} thread(s), checkpoint every {} s",
+      opt.version, host, port, tls_cert.empty() ? "plaintext" : "TLS", db, workers, threads_per_job,
+      checkpoint_interval_s);
 
   int sig = 0;
   sigwait(&sigs, &sig);
-  spdlog::info("signal {}: stopping (running jobs resume on the next start); a second signal exits at once", sig);
+  spdlog::info(
+      "signal {}: stopping (running jobs resume on the next start); a second signal exits at once",
+      sig);
   std::thread([sigs] {
     int again = 0;
     sigwait(&sigs, &again);
     std::_Exit(130);  // what is committed stays; the next start resumes from it
   }).detach();
   jobs.Shutdown();
-  server->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(500));  // then watchers are cancelled
+  server->Shutdown(std::chrono::system_clock::now() +
+                   std::chrono::milliseconds(500));  // then watchers are cancelled
   server->Wait();
   spdlog::info("stopped");
   return 0;

@@ -26,7 +26,10 @@ Status CheckId(const std::string& id) {
 }  // namespace
 
 JobService::JobService(Store* store, RunnerFns runner, ServiceOptions opt)
-    : store_(store), runner_(std::move(runner)), opt_(std::move(opt)), rng_(std::random_device{}()) {
+    : store_(store),
+      runner_(std::move(runner)),
+      opt_(std::move(opt)),
+      rng_(std::random_device{}()) {
   pool_ = std::make_unique<WorkerPool>(store_, &queue_, &hub_, runner_, opt_.worker);
 }
 
@@ -42,7 +45,8 @@ Status JobService::Start() {
     (was_running ? resumed : queued)++;
   }
   if (resumed + queued > 0)
-    spdlog::info("recovery: {} running job(s) to resume, {} queued job(s) re-queued", resumed, queued);
+    spdlog::info("recovery: {} running job(s) to resume, {} queued job(s) re-queued", resumed,
+                 queued);
   pool_->Start();
   accepting_ = true;
   return Status::Ok();
@@ -75,8 +79,9 @@ Result<std::string> JobService::Submit(const v1::JobSpec& in) {
   if (!spec.numerics().has_threads()) spec.mutable_numerics()->set_threads(opt_.threads_per_job);
   if (spec.numerics().threads() > opt_.threads_per_job && spec.numerics().threads() <= 64) {
     // Each job gets at most T threads (--threads-per-job): K workers x T fill the machine.
-    bad.push_back("numerics.threads: " + std::to_string(spec.numerics().threads()) + " is outside [1, " +
-                  std::to_string(opt_.threads_per_job) + "] (this daemon's --threads-per-job)");
+    bad.push_back("numerics.threads: " + std::to_string(spec.numerics().threads()) +
+                  " is outside [1, " + std::to_string(opt_.threads_per_job) +
+                  "] (this daemon's --threads-per-job)");
   }
   spec = runner_.with_defaults(spec);
   if (Status st = runner_.validate(spec); !st.ok()) {
@@ -159,7 +164,8 @@ Result<v1::Job> JobService::Cancel(const std::string& id, int wait_ms) {
                                       v1::JobState_Name(rec->state).substr(10) + ")");
   }
   if (queue_.Remove(id)) {
-    FinalState fin{v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
+    FinalState fin{
+        v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
     TRIAX_RETURN_IF_ERROR(store_->FinishJob(id, {}, fin));
     hub_.PublishState(id);
     spdlog::info("job {}: cancelled while queued", id);
@@ -181,8 +187,10 @@ Result<v1::GetSamplesResponse> JobService::GetSamples(const v1::GetSamplesReques
   if (req.from_seq() < 0)
     return Status::InvalidArgument("from_seq: " + std::to_string(req.from_seq()) + " is negative");
   if (req.limit() < 0 || req.limit() > kMaxSamplesLimit)
-    return Status::InvalidArgument("limit: " + std::to_string(req.limit()) + " is outside [0, 100000]");
-  auto s = store_->GetSamples(req.id(), req.from_seq(), req.limit() == 0 ? kMaxSamplesLimit : req.limit());
+    return Status::InvalidArgument("limit: " + std::to_string(req.limit()) +
+                                   " is outside [0, 100000]");
+  auto s = store_->GetSamples(req.id(), req.from_seq(),
+                              req.limit() == 0 ? kMaxSamplesLimit : req.limit());
   if (!s.ok()) return s.status();
   v1::GetSamplesResponse resp;
   for (auto& x : *s) *resp.add_samples() = std::move(x);

@@ -29,11 +29,12 @@ namespace triax::server {
 
 struct ServiceOptions {
   WorkerOptions worker;
-  int threads_per_job = 1;          // T: numerics.threads of a job that leaves it unset, and the most one may ask for
-  int64_t max_queue = 10000;        // queued jobs at most; more: RESOURCE_EXHAUSTED
-  int32_t max_clumps = 200000;      // job size limit (num_clumps); more: RESOURCE_EXHAUSTED
-  size_t watcher_buffer = 256;      // samples queued per watcher before it resyncs from the store
-  std::string database_name;        // for GetServerInfo (file name only)
+  int threads_per_job =
+      1;  // T: numerics.threads of a job that leaves it unset, and the most one may ask for
+  int64_t max_queue = 10000;    // queued jobs at most; more: RESOURCE_EXHAUSTED
+  int32_t max_clumps = 200000;  // job size limit (num_clumps); more: RESOURCE_EXHAUSTED
+  size_t watcher_buffer = 256;  // samples queued per watcher before it resyncs from the store
+  std::string database_name;    // for GetServerInfo (file name only)
   std::string version = "0.1.0";
 };
 

@@ -30,7 +30,8 @@ v1::Job ToJobProto(const JobRecord& r) {
   if (r.state == v1::JOB_STATE_COMPLETED) {
     progress = 1;
     eta = 0;
-  } else if (r.last_sample && r.last_sample->phase() == v1::PHASE_SHEAR && r.spec.shear().stop_strain() > 0) {
+  } else if (r.last_sample && r.last_sample->phase() == v1::PHASE_SHEAR &&
+             r.spec.shear().stop_strain() > 0) {
     // Shear dominates the cost: the strain fraction is the progress.
     progress = std::clamp(r.last_sample->eps_ax() / r.spec.shear().stop_strain(), 0.0, 1.0);
     const double elapsed_s = r.started_unix_ms > 0 ? r.last_sample->wall_time_s() : 0;

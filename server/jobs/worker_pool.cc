@@ -82,7 +82,11 @@ class SampleSink {
  public:
   SampleSink(Store* store, ProgressHub* hub, std::string id, int64_t next_seq, int batch,
              double flush_s, std::stop_source* stop)
-      : store_(store), hub_(hub), id_(std::move(id)), next_seq_(next_seq), batch_(batch),
+      : store_(store),
+        hub_(hub),
+        id_(std::move(id)),
+        next_seq_(next_seq),
+        batch_(batch),
         flush_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
             std::chrono::duration<double>(flush_s))),
         stop_(stop) {
@@ -143,8 +147,10 @@ class SampleSink {
   // REQUIRES: Close(). Commits what is pending (shutdown: the job stays RUNNING).
   void FlushPending() {
     if (!error_.ok() || pending_.empty()) return;
-    if (Status st = store_->AppendSamples(id_, pending_); st.ok()) hub_->PublishSamples(id_, pending_);
-    else RecordError(std::move(st));
+    if (Status st = store_->AppendSamples(id_, pending_); st.ok())
+      hub_->PublishSamples(id_, pending_);
+    else
+      RecordError(std::move(st));
     pending_.clear();
   }
   int64_t emitted() const { return emitted_; }
@@ -162,8 +168,10 @@ class SampleSink {
         return closing_ || ck_.has_value() || flush_now_ ||
                (!pending_.empty() && std::chrono::steady_clock::now() - oldest_ >= flush_);
       };
-      if (pending_.empty()) cv_.wait(lock, ready);
-      else cv_.wait_until(lock, oldest_ + flush_, ready);
+      if (pending_.empty())
+        cv_.wait(lock, ready);
+      else
+        cv_.wait_until(lock, oldest_ + flush_, ready);
       if (!error_.ok()) {  // the store refuses writes: keep nothing more
         pending_.clear();
         ck_.reset();
@@ -249,7 +257,8 @@ void WorkerPool::RunJob(const std::string& id) {
     return;
   }
   if (run->cancelled) {
-    FinalState fin{v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
+    FinalState fin{
+        v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
     if (store_->FinishJob(id, {}, fin).ok()) hub_->PublishState(id);
     unregister();
     return;
@@ -263,14 +272,18 @@ void WorkerPool::RunJob(const std::string& id) {
 
   auto ck = store_->LoadCheckpoint(id);
   std::optional<Checkpoint> checkpoint;
-  if (ck.ok()) checkpoint = *ck;
-  else spdlog::error("job {}: cannot load checkpoint ({}); restarting it", id, ck.status().ToString());
+  if (ck.ok())
+    checkpoint = *ck;
+  else
+    spdlog::error("job {}: cannot load checkpoint ({}); restarting it", id, ck.status().ToString());
 
   SampleSink sink(store_, hub_, id, rec->num_samples, opt_.sample_batch, opt_.flush_interval_s,
                   &run->stop);
   protocol::RunCallbacks cb;
   cb.on_sample = [&](const v1::Sample& s) { sink.Add(s); };
-  cb.on_checkpoint = [&](const std::string& bytes, int64_t next_seq) { sink.Checkpoint(bytes, next_seq); };
+  cb.on_checkpoint = [&](const std::string& bytes, int64_t next_seq) {
+    sink.Checkpoint(bytes, next_seq);
+  };
   cb.checkpoint_interval_s = opt_.checkpoint_interval_s;
 
   spdlog::info("job {}: {} (attempt {}, {} samples stored{})", id,
@@ -297,8 +310,9 @@ void WorkerPool::RunJob(const std::string& id) {
     }
   };
   call(checkpoint.has_value());
-  if (checkpoint && out.state == v1::JOB_STATE_FAILED && out.reason == v1::FAILURE_REASON_INTERNAL &&
-      sink.emitted() == 0 && !run->stop.stop_requested()) {
+  if (checkpoint && out.state == v1::JOB_STATE_FAILED &&
+      out.reason == v1::FAILURE_REASON_INTERNAL && sink.emitted() == 0 &&
+      !run->stop.stop_requested()) {
     spdlog::warn("job {}: resume failed ({}); restarting from the start", id, out.message);
     call(false);
   }
@@ -339,7 +353,8 @@ void WorkerPool::RunJob(const std::string& id) {
       fin.error = "cancelled";
       break;
     case v1::JOB_STATE_FAILED:
-      fin.reason = out.reason == v1::FAILURE_REASON_UNSPECIFIED ? v1::FAILURE_REASON_INTERNAL : out.reason;
+      fin.reason =
+          out.reason == v1::FAILURE_REASON_UNSPECIFIED ? v1::FAILURE_REASON_INTERNAL : out.reason;
       fin.error = out.message.empty() ? "failed" : out.message;
       break;
     default:

@@ -46,7 +46,8 @@ void Executor::Stop() {
 namespace {
 
 template <typename F>
-grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const std::string& token, F&& body) {
+grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const std::string& token,
+                                F&& body) {
   auto* reactor = ctx->DefaultReactor();
   Status st = CheckToken(*ctx, token);
   if (st.ok()) st = body();
@@ -205,7 +206,8 @@ grpc::ServerUnaryReactor* TriaxServiceImpl::ListJobs(grpc::CallbackServerContext
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
-                                                      const v1::CancelJobRequest* req, v1::Job* resp) {
+                                                      const v1::CancelJobRequest* req,
+                                                      v1::Job* resp) {
   return Unary(ctx, token_, [&]() -> Status {
     auto j = jobs_->Cancel(req->id());
     if (!j.ok()) return j.status();
@@ -214,8 +216,8 @@ grpc::ServerUnaryReactor* TriaxServiceImpl::CancelJob(grpc::CallbackServerContex
   });
 }
 
-grpc::ServerWriteReactor<v1::WatchEvent>* TriaxServiceImpl::WatchJob(grpc::CallbackServerContext* ctx,
-                                                                     const v1::WatchJobRequest* req) {
+grpc::ServerWriteReactor<v1::WatchEvent>* TriaxServiceImpl::WatchJob(
+    grpc::CallbackServerContext* ctx, const v1::WatchJobRequest* req) {
   return new WatchReactor(jobs_, &executor_, *req, CheckToken(*ctx, token_));
 }
 

@@ -1,7 +1,7 @@
 #include "server/store/sqlite_store.h"
 
-#include <sqlite3.h>
 #include <spdlog/spdlog.h>
+#include <sqlite3.h>
 
 #include <chrono>
 #include <vector>
@@ -129,9 +129,9 @@ v1::Sample ReadSample(sqlite3_stmt* s, int c) {
 
 Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) {
   sqlite3* db = nullptr;
-  const int rc = sqlite3_open_v2(path.c_str(), &db,
-                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                                 nullptr);
+  const int rc =
+      sqlite3_open_v2(path.c_str(), &db,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr);
   if (rc != SQLITE_OK) {
     spdlog::error("store: cannot open {}: {}", path, db ? sqlite3_errmsg(db) : "out of memory");
     if (db) sqlite3_close(db);
@@ -170,7 +170,8 @@ Status SqliteStore::Migrate() {
   if (sqlite3_step(s) != SQLITE_ROW) return Error("read schema version");
   const int version = sqlite3_column_int(s, 0);
   if (version > kSchemaVersion) {
-    spdlog::error("store: schema version {} is newer than this daemon's {}", version, kSchemaVersion);
+    spdlog::error("store: schema version {} is newer than this daemon's {}", version,
+                  kSchemaVersion);
     return Status::DataLoss("the database comes from a newer triaxd");
   }
   for (int v = version; v < kSchemaVersion; ++v) {
@@ -257,7 +258,8 @@ Status SqliteStore::CreateJob(JobRecord* rec) {
   return Status::Ok();
 }
 
-Result<std::vector<JobRecord>> SqliteStore::QueryJobs(const std::string& where, const JobFilter& f) {
+Result<std::vector<JobRecord>> SqliteStore::QueryJobs(const std::string& where,
+                                                      const JobFilter& f) {
   const std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs WHERE " + where +
                           " ORDER BY job_order LIMIT ?4";
   sqlite3_stmt* s = Prepare(sql.c_str());
@@ -329,7 +331,8 @@ Result<JobRecord> SqliteStore::GetJob(const std::string& id) {
 
 Result<std::vector<JobRecord>> SqliteStore::ListJobs(const JobFilter& f) {
   std::lock_guard lock(mu_);
-  return QueryJobs("(?1 = 0 OR state = ?1) AND (?2 = '' OR campaign_id = ?2) AND job_order > ?3", f);
+  return QueryJobs("(?1 = 0 OR state = ?1) AND (?2 = '' OR campaign_id = ?2) AND job_order > ?3",
+                   f);
 }
 
 Result<std::vector<JobRecord>> SqliteStore::UnfinishedJobs() {

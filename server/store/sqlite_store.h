@@ -46,22 +46,22 @@ class SqliteStore final : public Store {
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}
   Status Migrate();
-  Status Exec(const char* sql);                      // REQUIRES: mu_ held (or in Open)
-  sqlite3_stmt* Prepare(const char* sql);            // cached; REQUIRES: mu_ held
-  Status Error(const char* what);                    // REQUIRES: mu_ held
-  Status Begin();                                    // REQUIRES: mu_ held
-  Status Commit();                                   // REQUIRES: mu_ held
-  void Rollback();                                   // REQUIRES: mu_ held
-  Status WriteGuard();                               // REQUIRES: mu_ held
-  Status Fail(Status s);                             // rollback + sticky; REQUIRES: mu_ held
-  Result<int64_t> OrderOf(const std::string& id, v1::JobState* state);  // REQUIRES: mu_ held
+  Status Exec(const char* sql);            // REQUIRES: mu_ held (or in Open)
+  sqlite3_stmt* Prepare(const char* sql);  // cached; REQUIRES: mu_ held
+  Status Error(const char* what);          // REQUIRES: mu_ held
+  Status Begin();                          // REQUIRES: mu_ held
+  Status Commit();                         // REQUIRES: mu_ held
+  void Rollback();                         // REQUIRES: mu_ held
+  Status WriteGuard();                     // REQUIRES: mu_ held
+  Status Fail(Status s);                   // rollback + sticky; REQUIRES: mu_ held
+  Result<int64_t> OrderOf(const std::string& id, v1::JobState* state);       // REQUIRES: mu_ held
   Status InsertSamples(int64_t order, std::span<const v1::Sample> samples);  // REQUIRES: mu_ held
   Result<std::vector<JobRecord>> QueryJobs(const std::string& where, const JobFilter& f);
 
   std::mutex mu_;
-  sqlite3* db_;                                      // GUARDED_BY(mu_)
-  std::map<std::string, sqlite3_stmt*> stmts_;       // GUARDED_BY(mu_)
-  Status bg_error_;                                  // GUARDED_BY(mu_): sticky write error
+  sqlite3* db_;                                 // GUARDED_BY(mu_)
+  std::map<std::string, sqlite3_stmt*> stmts_;  // GUARDED_BY(mu_)
+  Status bg_error_;                             // GUARDED_BY(mu_): sticky write error
 };
 
 }  // namespace triax::server

@@ -32,15 +32,15 @@ struct JobRecord {
   int64_t created_unix_ms = 0;
   int64_t started_unix_ms = 0;
   int64_t finished_unix_ms = 0;
-  int32_t attempts = 0;        // how many times a worker started (or resumed) it
-  int64_t num_samples = 0;     // stored samples: seq 0 .. num_samples-1
+  int32_t attempts = 0;     // how many times a worker started (or resumed) it
+  int64_t num_samples = 0;  // stored samples: seq 0 .. num_samples-1
   std::optional<v1::Sample> last_sample;
 };
 
 struct JobFilter {
   v1::JobState state = v1::JOB_STATE_UNSPECIFIED;  // UNSPECIFIED: any
-  std::string campaign_id;                          // empty: any
-  int64_t after_order = 0;                          // paging cursor: order > after_order
+  std::string campaign_id;                         // empty: any
+  int64_t after_order = 0;                         // paging cursor: order > after_order
   int32_t limit = 100;
 };
 

@@ -1,10 +1,10 @@
 #include "analysis/analysis.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-
-#include <fmt/format.h>
 
 namespace triax::analysis {
 
@@ -39,7 +39,8 @@ std::vector<CslFit> FitCsl(const std::vector<CriticalPoint>& points, double spli
   for (int upper = 0; upper < 2; ++upper) {
     std::vector<double> x, e, ew;
     for (const CriticalPoint& p : points) {
-      const bool in = upper ? p.confining_pressure_pa >= split_pa : p.confining_pressure_pa < split_pa;
+      const bool in =
+          upper ? p.confining_pressure_pa >= split_pa : p.confining_pressure_pa < split_pa;
       if (!in || !(p.p_crit_pa > 0.0)) continue;
       x.push_back(std::log10(p.p_crit_pa));
       e.push_back(p.e_crit);

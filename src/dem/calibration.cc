@@ -1,8 +1,8 @@
 #include "dem/calibration.h"
 
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "core/units.h"
 #include "dem/simulation.h"
@@ -52,7 +52,8 @@ Result<CollisionResult> RunHeadOnCollision(const CollisionSetup& s) {
   const Vec3 x_axis = Vec3::UnitX();
   double k_n = 0.0, m_eff = 0.0;
   if (s.partner == CollisionPartner::kClump) {
-    a = sim.AddBody(id, Vec3(-(reach + 0.5 * gap), 0, 0), Align(tip_dir, x_axis), Vec3(0.5 * v, 0, 0));
+    a = sim.AddBody(id, Vec3(-(reach + 0.5 * gap), 0, 0), Align(tip_dir, x_axis),
+                    Vec3(0.5 * v, 0, 0));
     sim.AddBody(id, Vec3(reach + 0.5 * gap, 0, 0), Align(tip_dir, -x_axis), Vec3(-0.5 * v, 0, 0));
     k_n = m.particle_particle.k_n_n_per_m;
   } else {

@@ -20,23 +20,23 @@ enum class CollisionPartner { kClump = 0, kWall = 1 };
 struct CollisionSetup {
   ClumpTemplate body = ClumpTemplate::Tetrahedral();
   CollisionPartner partner = CollisionPartner::kClump;
-  double restitution = 0.79;              // e_n target, (0, 1]
+  double restitution = 0.79;  // e_n target, (0, 1]
   RestitutionLaw law = RestitutionLaw::kForceEnd;
   EffectiveMass effective_mass = EffectiveMass::kWholeClump;
-  double impact_speed_m_s = 0.5;          // relative approach speed [m/s], > 0
-  double time_step_factor = 0.1;          // as EngineOptions::time_step_factor
+  double impact_speed_m_s = 0.5;  // relative approach speed [m/s], > 0
+  double time_step_factor = 0.1;  // as EngineOptions::time_step_factor
 };
 
 struct CollisionResult {
-  double en_target = 0.0;        // e_n asked for
-  double en_theory = 0.0;        // force-ended restitution predicted for the damping used
-  double en_measured = 0.0;      // -(relative velocity after)/(relative velocity before)
-  double xi = 0.0;               // damping ratio used, dimensionless
-  double contact_time_s = 0.0;   // duration of F_n > 0 [s]
+  double en_target = 0.0;              // e_n asked for
+  double en_theory = 0.0;              // force-ended restitution predicted for the damping used
+  double en_measured = 0.0;            // -(relative velocity after)/(relative velocity before)
+  double xi = 0.0;                     // damping ratio used, dimensionless
+  double contact_time_s = 0.0;         // duration of F_n > 0 [s]
   double contact_time_theory_s = 0.0;  // ContactPhaseForceEnd(xi)/omega0 [s]
-  double max_overlap_m = 0.0;    // largest sphere overlap [m]
+  double max_overlap_m = 0.0;          // largest sphere overlap [m]
   double max_overlap_theory_m = 0.0;   // of the damped oscillator [m]
-  double dt_s = 0.0;             // time step [s]
+  double dt_s = 0.0;                   // time step [s]
   double steps_per_contact = 0.0;
   double m_eff_kg = 0.0;
   double k_n_n_per_m = 0.0;

@@ -37,6 +37,7 @@
 // with a circle, are not split and remain); the contract is 1e-4.
 #include "dem/clump_template.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -47,8 +48,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Eigenvalues>
 
 #include "core/units.h"
 

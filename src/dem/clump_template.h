@@ -9,9 +9,9 @@
 //
 // Quadrature: V = sum_i of the volume of sphere i not covered by spheres j < i. For sphere i
 // each ray from its centre is cut analytically by the other spheres (interval arithmetic),
-// so the radial integrals (of r^2, r^3, r^4 with the Jacobian) are exact; the directions are integrated by
-// Gauss-Legendre in cos(theta) times the trapezoid rule in phi, both split into panels where
-// the cut changes form (see clump_template.cc). An uncut sphere uses its closed form.
+// so the radial integrals (of r^2, r^3, r^4 with the Jacobian) are exact; the directions are
+// integrated by Gauss-Legendre in cos(theta) times the trapezoid rule in phi, both split into
+// panels where the cut changes form (see clump_template.cc). An uncut sphere uses its closed form.
 //
 // Thread safety: immutable after Create(); share freely.
 #pragma once
@@ -44,15 +44,14 @@ class ClumpTemplate {
   // circumscribed by a sphere of diameter outer_diameter_m (defaults: the study's clump,
   // R = 3.101 mm, D = 10 mm, rho = 1111 kg/m^3).
   static ClumpTemplate Tetrahedral(double sphere_radius_m = 3.101e-3,
-                                   double outer_diameter_m = 10e-3,
-                                   double density_kg_m3 = 1111.0);
+                                   double outer_diameter_m = 10e-3, double density_kg_m3 = 1111.0);
 
   // A single sphere (for tests and calibration).
   static ClumpTemplate Sphere(double radius_m, double density_kg_m3);
 
   const std::string& name() const { return name_; }
   double density_kg_m3() const { return density_; }
-  double volume_m3() const { return volume_; }       // union volume
+  double volume_m3() const { return volume_; }  // union volume
   double mass_kg() const { return density_ * volume_; }
   // Centre of mass [m] in the frame the spheres were given in.
   const Vec3& input_centre_of_mass_m() const { return com_input_; }

@@ -46,9 +46,10 @@ struct ContactResult {
 };
 
 // REQUIRES: |n| = 1, delta > 0, dt > 0. `ft` [N] is the contact's tangential history, updated.
-[[gnu::always_inline]] inline ContactResult EvaluateLinearContact(const Vec3& n, double delta, const Vec3& v_rel,
-                                           double vn_now, double spin_n, const LawParams& p,
-                                           double dt, Vec3& ft) {
+[[gnu::always_inline]] inline ContactResult EvaluateLinearContact(const Vec3& n, double delta,
+                                                                  const Vec3& v_rel, double vn_now,
+                                                                  double spin_n, const LawParams& p,
+                                                                  double dt, Vec3& ft) {
   ContactResult r;
   const double vn = v_rel.dot(n);
   const double delta_dot = -vn_now;

@@ -1,8 +1,8 @@
 #include "dem/material.h"
 
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 
 namespace triax::dem {
 namespace {

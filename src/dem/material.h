@@ -27,16 +27,16 @@ struct Interval {
 
 // Table 1 of the paper, per contact type.
 struct ContactMaterial {
-  double k_n_n_per_m = 58250.0;   // normal contact stiffness [N/m], > 0
-  double kt_over_kn = 0.37;       // K_t / K_n, dimensionless, >= 0
+  double k_n_n_per_m = 58250.0;       // normal contact stiffness [N/m], > 0
+  double kt_over_kn = 0.37;           // K_t / K_n, dimensionless, >= 0
   Interval friction_deg{28.0, 44.0};  // phi [deg], each end in [0, 90)
   Interval restitution{0.74, 0.84};   // e_n, dimensionless, each end in (0, 1]
 };
 
 // How the effective mass m* of a contact is formed for its damping coefficient.
 enum class EffectiveMass {
-  kWholeClump = 0,     // m* = m_A m_B / (m_A + m_B) with whole-clump masses (SPEC §2, default)
-  kMemberSphere = 1,   // YADE's choice: masses of the two member spheres (rho 4/3 pi r^3)
+  kWholeClump = 0,    // m* = m_A m_B / (m_A + m_B) with whole-clump masses (SPEC §2, default)
+  kMemberSphere = 1,  // YADE's choice: masses of the two member spheres (rho 4/3 pi r^3)
 };
 
 struct Material {

@@ -1,11 +1,11 @@
 #include "dem/simulation.h"
 
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include "core/units.h"
 
@@ -20,7 +20,8 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 // exp of a rotation vector theta [rad] as a unit quaternion.
 Quat RotationQuat(const Vec3& theta) {
   const double angle = theta.norm();
-  if (angle < 1e-14) return Quat(1.0, 0.5 * theta.x(), 0.5 * theta.y(), 0.5 * theta.z()).normalized();
+  if (angle < 1e-14)
+    return Quat(1.0, 0.5 * theta.x(), 0.5 * theta.y(), 0.5 * theta.z()).normalized();
   const double s = std::sin(0.5 * angle) / angle;
   return Quat(std::cos(0.5 * angle), s * theta.x(), s * theta.y(), s * theta.z());
 }
@@ -58,13 +59,20 @@ double DampingRatioCached(RestitutionLaw law, double e, double& last_e, double& 
 
 const char* EngineFailureName(EngineFailure f) {
   switch (f) {
-    case EngineFailure::kNone: return "none";
-    case EngineFailure::kNonFinite: return "non_finite";
-    case EngineFailure::kExcessiveOverlap: return "excessive_overlap";
-    case EngineFailure::kThroughWall: return "through_wall";
-    case EngineFailure::kEnergyGrowth: return "energy_growth";
-    case EngineFailure::kTimeStepTooLarge: return "time_step_too_large";
-    default: return "unknown";
+    case EngineFailure::kNone:
+      return "none";
+    case EngineFailure::kNonFinite:
+      return "non_finite";
+    case EngineFailure::kExcessiveOverlap:
+      return "excessive_overlap";
+    case EngineFailure::kThroughWall:
+      return "through_wall";
+    case EngineFailure::kEnergyGrowth:
+      return "energy_growth";
+    case EngineFailure::kTimeStepTooLarge:
+      return "time_step_too_large";
+    default:
+      return "unknown";
   }
 }
 
@@ -204,14 +212,15 @@ Status Simulation::Initialize() {
   xi_pp_max_ = xi_of(pp.restitution.lo);
   ContactStiffness cpp{std::max(pp.k_n_n_per_m, pp.k_n_n_per_m * pp.kt_over_kn), 0.5 * m_min,
                        0.5 * i_min, arm, xi_pp_max_};
-  ContactStiffness cpw{std::max(pw.k_n_n_per_m, pw.k_n_n_per_m * pw.kt_over_kn), m_min, i_min,
-                       arm, xi_of(pw.restitution.lo)};
+  ContactStiffness cpw{std::max(pw.k_n_n_per_m, pw.k_n_n_per_m * pw.kt_over_kn), m_min, i_min, arm,
+                       xi_of(pw.restitution.lo)};
   ts_ = CriticalTimeStep(cpp, options_.time_step_factor);
   if (!walls_.empty()) ts_ = MinTimeStep(ts_, CriticalTimeStep(cpw, options_.time_step_factor));
   if (options_.time_step_factor > 1.0 && !options_.allow_supercritical_dt) {
     (void)Fail(EngineFailure::kTimeStepTooLarge,
                fmt::format("time_step_factor {} exceeds 1: dt {:.4g} s is past the critical "
-                           "step {:.4g} s", options_.time_step_factor, ts_.dt_s, ts_.dt_crit_s));
+                           "step {:.4g} s",
+                           options_.time_step_factor, ts_.dt_s, ts_.dt_crit_s));
     return Status::FailedPrecondition(failure_message_);
   }
 
@@ -273,7 +282,8 @@ bool Simulation::NeedsRebuild(double max_disp2) const {
   if (2.0 * d > skin_) return true;
   double wall_disp = 0.0;
   for (size_t w = 0; w < walls_.size(); ++w)
-    wall_disp = std::max(wall_disp, std::abs(walls_[w].point_m.dot(walls_[w].normal) - wall_ref_[w]));
+    wall_disp =
+        std::max(wall_disp, std::abs(walls_[w].point_m.dot(walls_[w].normal) - wall_ref_[w]));
   return d + wall_disp > skin_;
 }
 
@@ -286,8 +296,8 @@ double Simulation::PairDamping(int body_a, int body_b, int sphere_a, int sphere_
     m_b = kb * std::pow(sph_[sphere_b].r, 3);
   }
   const double m_eff = m_a * m_b / (m_a + m_b);
-  const double xi = DampingRatioCached(material_.restitution_law,
-                                       0.5 * (en_pp_[body_a] + en_pp_[body_b]), memo_pp_[0], memo_pp_[1]);
+  const double xi = DampingRatioCached(
+      material_.restitution_law, 0.5 * (en_pp_[body_a] + en_pp_[body_b]), memo_pp_[0], memo_pp_[1]);
   return DampingCoefficient(xi, m_eff, material_.particle_particle.k_n_n_per_m);
 }
 
@@ -295,7 +305,8 @@ double Simulation::WallDamping(int body, int sphere) {
   double m = mass_[body];
   if (material_.effective_mass == EffectiveMass::kMemberSphere)
     m = 4.0 / 3.0 * kPi * templates_[tmpl_[body]].density_kg_m3() * std::pow(sph_[sphere].r, 3);
-  const double xi = DampingRatioCached(material_.restitution_law, en_pw_[body], memo_pw_[0], memo_pw_[1]);
+  const double xi =
+      DampingRatioCached(material_.restitution_law, en_pw_[body], memo_pw_[0], memo_pw_[1]);
   return DampingCoefficient(xi, m, material_.particle_wall.k_n_n_per_m);
 }
 
@@ -367,14 +378,16 @@ void Simulation::RebuildNeighbors() {
             }
           }
       std::sort(local.begin(), local.end());
-      for (int b : local) acc.new_pairs.push_back({a, b, body_a, sph_body_[b], 0.0, 0.0, Vec3::Zero()});
+      for (int b : local)
+        acc.new_pairs.push_back({a, b, body_a, sph_body_[b], 0.0, 0.0, Vec3::Zero()});
     }
   });
   size_t total = 0;
   for (const ThreadAccum& a : acc_) total += a.new_pairs.size();
   pairs_.clear();
   pairs_.reserve(total);
-  for (const ThreadAccum& a : acc_) pairs_.insert(pairs_.end(), a.new_pairs.begin(), a.new_pairs.end());
+  for (const ThreadAccum& a : acc_)
+    pairs_.insert(pairs_.end(), a.new_pairs.begin(), a.new_pairs.end());
 
   // Carry the histories over: both lists are sorted by (a, b).
   size_t j = 0;
@@ -402,10 +415,12 @@ void Simulation::RebuildNeighbors() {
   }
   j = 0;
   for (WallPair& p : wpairs_) {
-    while (j < wpairs_old_.size() && (wpairs_old_[j].sphere < p.sphere ||
-                                      (wpairs_old_[j].sphere == p.sphere && wpairs_old_[j].wall < p.wall)))
+    while (j < wpairs_old_.size() &&
+           (wpairs_old_[j].sphere < p.sphere ||
+            (wpairs_old_[j].sphere == p.sphere && wpairs_old_[j].wall < p.wall)))
       ++j;
-    if (j < wpairs_old_.size() && wpairs_old_[j].sphere == p.sphere && wpairs_old_[j].wall == p.wall) {
+    if (j < wpairs_old_.size() && wpairs_old_[j].sphere == p.sphere &&
+        wpairs_old_[j].wall == p.wall) {
       p.c_n = wpairs_old_[j].c_n;
       p.f_n = wpairs_old_[j].f_n;
       p.ft = wpairs_old_[j].ft;
@@ -422,12 +437,12 @@ void Simulation::ComputeForces(double dt) {
   const int threads = Threads();
   const int n = num_bodies();
   const int nw = num_walls();
-  const LawParams pp_base{material_.particle_particle.k_n_n_per_m,
-                          material_.particle_particle.k_n_n_per_m * material_.particle_particle.kt_over_kn,
-                          0.0, 0.0};
+  const LawParams pp_base{
+      material_.particle_particle.k_n_n_per_m,
+      material_.particle_particle.k_n_n_per_m * material_.particle_particle.kt_over_kn, 0.0, 0.0};
   const LawParams pw_base{material_.particle_wall.k_n_n_per_m,
-                          material_.particle_wall.k_n_n_per_m * material_.particle_wall.kt_over_kn, 0.0,
-                          0.0};
+                          material_.particle_wall.k_n_n_per_m * material_.particle_wall.kt_over_kn,
+                          0.0, 0.0};
   const int64_t np = static_cast<int64_t>(pairs_.size());
   const int64_t nwp = static_cast<int64_t>(wpairs_.size());
   team_->Run([&](int member) {
@@ -464,12 +479,14 @@ void Simulation::ComputeForces(double dt) {
       const Vec3 arm_b = c - pos_[B];
       const Vec3 v_rel = vel_[A] + angvel_[A].cross(arm_a) - vel_[B] - angvel_[B].cross(arm_b);
       const double vn_now =
-          (vel_now_[A] + angvel_now_[A].cross(arm_a) - vel_now_[B] - angvel_now_[B].cross(arm_b)).dot(nrm);
+          (vel_now_[A] + angvel_now_[A].cross(arm_a) - vel_now_[B] - angvel_now_[B].cross(arm_b))
+              .dot(nrm);
       const double spin_n = 0.5 * (angvel_[A] + angvel_[B]).dot(nrm);
       LawParams lp = pp_base;
       lp.c_n = p.c_n * OnsetDampingScale(p.f_n, p.ft, delta, vn_now, dt);
       lp.tan_phi = std::min(tan_phi_pp_[A], tan_phi_pp_[B]);
-      const ContactResult r = EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
+      const ContactResult r =
+          EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
       p.f_n = r.f_n;
       f[A] += r.force;
       tq[A] += arm_a.cross(r.force);
@@ -504,7 +521,8 @@ void Simulation::ComputeForces(double dt) {
       LawParams lp = pw_base;
       lp.c_n = p.c_n * OnsetDampingScale(p.f_n, p.ft, delta, vn_now, dt);
       lp.tan_phi = tan_phi_pw_[A];
-      const ContactResult r = EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
+      const ContactResult r =
+          EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
       p.f_n = r.f_n;
       f[A] += r.force;
       tq[A] += arm_a.cross(r.force);
@@ -636,12 +654,16 @@ Status Simulation::Step(int64_t nsteps) {
     phase_s_[2] += Seconds(t0, t1) + Seconds(t3, t4);
     time_ += dt;
     ++step_;
-    if (!finite) return Fail(EngineFailure::kNonFinite, "a position, velocity or angular momentum is not finite");
+    if (!finite)
+      return Fail(EngineFailure::kNonFinite,
+                  "a position, velocity or angular momentum is not finite");
     // Behind a wall first: it also makes the overlap exceed the radius, and is the more telling.
-    if (through_wall_) return Fail(EngineFailure::kThroughWall, "a sphere centre passed behind a wall");
+    if (through_wall_)
+      return Fail(EngineFailure::kThroughWall, "a sphere centre passed behind a wall");
     if (max_overlap_ratio_ > 1.0)
       return Fail(EngineFailure::kExcessiveOverlap,
-                  fmt::format("a contact overlap reached {:.3g} times the sphere radius", max_overlap_ratio_));
+                  fmt::format("a contact overlap reached {:.3g} times the sphere radius",
+                              max_overlap_ratio_));
     if ((step_ & 63) == 0) TRIAX_RETURN_IF_ERROR(CheckHealth());
   }
   return Status::Ok();
@@ -650,8 +672,8 @@ Status Simulation::Step(int64_t nsteps) {
 Status Simulation::CheckHealth() {
   energy_.kinetic_j = KineticEnergy();
   const double err = energy_.Error();
-  const double scale = std::abs(energy_.initial_j) + std::abs(energy_.wall_work_j) + energy_.damping_j +
-                       energy_.slip_j + 1e-300;
+  const double scale = std::abs(energy_.initial_j) + std::abs(energy_.wall_work_j) +
+                       energy_.damping_j + energy_.slip_j + 1e-300;
   if (!std::isfinite(err)) return Fail(EngineFailure::kNonFinite, "energy is not finite");
   if (err > 0.2 * scale + 1e-12)
     return Fail(EngineFailure::kEnergyGrowth,
@@ -742,12 +764,12 @@ double Simulation::UnbalancedForce() const {
 size_t Simulation::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   size_t bytes = cap(tmpl_) + cap(pos_) + cap(vel_) + cap(angmom_) + cap(angvel_) + cap(vel_now_) +
-                 cap(angvel_now_) + cap(force_) +
-                 cap(torque_) + cap(ori_) + cap(mass_) + cap(inv_mass_) + cap(inv_inertia_) +
-                 cap(isotropic_) + cap(sph_begin_) + cap(phi_pp_drawn_deg_) + cap(tan_phi_pp_) +
-                 cap(tan_phi_pw_) + cap(en_pp_) + cap(en_pw_) + cap(sph_body_) + cap(sph_local_) +
-                 cap(sph_) + cap(sph_ref_) + cap(pairs_) + cap(pairs_old_) + cap(wpairs_) +
-                 cap(wpairs_old_) + cap(cell_start_) + cap(cell_items_) + cap(sph_cell_);
+                 cap(angvel_now_) + cap(force_) + cap(torque_) + cap(ori_) + cap(mass_) +
+                 cap(inv_mass_) + cap(inv_inertia_) + cap(isotropic_) + cap(sph_begin_) +
+                 cap(phi_pp_drawn_deg_) + cap(tan_phi_pp_) + cap(tan_phi_pw_) + cap(en_pp_) +
+                 cap(en_pw_) + cap(sph_body_) + cap(sph_local_) + cap(sph_) + cap(sph_ref_) +
+                 cap(pairs_) + cap(pairs_old_) + cap(wpairs_) + cap(wpairs_old_) +
+                 cap(cell_start_) + cap(cell_items_) + cap(sph_cell_);
   for (const ThreadAccum& a : acc_)
     bytes += cap(a.force) + cap(a.torque) + cap(a.new_pairs) + cap(a.wall_force);
   return bytes;

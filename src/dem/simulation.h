@@ -71,36 +71,38 @@ struct EngineOptions {
 
 enum class EngineFailure {
   kNone = 0,
-  kNonFinite = 1,          // NaN or Inf in positions, velocities or forces
-  kExcessiveOverlap = 2,   // a sphere-sphere overlap beyond the smaller radius
-  kThroughWall = 3,        // a sphere centre behind a wall plane
-  kEnergyGrowth = 4,       // energy grew beyond the work put in: unstable time step
-  kTimeStepTooLarge = 5,   // time_step_factor > 1 without allow_supercritical_dt
+  kNonFinite = 1,         // NaN or Inf in positions, velocities or forces
+  kExcessiveOverlap = 2,  // a sphere-sphere overlap beyond the smaller radius
+  kThroughWall = 3,       // a sphere centre behind a wall plane
+  kEnergyGrowth = 4,      // energy grew beyond the work put in: unstable time step
+  kTimeStepTooLarge = 5,  // time_step_factor > 1 without allow_supercritical_dt
 };
 const char* EngineFailureName(EngineFailure f);
 
 // Contact counts per SPEC §4: a contact is a pair of bodies (particle-particle or
 // particle-wall) with at least one touching sphere pair.
 struct ContactStats {
-  int64_t particle_contacts = 0;  // particle-particle body pairs in contact
-  int64_t wall_contacts = 0;      // particle-wall body pairs in contact
-  int64_t sphere_contacts = 0;    // touching sphere pairs (both kinds)
-  int64_t rattlers = 0;           // particles with 0 or 1 contacts
-  double z = 0.0;                 // 2 particle_contacts / N
-  double z_m = 0.0;               // the same among non-rattlers: 2 C_m / (N - rattlers)
-  double mean_contact_force_n = 0.0;  // mean |force| over touching sphere pairs [N]
-  std::vector<int> contacts_per_body; // contacts of each body (tag order), walls included
+  int64_t particle_contacts = 0;       // particle-particle body pairs in contact
+  int64_t wall_contacts = 0;           // particle-wall body pairs in contact
+  int64_t sphere_contacts = 0;         // touching sphere pairs (both kinds)
+  int64_t rattlers = 0;                // particles with 0 or 1 contacts
+  double z = 0.0;                      // 2 particle_contacts / N
+  double z_m = 0.0;                    // the same among non-rattlers: 2 C_m / (N - rattlers)
+  double mean_contact_force_n = 0.0;   // mean |force| over touching sphere pairs [N]
+  std::vector<int> contacts_per_body;  // contacts of each body (tag order), walls included
 };
 
 struct EnergyBalance {
-  double kinetic_j = 0.0;         // translational + rotational
-  double elastic_j = 0.0;         // stored in the contact springs
-  double damping_j = 0.0;         // dissipated by the dashpots since start
-  double slip_j = 0.0;            // dissipated by Coulomb slip since start
-  double wall_work_j = 0.0;       // work done by the walls on the particles since start
-  double initial_j = 0.0;         // kinetic + elastic at Initialize()
+  double kinetic_j = 0.0;    // translational + rotational
+  double elastic_j = 0.0;    // stored in the contact springs
+  double damping_j = 0.0;    // dissipated by the dashpots since start
+  double slip_j = 0.0;       // dissipated by Coulomb slip since start
+  double wall_work_j = 0.0;  // work done by the walls on the particles since start
+  double initial_j = 0.0;    // kinetic + elastic at Initialize()
   // (kinetic + elastic + damping + slip) - (initial + wall_work): zero for exact integration.
-  double Error() const { return kinetic_j + elastic_j + damping_j + slip_j - initial_j - wall_work_j; }
+  double Error() const {
+    return kinetic_j + elastic_j + damping_j + slip_j - initial_j - wall_work_j;
+  }
 };
 
 class Simulation {
@@ -117,7 +119,8 @@ class Simulation {
   // orientation q (body -> world), velocity [m/s] and angular velocity [rad/s].
   // Returns the body's tag (its index; bodies are never reordered).
   int AddBody(int template_id, const Vec3& position_m, const Quat& orientation,
-              const Vec3& velocity_m_s = Vec3::Zero(), const Vec3& angular_velocity_rad_s = Vec3::Zero());
+              const Vec3& velocity_m_s = Vec3::Zero(),
+              const Vec3& angular_velocity_rad_s = Vec3::Zero());
   int AddWall(const Wall& wall);
 
   // Draws the per-body material, computes the time step and the first forces.
@@ -164,7 +167,7 @@ class Simulation {
   Vec3 sphere_position(int s) const { return Vec3(sph_[s].x, sph_[s].y, sph_[s].z); }
   double sphere_radius(int s) const { return sph_[s].r; }
   int sphere_body(int s) const { return sph_body_[s]; }
-  double particle_friction_deg(int b) const;   // drawn value
+  double particle_friction_deg(int b) const;  // drawn value
   double particle_restitution(int b) const { return en_pp_[b]; }
   double wall_restitution(int b) const { return en_pw_[b]; }
 
@@ -209,14 +212,14 @@ class Simulation {
   struct SphereWorld {  // 32 bytes: one cache-line half per gather in the pair loop
     double x, y, z, r;
   };
-  struct SpherePair {   // a candidate sphere-sphere pair (a < b) and its history
-    int32_t a, b;       // sphere indices
+  struct SpherePair {  // a candidate sphere-sphere pair (a < b) and its history
+    int32_t a, b;      // sphere indices
     int32_t body_a, body_b;
-    double c_n;         // damping coefficient [N s/m]
-    double f_n;         // normal force at the last evaluation [N] (0: not touching)
-    Vec3 ft;            // tangential force history [N] on a
+    double c_n;  // damping coefficient [N s/m]
+    double f_n;  // normal force at the last evaluation [N] (0: not touching)
+    Vec3 ft;     // tangential force history [N] on a
   };
-  struct WallPair {     // a candidate sphere-wall pair and its history
+  struct WallPair {  // a candidate sphere-wall pair and its history
     int32_t sphere, wall, body, pad;
     double c_n;
     double f_n;
@@ -265,21 +268,21 @@ class Simulation {
   std::vector<Vec3> vel_now_, angvel_now_;
   std::vector<Quat> ori_;
   std::vector<double> mass_, inv_mass_;
-  std::vector<Vec3> inv_inertia_;     // principal, body frame [1/(kg m^2)]
-  std::vector<uint8_t> isotropic_;    // principal moments equal: omega = L / I
-  std::vector<int32_t> sph_begin_;    // first sphere of each body; size N+1
+  std::vector<Vec3> inv_inertia_;   // principal, body frame [1/(kg m^2)]
+  std::vector<uint8_t> isotropic_;  // principal moments equal: omega = L / I
+  std::vector<int32_t> sph_begin_;  // first sphere of each body; size N+1
   // Per-body material.
   std::vector<double> phi_pp_drawn_deg_, tan_phi_pp_, tan_phi_pw_, en_pp_, en_pw_;
 
   // Spheres.
   std::vector<int32_t> sph_body_;
-  std::vector<Vec3> sph_local_;       // centre in the body frame [m]
-  std::vector<SphereWorld> sph_;      // world centre and radius
-  std::vector<Vec3> sph_ref_;         // world centre at the last neighbour build
+  std::vector<Vec3> sph_local_;   // centre in the body frame [m]
+  std::vector<SphereWorld> sph_;  // world centre and radius
+  std::vector<Vec3> sph_ref_;     // world centre at the last neighbour build
   double r_min_ = 0.0, r_max_ = 0.0, skin_ = 0.0;
 
   std::vector<Wall> walls_;
-  std::vector<double> wall_ref_;      // wall offset along its normal at the last build
+  std::vector<double> wall_ref_;  // wall offset along its normal at the last build
 
   // Neighbour lists (sorted by (a, b) and (sphere, wall)); scratch for rebuilds.
   std::vector<SpherePair> pairs_, pairs_old_;

@@ -1,12 +1,12 @@
 #include "dem/snapshot.h"
 
+#include <fmt/format.h>
+
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 #include <type_traits>
-
-#include <fmt/format.h>
 
 #include "dem/simulation.h"
 
@@ -179,7 +179,8 @@ class SnapshotCodec {
       return Status::DataLoss("checkpoint: body arrays of different lengths");
     for (size_t i = 0; i < n; ++i) {
       if (tmpl[i] < 0 || static_cast<uint64_t>(tmpl[i]) >= nt)
-        return Status::DataLoss(fmt::format("checkpoint: body {} has unknown template {}", i, tmpl[i]));
+        return Status::DataLoss(
+            fmt::format("checkpoint: body {} has unknown template {}", i, tmpl[i]));
       sim->AddBody(tmpl[i], pos[i], ori[i], vel[i]);
     }
     Simulation& s = *sim;
@@ -207,7 +208,8 @@ class SnapshotCodec {
     r.Pod(s.r_min_);
     r.Pod(s.r_max_);
     r.Pod(s.skin_);
-    if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: truncated or oversized payload");
+    if (!r.ok() || !r.at_end())
+      return Status::DataLoss("checkpoint: truncated or oversized payload");
     if (s.phi_pp_drawn_deg_.size() != n || s.tan_phi_pp_.size() != n || s.en_pp_.size() != n ||
         s.en_pw_.size() != n || s.tan_phi_pw_.size() != n ||
         s.sph_ref_.size() != s.sph_body_.size() || s.wall_ref_.size() != s.walls_.size())
@@ -245,7 +247,8 @@ std::string Simulation::SerializeState() const {
   return out;
 }
 
-Result<std::unique_ptr<Simulation>> Simulation::DeserializeState(const std::string& b, int threads) {
+Result<std::unique_ptr<Simulation>> Simulation::DeserializeState(const std::string& b,
+                                                                 int threads) {
   if (b.size() < 32 || std::memcmp(b.data(), kCheckpointMagic, 8) != 0)
     return Status::DataLoss("checkpoint: not a triax checkpoint (bad magic)");
   uint32_t version = 0, bom = 0;
@@ -254,12 +257,14 @@ Result<std::unique_ptr<Simulation>> Simulation::DeserializeState(const std::stri
   std::memcpy(&bom, b.data() + 12, 4);
   std::memcpy(&len, b.data() + 16, 8);
   if (version != kCheckpointVersion)
-    return Status::DataLoss(fmt::format("checkpoint: format version {} is not supported (expected {})",
-                                        version, kCheckpointVersion));
+    return Status::DataLoss(
+        fmt::format("checkpoint: format version {} is not supported (expected {})", version,
+                    kCheckpointVersion));
   if (bom != 0x01020304) return Status::DataLoss("checkpoint: written with another byte order");
   if (len != b.size() - 32) return Status::DataLoss("checkpoint: truncated (length mismatch)");
   std::memcpy(&hash, b.data() + 24 + len, 8);
-  if (hash != Fnv1a64(b, 24, 24 + len)) return Status::DataLoss("checkpoint: corrupt (hash mismatch)");
+  if (hash != Fnv1a64(b, 24, 24 + len))
+    return Status::DataLoss("checkpoint: corrupt (hash mismatch)");
   return SnapshotCodec::Decode(b, 24, 24 + len, threads);
 }
 
@@ -278,7 +283,8 @@ Status Simulation::SaveCheckpoint(const std::string& path) const {
   return Status::Ok();
 }
 
-Result<std::unique_ptr<Simulation>> Simulation::LoadCheckpoint(const std::string& path, int threads) {
+Result<std::unique_ptr<Simulation>> Simulation::LoadCheckpoint(const std::string& path,
+                                                               int threads) {
   std::ifstream f(path, std::ios::binary);
   if (!f) return Status::NotFound(fmt::format("checkpoint: cannot open {}", path));
   std::stringstream ss;

@@ -13,14 +13,14 @@
 namespace triax::dem {
 
 struct Wall {
-  Vec3 point_m = Vec3::Zero();      // a point on the plane [m]
-  Vec3 normal = Vec3::UnitZ();      // unit normal, pointing into the sample
-  Vec3 velocity_m_s = Vec3::Zero(); // imposed velocity [m/s]
+  Vec3 point_m = Vec3::Zero();       // a point on the plane [m]
+  Vec3 normal = Vec3::UnitZ();       // unit normal, pointing into the sample
+  Vec3 velocity_m_s = Vec3::Zero();  // imposed velocity [m/s]
 
   // Reported by the last force evaluation:
-  Vec3 force_n = Vec3::Zero();      // force exerted by the particles on the wall [N]
-  double stiffness_n_per_m = 0.0;   // sum of K_n over the wall's touching sphere contacts [N/m]
-  int contacts = 0;                 // touching sphere-wall pairs
+  Vec3 force_n = Vec3::Zero();     // force exerted by the particles on the wall [N]
+  double stiffness_n_per_m = 0.0;  // sum of K_n over the wall's touching sphere contacts [N/m]
+  int contacts = 0;                // touching sphere-wall pairs
 
   // Signed distance [m] of x from the plane, positive on the sample side.
   double Distance(const Vec3& x) const { return (x - point_m).dot(normal); }

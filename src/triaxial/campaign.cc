@@ -1,20 +1,26 @@
 #include "triaxial/campaign.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "triaxial/runner.h"
 
 namespace triax::protocol {
 
 const std::vector<std::string>& SweepableFields() {
-  static const std::vector<std::string> kFields = {
-      "confining_pressure_pa",   "num_clumps",          "seed",
-      "compaction.friction_deg", "compaction.target_e0", "compaction.max_wall_speed_m_s",
-      "shear.inertial_number",   "numerics.time_step_factor", "numerics.skin_factor",
-      "material.restitution",    "servo_gain"};
+  static const std::vector<std::string> kFields = {"confining_pressure_pa",
+                                                   "num_clumps",
+                                                   "seed",
+                                                   "compaction.friction_deg",
+                                                   "compaction.target_e0",
+                                                   "compaction.max_wall_speed_m_s",
+                                                   "shear.inertial_number",
+                                                   "numerics.time_step_factor",
+                                                   "numerics.skin_factor",
+                                                   "material.restitution",
+                                                   "servo_gain"};
   return kFields;
 }
 
@@ -26,7 +32,8 @@ Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
       return Status::InvalidArgument(fmt::format("num_clumps: {} is not a whole count", v));
     s.set_num_clumps(static_cast<int32_t>(v));
   } else if (f == "seed") {
-    if (v != std::floor(v) || v < 0) return Status::InvalidArgument(fmt::format("seed: {} is not a whole number >= 0", v));
+    if (v != std::floor(v) || v < 0)
+      return Status::InvalidArgument(fmt::format("seed: {} is not a whole number >= 0", v));
     s.set_seed(static_cast<uint64_t>(v));
   } else if (f == "compaction.friction_deg") {
     s.mutable_compaction()->set_friction_deg(v);
@@ -52,16 +59,19 @@ Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
   } else {
     std::string known;
     for (const auto& k : SweepableFields()) known += (known.empty() ? "" : ", ") + k;
-    return Status::InvalidArgument(fmt::format("field: '{}' is not sweepable (one of: {})", f, known));
+    return Status::InvalidArgument(
+        fmt::format("field: '{}' is not sweepable (one of: {})", f, known));
   }
   return Status::Ok();
 }
 
-Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base, const std::vector<SweepAxis>& axes,
-                                                SweepMode mode, size_t max_jobs) {
+Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
+                                                const std::vector<SweepAxis>& axes, SweepMode mode,
+                                                size_t max_jobs) {
   for (size_t i = 0; i < axes.size(); ++i) {
     if (axes[i].values.empty())
-      return Status::InvalidArgument(fmt::format("axes[{}].values: empty for field {}", i, axes[i].field));
+      return Status::InvalidArgument(
+          fmt::format("axes[{}].values: empty for field {}", i, axes[i].field));
     v1::JobSpec probe = base;
     TRIAX_RETURN_IF_ERROR(SetSweepField(probe, axes[i].field, axes[i].values.front()));
   }
@@ -73,7 +83,8 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base, const s
     for (const auto& a : axes) count += static_cast<double>(a.values.size());
   }
   if (count > static_cast<double>(max_jobs))
-    return Status::ResourceExhausted(fmt::format("campaign: {:.0f} jobs exceed the limit of {}", count, max_jobs));
+    return Status::ResourceExhausted(
+        fmt::format("campaign: {:.0f} jobs exceed the limit of {}", count, max_jobs));
 
   std::vector<v1::JobSpec> jobs;
   auto finish = [&](v1::JobSpec s, const std::string& where) -> Status {
@@ -89,8 +100,8 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base, const s
       for (size_t j = 0; j < axes[i].values.size(); ++j) {
         v1::JobSpec s = base;
         TRIAX_RETURN_IF_ERROR(SetSweepField(s, axes[i].field, axes[i].values[j]));
-        TRIAX_RETURN_IF_ERROR(finish(s, fmt::format("axes[{}].values[{}] ({} = {})", i, j, axes[i].field,
-                                                    axes[i].values[j])));
+        TRIAX_RETURN_IF_ERROR(finish(s, fmt::format("axes[{}].values[{}] ({} = {})", i, j,
+                                                    axes[i].field, axes[i].values[j])));
       }
     return jobs;
   }
@@ -138,13 +149,15 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     const int points = Scaled(40, scale, 3);
     const int n_max = Scaled(20000, scale, 200);
     std::vector<double> ns;
-    for (int i = 1; i <= points; ++i) ns.push_back(std::round(static_cast<double>(n_max) * i / points));
+    for (int i = 1; i <= points; ++i)
+      ns.push_back(std::round(static_cast<double>(n_max) * i / points));
     p.base.set_confining_pressure_pa(100e3);
     p.base.mutable_compaction()->set_target_e0(0.60);
     p.base.mutable_shear()->set_inertial_number(in);
     p.axes = {{"num_clumps", ns}};
-    p.description = fmt::format("S1 (RVE): {} sizes N = {:.0f}..{:.0f}, P_c = 100 kPa, target e_0 = 0.60, I_n = {:g}",
-                                points, ns.front(), ns.back(), in);
+    p.description = fmt::format(
+        "S1 (RVE): {} sizes N = {:.0f}..{:.0f}, P_c = 100 kPa, target e_0 = 0.60, I_n = {:g}",
+        points, ns.front(), ns.back(), in);
   } else if (name == "s2") {
     const int n = Scaled(7500, scale, 200);
     const int phis = Scaled(15, scale, 3);
@@ -152,8 +165,10 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     p.base.mutable_shear()->set_inertial_number(in);
     p.axes = {{"confining_pressure_pa", {250, 2e3, 10e3, 40e3, 100e3, 200e3, 400e3}},
               {"compaction.friction_deg", Linspace(0.01, 27.0, phis)}};
-    p.description = fmt::format("S2 (CSL): N = {}, 7 P_c from 0.25 to 400 kPa x {} phi_comp from 0.01 to 27 deg "
-                                "({} jobs), I_n = {:g}", n, phis, 7 * phis, in);
+    p.description = fmt::format(
+        "S2 (CSL): N = {}, 7 P_c from 0.25 to 400 kPa x {} phi_comp from 0.01 to 27 deg "
+        "({} jobs), I_n = {:g}",
+        n, phis, 7 * phis, in);
   } else if (name == "speed-accuracy") {
     const int n = Scaled(7500, scale, 200);
     p.base.set_num_clumps(n);
@@ -163,8 +178,10 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
               {"numerics.time_step_factor", {0.05, 0.2, 0.3}},
               {"numerics.skin_factor", {0.1, 1.0}},
               {"num_clumps", {std::round(n / 4.0), std::round(n / 2.0)}}};
-    p.description = fmt::format("speed-accuracy: reference N = {}, I_n = 2e-4, dt factor 0.1, skin 0.3; "
-                                "each knob varied alone", n);
+    p.description = fmt::format(
+        "speed-accuracy: reference N = {}, I_n = 2e-4, dt factor 0.1, skin 0.3; "
+        "each knob varied alone",
+        n);
   } else if (name == "stability") {
     p.base.set_num_clumps(200);
     p.base.mutable_numerics()->set_allow_supercritical_dt(true);
@@ -174,7 +191,8 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     p.axes = {{"numerics.time_step_factor", {0.1, 0.5, 1.0, 1.5, 2.5}},
               {"material.restitution", {0.01, 0.1, 0.5, 0.9, 0.99}},
               {"servo_gain", {0.25, 1.0}}};
-    p.description = "stability: N = 200, time-step factor x e_n x servo gain (50 jobs), short shear";
+    p.description =
+        "stability: N = 200, time-step factor x e_n x servo gain (50 jobs), short shear";
   } else {
     return Status::InvalidArgument(
         fmt::format("preset: '{}' is not one of s1, s2, speed-accuracy, stability", name));

@@ -1,9 +1,9 @@
 // Defaults and validation of the job spec (triax.proto is the reference for both).
+#include <fmt/format.h>
+
 #include <cmath>
 #include <string>
 #include <vector>
-
-#include <fmt/format.h>
 
 #include "triaxial/runner.h"
 
@@ -23,7 +23,8 @@ void DefaultContact(v1::ContactSpec* c, double kn, double phi_lo, double phi_hi,
 class Checker {
  public:
   void Range(const std::string& field, double v, double lo, double hi, bool lo_open, bool hi_open) {
-    const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+    const bool ok =
+        std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
     if (!ok)
       Add(fmt::format("{}: {} is outside {}{}, {}{}", field, v, lo_open ? "(" : "[", lo, hi,
                       hi_open ? ")" : "]"));
@@ -49,8 +50,8 @@ void CheckContact(Checker& c, const std::string& p, const v1::ContactSpec& s) {
   c.Range(p + ".friction_deg_min", s.friction_deg_min(), 0.0, 90.0, false, true);
   c.Range(p + ".friction_deg_max", s.friction_deg_max(), 0.0, 90.0, false, true);
   if (s.friction_deg_min() > s.friction_deg_max())
-    c.Add(fmt::format("{}.friction_deg_min: {} exceeds friction_deg_max {}", p, s.friction_deg_min(),
-                      s.friction_deg_max()));
+    c.Add(fmt::format("{}.friction_deg_min: {} exceeds friction_deg_max {}", p,
+                      s.friction_deg_min(), s.friction_deg_max()));
   c.Range(p + ".restitution_min", s.restitution_min(), 0.0, 1.0, true, false);
   c.Range(p + ".restitution_max", s.restitution_max(), 0.0, 1.0, true, false);
   if (s.restitution_min() > s.restitution_max())
@@ -125,22 +126,26 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   CheckContact(c, "material.particle_particle", s.material().particle_particle());
   CheckContact(c, "material.particle_wall", s.material().particle_wall());
   if (!v1::RestitutionLaw_IsValid(s.material().restitution_law()))
-    c.Add(fmt::format("material.restitution_law: {} is not a known law", static_cast<int>(s.material().restitution_law())));
+    c.Add(fmt::format("material.restitution_law: {} is not a known law",
+                      static_cast<int>(s.material().restitution_law())));
   if (!v1::EffectiveMass_IsValid(s.material().effective_mass()))
-    c.Add(fmt::format("material.effective_mass: {} is not known", static_cast<int>(s.material().effective_mass())));
+    c.Add(fmt::format("material.effective_mass: {} is not known",
+                      static_cast<int>(s.material().effective_mass())));
   const auto& n = s.numerics();
   c.Range("numerics.time_step_factor", n.time_step_factor(), 0.0, 10.0, true, false);
   c.Range("numerics.skin_factor", n.skin_factor(), 0.0, 10.0, true, false);
   if (n.threads() < 1 || n.threads() > 64)
     c.Add(fmt::format("numerics.threads: {} is outside [1, 64]", n.threads()));
   c.Range("sampling.strain_interval", s.sampling().strain_interval(), 1e-5, 0.1, false, false);
-  if (s.sampling().compaction_interval_steps() < 10 || s.sampling().compaction_interval_steps() > 100'000'000)
+  if (s.sampling().compaction_interval_steps() < 10 ||
+      s.sampling().compaction_interval_steps() > 100'000'000)
     c.Add(fmt::format("sampling.compaction_interval_steps: {} is outside [10, 100000000]",
                       s.sampling().compaction_interval_steps()));
   if (s.limits().has_wall_time_s())
     c.Range("limits.wall_time_s", s.limits().wall_time_s(), 0.0, 1e9, true, false);
   if (s.limits().max_steps() < 100 || s.limits().max_steps() > 10'000'000'000LL)
-    c.Add(fmt::format("limits.max_steps: {} is outside [100, 10000000000]", s.limits().max_steps()));
+    c.Add(
+        fmt::format("limits.max_steps: {} is outside [100, 10000000000]", s.limits().max_steps()));
   return c.Result();
 }
 

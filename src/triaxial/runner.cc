@@ -1,15 +1,15 @@
 // The triaxial test of SPEC §3: generation, isotropic compaction, drained shear.
 #include "triaxial/runner.h"
 
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <memory>
 #include <optional>
 #include <stop_token>
-
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include "core/units.h"
 #include "dem/simulation.h"
@@ -31,13 +31,13 @@ enum class PhaseId : int32_t { kCompaction = 1, kShear = 2, kDone = 3 };
 // Everything of the protocol that a resumed run needs (plain data: written raw).
 struct RunState {
   PhaseId phase = PhaseId::kCompaction;
-  int32_t held_checks = 0;            // consecutive checks meeting the compaction stop rule
-  double friction_deg = 0.0;          // current phi_comp
+  int32_t held_checks = 0;    // consecutive checks meeting the compaction stop rule
+  double friction_deg = 0.0;  // current phi_comp
   double l0_compaction[3] = {0, 0, 0};
   double l0_shear[3] = {0, 0, 0};
   int64_t next_seq = 0;
   double next_sample_strain = 0.0;
-  double wall_time_s = 0.0;           // accumulated up to the last checkpoint or resume
+  double wall_time_s = 0.0;  // accumulated up to the last checkpoint or resume
   int64_t compaction_steps = 0;
   double compaction_wall_s = 0.0, compaction_sim_s = 0.0;
   int64_t shear_start_step = 0;
@@ -46,18 +46,24 @@ struct RunState {
   double q_peak = -1e300, eps_peak = 0.0;
   double sum_q = 0, sum_p = 0, sum_e = 0, sum_ewor = 0, sum_z = 0, sum_zm = 0, sum_rf = 0;
   int64_t n_crit = 0;
-  int32_t lateral_off_samples = 0;    // consecutive shear samples with lateral stress off by > 20%
+  int32_t lateral_off_samples = 0;  // consecutive shear samples with lateral stress off by > 20%
   double servo_integral[6] = {0, 0, 0, 0, 0, 0};  // integral part of each wall's speed [m/s]
 };
 
 v1::FailureReason ReasonOf(dem::EngineFailure f) {
   switch (f) {
-    case dem::EngineFailure::kNonFinite: return v1::FAILURE_REASON_NON_FINITE;
-    case dem::EngineFailure::kExcessiveOverlap: return v1::FAILURE_REASON_EXCESSIVE_OVERLAP;
-    case dem::EngineFailure::kThroughWall: return v1::FAILURE_REASON_THROUGH_WALL;
-    case dem::EngineFailure::kEnergyGrowth: return v1::FAILURE_REASON_ENERGY_GROWTH;
-    case dem::EngineFailure::kTimeStepTooLarge: return v1::FAILURE_REASON_TIME_STEP_TOO_LARGE;
-    default: return v1::FAILURE_REASON_INTERNAL;
+    case dem::EngineFailure::kNonFinite:
+      return v1::FAILURE_REASON_NON_FINITE;
+    case dem::EngineFailure::kExcessiveOverlap:
+      return v1::FAILURE_REASON_EXCESSIVE_OVERLAP;
+    case dem::EngineFailure::kThroughWall:
+      return v1::FAILURE_REASON_THROUGH_WALL;
+    case dem::EngineFailure::kEnergyGrowth:
+      return v1::FAILURE_REASON_ENERGY_GROWTH;
+    case dem::EngineFailure::kTimeStepTooLarge:
+      return v1::FAILURE_REASON_TIME_STEP_TOO_LARGE;
+    default:
+      return v1::FAILURE_REASON_INTERNAL;
   }
 }
 
@@ -96,7 +102,8 @@ class TestRun {
     cloud.n = spec_.num_clumps();
     cloud.bounding_fraction = spec_.compaction().bounding_fraction();
     cloud.seed = spec_.seed();
-    auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), MaterialOf(spec_.material()), opt, cloud);
+    auto sim =
+        GenerateCloud(dem::ClumpTemplate::Tetrahedral(), MaterialOf(spec_.material()), opt, cloud);
     if (!sim.ok()) return Fail(v1::FAILURE_REASON_GENERATION, sim.status().message());
     sim_ = std::move(*sim);
     Status init = sim_->Initialize();
@@ -202,7 +209,8 @@ class TestRun {
       st_.eps_peak = s.eps_ax();
     }
     const auto& h = spec_.shear();
-    if (s.eps_ax() >= h.critical_strain_min() - 1e-12 && s.eps_ax() <= h.critical_strain_max() + 1e-9) {
+    if (s.eps_ax() >= h.critical_strain_min() - 1e-12 &&
+        s.eps_ax() <= h.critical_strain_max() + 1e-9) {
       st_.sum_q += s.q_pa();
       st_.sum_p += s.p_pa();
       st_.sum_e += s.e();
@@ -226,8 +234,8 @@ class TestRun {
   // dead_band > 0 (compaction): a wall within that relative stress error stands still, so
   // the servo stops feeding jitter into a sample that is settling (u_F falls ~10x faster at
   // 0.25 kPa with phi_comp = 0.01 deg than with an always-moving wall).
-  void Servo(std::initializer_list<int> walls, double target_pa, double gain, double cap, bool integral,
-             double dead_band = 0.0) {
+  void Servo(std::initializer_list<int> walls, double target_pa, double gain, double cap,
+             bool integral, double dead_band = 0.0) {
     constexpr double kIntegral = 0.01;
     const Vec3 l = BoxLengths(*sim_);
     const double dt = sim_->dt();
@@ -236,7 +244,8 @@ class TestRun {
       const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
       dem::Wall& wall = sim_->wall(w);
       const double f_err = target_pa * area - wall.NormalForce();
-      double speed = wall.stiffness_n_per_m > 0.0 ? gain * f_err / (wall.stiffness_n_per_m * dt) : cap;
+      double speed =
+          wall.stiffness_n_per_m > 0.0 ? gain * f_err / (wall.stiffness_n_per_m * dt) : cap;
       speed = std::clamp(speed, -cap, cap);
       if (std::abs(f_err) < dead_band * target_pa * area) speed = 0.0;
       if (integral && wall.stiffness_n_per_m > 0.0) {
@@ -257,10 +266,11 @@ class TestRun {
     if (sim_->step_count() == 0) Emit(v1::PHASE_COMPACTION, st_.l0_compaction);
     while (true) {
       if (sim_->step_count() >= spec_.limits().max_steps())
-        return Fail(v1::FAILURE_REASON_SERVO_STALLED,
-                    fmt::format("compaction did not reach {} Pa with u_F < {} in {} steps (P_w = {:.4g} Pa)",
-                                pc, k.unbalanced_max(), spec_.limits().max_steps(),
-                                WallStresses(*sim_).mean()));
+        return Fail(
+            v1::FAILURE_REASON_SERVO_STALLED,
+            fmt::format(
+                "compaction did not reach {} Pa with u_F < {} in {} steps (P_w = {:.4g} Pa)", pc,
+                k.unbalanced_max(), spec_.limits().max_steps(), WallStresses(*sim_).mean()));
       if (stop_.stop_requested()) return CancelledAtStepBoundary();
       Servo({0, 1, 2, 3, 4, 5}, pc, k.servo_gain(), k.max_wall_speed_m_s(), false,
             0.5 * k.pressure_tolerance());
@@ -273,7 +283,8 @@ class TestRun {
         const double uf = sim_->UnbalancedForce();
         const bool stable =
             std::abs(pw / pc - 1.0) < k.pressure_tolerance() && uf < k.unbalanced_max() && uf > 0.0;
-        const bool lowering = e0_mode && st_.friction_deg > 0.01 && VoidRatio(*sim_) > k.target_e0();
+        const bool lowering =
+            e0_mode && st_.friction_deg > 0.01 && VoidRatio(*sim_) > k.target_e0();
         if (lowering) {
           // Lower phi_comp slowly while the sample is looser than the target: 1% per check.
           st_.friction_deg = std::max(0.01, st_.friction_deg * 0.99);
@@ -290,7 +301,8 @@ class TestRun {
     if (c.particle_contacts == 0 || sim_->num_bodies() - c.rattlers < 4)
       return Fail(v1::FAILURE_REASON_SAMPLE_TOO_SMALL,
                   fmt::format("{} clumps hold only {} particle contacts ({} rattlers): no contact "
-                              "network to shear", sim_->num_bodies(), c.particle_contacts, c.rattlers));
+                              "network to shear",
+                              sim_->num_bodies(), c.particle_contacts, c.rattlers));
     st_.e0 = VoidRatio(*sim_);
     st_.compaction_steps = sim_->step_count();
     st_.compaction_sim_s = sim_->time_s();
@@ -337,13 +349,15 @@ class TestRun {
       const double eps = std::log(l0z / BoxLengths(*sim_).z());
       const bool last = eps >= h.stop_strain();
       if (eps >= st_.next_sample_strain - 1e-12 || last) {
-        while (st_.next_sample_strain <= eps + 1e-12) st_.next_sample_strain += spec_.sampling().strain_interval();
+        while (st_.next_sample_strain <= eps + 1e-12)
+          st_.next_sample_strain += spec_.sampling().strain_interval();
         if (last) st_.phase = PhaseId::kDone;
         Emit(v1::PHASE_SHEAR, st_.l0_shear, !last);
         if (st_.lateral_off_samples > 25)
           return Fail(v1::FAILURE_REASON_SERVO_STALLED,
                       fmt::format("the lateral walls lost P_c = {} Pa (off by more than 20% for 25 "
-                                  "samples)", pc));
+                                  "samples)",
+                                  pc));
       }
       if (last) break;
       if (sim_->step_count() % kCheckEvery == 0)
@@ -420,12 +434,14 @@ class TestRun {
       return Status::DataLoss("not a triax job checkpoint");
     uint64_t h = 0;
     std::memcpy(&h, b.data() + b.size() - 8, 8);
-    if (h != dem::Fnv1a64(b, 0, b.size() - 8)) return Status::DataLoss("job checkpoint corrupt (hash)");
+    if (h != dem::Fnv1a64(b, 0, b.size() - 8))
+      return Status::DataLoss("job checkpoint corrupt (hash)");
     size_t pos = 8;
     uint32_t version = 0;
     std::memcpy(&version, b.data() + pos, 4);
     pos += 4;
-    if (version != kJobVersion) return Status::DataLoss(fmt::format("job checkpoint version {}", version));
+    if (version != kJobVersion)
+      return Status::DataLoss(fmt::format("job checkpoint version {}", version));
     uint64_t spec_len = 0;
     std::memcpy(&spec_len, b.data() + pos, 8);
     pos += 8;
@@ -441,7 +457,8 @@ class TestRun {
     std::memcpy(&engine_len, b.data() + pos, 8);
     pos += 8;
     if (engine_len != b.size() - pos - 8) return Status::DataLoss("job checkpoint: engine length");
-    auto sim = dem::Simulation::DeserializeState(b.substr(pos, engine_len), spec_.numerics().threads());
+    auto sim =
+        dem::Simulation::DeserializeState(b.substr(pos, engine_len), spec_.numerics().threads());
     if (!sim.ok()) return sim.status();
     sim_ = std::move(*sim);
     return Status::Ok();

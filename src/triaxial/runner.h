@@ -28,8 +28,8 @@ Status ValidateJobSpec(const v1::JobSpec& spec);
 struct JobOutcome {
   v1::JobState state = v1::JOB_STATE_UNSPECIFIED;  // COMPLETED, FAILED or CANCELLED
   v1::FailureReason reason = v1::FAILURE_REASON_UNSPECIFIED;
-  std::string message;          // why it failed, for people
-  v1::JobResult result;         // filled when COMPLETED (partially otherwise)
+  std::string message;   // why it failed, for people
+  v1::JobResult result;  // filled when COMPLETED (partially otherwise)
 };
 
 struct RunCallbacks {

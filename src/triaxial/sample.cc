@@ -1,10 +1,10 @@
 #include "triaxial/sample.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-
-#include <fmt/format.h>
 
 #include "core/rng.h"
 
@@ -51,7 +51,8 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
     if (++attempts > max_attempts)
       return Status::ResourceExhausted(fmt::format(
           "generation: placed {} of {} clumps; lower bounding_fraction", centres.size(), spec.n));
-    const Vec3 c(rng.Uniform(rb, side - rb), rng.Uniform(rb, side - rb), rng.Uniform(rb, side - rb));
+    const Vec3 c(rng.Uniform(rb, side - rb), rng.Uniform(rb, side - rb),
+                 rng.Uniform(rb, side - rb));
     const int cx = cell_of(c.x()), cy = cell_of(c.y()), cz = cell_of(c.z());
     bool free = true;
     for (int z = std::max(0, cz - 1); z <= std::min(nc - 1, cz + 1) && free; ++z)
@@ -67,7 +68,8 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
     centres.push_back(c);
   }
   std::vector<Quat> orient(spec.n);
-  for (Quat& q : orient) q = Quat(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal()).normalized();
+  for (Quat& q : orient)
+    q = Quat(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal()).normalized();
 
   auto sim = std::make_unique<dem::Simulation>(material, options);
   const int id = sim->AddTemplate(t);
@@ -85,10 +87,12 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
   return sim;
 }
 
-Result<CompactionResult> CompactIsotropic(dem::Simulation& sim, const CompactionSpec& spec,
-                                          const std::function<void(const CompactionResult&)>& progress) {
+Result<CompactionResult> CompactIsotropic(
+    dem::Simulation& sim, const CompactionSpec& spec,
+    const std::function<void(const CompactionResult&)>& progress) {
   if (!(spec.pressure_pa > 0.0)) return Status::InvalidArgument("pressure_pa: must be > 0");
-  if (!(spec.gain > 0.0 && spec.gain <= 1.0)) return Status::InvalidArgument("gain: outside (0, 1]");
+  if (!(spec.gain > 0.0 && spec.gain <= 1.0))
+    return Status::InvalidArgument("gain: outside (0, 1]");
   sim.SetParticleFriction(spec.friction_deg);
   const double dt = sim.dt();
   double v_clp_total = 0.0;

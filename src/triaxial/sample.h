@@ -28,8 +28,8 @@ Vec3 BoxLengths(const dem::Simulation& sim);
 Vec3 WallStresses(const dem::Simulation& sim);
 
 struct CloudSpec {
-  int n = 1000;                       // clumps, >= 1
-  double bounding_fraction = 0.25;    // solid fraction of the bounding spheres in the cube
+  int n = 1000;                     // clumps, >= 1
+  double bounding_fraction = 0.25;  // solid fraction of the bounding spheres in the cube
   uint64_t seed = 1;
 };
 
@@ -44,26 +44,27 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
                                                        const CloudSpec& spec);
 
 struct CompactionSpec {
-  double pressure_pa = 100e3;      // target P_c [Pa], > 0
-  double friction_deg = 0.01;      // phi_comp [deg]
-  double gain = 0.25;              // servo gain, dimensionless, (0, 1]
-  double max_wall_speed_m_s = 1.0; // cap on each wall's speed [m/s]
+  double pressure_pa = 100e3;         // target P_c [Pa], > 0
+  double friction_deg = 0.01;         // phi_comp [deg]
+  double gain = 0.25;                 // servo gain, dimensionless, (0, 1]
+  double max_wall_speed_m_s = 1.0;    // cap on each wall's speed [m/s]
   double pressure_tolerance = 0.005;  // |P_w/P_c - 1| < this
-  double unbalanced_max = 1e-2;    // u_F < this
-  int64_t check_every = 200;       // steps between checks of the stop rule
+  double unbalanced_max = 1e-2;       // u_F < this
+  int64_t check_every = 200;          // steps between checks of the stop rule
   int64_t max_steps = 5'000'000;
 };
 
 struct CompactionResult {
   int64_t steps = 0;
-  double pressure_pa = 0.0;     // mean wall pressure at the end
+  double pressure_pa = 0.0;  // mean wall pressure at the end
   double unbalanced = 0.0;
   double solid_fraction = 0.0;  // N V_clp / V_box
 };
 
 // Compacts until both stop rules hold at a check. `progress` (may be empty) is called at
 // every check. Returns Aborted (engine failure) or DeadlineExceeded after max_steps.
-Result<CompactionResult> CompactIsotropic(dem::Simulation& sim, const CompactionSpec& spec,
-                                          const std::function<void(const CompactionResult&)>& progress = {});
+Result<CompactionResult> CompactIsotropic(
+    dem::Simulation& sim, const CompactionSpec& spec,
+    const std::function<void(const CompactionResult&)>& progress = {});
 
 }  // namespace triax::protocol

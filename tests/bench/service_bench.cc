@@ -24,7 +24,9 @@ namespace v1 = triax::v1;
 namespace {
 
 double NowMs() {
-  return std::chrono::duration<double, std::milli>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return std::chrono::duration<double, std::milli>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 v1::JobSpec Tiny(double stop_strain) {
@@ -39,8 +41,9 @@ std::unique_ptr<triax::testutil::TriaxdProcess> Daemon(const std::string& dir) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return triax::testutil::TriaxdProcess::Start(
-      TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", dir + "/triax.db", "--workers", "1", "--max-queue", "1000000",
-                    "--log-level", "warn", "--watcher-buffer", "256"},
+      TRIAXD_PATH,
+      {"--listen", "127.0.0.1:0", "--db", dir + "/triax.db", "--workers", "1", "--max-queue",
+       "1000000", "--log-level", "warn", "--watcher-buffer", "256"},
       dir + "/triaxd.log");
 }
 
@@ -68,7 +71,8 @@ int main(int argc, char** argv) {
       v1::SubmitJobResponse r;
       if (!stub->SubmitJob(&ctx, req, &r).ok()) return 1;
     }
-    const double seq_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double seq_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::atomic<int> ok{0};
     t0 = std::chrono::steady_clock::now();
     std::vector<std::thread> th;
@@ -82,10 +86,12 @@ int main(int argc, char** argv) {
         }
       });
     for (auto& t : th) t.join();
-    const double par_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("submissions (each committed, synchronous=FULL): sequential %d in %.2f s = %.0f /s; "
-                "8 client threads %d in %.2f s = %.0f /s\n",
-                submits, seq_s, submits / seq_s, ok.load(), par_s, ok / par_s);
+    const double par_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf(
+        "submissions (each committed, synchronous=FULL): sequential %d in %.2f s = %.0f /s; "
+        "8 client threads %d in %.2f s = %.0f /s\n",
+        submits, seq_s, submits / seq_s, ok.load(), par_s, ok / par_s);
   }
 
   // 2. Watchers held at once.
@@ -120,11 +126,13 @@ int main(int argc, char** argv) {
             ++connected;
             int now_live = ++live;
             int p = peak.load();
-            while (now_live > p && !peak.compare_exchange_weak(p, now_live)) {}
+            while (now_live > p && !peak.compare_exchange_weak(p, now_live)) {
+            }
           }
           if (ev.has_job()) {
             started_ms = ev.job().started_unix_ms();
-            if (ev.job().state() == v1::JOB_STATE_COMPLETED) complete[w] = next == ev.job().num_samples();
+            if (ev.job().state() == v1::JOB_STATE_COMPLETED)
+              complete[w] = next == ev.job().num_samples();
             continue;
           }
           if (ev.sample().seq() != next) break;
@@ -147,10 +155,14 @@ int main(int argc, char** argv) {
       full += complete[w] ? 1 : 0;
     }
     std::sort(all.begin(), all.end());
-    auto pct = [&](double p) { return all.empty() ? 0.0 : all[std::min(all.size() - 1, size_t(p * all.size()))]; };
-    std::printf("watchers: %d opened, %d held at once, %d got every sample (%d each) and the final state; "
-                "sample->watcher latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (includes the 0.2 s commit batching)\n",
-                watchers, peak.load(), full, counts[0], pct(0.5), pct(0.99), all.empty() ? 0 : all.back());
+    auto pct = [&](double p) {
+      return all.empty() ? 0.0 : all[std::min(all.size() - 1, size_t(p * all.size()))];
+    };
+    std::printf(
+        "watchers: %d opened, %d held at once, %d got every sample (%d each) and the final state; "
+        "sample->watcher latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (includes the 0.2 s commit "
+        "batching)\n",
+        watchers, peak.load(), full, counts[0], pct(0.5), pct(0.99), all.empty() ? 0 : all.back());
   }
 
   // 3. Bytes per sample.
@@ -192,11 +204,13 @@ int main(int argc, char** argv) {
       }
       (void)(*s)->AppendSamples("j-bench", batch);
     }
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const uintmax_t after = std::filesystem::file_size(path);
-    std::printf("store: %d samples (18 fields each) in batches of 64: %.1f bytes of database per sample; "
-                "%.0f samples/s written\n",
-                kN, static_cast<double>(after - before) / kN, kN / secs);
+    std::printf(
+        "store: %d samples (18 fields each) in batches of 64: %.1f bytes of database per sample; "
+        "%.0f samples/s written\n",
+        kN, static_cast<double>(after - before) / kN, kN / secs);
   }
   return 0;
 }

@@ -36,7 +36,8 @@ TEST(ContactLawTest, NeverAttractive) {
   // Separating fast at small overlap: K_n delta + c_n d(delta)/dt < 0 is clamped to 0.
   LawParams p{1000.0, 370.0, 5.0, 0.5};
   Vec3 ft = Vec3::Zero();
-  ContactResult r = EvaluateLinearContact(Vec3::UnitX(), 1e-6, Vec3(10.0, 0, 0), 10.0, 0.0, p, 1e-6, ft);
+  ContactResult r =
+      EvaluateLinearContact(Vec3::UnitX(), 1e-6, Vec3(10.0, 0, 0), 10.0, 0.0, p, 1e-6, ft);
   EXPECT_EQ(r.f_n, 0.0);
   EXPECT_EQ(r.force.norm(), 0.0);
 }
@@ -51,7 +52,8 @@ TEST(ContactLawTest, SlidingStartsAtTanPhiTimesFn) {
   const double limit = tan_phi * k_n * delta;
   bool slipped = false;
   for (int k = 1; k <= 200; ++k) {
-    ContactResult r = EvaluateLinearContact(Vec3::UnitZ(), delta, Vec3(v, 0, 0), 0.0, 0.0, p, dt, ft);
+    ContactResult r =
+        EvaluateLinearContact(Vec3::UnitZ(), delta, Vec3(v, 0, 0), 0.0, 0.0, p, dt, ft);
     const double expected = std::min(k_t * v * dt * k, limit);
     EXPECT_NEAR(ft.norm(), expected, 1e-12 * limit) << "step " << k;
     EXPECT_LE(ft.norm(), limit * (1 + 1e-15));
@@ -90,7 +92,8 @@ TEST(ContactLawTest, TangentialForceTurnsWithRigidlyRotatedPair) {
     }
     const Vec3 expected = Quat(Eigen::AngleAxisd(total, axis)) * ft0;
     EXPECT_NEAR(ft.norm(), ft0.norm(), 1e-12);
-    const double angle = std::acos(std::clamp(ft.normalized().dot(expected.normalized()), -1.0, 1.0));
+    const double angle =
+        std::acos(std::clamp(ft.normalized().dot(expected.normalized()), -1.0, 1.0));
     EXPECT_LT(angle, 1e-3) << "axis " << axis.transpose();
   }
 }

@@ -113,7 +113,8 @@ TEST(CheckpointTest, CorruptTruncatedAndForeignFilesAreRefused) {
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kDataLoss);
 
-  r = Simulation::DeserializeState("PK\x03\x04 this is a zip file, not a checkpoint at all........");
+  r = Simulation::DeserializeState(
+      "PK\x03\x04 this is a zip file, not a checkpoint at all........");
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("magic"), std::string::npos);
 

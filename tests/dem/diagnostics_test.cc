@@ -35,14 +35,14 @@ TEST(DiagnosticsTest, CountsPerBodyPairRattlersAndCoordination) {
   ASSERT_TRUE(sim.Initialize().ok());
 
   const ContactStats c = sim.Contacts();
-  EXPECT_EQ(c.sphere_contacts, 2 + 1 + 2);   // chain, wall, dumbbell pairs
-  EXPECT_EQ(c.particle_contacts, 2 + 1);     // the dumbbells' two pairs are one contact
+  EXPECT_EQ(c.sphere_contacts, 2 + 1 + 2);  // chain, wall, dumbbell pairs
+  EXPECT_EQ(c.particle_contacts, 2 + 1);    // the dumbbells' two pairs are one contact
   EXPECT_EQ(c.wall_contacts, 1);
   const std::vector<int> expected_per_body{1, 2, 1, 1, 0, 1, 1};
   EXPECT_EQ(c.contacts_per_body, expected_per_body);
-  EXPECT_EQ(c.rattlers, 6);                  // all but the chain's middle sphere
+  EXPECT_EQ(c.rattlers, 6);  // all but the chain's middle sphere
   EXPECT_DOUBLE_EQ(c.z, 2.0 * 3 / 7);
-  EXPECT_DOUBLE_EQ(c.z_m, 0.0);              // no contact joins two non-rattlers
+  EXPECT_DOUBLE_EQ(c.z_m, 0.0);  // no contact joins two non-rattlers
   EXPECT_GT(c.mean_contact_force_n, 0.0);
 }
 

@@ -22,26 +22,26 @@ double RmsEnergyError(double factor, int64_t steps, int64_t* collisions = nullpt
   double sum = 0.0;
   int64_t touching = 0;
   for (uint64_t seed : {11u, 12u}) {
-  Material m = testutil::FixedMaterial(0.0, 1.0, 1.0);
-  EngineOptions opt;
-  opt.time_step_factor = factor;
-  const ClumpTemplate t = ClumpTemplate::Tetrahedral();
-  auto sim = testutil::MakeGas(27, 0.04, t, m, opt, 0.3, 100.0, seed);
-  EXPECT_TRUE(sim->Initialize().ok());
-  const EnergyBalance e0 = sim->Energy();
-  const double ref = e0.kinetic_j + e0.elastic_j;
-  double sq = 0.0;
-  int64_t samples = 0;
-  for (int64_t k = 0; k < steps; k += 10) {
-    EXPECT_TRUE(sim->Step(10).ok());
-    const EnergyBalance e = sim->Energy();
-    const double rel = (e.kinetic_j + e.elastic_j - ref) / ref;
-    sq += rel * rel;
-    ++samples;
-    if (k % 1000 == 0) touching += sim->Contacts().sphere_contacts;
-    EXPECT_EQ(e.damping_j, 0.0);
-  }
-  sum += std::sqrt(sq / samples);
+    Material m = testutil::FixedMaterial(0.0, 1.0, 1.0);
+    EngineOptions opt;
+    opt.time_step_factor = factor;
+    const ClumpTemplate t = ClumpTemplate::Tetrahedral();
+    auto sim = testutil::MakeGas(27, 0.04, t, m, opt, 0.3, 100.0, seed);
+    EXPECT_TRUE(sim->Initialize().ok());
+    const EnergyBalance e0 = sim->Energy();
+    const double ref = e0.kinetic_j + e0.elastic_j;
+    double sq = 0.0;
+    int64_t samples = 0;
+    for (int64_t k = 0; k < steps; k += 10) {
+      EXPECT_TRUE(sim->Step(10).ok());
+      const EnergyBalance e = sim->Energy();
+      const double rel = (e.kinetic_j + e.elastic_j - ref) / ref;
+      sq += rel * rel;
+      ++samples;
+      if (k % 1000 == 0) touching += sim->Contacts().sphere_contacts;
+      EXPECT_EQ(e.damping_j, 0.0);
+    }
+    sum += std::sqrt(sq / samples);
   }
   if (collisions) *collisions = touching;
   return 0.5 * sum;
@@ -72,7 +72,8 @@ double MeanCollisionEnergyError(double factor) {
     sim.AddBody(id, Vec3::Zero(), testutil::RandomQuat(r), Vec3(0.3, 0, 0),
                 Vec3(r.Normal(), r.Normal(), r.Normal()) * 50.0);
     sim.AddBody(id, Vec3(0.0105 + 1e-4 * r.Uniform(), 0.003 * r.Uniform(), 0.002 * r.Uniform()),
-                testutil::RandomQuat(r), Vec3(-0.3, 0, 0), Vec3(r.Normal(), r.Normal(), r.Normal()) * 50.0);
+                testutil::RandomQuat(r), Vec3(-0.3, 0, 0),
+                Vec3(r.Normal(), r.Normal(), r.Normal()) * 50.0);
     EXPECT_TRUE(sim.Initialize().ok());
     const double e0 = sim.Energy().kinetic_j;
     EXPECT_TRUE(sim.Step(static_cast<int64_t>(0.02 / sim.dt())).ok());
@@ -98,15 +99,15 @@ TEST(EnergyTest, TorqueFreeAsymmetricClumpKeepsAngularMomentumAndEnergy) {
   // L (world frame) is constant exactly (it only changes by torque), and the rotational
   // energy 1/2 omega . L is conserved to the integrator's O(dt^2) (bound 1e-6 over 2e4 steps
   // at omega dt ~ 0.02).
-  auto t = ClumpTemplate::Create({{Vec3(0, 0, 0), 3e-3}, {Vec3(4e-3, 0, 0), 2e-3},
-                                  {Vec3(0, 3e-3, 1e-3), 1.5e-3}}, 1111.0);
+  auto t = ClumpTemplate::Create(
+      {{Vec3(0, 0, 0), 3e-3}, {Vec3(4e-3, 0, 0), 2e-3}, {Vec3(0, 3e-3, 1e-3), 1.5e-3}}, 1111.0);
   ASSERT_TRUE(t.ok());
   const Vec3 I = t->principal_moments_kgm2();
   ASSERT_GT((I.z() - I.x()) / I.z(), 0.1);
   Simulation sim(testutil::FixedMaterial(0.0, 1.0, 1.0), EngineOptions{});
   const int id = sim.AddTemplate(*t);
-  sim.AddBody(id, Vec3::Zero(), Quat(Eigen::AngleAxisd(0.3, Vec3(1, 2, 3).normalized())), Vec3::Zero(),
-              Vec3(300.0, -500.0, 800.0));
+  sim.AddBody(id, Vec3::Zero(), Quat(Eigen::AngleAxisd(0.3, Vec3(1, 2, 3).normalized())),
+              Vec3::Zero(), Vec3(300.0, -500.0, 800.0));
   ASSERT_TRUE(sim.Initialize().ok());
   const Vec3 l0 = sim.angular_momentum(0);
   const double e0 = 0.5 * sim.angular_velocity(0).dot(l0);
@@ -115,7 +116,8 @@ TEST(EnergyTest, TorqueFreeAsymmetricClumpKeepsAngularMomentumAndEnergy) {
   const double e1 = 0.5 * sim.angular_velocity(0).dot(sim.angular_momentum(0));
   EXPECT_NEAR(e1 / e0, 1.0, 1e-6);
   // And it did tumble: omega changed direction (not a steady spin about a principal axis).
-  EXPECT_LT(sim.angular_velocity(0).normalized().dot(Vec3(300.0, -500.0, 800.0).normalized()), 0.999);
+  EXPECT_LT(sim.angular_velocity(0).normalized().dot(Vec3(300.0, -500.0, 800.0).normalized()),
+            0.999);
 }
 
 }  // namespace

@@ -24,19 +24,22 @@ constexpr auto kJobTimeout = 60s;
 class E2eTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = ::testing::TempDir() + "/e2e_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = ::testing::TempDir() + "/e2e_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name();
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     db_ = dir_ + "/triax.db";
   }
 
   void StartDaemon(std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"--listen", "127.0.0.1:0", "--db", db_, "--workers", "1",
-                                     "--checkpoint-interval", "0.2", "--flush-interval", "0.05"};
+    std::vector<std::string> args = {
+        "--listen", "127.0.0.1:0",      "--db", db_, "--workers", "1", "--checkpoint-interval",
+        "0.2",      "--flush-interval", "0.05"};
     args.insert(args.end(), extra.begin(), extra.end());
     daemon_ = TriaxdProcess::Start(TRIAXD_PATH, args, dir_ + "/triaxd.log");
     ASSERT_TRUE(daemon_) << "triaxd did not start; log: " << Log();
-    stub_ = v1::Triax::NewStub(grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
+    stub_ = v1::Triax::NewStub(
+        grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
   }
 
   std::string Log() {
@@ -47,7 +50,8 @@ class E2eTest : public ::testing::Test {
   }
 
   std::string Cli(const std::string& args, int* rc = nullptr) {
-    auto r = RunCommand(std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " " + args);
+    auto r =
+        RunCommand(std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " " + args);
     if (rc) *rc = r.rc;
     return r.out;
   }
@@ -143,7 +147,8 @@ class E2eTest : public ::testing::Test {
 
   static std::vector<std::string> SampleEvents(const std::vector<std::string>& ev) {
     std::vector<std::string> out;
-    for (const auto& e : ev) if (e[0] == 'S') out.push_back(e);
+    for (const auto& e : ev)
+      if (e[0] == 'S') out.push_back(e);
     return out;
   }
 
@@ -208,7 +213,8 @@ TEST_F(E2eTest, FiftyConcurrentWatchersGetIdenticalSequences) {
   std::vector<std::thread> threads;
   for (int w = 0; w < kWatchers; ++w) {
     threads.emplace_back([&, w] {
-      if (w % 5 == 4) std::this_thread::sleep_for(std::chrono::milliseconds(20 * w));  // some join late
+      if (w % 5 == 4)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20 * w));  // some join late
       got[w] = Watch(id);
     });
   }
@@ -228,7 +234,8 @@ TEST_F(E2eTest, FiftyConcurrentWatchersGetIdenticalSequences) {
 TEST_F(E2eTest, CliSubmitWatchAndErrors) {
   StartDaemon();
   int rc;
-  std::string out = Cli("submit --clumps 30 --inertial-number 0.05 --stop-strain 0.05 --watch", &rc);
+  std::string out =
+      Cli("submit --clumps 30 --inertial-number 0.05 --stop-strain 0.05 --watch", &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("COMPLETED"), std::string::npos) << out;
   // Rejected requests: the server's message, non-zero exit, nothing stored.
@@ -244,7 +251,11 @@ TEST_F(E2eTest, CliSubmitWatchAndErrors) {
   out = Cli("submit " + dir_ + "/unknown.json", &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("no_such_field"), std::string::npos) << out;
-  { std::ofstream(dir_ + "/good.json") << "{\"name\": \"from-file\", \"num_clumps\": 30, \"shear\": {\"inertial_number\": 0.05, \"stop_strain\": 0.05}}"; }
+  {
+    std::ofstream(dir_ + "/good.json")
+        << "{\"name\": \"from-file\", \"num_clumps\": 30, \"shear\": {\"inertial_number\": 0.05, "
+           "\"stop_strain\": 0.05}}";
+  }
   out = Cli("submit " + dir_ + "/good.json", &rc);
   EXPECT_EQ(rc, 0) << out;
   out = Cli("show j-doesnotexist", &rc);
@@ -261,7 +272,8 @@ TEST_F(E2eTest, CliSubmitWatchAndErrors) {
 
 TEST_F(E2eTest, KillNineThenRestartLosesNoAcknowledgedJobAndResumes) {
   StartDaemon();
-  std::vector<std::string> ids = {Submit(Medium("a")), Submit(Tiny(0.1, "b")), Submit(Tiny(0.05, "c"))};
+  std::vector<std::string> ids = {Submit(Medium("a")), Submit(Tiny(0.1, "b")),
+                                  Submit(Tiny(0.05, "c"))};
   // Kill it while the first job is running with samples stored.
   const auto end = std::chrono::steady_clock::now() + kJobTimeout;
   while (std::chrono::steady_clock::now() < end && Get(ids[0]).num_samples() < 15)
@@ -290,7 +302,8 @@ TEST_F(E2eTest, SigtermCheckpointsAndRestartResumes) {
   StartDaemon();
   const std::string id = Submit(Medium());
   const auto end = std::chrono::steady_clock::now() + kJobTimeout;
-  while (std::chrono::steady_clock::now() < end && Get(id).num_samples() < 10) std::this_thread::sleep_for(5ms);
+  while (std::chrono::steady_clock::now() < end && Get(id).num_samples() < 10)
+    std::this_thread::sleep_for(5ms);
   ASSERT_EQ(Get(id).state(), v1::JOB_STATE_RUNNING);
   daemon_->Signal(SIGTERM);
   EXPECT_EQ(daemon_->Wait(), 0);
@@ -337,7 +350,8 @@ TEST_F(E2eTest, CancelQueuedAndRunning) {
 TEST_F(E2eTest, OneDaemonPerDatabase) {
   StartDaemon();
   int status = 0;
-  auto second = TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", db_}, dir_ + "/second.log", &status);
+  auto second = TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", db_},
+                                     dir_ + "/second.log", &status);
   EXPECT_FALSE(second);
   EXPECT_EQ(status, 1);
   // The first one is unaffected.
@@ -346,7 +360,8 @@ TEST_F(E2eTest, OneDaemonPerDatabase) {
 
 TEST_F(E2eTest, NonLoopbackNeedsATokenFile) {
   int status = 0;
-  auto d = TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "0.0.0.0:0", "--db", db_}, dir_ + "/triaxd.log", &status);
+  auto d = TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "0.0.0.0:0", "--db", db_},
+                                dir_ + "/triaxd.log", &status);
   EXPECT_FALSE(d);
   EXPECT_EQ(status, 2);
   EXPECT_FALSE(std::filesystem::exists(db_));  // refused before touching anything
@@ -364,19 +379,23 @@ TEST_F(E2eTest, NonLoopbackNeedsATokenFile) {
   out = Cli("--token tok-123456 info", &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("\"workers\":1"), std::string::npos) << out;
-  auto r = RunCommand("TRIAX_TOKEN=tok-123456 " + std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " list");
+  auto r = RunCommand("TRIAX_TOKEN=tok-123456 " + std::string(TRIAX_CLI_PATH) + " --server " +
+                      daemon_->address() + " list");
   EXPECT_EQ(r.rc, 0) << r.out;
 }
 
 TEST_F(E2eTest, TlsWithTokenOffTheDefaults) {
   if (RunCommand("command -v openssl").rc != 0) GTEST_SKIP() << "no openssl to make a certificate";
-  auto r = RunCommand("openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
-                      "-addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " + dir_ + "/key.pem -out " +
-                      dir_ + "/cert.pem");
+  auto r = RunCommand(
+      "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost "
+      "-addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " +
+      dir_ + "/key.pem -out " + dir_ + "/cert.pem");
   ASSERT_EQ(r.rc, 0) << r.out;
   { std::ofstream(dir_ + "/token") << "tls-token\n"; }
-  StartDaemon({"--tls-cert", dir_ + "/cert.pem", "--tls-key", dir_ + "/key.pem", "--token-file", dir_ + "/token"});
-  const std::string cli = std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " --ca-file " + dir_ + "/cert.pem";
+  StartDaemon({"--tls-cert", dir_ + "/cert.pem", "--tls-key", dir_ + "/key.pem", "--token-file",
+               dir_ + "/token"});
+  const std::string cli = std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() +
+                          " --ca-file " + dir_ + "/cert.pem";
   r = RunCommand(cli + " --token tls-token info");
   EXPECT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("\"version\""), std::string::npos) << r.out;
@@ -384,7 +403,8 @@ TEST_F(E2eTest, TlsWithTokenOffTheDefaults) {
   EXPECT_NE(r.rc, 0);
   EXPECT_NE(r.out.find("UNAUTHENTICATED"), std::string::npos) << r.out;
   // A plaintext client cannot talk to a TLS daemon.
-  r = RunCommand(std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " --token tls-token info");
+  r = RunCommand(std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() +
+                 " --token tls-token info");
   EXPECT_NE(r.rc, 0);
 }
 

@@ -47,7 +47,8 @@ class JobServiceTest : public ::testing::Test {
     return s;
   }
 
-  static v1::Job WaitFinal(JobService& svc, const std::string& id, std::chrono::seconds limit = 30s) {
+  static v1::Job WaitFinal(JobService& svc, const std::string& id,
+                           std::chrono::seconds limit = 30s) {
     const auto end = std::chrono::steady_clock::now() + limit;
     v1::Job j;
     while (std::chrono::steady_clock::now() < end) {

@@ -47,7 +47,8 @@ class InProcServer {
     b.SetMaxReceiveMessageSize(o.max_request_bytes);
     b.RegisterService(impl_.get());
     server_ = b.BuildAndStart();
-    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port_), grpc::InsecureChannelCredentials());
+    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(port_),
+                                   grpc::InsecureChannelCredentials());
     stub_ = v1::Triax::NewStub(channel_);
   }
   ~InProcServer() {
@@ -114,8 +115,8 @@ grpc::Status Submit(v1::Triax::Stub* stub, const v1::JobSpec& spec, std::string*
   return st;
 }
 
-grpc::Status WatchAll(v1::Triax::Stub* stub, const std::string& id, std::vector<std::string>* events,
-                      const std::string& token = "") {
+grpc::Status WatchAll(v1::Triax::Stub* stub, const std::string& id,
+                      std::vector<std::string>* events, const std::string& token = "") {
   grpc::ClientContext ctx;
   if (!token.empty()) ctx.AddMetadata("authorization", token);
   ctx.set_deadline(std::chrono::system_clock::now() + 60s);
@@ -124,9 +125,11 @@ grpc::Status WatchAll(v1::Triax::Stub* stub, const std::string& id, std::vector<
   auto reader = stub->WatchJob(&ctx, req);
   v1::WatchEvent ev;
   while (reader->Read(&ev)) {
-    if (ev.has_sample()) events->push_back("s" + std::to_string(ev.sample().seq()) + ":" +
-                                           std::to_string(ev.sample().q_pa()));
-    else events->push_back("j" + std::to_string(ev.job().state()));
+    if (ev.has_sample())
+      events->push_back("s" + std::to_string(ev.sample().seq()) + ":" +
+                        std::to_string(ev.sample().q_pa()));
+    else
+      events->push_back("j" + std::to_string(ev.job().state()));
   }
   return reader->Finish();
 }
@@ -155,57 +158,143 @@ TEST(TriaxServiceRpc, RejectsBadRequestsNamingTheFieldAndChangesNothing) {
   };
   using C = grpc::StatusCode;
   std::vector<BadCase> cases = {
-      {"num_clumps 0", spec([](auto* s) { s->set_num_clumps(0); }), C::INVALID_ARGUMENT, "num_clumps: 0 is outside [1, 200000]"},
-      {"num_clumps 300000", spec([](auto* s) { s->set_num_clumps(300000); }), C::INVALID_ARGUMENT, "num_clumps"},
-      {"num_clumps over the daemon's limit", spec([](auto* s) { s->set_num_clumps(150000); }), C::RESOURCE_EXHAUSTED, "num_clumps"},
-      {"pressure 0", spec([](auto* s) { s->set_confining_pressure_pa(0); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
-      {"pressure < 0", spec([](auto* s) { s->set_confining_pressure_pa(-5); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
-      {"pressure 2e8", spec([](auto* s) { s->set_confining_pressure_pa(2e8); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
-      {"pressure NaN", spec([](auto* s) { s->set_confining_pressure_pa(std::nan("")); }), C::INVALID_ARGUMENT, "confining_pressure_pa"},
-      {"inertial number 0", spec([](auto* s) { s->mutable_shear()->set_inertial_number(0); }), C::INVALID_ARGUMENT, "shear.inertial_number"},
-      {"inertial number 0.5", spec([](auto* s) { s->mutable_shear()->set_inertial_number(0.5); }), C::INVALID_ARGUMENT, "shear.inertial_number"},
-      {"stop strain 0", spec([](auto* s) { s->mutable_shear()->set_stop_strain(0); }), C::INVALID_ARGUMENT, "shear.stop_strain"},
-      {"stop strain 2", spec([](auto* s) { s->mutable_shear()->set_stop_strain(2); }), C::INVALID_ARGUMENT, "shear.stop_strain"},
-      {"threads 0", spec([](auto* s) { s->mutable_numerics()->set_threads(0); }), C::INVALID_ARGUMENT, "numerics.threads"},
-      {"threads 100", spec([](auto* s) { s->mutable_numerics()->set_threads(100); }), C::INVALID_ARGUMENT, "numerics.threads"},
-      {"threads over --threads-per-job", spec([](auto* s) { s->mutable_numerics()->set_threads(4); }), C::INVALID_ARGUMENT, "numerics.threads: 4 is outside [1, 1]"},
-      {"name too long", spec([](auto* s) { s->set_name(std::string(201, 'x')); }), C::INVALID_ARGUMENT, "name"},
-      {"priority 5000", spec([](auto* s) { s->set_priority(5000); }), C::INVALID_ARGUMENT, "priority"},
-      {"campaign_id set", spec([](auto* s) { s->set_campaign_id("c1"); }), C::INVALID_ARGUMENT, "campaign_id"},
-      {"oversized request", spec([](auto* s) { s->set_name(std::string(2 << 20, 'x')); }), C::RESOURCE_EXHAUSTED, ""},
-      {"get unknown id", [](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::GetJobRequest r; r.set_id("j-000000000000"); v1::Job j;
-         return st->GetJob(&c, r, &j); }, C::NOT_FOUND, "j-000000000000"},
-      {"get empty id", [](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::GetJobRequest r; v1::Job j;
-         return st->GetJob(&c, r, &j); }, C::INVALID_ARGUMENT, "id"},
-      {"cancel unknown id", [](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::CancelJobRequest r; r.set_id("j-nope"); v1::Job j;
-         return st->CancelJob(&c, r, &j); }, C::NOT_FOUND, "j-nope"},
-      {"cancel a finished job", [&](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::CancelJobRequest r; r.set_id(done_id); v1::Job j;
-         return st->CancelJob(&c, r, &j); }, C::FAILED_PRECONDITION, "COMPLETED"},
-      {"watch unknown id", [](v1::Triax::Stub* st) {
-         std::vector<std::string> ev; return WatchAll(st, "j-nope", &ev); }, C::NOT_FOUND, "j-nope"},
-      {"watch from_seq -1", [&](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::WatchJobRequest r; r.set_id(done_id); r.set_from_seq(-1);
-         auto rd = st->WatchJob(&c, r); v1::WatchEvent e; while (rd->Read(&e)) {} return rd->Finish(); },
+      {"num_clumps 0", spec([](auto* s) { s->set_num_clumps(0); }), C::INVALID_ARGUMENT,
+       "num_clumps: 0 is outside [1, 200000]"},
+      {"num_clumps 300000", spec([](auto* s) { s->set_num_clumps(300000); }), C::INVALID_ARGUMENT,
+       "num_clumps"},
+      {"num_clumps over the daemon's limit", spec([](auto* s) { s->set_num_clumps(150000); }),
+       C::RESOURCE_EXHAUSTED, "num_clumps"},
+      {"pressure 0", spec([](auto* s) { s->set_confining_pressure_pa(0); }), C::INVALID_ARGUMENT,
+       "confining_pressure_pa"},
+      {"pressure < 0", spec([](auto* s) { s->set_confining_pressure_pa(-5); }), C::INVALID_ARGUMENT,
+       "confining_pressure_pa"},
+      {"pressure 2e8", spec([](auto* s) { s->set_confining_pressure_pa(2e8); }),
+       C::INVALID_ARGUMENT, "confining_pressure_pa"},
+      {"pressure NaN", spec([](auto* s) { s->set_confining_pressure_pa(std::nan("")); }),
+       C::INVALID_ARGUMENT, "confining_pressure_pa"},
+      {"inertial number 0", spec([](auto* s) { s->mutable_shear()->set_inertial_number(0); }),
+       C::INVALID_ARGUMENT, "shear.inertial_number"},
+      {"inertial number 0.5", spec([](auto* s) { s->mutable_shear()->set_inertial_number(0.5); }),
+       C::INVALID_ARGUMENT, "shear.inertial_number"},
+      {"stop strain 0", spec([](auto* s) { s->mutable_shear()->set_stop_strain(0); }),
+       C::INVALID_ARGUMENT, "shear.stop_strain"},
+      {"stop strain 2", spec([](auto* s) { s->mutable_shear()->set_stop_strain(2); }),
+       C::INVALID_ARGUMENT, "shear.stop_strain"},
+      {"threads 0", spec([](auto* s) { s->mutable_numerics()->set_threads(0); }),
+       C::INVALID_ARGUMENT, "numerics.threads"},
+      {"threads 100", spec([](auto* s) { s->mutable_numerics()->set_threads(100); }),
+       C::INVALID_ARGUMENT, "numerics.threads"},
+      {"threads over --threads-per-job",
+       spec([](auto* s) { s->mutable_numerics()->set_threads(4); }), C::INVALID_ARGUMENT,
+       "numerics.threads: 4 is outside [1, 1]"},
+      {"name too long", spec([](auto* s) { s->set_name(std::string(201, 'x')); }),
+       C::INVALID_ARGUMENT, "name"},
+      {"priority 5000", spec([](auto* s) { s->set_priority(5000); }), C::INVALID_ARGUMENT,
+       "priority"},
+      {"campaign_id set", spec([](auto* s) { s->set_campaign_id("c1"); }), C::INVALID_ARGUMENT,
+       "campaign_id"},
+      {"oversized request", spec([](auto* s) { s->set_name(std::string(2 << 20, 'x')); }),
+       C::RESOURCE_EXHAUSTED, ""},
+      {"get unknown id",
+       [](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::GetJobRequest r;
+         r.set_id("j-000000000000");
+         v1::Job j;
+         return st->GetJob(&c, r, &j);
+       },
+       C::NOT_FOUND, "j-000000000000"},
+      {"get empty id",
+       [](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::GetJobRequest r;
+         v1::Job j;
+         return st->GetJob(&c, r, &j);
+       },
+       C::INVALID_ARGUMENT, "id"},
+      {"cancel unknown id",
+       [](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::CancelJobRequest r;
+         r.set_id("j-nope");
+         v1::Job j;
+         return st->CancelJob(&c, r, &j);
+       },
+       C::NOT_FOUND, "j-nope"},
+      {"cancel a finished job",
+       [&](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::CancelJobRequest r;
+         r.set_id(done_id);
+         v1::Job j;
+         return st->CancelJob(&c, r, &j);
+       },
+       C::FAILED_PRECONDITION, "COMPLETED"},
+      {"watch unknown id",
+       [](v1::Triax::Stub* st) {
+         std::vector<std::string> ev;
+         return WatchAll(st, "j-nope", &ev);
+       },
+       C::NOT_FOUND, "j-nope"},
+      {"watch from_seq -1",
+       [&](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::WatchJobRequest r;
+         r.set_id(done_id);
+         r.set_from_seq(-1);
+         auto rd = st->WatchJob(&c, r);
+         v1::WatchEvent e;
+         while (rd->Read(&e)) {
+         }
+         return rd->Finish();
+       },
        C::INVALID_ARGUMENT, "from_seq"},
-      {"samples of unknown id", [](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::GetSamplesRequest r; r.set_id("j-nope"); v1::GetSamplesResponse s;
-         return st->GetSamples(&c, r, &s); }, C::NOT_FOUND, "j-nope"},
-      {"samples limit too large", [&](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::GetSamplesRequest r; r.set_id(done_id); r.set_limit(200001); v1::GetSamplesResponse s;
-         return st->GetSamples(&c, r, &s); }, C::INVALID_ARGUMENT, "limit"},
-      {"list page_size 5000", [](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::ListJobsRequest r; r.set_page_size(5000); v1::ListJobsResponse s;
-         return st->ListJobs(&c, r, &s); }, C::INVALID_ARGUMENT, "page_size"},
-      {"list bad page_token", [](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::ListJobsRequest r; r.set_page_token("zzz"); v1::ListJobsResponse s;
-         return st->ListJobs(&c, r, &s); }, C::INVALID_ARGUMENT, "page_token"},
-      {"list unknown state", [](v1::Triax::Stub* st) {
-         grpc::ClientContext c; v1::ListJobsRequest r; r.set_state(static_cast<v1::JobState>(99)); v1::ListJobsResponse s;
-         return st->ListJobs(&c, r, &s); }, C::INVALID_ARGUMENT, "state"},
+      {"samples of unknown id",
+       [](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::GetSamplesRequest r;
+         r.set_id("j-nope");
+         v1::GetSamplesResponse s;
+         return st->GetSamples(&c, r, &s);
+       },
+       C::NOT_FOUND, "j-nope"},
+      {"samples limit too large",
+       [&](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::GetSamplesRequest r;
+         r.set_id(done_id);
+         r.set_limit(200001);
+         v1::GetSamplesResponse s;
+         return st->GetSamples(&c, r, &s);
+       },
+       C::INVALID_ARGUMENT, "limit"},
+      {"list page_size 5000",
+       [](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::ListJobsRequest r;
+         r.set_page_size(5000);
+         v1::ListJobsResponse s;
+         return st->ListJobs(&c, r, &s);
+       },
+       C::INVALID_ARGUMENT, "page_size"},
+      {"list bad page_token",
+       [](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::ListJobsRequest r;
+         r.set_page_token("zzz");
+         v1::ListJobsResponse s;
+         return st->ListJobs(&c, r, &s);
+       },
+       C::INVALID_ARGUMENT, "page_token"},
+      {"list unknown state",
+       [](v1::Triax::Stub* st) {
+         grpc::ClientContext c;
+         v1::ListJobsRequest r;
+         r.set_state(static_cast<v1::JobState>(99));
+         v1::ListJobsResponse s;
+         return st->ListJobs(&c, r, &s);
+       },
+       C::INVALID_ARGUMENT, "state"},
   };
   ASSERT_GE(cases.size(), 20u);
   const std::string before = srv.Fingerprint();
@@ -227,7 +316,8 @@ TEST(TriaxServiceRpc, QueueLimit) {
   InProcServer srv("queue", o);
   std::string first;
   ASSERT_TRUE(Submit(srv.stub(), Tiny(), &first).ok());
-  while (srv.store()->GetJob(first)->state != v1::JOB_STATE_RUNNING) std::this_thread::sleep_for(2ms);
+  while (srv.store()->GetJob(first)->state != v1::JOB_STATE_RUNNING)
+    std::this_thread::sleep_for(2ms);
   ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
   ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
   const std::string before = srv.Fingerprint();
@@ -243,14 +333,17 @@ TEST(TriaxServiceRpc, TokenRequiredWhenConfigured) {
   o.runner.samples = 5;
   InProcServer srv("auth", o);
   EXPECT_EQ(Submit(srv.stub(), Tiny()).error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(Submit(srv.stub(), Tiny(), nullptr, "Bearer wrong").error_code(), grpc::StatusCode::UNAUTHENTICATED);
-  EXPECT_EQ(Submit(srv.stub(), Tiny(), nullptr, "s3cret-token").error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Submit(srv.stub(), Tiny(), nullptr, "Bearer wrong").error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Submit(srv.stub(), Tiny(), nullptr, "s3cret-token").error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
   std::vector<std::string> ev;
   EXPECT_EQ(WatchAll(srv.stub(), "j-x", &ev).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   {
     grpc::ClientContext c;
     v1::ServerInfo info;
-    EXPECT_EQ(srv.stub()->GetServerInfo(&c, {}, &info).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+    EXPECT_EQ(srv.stub()->GetServerInfo(&c, {}, &info).error_code(),
+              grpc::StatusCode::UNAUTHENTICATED);
   }
   EXPECT_EQ(srv.Fingerprint(), "");
   std::string id;
@@ -280,15 +373,18 @@ TEST(TriaxServiceRpc, FiftyConcurrentWatchersGetIdenticalSequences) {
   }
   for (auto& t : threads) t.join();
   std::vector<std::string> samples_only;
-  for (const auto& e : got[0]) if (e[0] == 's') samples_only.push_back(e);
+  for (const auto& e : got[0])
+    if (e[0] == 's') samples_only.push_back(e);
   ASSERT_EQ(samples_only.size(), 200u);
-  for (int i = 0; i < 200; ++i) ASSERT_EQ(samples_only[i].substr(0, samples_only[i].find(':')), "s" + std::to_string(i));
+  for (int i = 0; i < 200; ++i)
+    ASSERT_EQ(samples_only[i].substr(0, samples_only[i].find(':')), "s" + std::to_string(i));
   EXPECT_EQ(got[0].back(), "j" + std::to_string(v1::JOB_STATE_COMPLETED));
   for (int w = 0; w < kWatchers; ++w) {
     SCOPED_TRACE(w);
     EXPECT_TRUE(st[w].ok()) << st[w].error_message();
     std::vector<std::string> s;
-    for (const auto& e : got[w]) if (e[0] == 's') s.push_back(e);
+    for (const auto& e : got[w])
+      if (e[0] == 's') s.push_back(e);
     EXPECT_EQ(s, samples_only);
     EXPECT_EQ(got[w].back(), got[0].back());
   }

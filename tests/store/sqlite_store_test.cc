@@ -157,7 +157,10 @@ TEST_F(SqliteStoreTest, RunningThenFinishedWithResult) {
 TEST_F(SqliteStoreTest, RefusesAFileThatIsNotADatabase) {
   store_.reset();
   const std::string bad = ::testing::TempDir() + "/not_a_db.db";
-  { std::ofstream(bad) << "this is not sqlite, just some text that is long enough to be a header....."; }
+  {
+    std::ofstream(bad)
+        << "this is not sqlite, just some text that is long enough to be a header.....";
+  }
   auto s = SqliteStore::Open(bad);
   EXPECT_FALSE(s.ok());
 }

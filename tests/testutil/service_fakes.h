@@ -16,11 +16,11 @@
 namespace triax::testutil {
 
 struct FakeRunnerOptions {
-  int samples = 40;                          // seq 0 .. samples-1
-  std::chrono::microseconds period{1000};    // between samples
-  int checkpoint_every = 10;                 // samples between checkpoints; 0: never
-  bool throw_at_half = false;                // the runner throws halfway
-  bool fail_at_half = false;                 // the runner returns FAILED (NON_FINITE) halfway
+  int samples = 40;                        // seq 0 .. samples-1
+  std::chrono::microseconds period{1000};  // between samples
+  int checkpoint_every = 10;               // samples between checkpoints; 0: never
+  bool throw_at_half = false;              // the runner throws halfway
+  bool fail_at_half = false;               // the runner returns FAILED (NON_FINITE) halfway
 };
 
 // Sample values are a pure function of (seed, seq), so repeats are identical.
@@ -91,7 +91,9 @@ class CrashingStore final : public server::Store {
   Result<std::vector<server::JobRecord>> ListJobs(const server::JobFilter& f) override {
     return inner_->ListJobs(f);
   }
-  Result<std::vector<server::JobRecord>> UnfinishedJobs() override { return inner_->UnfinishedJobs(); }
+  Result<std::vector<server::JobRecord>> UnfinishedJobs() override {
+    return inner_->UnfinishedJobs();
+  }
   Result<int64_t> CountJobs(v1::JobState s) override { return inner_->CountJobs(s); }
   Status MarkRunning(const std::string& id, int64_t t) override {
     return W() ? inner_->MarkRunning(id, t) : Dead();
@@ -110,7 +112,8 @@ class CrashingStore final : public server::Store {
                    const server::FinalState& f) override {
     return W() ? inner_->FinishJob(id, s, f) : Dead();
   }
-  Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from, int32_t limit) override {
+  Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from,
+                                             int32_t limit) override {
     return inner_->GetSamples(id, from, limit);
   }
 

@@ -21,8 +21,10 @@ class TriaxdProcess {
  public:
   // Starts `binary args...`; waits up to 30 s for the listening line. nullptr on failure
   // (the daemon's exit status in *exit_status when it exited, else -1).
-  static std::unique_ptr<TriaxdProcess> Start(const std::string& binary, const std::vector<std::string>& args,
-                                              const std::string& log_path, int* exit_status = nullptr) {
+  static std::unique_ptr<TriaxdProcess> Start(const std::string& binary,
+                                              const std::vector<std::string>& args,
+                                              const std::string& log_path,
+                                              int* exit_status = nullptr) {
     int fds[2];
     if (pipe(fds) != 0) return nullptr;
     const pid_t pid = fork();

@@ -9,8 +9,8 @@ namespace {
 TEST(CampaignTest, CrossProductInFixedOrderWithFieldsSet) {
   v1::JobSpec base;
   base.set_num_clumps(300);
-  auto jobs = ExpandCampaign(base, {{"confining_pressure_pa", {1e3, 2e3}},
-                                    {"compaction.friction_deg", {0.01, 10, 27}}});
+  auto jobs = ExpandCampaign(
+      base, {{"confining_pressure_pa", {1e3, 2e3}}, {"compaction.friction_deg", {0.01, 10, 27}}});
   ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
   ASSERT_EQ(jobs->size(), 6u);
   // The last axis varies fastest.
@@ -19,15 +19,16 @@ TEST(CampaignTest, CrossProductInFixedOrderWithFieldsSet) {
   EXPECT_EQ((*jobs)[2].compaction().friction_deg(), 27);
   EXPECT_EQ((*jobs)[3].confining_pressure_pa(), 2e3);
   for (const auto& j : *jobs) {
-    EXPECT_EQ(j.num_clumps(), 300);              // the base is kept
-    EXPECT_EQ(j.shear().stop_strain(), 0.8);     // defaults filled
+    EXPECT_EQ(j.num_clumps(), 300);           // the base is kept
+    EXPECT_EQ(j.shear().stop_strain(), 0.8);  // defaults filled
   }
 }
 
 TEST(CampaignTest, OneAtATimeStartsWithTheBase) {
   v1::JobSpec base;
-  auto jobs = ExpandCampaign(base, {{"shear.inertial_number", {1e-3, 1e-2}}, {"numerics.skin_factor", {1.0}}},
-                             SweepMode::kOneAtATime);
+  auto jobs = ExpandCampaign(
+      base, {{"shear.inertial_number", {1e-3, 1e-2}}, {"numerics.skin_factor", {1.0}}},
+      SweepMode::kOneAtATime);
   ASSERT_TRUE(jobs.ok());
   ASSERT_EQ(jobs->size(), 4u);
   EXPECT_EQ((*jobs)[0].shear().inertial_number(), 2e-4);
@@ -44,7 +45,8 @@ TEST(CampaignTest, BadAxesAreRefusedNamingTheFieldAndNothingIsReturned) {
   EXPECT_NE(r.status().message().find("colour"), std::string::npos);
   r = ExpandCampaign(base, {{"confining_pressure_pa", {1e3, -5}}});
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("axes[0].values[1]"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("axes[0].values[1]"), std::string::npos)
+      << r.status().message();
   EXPECT_NE(r.status().message().find("confining_pressure_pa: -5 is outside"), std::string::npos);
   r = ExpandCampaign(base, {{"num_clumps", {}}});
   EXPECT_FALSE(r.ok());

@@ -117,7 +117,8 @@ TEST(MeasureTest, StrainsVoidRatiosAndRattlersAgainstIndependentCounts) {
   const v1::Sample m = Measure(s, l0, v1::PHASE_COMPACTION, 0, 0.0);
   // Strains from the wall positions directly.
   double eps_v = 0.0;
-  for (int a = 0; a < 3; ++a) eps_v += std::log(l0[a] / (s.wall(2 * a + 1).point_m[a] - s.wall(2 * a).point_m[a]));
+  for (int a = 0; a < 3; ++a)
+    eps_v += std::log(l0[a] / (s.wall(2 * a + 1).point_m[a] - s.wall(2 * a).point_m[a]));
   EXPECT_NEAR(m.eps_v(), eps_v, 1e-12);
   // Rattlers by brute force: body pairs with a touching sphere pair, plus wall contacts.
   std::vector<int> contacts(s.num_bodies(), 0);
@@ -181,7 +182,8 @@ TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
   JobOutcome o2 = ResumeTriaxialTest(bytes, cb2);
   ASSERT_EQ(o2.state, v1::JOB_STATE_COMPLETED) << o2.message;
   ASSERT_EQ(resumed.front().seq(), next_seq);
-  ASSERT_EQ(static_cast<int64_t>(resumed.size()), static_cast<int64_t>(straight.samples.size()) - next_seq);
+  ASSERT_EQ(static_cast<int64_t>(resumed.size()),
+            static_cast<int64_t>(straight.samples.size()) - next_seq);
   for (const auto& s : resumed) {
     v1::Sample a = s, b = straight.samples[s.seq()];
     a.clear_wall_time_s();
@@ -207,7 +209,8 @@ TEST(CancelTest, StopFromAnotherThreadEndsTheRunPromptly) {
   const auto t0 = std::chrono::steady_clock::now();
   stop.request_stop();
   t.join();
-  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(o.state, v1::JOB_STATE_CANCELLED);
   EXPECT_LT(waited, 1.0);
 }
