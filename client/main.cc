@@ -130,6 +130,16 @@ int main(int argc, char** argv) {
 
   auto* info = app.add_subcommand("info", "the daemon's version, workers and queue");
 
+  triax::client::CampaignSubmitArgs ca;
+  auto* campaign = app.add_subcommand("campaign", "parameter sweeps run by the daemon");
+  campaign->require_subcommand(1);
+  auto* campaign_submit =
+      campaign->add_subcommand("submit", "queue a preset campaign: s1, s2, speed-accuracy, stability");
+  campaign_submit->add_option("preset", ca.preset, "s1, s2, speed-accuracy or stability")->required();
+  campaign_submit->add_option("--scale", ca.scale,
+                              "(0, 1]: smaller N, larger I_n, fewer points, for one machine");
+  campaign_submit->add_option("--name", ca.name, "campaign name (default: the preset)");
+
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
   if (clump->parsed()) return triax::client::RunLabClump(clump_args);
@@ -144,5 +154,6 @@ int main(int argc, char** argv) {
   if (exp->parsed()) return triax::client::RunExport(remote, ea);
   if (plot->parsed()) return triax::client::RunPlot(remote, pa);
   if (info->parsed()) return triax::client::RunInfo(remote);
+  if (campaign_submit->parsed()) return triax::client::RunCampaignSubmit(remote, ca);
   return 1;
 }

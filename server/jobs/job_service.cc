@@ -1,5 +1,7 @@
 #include "server/jobs/job_service.h"
 
+#include "triaxial/campaign.h"
+
 #include <spdlog/spdlog.h>
 
 #include <charconv>
@@ -58,24 +60,90 @@ void JobService::Shutdown() {
   pool_->Stop();
 }
 
-std::string JobService::NewId() {
+std::string JobService::NewId(char prefix) {
   std::lock_guard lock(mu_);
   char buf[32];
-  std::snprintf(buf, sizeof buf, "j-%012llx",
+  std::snprintf(buf, sizeof buf, "%c-%012llx", prefix,
                 static_cast<unsigned long long>(rng_() & 0xffffffffffffULL));
   return buf;
 }
 
 Result<std::string> JobService::Submit(const v1::JobSpec& in) {
   if (!accepting_) return Status::Unavailable("the daemon is shutting down");
+  auto spec = Resolve(in, "");
+  if (!spec.ok()) return spec.status();
+  if (static_cast<int64_t>(queue_.Size()) >= opt_.max_queue) {
+    return Status::ResourceExhausted("the queue is full (" + std::to_string(opt_.max_queue) +
+                                     " jobs waiting); try again later");
+  }
+  return Enqueue(*spec);
+}
+
+Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(const v1::SubmitCampaignRequest& req) {
+  if (!accepting_) return Status::Unavailable("the daemon is shutting down");
+  if (req.name().size() > kMaxNameChars)
+    return Status::InvalidArgument("name: " + std::to_string(req.name().size()) +
+                                   " characters is outside [0, 200]");
+  v1::JobSpec base = req.base();
+  std::vector<protocol::SweepAxis> axes;
+  protocol::SweepMode mode = req.mode() == v1::SWEEP_MODE_ONE_AT_A_TIME
+                                 ? protocol::SweepMode::kOneAtATime
+                                 : protocol::SweepMode::kCrossProduct;
+  std::string description;
+  if (!req.preset().empty()) {
+    auto p = protocol::MakePreset(req.preset(), req.scale() == 0.0 ? 1.0 : req.scale());
+    if (!p.ok()) return p.status();
+    base = p->base;
+    axes = p->axes;
+    mode = p->mode;
+    description = p->description;
+  } else {
+    if (req.axes().empty()) return Status::InvalidArgument("axes: none given and no preset");
+    for (const v1::SweepAxis& a : req.axes())
+      axes.push_back({a.field(), {a.values().begin(), a.values().end()}});
+    description = std::to_string(axes.size()) + " axes";
+  }
+  const bool count_in_description = req.preset().empty();
+  auto jobs = protocol::ExpandCampaign(base, axes, mode, static_cast<size_t>(opt_.max_queue));
+  if (!jobs.ok()) return jobs.status();
+  // Validate every job before storing any.
+  const std::string id = NewId('c');
+  std::vector<v1::JobSpec> resolved;
+  for (size_t k = 0; k < jobs->size(); ++k) {
+    v1::JobSpec j = (*jobs)[k];
+    j.set_name((req.name().empty() ? std::string("campaign") : req.name()) + " #" + std::to_string(k));
+    auto r = Resolve(j, id);
+    if (!r.ok()) return Status(r.status().code(), "job " + std::to_string(k) + ": " + r.status().message());
+    resolved.push_back(std::move(*r));
+  }
+  if (static_cast<int64_t>(queue_.Size() + resolved.size()) > opt_.max_queue)
+    return Status::ResourceExhausted("the queue cannot take " + std::to_string(resolved.size()) +
+                                     " more jobs (limit " + std::to_string(opt_.max_queue) + ")");
+  v1::SubmitCampaignResponse resp;
+  resp.set_id(id);
+  resp.set_description(count_in_description
+                           ? description + ", " + std::to_string(resolved.size()) + " jobs"
+                           : description);
+  for (const v1::JobSpec& j : resolved) {
+    auto jid = Enqueue(j);
+    if (!jid.ok()) return jid.status();
+    resp.add_job_ids(*jid);
+  }
+  spdlog::info("campaign {}: {} jobs queued ({})", id, resolved.size(), resp.description());
+  return resp;
+}
+
+Result<v1::JobSpec> JobService::Resolve(const v1::JobSpec& in, const std::string& campaign_id) {
   // Service-level fields first, then the runner's own validation.
   std::vector<std::string> bad;
   if (in.name().size() > kMaxNameChars)
     bad.push_back("name: " + std::to_string(in.name().size()) + " characters is outside [0, 200]");
   if (in.priority() < -kMaxPriority || in.priority() > kMaxPriority)
     bad.push_back("priority: " + std::to_string(in.priority()) + " is outside [-1000, 1000]");
-  if (!in.campaign_id().empty()) bad.push_back("campaign_id: must be empty (set by the daemon)");
+  if (campaign_id.empty() && !in.campaign_id().empty())
+    bad.push_back("campaign_id: must be empty (set by the daemon)");
   v1::JobSpec spec = in;
+  spec.set_campaign_id(campaign_id);
   if (!spec.numerics().has_threads()) spec.mutable_numerics()->set_threads(opt_.threads_per_job);
   if (spec.numerics().threads() > opt_.threads_per_job && spec.numerics().threads() <= 64) {
     // Each job gets at most T threads (--threads-per-job): K workers x T fill the machine.
@@ -98,10 +166,10 @@ Result<std::string> JobService::Submit(const v1::JobSpec& in) {
                                      " exceeds this daemon's job size limit of " +
                                      std::to_string(opt_.max_clumps));
   }
-  if (static_cast<int64_t>(queue_.Size()) >= opt_.max_queue) {
-    return Status::ResourceExhausted("the queue is full (" + std::to_string(opt_.max_queue) +
-                                     " jobs waiting); try again later");
-  }
+  return spec;
+}
+
+Result<std::string> JobService::Enqueue(const v1::JobSpec& spec) {
   JobRecord rec;
   rec.state = v1::JOB_STATE_QUEUED;
   rec.spec = spec;

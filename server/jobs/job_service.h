@@ -52,6 +52,9 @@ class JobService {
   void Shutdown();
 
   Result<std::string> Submit(const v1::JobSpec& spec);
+  // Expands, validates every job, then stores and queues them (each in its own transaction,
+  // after all passed validation). The jobs carry the campaign id in spec.campaign_id.
+  Result<v1::SubmitCampaignResponse> SubmitCampaign(const v1::SubmitCampaignRequest& req);
   Result<v1::Job> Get(const std::string& id);
   Result<v1::ListJobsResponse> List(const v1::ListJobsRequest& req);
   // Waits up to `wait_ms` for a running job to end, then returns the job as stored.
@@ -64,7 +67,11 @@ class JobService {
   ProgressHub* hub() { return &hub_; }
 
  private:
-  std::string NewId();
+  std::string NewId(char prefix = 'j');
+  // Service-level checks plus the runner's validation; the resolved spec or InvalidArgument /
+  // ResourceExhausted. `campaign_id` non-empty: a campaign job (the field may be set).
+  Result<v1::JobSpec> Resolve(const v1::JobSpec& in, const std::string& campaign_id);
+  Result<std::string> Enqueue(const v1::JobSpec& spec);
 
   Store* store_;
   RunnerFns runner_;

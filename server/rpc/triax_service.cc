@@ -184,6 +184,17 @@ grpc::ServerUnaryReactor* TriaxServiceImpl::SubmitJob(grpc::CallbackServerContex
   });
 }
 
+grpc::ServerUnaryReactor* TriaxServiceImpl::SubmitCampaign(grpc::CallbackServerContext* ctx,
+                                                           const v1::SubmitCampaignRequest* req,
+                                                           v1::SubmitCampaignResponse* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto r = jobs_->SubmitCampaign(*req);
+    if (!r.ok()) return r.status();
+    *resp = std::move(*r);
+    return Status::Ok();
+  });
+}
+
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
                                                    const v1::GetJobRequest* req, v1::Job* resp) {
   return Unary(ctx, token_, [&]() -> Status {

@@ -55,6 +55,9 @@ class TriaxServiceImpl final : public v1::Triax::CallbackService {
   grpc::ServerUnaryReactor* GetSamples(grpc::CallbackServerContext* ctx,
                                        const v1::GetSamplesRequest* req,
                                        v1::GetSamplesResponse* resp) override;
+  grpc::ServerUnaryReactor* SubmitCampaign(grpc::CallbackServerContext* ctx,
+                                           const v1::SubmitCampaignRequest* req,
+                                           v1::SubmitCampaignResponse* resp) override;
   grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* ctx,
                                           const v1::GetServerInfoRequest* req,
                                           v1::ServerInfo* resp) override;

@@ -373,3 +373,83 @@ TEST_F(JobServiceTest, ListPagingAndBadArguments) {
 
 }  // namespace
 }  // namespace triax::server
+
+namespace triax::server {
+namespace {
+
+class CampaignServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = ::testing::TempDir() + "/campaign_test_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".db";
+    std::filesystem::remove(path_);
+    auto s = SqliteStore::Open(path_);
+    ASSERT_TRUE(s.ok());
+    store_ = std::move(*s);
+    ServiceOptions o;
+    o.worker.workers = 1;
+    o.worker.checkpoint_interval_s = 0;
+    svc_ = std::make_unique<JobService>(store_.get(), testutil::FakeRunner(), o);
+    ASSERT_TRUE(svc_->Start().ok());
+  }
+  std::string path_;
+  std::unique_ptr<SqliteStore> store_;
+  std::unique_ptr<JobService> svc_;
+};
+
+TEST_F(CampaignServiceTest, AxesExpandToJobsCarryingTheCampaignId) {
+  v1::SubmitCampaignRequest req;
+  req.set_name("sweep");
+  req.mutable_base()->set_num_clumps(20);
+  auto* a = req.add_axes();
+  a->set_field("confining_pressure_pa");
+  a->add_values(1e3);
+  a->add_values(2e3);
+  auto* b = req.add_axes();
+  b->set_field("compaction.friction_deg");
+  b->add_values(0.01);
+  b->add_values(27);
+  auto r = svc_->SubmitCampaign(req);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->job_ids_size(), 4);
+  JobFilter f;
+  f.campaign_id = r->id();
+  auto jobs = store_->ListJobs(f);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 4u);
+  EXPECT_EQ((*jobs)[1].spec.compaction().friction_deg(), 27);
+  EXPECT_EQ((*jobs)[2].spec.confining_pressure_pa(), 2e3);
+  EXPECT_EQ((*jobs)[3].spec.name(), "sweep #3");
+  // A lone job may still not claim a campaign id.
+  v1::JobSpec lone;
+  lone.set_num_clumps(20);
+  lone.set_campaign_id(r->id());
+  EXPECT_EQ(svc_->Submit(lone).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(CampaignServiceTest, BadCampaignStoresNothingAndPresetsExpand) {
+  v1::SubmitCampaignRequest bad;
+  auto* a = bad.add_axes();
+  a->set_field("confining_pressure_pa");
+  a->add_values(1e3);
+  a->add_values(-1);
+  auto r = svc_->SubmitCampaign(bad);
+  ASSERT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("axes[0].values[1]"), std::string::npos) << r.status().message();
+  bad.clear_axes();
+  bad.add_axes()->set_field("colour");
+  EXPECT_EQ(svc_->SubmitCampaign(bad).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(store_->ListJobs({})->size(), 0u);
+  v1::SubmitCampaignRequest preset;
+  preset.set_preset("s2");
+  preset.set_scale(0.02);  // N 200 (the floor), 7 x 3 jobs
+  auto p = svc_->SubmitCampaign(preset);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_EQ(p->job_ids_size(), 21);
+  EXPECT_NE(p->description().find("N = 200"), std::string::npos) << p->description();
+  preset.set_preset("s9");
+  EXPECT_EQ(svc_->SubmitCampaign(preset).status().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace triax::server
