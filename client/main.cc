@@ -139,6 +139,16 @@ int main(int argc, char** argv) {
   campaign_submit->add_option("--scale", ca.scale,
                               "(0, 1]: smaller N, larger I_n, fewer points, for one machine");
   campaign_submit->add_option("--name", ca.name, "campaign name (default: the preset)");
+  std::string campaign_id;
+  auto* campaign_show = campaign->add_subcommand("show", "a campaign's jobs by state, progress, ETA");
+  campaign_show->add_option("id", campaign_id, "campaign id")->required();
+
+  auto* analyze = app.add_subcommand("analyze", "the study's analyses on stored results");
+  analyze->require_subcommand(1);
+  bool analyze_json = false;
+  auto* csl = analyze->add_subcommand("csl", "critical state line fits, with e and e_WOR");
+  csl->add_option("--campaign", campaign_id, "campaign id")->required();
+  csl->add_flag("--json", analyze_json, "print one JSON object");
 
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
@@ -155,5 +165,7 @@ int main(int argc, char** argv) {
   if (plot->parsed()) return triax::client::RunPlot(remote, pa);
   if (info->parsed()) return triax::client::RunInfo(remote);
   if (campaign_submit->parsed()) return triax::client::RunCampaignSubmit(remote, ca);
+  if (campaign_show->parsed()) return triax::client::RunCampaignShow(remote, campaign_id);
+  if (csl->parsed()) return triax::client::RunAnalyzeCsl(remote, campaign_id, analyze_json);
   return 1;
 }

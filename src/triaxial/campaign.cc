@@ -144,7 +144,9 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     return Status::InvalidArgument(fmt::format("scale: {} is outside (0, 1]", scale));
   CampaignPreset p;
   p.name = name;
-  const double in = std::min(1e-2, 2e-4 / scale);  // I_n
+  // I_n grows as 1/scale up to 2e-3 (mini_s2: all 21 jobs of N = 400 complete there; at 1e-2
+  // small samples are far from quasi-static).
+  const double in = std::min(2e-3, 2e-4 / scale);
   if (name == "s1") {
     const int points = Scaled(40, scale, 3);
     const int n_max = Scaled(20000, scale, 200);

@@ -51,7 +51,7 @@ struct CampaignPreset {
 };
 
 // The study's campaigns at scale 1, or scaled down for one machine with 0 < scale < 1:
-// N times scale (at least 200), I_n divided by scale (at most 1e-2), point counts times
+// N times scale (at least 200), I_n divided by scale (at most 2e-3), point counts times
 // scale (at least 3). Presets: "s1" (RVE: N = 500..20000 step 500, P_c = 100 kPa, e_0 0.60),
 // "s2" (CSL: N = 7500, 7 P_c x 15 phi_comp from 0.01 to 27 deg), "speed-accuracy" (I_n,
 // time-step factor, N and skin around a reference), "stability" (time-step factor x e_n x

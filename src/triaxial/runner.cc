@@ -332,7 +332,11 @@ class TestRun {
     for (const auto& s : t.spheres()) r_sph = std::min(r_sph, s.radius_m);
     // SPEC §3: eps_dot = I_n sqrt(P_c / (rho R_sph^2)) [1/s].
     const double rate = h.inertial_number() * std::sqrt(pc / (t.density_kg_m3() * r_sph * r_sph));
-    const double cap = spec_.compaction().max_wall_speed_m_s();
+    // The lateral walls must be able to follow a dilating sample at ~eps_dot L: their cap is
+    // the compaction cap or twice that speed, whichever is larger (with the compaction cap
+    // alone, I_n = 1e-2 at 400 kPa lost P_c: the walls needed ~1 m/s).
+    const double l_max = std::max(st_.l0_shear[0], st_.l0_shear[1]);
+    const double cap = std::max(spec_.compaction().max_wall_speed_m_s(), 2.0 * rate * l_max);
     const double l0z = st_.l0_shear[2];
     while (true) {
       if (sim_->step_count() - st_.shear_start_step >= spec_.limits().max_steps())

@@ -90,7 +90,7 @@ TEST(PresetTest, ScaledPresetsShrinkAndSaySo) {
   ASSERT_TRUE(jobs.ok());
   EXPECT_EQ(jobs->size(), 21u);  // 7 x 3
   EXPECT_EQ((*jobs)[0].num_clumps(), 1500);
-  EXPECT_NEAR((*jobs)[0].shear().inertial_number(), 1e-3, 1e-15);
+  EXPECT_NEAR((*jobs)[0].shear().inertial_number(), 1e-3, 1e-15);  // 2e-4 / 0.2, under the 2e-3 cap
   EXPECT_NE(s2->description.find("N = 1500"), std::string::npos) << s2->description;
   EXPECT_FALSE(MakePreset("s3").ok());
   EXPECT_FALSE(MakePreset("s2", 0.0).ok());
