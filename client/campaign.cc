@@ -68,9 +68,10 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id) {
   }
   const int total = static_cast<int>(jobs.size());
   const int done = count[v1::JOB_STATE_COMPLETED];
-  std::printf("campaign %s: %d jobs: %d completed, %d failed, %d cancelled, %d running, %d queued\n",
-              id.c_str(), total, done, count[v1::JOB_STATE_FAILED], count[v1::JOB_STATE_CANCELLED],
-              count[v1::JOB_STATE_RUNNING], count[v1::JOB_STATE_QUEUED]);
+  std::printf(
+      "campaign %s: %d jobs: %d completed, %d failed, %d cancelled, %d running, %d queued\n",
+      id.c_str(), total, done, count[v1::JOB_STATE_FAILED], count[v1::JOB_STATE_CANCELLED],
+      count[v1::JOB_STATE_RUNNING], count[v1::JOB_STATE_QUEUED]);
   if (done > 0 && progress_sum < total) {
     // Rough: the mean wall time of the completed jobs times the work left, one worker.
     std::printf("progress %.1f%%; ETA ~%.0f s per worker (mean %.1f s per completed job)\n",
@@ -95,24 +96,28 @@ int RunAnalyzeCsl(const RemoteOptions& o, const std::string& id, bool json) {
     std::printf("{\"campaign_id\":\"%s\",\"points\":%zu,\"fits\":[", id.c_str(), pts.size());
     for (size_t i = 0; i < fits.size(); ++i) {
       const auto& f = fits[i];
-      std::printf("%s{\"range\":\"%s\",\"void_ratio\":\"%s\",\"ok\":%s,\"slope\":%.6g,\"intercept\":%.6g,"
-                  "\"r2\":%.6g,\"n\":%d}",
-                  i ? "," : "", f.range.c_str(), f.void_ratio.c_str(), f.ok ? "true" : "false",
-                  f.fit.slope, f.fit.intercept, f.fit.r2, f.fit.n);
+      std::printf(
+          "%s{\"range\":\"%s\",\"void_ratio\":\"%s\",\"ok\":%s,\"slope\":%.6g,\"intercept\":%.6g,"
+          "\"r2\":%.6g,\"n\":%d}",
+          i ? "," : "", f.range.c_str(), f.void_ratio.c_str(), f.ok ? "true" : "false", f.fit.slope,
+          f.fit.intercept, f.fit.r2, f.fit.n);
     }
     std::printf("]}\n");
     return 0;
   }
-  std::printf("critical state line of campaign %s: %zu completed jobs; void ratio against log10(p_crit / Pa)\n",
-              id.c_str(), pts.size());
+  std::printf(
+      "critical state line of campaign %s: %zu completed jobs; void ratio against log10(p_crit / "
+      "Pa)\n",
+      id.c_str(), pts.size());
   std::printf("%-16s %-6s %10s %10s %7s %4s\n", "range", "e", "slope", "intercept", "R2", "n");
   for (const auto& f : fits) {
     if (!f.ok) {
-      std::printf("%-16s %-6s %10s %10s %7s %4d\n", f.range.c_str(), f.void_ratio.c_str(), "-", "-", "-", f.fit.n);
+      std::printf("%-16s %-6s %10s %10s %7s %4d\n", f.range.c_str(), f.void_ratio.c_str(), "-", "-",
+                  "-", f.fit.n);
       continue;
     }
-    std::printf("%-16s %-6s %+10.5f %10.5f %7.3f %4d\n", f.range.c_str(), f.void_ratio.c_str(), f.fit.slope,
-                f.fit.intercept, f.fit.r2, f.fit.n);
+    std::printf("%-16s %-6s %+10.5f %10.5f %7.3f %4d\n", f.range.c_str(), f.void_ratio.c_str(),
+                f.fit.slope, f.fit.intercept, f.fit.r2, f.fit.n);
   }
   return 0;
 }

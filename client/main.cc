@@ -133,14 +133,16 @@ int main(int argc, char** argv) {
   triax::client::CampaignSubmitArgs ca;
   auto* campaign = app.add_subcommand("campaign", "parameter sweeps run by the daemon");
   campaign->require_subcommand(1);
-  auto* campaign_submit =
-      campaign->add_subcommand("submit", "queue a preset campaign: s1, s2, speed-accuracy, stability");
-  campaign_submit->add_option("preset", ca.preset, "s1, s2, speed-accuracy or stability")->required();
+  auto* campaign_submit = campaign->add_subcommand(
+      "submit", "queue a preset campaign: s1, s2, speed-accuracy, stability");
+  campaign_submit->add_option("preset", ca.preset, "s1, s2, speed-accuracy or stability")
+      ->required();
   campaign_submit->add_option("--scale", ca.scale,
                               "(0, 1]: smaller N, larger I_n, fewer points, for one machine");
   campaign_submit->add_option("--name", ca.name, "campaign name (default: the preset)");
   std::string campaign_id;
-  auto* campaign_show = campaign->add_subcommand("show", "a campaign's jobs by state, progress, ETA");
+  auto* campaign_show =
+      campaign->add_subcommand("show", "a campaign's jobs by state, progress, ETA");
   campaign_show->add_option("id", campaign_id, "campaign id")->required();
 
   auto* analyze = app.add_subcommand("analyze", "the study's analyses on stored results");

@@ -97,8 +97,8 @@ int RunPlot(const RemoteOptions& o, const PlotArgs& a);
 int RunInfo(const RemoteOptions& o);
 
 struct CampaignSubmitArgs {
-  std::string preset;   // s1, s2, speed-accuracy, stability
-  double scale = 1.0;   // (0, 1]
+  std::string preset;  // s1, s2, speed-accuracy, stability
+  double scale = 1.0;  // (0, 1]
   std::string name;
 };
 // `triax campaign submit PRESET [--scale S] [--name N]`: prints the campaign id, what was

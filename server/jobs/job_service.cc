@@ -1,13 +1,13 @@
 #include "server/jobs/job_service.h"
 
-#include "triaxial/campaign.h"
-
 #include <spdlog/spdlog.h>
 
 #include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <thread>
+
+#include "triaxial/campaign.h"
 
 namespace triax::server {
 namespace {
@@ -79,7 +79,8 @@ Result<std::string> JobService::Submit(const v1::JobSpec& in) {
   return Enqueue(*spec);
 }
 
-Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(const v1::SubmitCampaignRequest& req) {
+Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
+    const v1::SubmitCampaignRequest& req) {
   if (!accepting_) return Status::Unavailable("the daemon is shutting down");
   if (req.name().size() > kMaxNameChars)
     return Status::InvalidArgument("name: " + std::to_string(req.name().size()) +
@@ -111,9 +112,11 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(const v1::SubmitCa
   std::vector<v1::JobSpec> resolved;
   for (size_t k = 0; k < jobs->size(); ++k) {
     v1::JobSpec j = (*jobs)[k];
-    j.set_name((req.name().empty() ? std::string("campaign") : req.name()) + " #" + std::to_string(k));
+    j.set_name((req.name().empty() ? std::string("campaign") : req.name()) + " #" +
+               std::to_string(k));
     auto r = Resolve(j, id);
-    if (!r.ok()) return Status(r.status().code(), "job " + std::to_string(k) + ": " + r.status().message());
+    if (!r.ok())
+      return Status(r.status().code(), "job " + std::to_string(k) + ": " + r.status().message());
     resolved.push_back(std::move(*r));
   }
   if (static_cast<int64_t>(queue_.Size() + resolved.size()) > opt_.max_queue)

@@ -408,5 +408,37 @@ TEST_F(E2eTest, TlsWithTokenOffTheDefaults) {
   EXPECT_NE(r.rc, 0);
 }
 
+TEST_F(E2eTest, CampaignSubmitShowAndCslAnalysis) {
+  StartDaemon();
+  v1::SubmitCampaignRequest req;
+  req.set_name("mini");
+  *req.mutable_base() = Tiny(0.05);
+  auto* a = req.add_axes();
+  a->set_field("confining_pressure_pa");
+  for (double pc : {1e3, 2e3, 50e3, 100e3}) a->add_values(pc);
+  v1::SubmitCampaignResponse resp;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->SubmitCampaign(&ctx, req, &resp).ok());
+  }
+  ASSERT_EQ(resp.job_ids_size(), 4);
+  for (const std::string& id : resp.job_ids()) {
+    v1::Job j = WaitFinal(id);
+    EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED) << j.error();
+    EXPECT_EQ(j.spec().campaign_id(), resp.id());
+  }
+  int rc = 0;
+  std::string out = Cli("campaign show " + resp.id(), &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("4 jobs: 4 completed"), std::string::npos) << out;
+  out = Cli("analyze csl --campaign " + resp.id() + " --json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("\"points\":4"), std::string::npos) << out;
+  EXPECT_EQ(out.find("\"ok\":false"), std::string::npos) << out;  // 2 points in each range
+  out = Cli("campaign submit s7", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("INVALID_ARGUMENT"), std::string::npos) << out;
+}
+
 }  // namespace
 }  // namespace triax

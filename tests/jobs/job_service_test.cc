@@ -435,7 +435,8 @@ TEST_F(CampaignServiceTest, BadCampaignStoresNothingAndPresetsExpand) {
   a->add_values(-1);
   auto r = svc_->SubmitCampaign(bad);
   ASSERT_EQ(r.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find("axes[0].values[1]"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("axes[0].values[1]"), std::string::npos)
+      << r.status().message();
   bad.clear_axes();
   bad.add_axes()->set_field("colour");
   EXPECT_EQ(svc_->SubmitCampaign(bad).status().code(), StatusCode::kInvalidArgument);
