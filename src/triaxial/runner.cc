@@ -238,15 +238,12 @@ class TestRun {
              bool integral, double dead_band = 0.0) {
     constexpr double kIntegral = 0.01;
     const Vec3 l = BoxLengths(*sim_);
-    const double dt = sim_->dt();
     for (int w : walls) {
       const int a = w / 2;
       const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
       dem::Wall& wall = sim_->wall(w);
-      const double f_err = target_pa * area - wall.NormalForce();
-      double speed =
-          wall.stiffness_n_per_m > 0.0 ? gain * f_err / (wall.stiffness_n_per_m * dt) : cap;
-      speed = std::clamp(speed, -cap, cap);
+      double f_err = 0.0;
+      double speed = ServoSpeed(*sim_, w, l, target_pa, gain, cap, &f_err);
       if (std::abs(f_err) < dead_band * target_pa * area) speed = 0.0;
       if (integral && wall.stiffness_n_per_m > 0.0) {
         double& vi = st_.servo_integral[w];

@@ -26,6 +26,17 @@ Vec3 WallStresses(const dem::Simulation& sim) {
   return s;
 }
 
+double ServoSpeed(const dem::Simulation& sim, int w, const Vec3& box, double target_pa, double gain,
+                  double cap, double* f_err) {
+  const int a = w / 2;
+  const double area = box[(a + 1) % 3] * box[(a + 2) % 3];
+  const dem::Wall& wall = sim.wall(w);
+  *f_err = target_pa * area - wall.NormalForce();
+  const double speed =
+      wall.stiffness_n_per_m > 0.0 ? gain * *f_err / (wall.stiffness_n_per_m * sim.dt()) : cap;
+  return std::clamp(speed, -cap, cap);
+}
+
 Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate& t,
                                                        const dem::Material& material,
                                                        const dem::EngineOptions& options,
@@ -94,22 +105,16 @@ Result<CompactionResult> CompactIsotropic(
   if (!(spec.gain > 0.0 && spec.gain <= 1.0))
     return Status::InvalidArgument("gain: outside (0, 1]");
   sim.SetParticleFriction(spec.friction_deg);
-  const double dt = sim.dt();
   double v_clp_total = 0.0;
   for (int b = 0; b < sim.num_bodies(); ++b) v_clp_total += sim.body_template(b).volume_m3();
   CompactionResult r;
   for (int64_t step = 0; step < spec.max_steps; ++step) {
     const Vec3 l = BoxLengths(sim);
     for (int w = 0; w < 6; ++w) {
-      const int a = w / 2;
-      const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
-      dem::Wall& wall = sim.wall(w);
-      const double f_err = spec.pressure_pa * area - wall.NormalForce();
-      double speed = wall.stiffness_n_per_m > 0.0
-                         ? spec.gain * f_err / (wall.stiffness_n_per_m * dt)
-                         : spec.max_wall_speed_m_s;
-      speed = std::clamp(speed, -spec.max_wall_speed_m_s, spec.max_wall_speed_m_s);
-      wall.velocity_m_s = wall.normal * speed;  // positive speed: into the sample
+      double f_err = 0.0;
+      const double speed =
+          ServoSpeed(sim, w, l, spec.pressure_pa, spec.gain, spec.max_wall_speed_m_s, &f_err);
+      sim.wall(w).velocity_m_s = sim.wall(w).normal * speed;
     }
     TRIAX_RETURN_IF_ERROR(sim.Step(1));
     if ((step + 1) % spec.check_every == 0) {
