@@ -1,27 +1,261 @@
-// `triax campaign submit PRESET [--scale S] [--name N]`.
+// `triax campaign submit|list|show|cancel|watch` (campaigns are stored objects in the daemon).
+#include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
 
 #include "analysis/analysis.h"
 #include "client/remote.h"
 
 namespace triax::client {
+namespace {
+
+// "FIELD=VALUE" -> a JobSpec with that one field set (protobuf JSON mapping; FIELD is a
+// dotted snake_case path like shear.inertial_number). False with *err naming the problem.
+bool ParseSet(const std::string& kv, v1::JobSpec* out, std::string* err) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0) {
+    *err = "--set " + kv + ": expected FIELD=VALUE";
+    return false;
+  }
+  const std::string path = kv.substr(0, eq), value = kv.substr(eq + 1);
+  std::string json, close;
+  size_t b = 0;
+  for (;;) {
+    const size_t dot = path.find('.', b);
+    json += "{\"" + path.substr(b, dot == std::string::npos ? std::string::npos : dot - b) + "\":";
+    close += "}";
+    if (dot == std::string::npos) break;
+    b = dot + 1;
+  }
+  char* end = nullptr;
+  (void)std::strtod(value.c_str(), &end);
+  const bool number = !value.empty() && end && *end == '\0';
+  const bool boolean = value == "true" || value == "false";
+  json += (number || boolean) ? value : "\"" + value + "\"";
+  json += close;
+  google::protobuf::util::JsonParseOptions opt;
+  opt.ignore_unknown_fields = false;
+  auto st = google::protobuf::util::JsonStringToMessage(json, out, opt);
+  if (!st.ok()) {
+    *err = "--set " + kv + ": " + std::string(st.message());
+    return false;
+  }
+  return true;
+}
+
+// "FIELD=v1,v2,..." -> a sweep axis.
+bool ParseAxis(const std::string& kv, v1::SweepAxis* out, std::string* err) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == kv.size()) {
+    *err = "--axis " + kv + ": expected FIELD=V1,V2,...";
+    return false;
+  }
+  out->set_field(kv.substr(0, eq));
+  std::stringstream ss(kv.substr(eq + 1));
+  std::string v;
+  while (std::getline(ss, v, ',')) {
+    char* end = nullptr;
+    const double x = std::strtod(v.c_str(), &end);
+    if (v.empty() || !end || *end != '\0') {
+      *err = "--axis " + kv + ": '" + v + "' is not a number";
+      return false;
+    }
+    out->add_values(x);
+  }
+  return true;
+}
+
+std::string CampaignStateName(v1::CampaignState s) {
+  const std::string n = v1::CampaignState_Name(s);
+  return n.rfind("CAMPAIGN_STATE_", 0) == 0 ? n.substr(15) : n;
+}
+
+std::string Duration(double s) {
+  if (s < 0) return "--";
+  char buf[32];
+  if (s < 90)
+    std::snprintf(buf, sizeof buf, "%.0fs", s);
+  else if (s < 5400)
+    std::snprintf(buf, sizeof buf, "%.0fm", s / 60);
+  else
+    std::snprintf(buf, sizeof buf, "%.1fh", s / 3600);
+  return buf;
+}
+
+std::string CampaignLine(const v1::Campaign& c) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "%d/%d completed, %d failed, %d cancelled, %d running, %d queued | %5.1f%% | "
+                "ETA %s",
+                c.completed(), c.total(), c.failed(), c.cancelled(), c.running(), c.queued(),
+                100.0 * c.progress(), Duration(c.eta_s()).c_str());
+  return buf;
+}
+
+std::string Fmt(const char* fmt, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+std::string Clock(int64_t unix_ms) {
+  if (unix_ms <= 0) return "--";
+  const std::time_t t = unix_ms / 1000;
+  std::tm tm{};
+  localtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
+  return buf;
+}
+
+}  // namespace
 
 int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
+  v1::SubmitCampaignRequest req;
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(a.preset, ec)) {
+    std::ifstream f(a.preset);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    google::protobuf::util::JsonParseOptions opt;
+    opt.ignore_unknown_fields = false;
+    auto st = google::protobuf::util::JsonStringToMessage(ss.str(), &req, opt);
+    if (!st.ok()) {
+      std::cerr << "triax: " << a.preset << " is not a valid campaign: " << st.message() << "\n";
+      return 2;
+    }
+  } else {
+    req.set_preset(a.preset);
+  }
+  if (a.scale) req.set_scale(*a.scale);
+  if (!a.name.empty()) req.set_name(a.name);
+  if (req.name().empty()) req.set_name(req.preset().empty() ? "campaign" : req.preset());
+  for (const std::string& kv : a.sets) {
+    v1::JobSpec one;
+    std::string err;
+    if (!ParseSet(kv, &one, &err)) {
+      std::cerr << "triax: " << err << "\n";
+      return 2;
+    }
+    req.mutable_base()->MergeFrom(one);
+  }
+  for (const std::string& kv : a.axes) {
+    std::string err;
+    if (!ParseAxis(kv, req.add_axes(), &err)) {
+      std::cerr << "triax: " << err << "\n";
+      return 2;
+    }
+  }
+  if (a.mode == "one-at-a-time")
+    req.set_mode(v1::SWEEP_MODE_ONE_AT_A_TIME);
+  else if (a.mode == "cross")
+    req.set_mode(v1::SWEEP_MODE_CROSS_PRODUCT);
+  else if (!a.mode.empty()) {
+    std::cerr << "triax: --mode " << a.mode << ": expected cross or one-at-a-time\n";
+    return 2;
+  }
   auto stub = MakeStub(o);
   grpc::ClientContext ctx;
   PrepareContext(&ctx, o, 120);
-  v1::SubmitCampaignRequest req;
-  req.set_preset(a.preset);
-  req.set_scale(a.scale);
-  req.set_name(a.name.empty() ? a.preset : a.name);
   v1::SubmitCampaignResponse resp;
   grpc::Status st = stub->SubmitCampaign(&ctx, req, &resp);
   if (!st.ok()) return PrintError(st);
-  std::printf("campaign %s: %s\n", resp.id().c_str(), resp.description().c_str());
-  for (const std::string& id : resp.job_ids()) std::printf("%s\n", id.c_str());
+  std::printf("campaign %s (%d jobs): %s\n", resp.id().c_str(), resp.job_ids_size(),
+              resp.description().c_str());
+  if (a.watch) return RunCampaignWatch(o, resp.id());
+  if (!a.quiet)
+    for (const std::string& id : resp.job_ids()) std::printf("%s\n", id.c_str());
   return 0;
+}
+
+int RunCampaignList(const RemoteOptions& o, bool json) {
+  auto stub = MakeStub(o);
+  std::vector<v1::Campaign> all;
+  std::string token;
+  do {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    v1::ListCampaignsRequest req;
+    req.set_page_size(1000);
+    req.set_page_token(token);
+    v1::ListCampaignsResponse resp;
+    grpc::Status st = stub->ListCampaigns(&ctx, req, &resp);
+    if (!st.ok()) return PrintError(st);
+    for (auto& c : *resp.mutable_campaigns()) all.push_back(std::move(c));
+    token = resp.next_page_token();
+  } while (!token.empty());
+  if (json) {
+    std::printf("[");
+    for (size_t i = 0; i < all.size(); ++i)
+      std::printf("%s%s", i ? "," : "", MessageToJson(all[i]).c_str());
+    std::printf("]\n");
+    return 0;
+  }
+  std::printf("%-16s %-20s %-9s %5s %5s %5s %5s %7s %6s  %s\n", "ID", "NAME", "STATE", "DONE",
+              "FAIL", "RUN", "TOTAL", "PROG", "ETA", "CREATED");
+  for (const v1::Campaign& c : all) {
+    std::printf("%-16s %-20.20s %-9s %5d %5d %5d %5d %6.1f%% %6s  %s\n", c.id().c_str(),
+                c.name().c_str(), CampaignStateName(c.state()).c_str(), c.completed(), c.failed(),
+                c.running(), c.total(), 100.0 * c.progress(), Duration(c.eta_s()).c_str(),
+                Clock(c.created_unix_ms()).c_str());
+  }
+  return 0;
+}
+
+int RunCampaignCancel(const RemoteOptions& o, const std::string& id) {
+  auto stub = MakeStub(o);
+  grpc::ClientContext ctx;
+  PrepareContext(&ctx, o);
+  v1::CancelCampaignRequest req;
+  req.set_id(id);
+  v1::Campaign c;
+  grpc::Status st = stub->CancelCampaign(&ctx, req, &c);
+  if (!st.ok()) return PrintError(st);
+  std::printf("campaign %s: %s: %s\n", c.id().c_str(), CampaignStateName(c.state()).c_str(),
+              CampaignLine(c).c_str());
+  return 0;
+}
+
+int RunCampaignWatch(const RemoteOptions& o, const std::string& id) {
+  auto stub = MakeStub(o);
+  grpc::ClientContext ctx;
+  PrepareContext(&ctx, o, 0);
+  v1::WatchCampaignRequest req;
+  req.set_id(id);
+  auto reader = stub->WatchCampaign(&ctx, req);
+  v1::CampaignEvent ev;
+  v1::Campaign last;
+  while (reader->Read(&ev)) {
+    last = ev.campaign();
+    const std::string now = Clock(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                      std::chrono::system_clock::now().time_since_epoch())
+                                      .count());
+    if (ev.has_job()) {
+      const v1::Job& j = ev.job();
+      std::string what = StateName(j.state());
+      if (j.state() == v1::JOB_STATE_FAILED)
+        what += " (" + ReasonName(j.failure_reason()) + ": " + j.error() + ")";
+      std::printf("%s  %s %-24.24s %-40s | %s\n", now.c_str(), j.id().c_str(),
+                  j.spec().name().c_str(), what.c_str(), CampaignLine(last).c_str());
+    } else {
+      std::printf("%s  campaign %s (%s): %s | %s\n", now.c_str(), last.id().c_str(),
+                  last.name().c_str(), CampaignStateName(last.state()).c_str(),
+                  CampaignLine(last).c_str());
+    }
+    std::fflush(stdout);
+  }
+  grpc::Status st = reader->Finish();
+  if (!st.ok()) return PrintError(st);
+  std::printf("campaign %s ended: %s\n", last.id().c_str(), CampaignLine(last).c_str());
+  return last.completed() == last.total() ? 0 : 1;
 }
 
 }  // namespace triax::client
@@ -51,32 +285,45 @@ grpc::Status CampaignJobs(v1::Triax::Stub* stub, const RemoteOptions& o, const s
 
 }  // namespace
 
-int RunCampaignShow(const RemoteOptions& o, const std::string& id) {
+int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
   auto stub = MakeStub(o);
+  v1::Campaign c;
+  {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    v1::GetCampaignRequest req;
+    req.set_id(id);
+    grpc::Status st = stub->GetCampaign(&ctx, req, &c);
+    if (!st.ok()) return PrintError(st);
+  }
   std::vector<v1::Job> jobs;
   if (grpc::Status st = CampaignJobs(stub.get(), o, id, &jobs); !st.ok()) return PrintError(st);
-  if (jobs.empty()) {
-    std::fprintf(stderr, "triax: NOT_FOUND: no job carries campaign id %s\n", id.c_str());
-    return 1;
+  if (json) {
+    std::printf("{\"campaign\":%s,\"jobs\":[", MessageToJson(c).c_str());
+    for (size_t i = 0; i < jobs.size(); ++i)
+      std::printf("%s%s", i ? "," : "", JobToJson(jobs[i]).c_str());
+    std::printf("]}\n");
+    return 0;
   }
-  int count[6] = {0, 0, 0, 0, 0, 0};
-  double wall_done = 0.0, progress_sum = 0.0;
+  std::printf("campaign %s (%s): %s\n", c.id().c_str(), c.name().c_str(),
+              CampaignStateName(c.state()).c_str());
+  std::printf("  %s\n", c.description().c_str());
+  std::printf("  created %s, first start %s, finished %s\n", Clock(c.created_unix_ms()).c_str(),
+              Clock(c.started_unix_ms()).c_str(), Clock(c.finished_unix_ms()).c_str());
+  std::printf("  %s\n\n", CampaignLine(c).c_str());
+  std::printf("%-16s %-10s %6s %9s %7s %8s %7s %9s %7s %8s  %s\n", "JOB", "STATE", "N", "P_c/kPa",
+              "phi/deg", "I_n", "e0", "q_c/kPa", "e_c", "wall/s", "ERROR");
   for (const v1::Job& j : jobs) {
-    ++count[j.state() >= 0 && j.state() < 6 ? j.state() : 0];
-    progress_sum += j.progress();
-    if (j.state() == v1::JOB_STATE_COMPLETED) wall_done += j.result().wall_time_s();
-  }
-  const int total = static_cast<int>(jobs.size());
-  const int done = count[v1::JOB_STATE_COMPLETED];
-  std::printf(
-      "campaign %s: %d jobs: %d completed, %d failed, %d cancelled, %d running, %d queued\n",
-      id.c_str(), total, done, count[v1::JOB_STATE_FAILED], count[v1::JOB_STATE_CANCELLED],
-      count[v1::JOB_STATE_RUNNING], count[v1::JOB_STATE_QUEUED]);
-  if (done > 0 && progress_sum < total) {
-    // Rough: the mean wall time of the completed jobs times the work left, one worker.
-    std::printf("progress %.1f%%; ETA ~%.0f s per worker (mean %.1f s per completed job)\n",
-                100.0 * progress_sum / total, (total - progress_sum) * wall_done / done,
-                wall_done / done);
+    const bool done = j.state() == v1::JOB_STATE_COMPLETED;
+    const v1::JobResult& r = j.result();
+    std::printf("%-16s %-10s %6d %9.4g %7.3g %8.2g %7s %9s %7s %8.1f  %s\n", j.id().c_str(),
+                StateName(j.state()).c_str(), j.spec().num_clumps(),
+                j.spec().confining_pressure_pa() / 1e3, j.spec().compaction().friction_deg(),
+                j.spec().shear().inertial_number(), done ? Fmt("%.4f", r.e0()).c_str() : "--",
+                done ? Fmt("%.2f", r.q_crit_pa() / 1e3).c_str() : "--",
+                done ? Fmt("%.4f", r.e_crit()).c_str() : "--",
+                done ? r.wall_time_s() : (j.last_sample().wall_time_s()),
+                j.error() == "cancelled" ? "" : j.error().c_str());
   }
   return 0;
 }

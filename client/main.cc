@@ -134,16 +134,34 @@ int main(int argc, char** argv) {
   auto* campaign = app.add_subcommand("campaign", "parameter sweeps run by the daemon");
   campaign->require_subcommand(1);
   auto* campaign_submit = campaign->add_subcommand(
-      "submit", "queue a preset campaign: s1, s2, speed-accuracy, stability");
-  campaign_submit->add_option("preset", ca.preset, "s1, s2, speed-accuracy or stability")
-      ->required();
+      "submit",
+      "queue a campaign: a preset (s1, s2, speed-accuracy, stability) or a JSON file "
+      "(SubmitCampaignRequest: base, axes, mode)");
+  campaign_submit->add_option("preset", ca.preset, "preset name or campaign JSON file")->required();
   campaign_submit->add_option("--scale", ca.scale,
                               "(0, 1]: smaller N, larger I_n, fewer points, for one machine");
   campaign_submit->add_option("--name", ca.name, "campaign name (default: the preset)");
+  campaign_submit->add_option("--set", ca.sets,
+                              "FIELD=VALUE: override a base field, e.g. shear.stop_strain=0.1 "
+                              "(repeatable)");
+  campaign_submit->add_option("--axis", ca.axes,
+                              "FIELD=V1,V2,...: replace or add a sweep axis (repeatable)");
+  campaign_submit->add_option("--mode", ca.mode, "cross (default) or one-at-a-time");
+  campaign_submit->add_flag("--watch", ca.watch, "watch the campaign until it ends");
+  campaign_submit->add_flag("-q,--quiet", ca.quiet, "do not list the job ids");
   std::string campaign_id;
-  auto* campaign_show =
-      campaign->add_subcommand("show", "a campaign's jobs by state, progress, ETA");
+  bool campaign_json = false;
+  auto* campaign_list = campaign->add_subcommand("list", "campaigns with progress and ETA");
+  campaign_list->add_flag("--json", campaign_json, "print JSON");
+  auto* campaign_show = campaign->add_subcommand("show", "a campaign's progress, ETA and its jobs");
   campaign_show->add_option("id", campaign_id, "campaign id")->required();
+  campaign_show->add_flag("--json", campaign_json, "print JSON");
+  auto* campaign_cancel =
+      campaign->add_subcommand("cancel", "cancel a campaign's queued and running jobs");
+  campaign_cancel->add_option("id", campaign_id, "campaign id")->required();
+  auto* campaign_watch =
+      campaign->add_subcommand("watch", "follow a campaign: a line per job state change");
+  campaign_watch->add_option("id", campaign_id, "campaign id")->required();
 
   auto* analyze = app.add_subcommand("analyze", "the study's analyses on stored results");
   analyze->require_subcommand(1);
@@ -167,7 +185,11 @@ int main(int argc, char** argv) {
   if (plot->parsed()) return triax::client::RunPlot(remote, pa);
   if (info->parsed()) return triax::client::RunInfo(remote);
   if (campaign_submit->parsed()) return triax::client::RunCampaignSubmit(remote, ca);
-  if (campaign_show->parsed()) return triax::client::RunCampaignShow(remote, campaign_id);
+  if (campaign_list->parsed()) return triax::client::RunCampaignList(remote, campaign_json);
+  if (campaign_show->parsed())
+    return triax::client::RunCampaignShow(remote, campaign_id, campaign_json);
+  if (campaign_cancel->parsed()) return triax::client::RunCampaignCancel(remote, campaign_id);
+  if (campaign_watch->parsed()) return triax::client::RunCampaignWatch(remote, campaign_id);
   if (csl->parsed()) return triax::client::RunAnalyzeCsl(remote, campaign_id, analyze_json);
   return 1;
 }

@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "triax/v1/triax.grpc.pb.h"
 
@@ -97,16 +98,27 @@ int RunPlot(const RemoteOptions& o, const PlotArgs& a);
 int RunInfo(const RemoteOptions& o);
 
 struct CampaignSubmitArgs {
-  std::string preset;  // s1, s2, speed-accuracy, stability
-  double scale = 1.0;  // (0, 1]
+  std::string preset;  // s1, s2, speed-accuracy, stability, or a JSON SubmitCampaignRequest file
+  std::optional<double> scale;  // (0, 1]
   std::string name;
+  std::vector<std::string> sets;  // FIELD=VALUE: base overrides
+  std::vector<std::string> axes;  // FIELD=V1,V2,...: an axis replaced or added
+  std::string mode;               // "", cross, one-at-a-time
+  bool watch = false;
+  bool quiet = false;
 };
-// `triax campaign submit PRESET [--scale S] [--name N]`: prints the campaign id, what was
-// expanded and the job ids; `triax list --campaign ID` follows them.
+// `triax campaign submit PRESET|FILE [--scale S] [--name N] [--set F=V]... [--axis F=V,...]...
+// [--mode M] [--watch]`: prints the campaign id, what was expanded and the job ids.
 int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a);
-// `triax campaign show ID`: its jobs by state, progress and a rough ETA (computed here from
-// ListJobs(campaign_id); there is no campaign row yet).
-int RunCampaignShow(const RemoteOptions& o, const std::string& id);
+// `triax campaign list [--json]`: every campaign with its counts, progress and ETA.
+int RunCampaignList(const RemoteOptions& o, bool json);
+// `triax campaign show ID [--json]`: the campaign (counts, progress, ETA) and its jobs.
+int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json);
+// `triax campaign cancel ID`.
+int RunCampaignCancel(const RemoteOptions& o, const std::string& id);
+// `triax campaign watch ID`: a line per job state change until every job has ended; exit 0
+// when all completed, 1 otherwise.
+int RunCampaignWatch(const RemoteOptions& o, const std::string& id);
 // `triax analyze csl --campaign ID [--json]`: the four CSL fits (P_c below / from 40 kPa, with
 // e and e_WOR, against log10 p_crit) over the campaign's completed jobs, computed here with
 // triax::analysis::FitCsl.

@@ -15,7 +15,7 @@ triax_test_folder(triaxial_tests triaxial triax_protocol)
 triax_test_folder(analysis_tests analysis triax_analysis)
 
 # The service (server/): store, jobs, rpc over an in-process channel, e2e with real processes.
-triax_test_folder(store_tests store triax_store)
+triax_test_folder(store_tests store triax_store SQLite::SQLite3)
 triax_test_folder(jobs_tests jobs triax_jobs)
 triax_test_folder(rpc_tests rpc triax_rpc)
 triax_test_folder(e2e_tests e2e triax_proto)

@@ -2,9 +2,11 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cstdio>
+#include <map>
 #include <thread>
 
 #include "triaxial/campaign.h"
@@ -40,15 +42,34 @@ JobService::~JobService() { Shutdown(); }
 Status JobService::Start() {
   auto jobs = store_->UnfinishedJobs();
   if (!jobs.ok()) return jobs.status();
-  int resumed = 0, queued = 0;
+  int resumed = 0, queued = 0, cancelled = 0;
+  std::map<std::string, bool> campaign_cancelled;
   for (const JobRecord& j : *jobs) {
+    const std::string& cid = j.spec.campaign_id();
+    if (!cid.empty()) {
+      auto it = campaign_cancelled.find(cid);
+      if (it == campaign_cancelled.end()) {
+        auto c = store_->GetCampaign(cid);
+        // A job whose campaign row is missing (stored before campaigns were) runs as before.
+        it = campaign_cancelled.emplace(cid, c.ok() && c->cancel_requested).first;
+      }
+      if (it->second) {  // the campaign was cancelled before the restart: finish the cancel
+        FinalState fin{
+            v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
+        TRIAX_RETURN_IF_ERROR(store_->FinishJob(j.id, {}, fin));
+        ++cancelled;
+        continue;
+      }
+    }
     const bool was_running = j.state == v1::JOB_STATE_RUNNING;
     queue_.Push(j.id, j.spec.priority(), j.order, was_running);
     (was_running ? resumed : queued)++;
   }
-  if (resumed + queued > 0)
-    spdlog::info("recovery: {} running job(s) to resume, {} queued job(s) re-queued", resumed,
-                 queued);
+  if (resumed + queued + cancelled > 0)
+    spdlog::info(
+        "recovery: {} running job(s) to resume, {} queued job(s) re-queued, {} job(s) of "
+        "cancelled campaigns cancelled",
+        resumed, queued, cancelled);
   pool_->Start();
   accepting_ = true;
   return Status::Ok();
@@ -91,25 +112,40 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
                                  ? protocol::SweepMode::kOneAtATime
                                  : protocol::SweepMode::kCrossProduct;
   std::string description;
+  bool count_in_description = req.preset().empty();
   if (!req.preset().empty()) {
     auto p = protocol::MakePreset(req.preset(), req.scale() == 0.0 ? 1.0 : req.scale());
     if (!p.ok()) return p.status();
     base = p->base;
+    base.MergeFrom(req.base());  // the request's overrides win
     axes = p->axes;
     mode = p->mode;
     description = p->description;
+    std::vector<std::string> changed;
+    for (const v1::SweepAxis& a : req.axes()) {
+      protocol::SweepAxis x{a.field(), {a.values().begin(), a.values().end()}};
+      auto it = std::find_if(axes.begin(), axes.end(),
+                             [&](const protocol::SweepAxis& y) { return y.field == x.field; });
+      if (it != axes.end())
+        *it = std::move(x);
+      else
+        axes.push_back(std::move(x));
+      changed.push_back(a.field());
+    }
+    if (req.base().ByteSizeLong() > 0) description += "; base overridden";
+    for (const std::string& f : changed) description += "; axis " + f + " overridden";
+    count_in_description = req.base().ByteSizeLong() > 0 || !changed.empty();
   } else {
     if (req.axes().empty()) return Status::InvalidArgument("axes: none given and no preset");
     for (const v1::SweepAxis& a : req.axes())
       axes.push_back({a.field(), {a.values().begin(), a.values().end()}});
     description = std::to_string(axes.size()) + " axes";
   }
-  const bool count_in_description = req.preset().empty();
   auto jobs = protocol::ExpandCampaign(base, axes, mode, static_cast<size_t>(opt_.max_queue));
   if (!jobs.ok()) return jobs.status();
   // Validate every job before storing any.
-  const std::string id = NewId('c');
   std::vector<v1::JobSpec> resolved;
+  std::string id = NewId('c');
   for (size_t k = 0; k < jobs->size(); ++k) {
     v1::JobSpec j = (*jobs)[k];
     j.set_name((req.name().empty() ? std::string("campaign") : req.name()) + " #" +
@@ -122,18 +158,128 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
   if (static_cast<int64_t>(queue_.Size() + resolved.size()) > opt_.max_queue)
     return Status::ResourceExhausted("the queue cannot take " + std::to_string(resolved.size()) +
                                      " more jobs (limit " + std::to_string(opt_.max_queue) + ")");
+  if (count_in_description) description += ", " + std::to_string(resolved.size()) + " jobs";
+
+  // The campaign and all its jobs in one transaction: a crash stores all of it or none.
+  CampaignRecord camp;
+  camp.name = req.name().empty() ? (req.preset().empty() ? "campaign" : req.preset()) : req.name();
+  camp.description = description;
+  camp.request = req;
+  camp.created_unix_ms = NowUnixMs();
+  std::vector<JobRecord> recs(resolved.size());
+  Status st;
+  for (int attempt = 0; attempt < 3; ++attempt) {  // retried only on an id collision
+    if (attempt > 0) id = NewId('c');
+    camp.id = id;
+    for (size_t k = 0; k < resolved.size(); ++k) {
+      recs[k].id = NewId();
+      recs[k].state = v1::JOB_STATE_QUEUED;
+      recs[k].spec = resolved[k];
+      recs[k].spec.set_campaign_id(id);
+      recs[k].created_unix_ms = camp.created_unix_ms;
+    }
+    st = store_->CreateCampaign(&camp, &recs);
+    if (st.code() != StatusCode::kAlreadyExists) break;
+  }
+  if (!st.ok()) return st;
   v1::SubmitCampaignResponse resp;
   resp.set_id(id);
-  resp.set_description(count_in_description
-                           ? description + ", " + std::to_string(resolved.size()) + " jobs"
-                           : description);
-  for (const v1::JobSpec& j : resolved) {
-    auto jid = Enqueue(j);
-    if (!jid.ok()) return jid.status();
-    resp.add_job_ids(*jid);
+  resp.set_description(description);
+  for (const JobRecord& r : recs) {
+    queue_.Push(r.id, r.spec.priority(), r.order);
+    resp.add_job_ids(r.id);
   }
-  spdlog::info("campaign {}: {} jobs queued ({})", id, resolved.size(), resp.description());
+  spdlog::info("campaign {}: {} jobs queued ({})", id, recs.size(), description);
   return resp;
+}
+
+Result<v1::Campaign> JobService::GetCampaign(const std::string& id) {
+  TRIAX_RETURN_IF_ERROR(CheckId(id));
+  return LoadCampaign(store_, id, NowUnixMs());
+}
+
+Result<v1::ListCampaignsResponse> JobService::ListCampaigns(const v1::ListCampaignsRequest& req) {
+  if (req.page_size() < 0 || req.page_size() > kMaxPageSize)
+    return Status::InvalidArgument("page_size: " + std::to_string(req.page_size()) +
+                                   " is outside [0, 1000]");
+  const int32_t page = req.page_size() == 0 ? kDefaultPageSize : req.page_size();
+  int64_t after = 0;
+  if (!req.page_token().empty()) {
+    const std::string& t = req.page_token();
+    auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), after);
+    if (ec != std::errc() || p != t.data() + t.size() || after < 0)
+      return Status::InvalidArgument("page_token: not a token from a previous ListCampaigns");
+  }
+  auto recs = store_->ListCampaigns(after, page + 1);
+  if (!recs.ok()) return recs.status();
+  v1::ListCampaignsResponse resp;
+  const int64_t now = NowUnixMs();
+  for (int32_t i = 0; i < static_cast<int32_t>(recs->size()) && i < page; ++i) {
+    auto c = LoadCampaign(store_, (*recs)[i].id, now);
+    if (!c.ok()) return c.status();
+    *resp.add_campaigns() = std::move(*c);
+  }
+  if (static_cast<int32_t>(recs->size()) > page)
+    resp.set_next_page_token(std::to_string((*recs)[page - 1].order));
+  return resp;
+}
+
+Result<v1::Campaign> JobService::CancelCampaign(const std::string& id, int wait_ms) {
+  TRIAX_RETURN_IF_ERROR(CheckId(id));
+  auto before = LoadCampaign(store_, id, NowUnixMs());
+  if (!before.ok()) return before.status();
+  if (CampaignEnded(*before))
+    return Status::FailedPrecondition("campaign " + id + ": every job has already ended");
+  TRIAX_RETURN_IF_ERROR(store_->MarkCampaignCancelled(id));
+  JobFilter f;
+  f.campaign_id = id;
+  f.limit = 1000;
+  std::vector<std::string> unfinished;
+  for (;;) {
+    auto page = store_->ListJobs(f);
+    if (!page.ok()) return page.status();
+    for (const JobRecord& j : *page)
+      if (!IsFinal(j.state)) unfinished.push_back(j.id);
+    if (static_cast<int32_t>(page->size()) < f.limit) break;
+    f.after_order = page->back().order;
+  }
+  int queued = 0;
+  for (const std::string& j : unfinished) {
+    auto r = CancelUnfinished(j);
+    if (!r.ok()) return r.status();
+    queued += *r ? 1 : 0;
+  }
+  spdlog::info("campaign {}: cancelled ({} queued job(s) cancelled, {} running stopped)", id,
+               queued, unfinished.size() - queued);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait_ms);
+  for (;;) {
+    auto c = LoadCampaign(store_, id, NowUnixMs());
+    if (!c.ok()) return c.status();
+    if (CampaignEnded(*c) || std::chrono::steady_clock::now() >= deadline) return c;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+Result<std::unique_ptr<CampaignCursor>> JobService::WatchCampaign(
+    const v1::WatchCampaignRequest& req, std::function<void()> notify) {
+  TRIAX_RETURN_IF_ERROR(CheckId(req.id()));
+  auto rec = store_->GetCampaign(req.id());
+  if (!rec.ok()) return rec.status();
+  return std::make_unique<CampaignCursor>(store_, &hub_, req.id(), opt_.watcher_buffer,
+                                          std::move(notify));
+}
+
+Result<bool> JobService::CancelUnfinished(const std::string& id) {
+  if (queue_.Remove(id)) {
+    FinalState fin{
+        v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
+    TRIAX_RETURN_IF_ERROR(store_->FinishJob(id, {}, fin));
+    hub_.PublishState(id);
+    spdlog::info("job {}: cancelled while queued", id);
+    return true;
+  }
+  (void)pool_->Cancel(id);
+  return false;
 }
 
 Result<v1::JobSpec> JobService::Resolve(const v1::JobSpec& in, const std::string& campaign_id) {
@@ -234,14 +380,9 @@ Result<v1::Job> JobService::Cancel(const std::string& id, int wait_ms) {
     return Status::FailedPrecondition("job " + id + " has already ended (" +
                                       v1::JobState_Name(rec->state).substr(10) + ")");
   }
-  if (queue_.Remove(id)) {
-    FinalState fin{
-        v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
-    TRIAX_RETURN_IF_ERROR(store_->FinishJob(id, {}, fin));
-    hub_.PublishState(id);
-    spdlog::info("job {}: cancelled while queued", id);
-  } else {
-    (void)pool_->Cancel(id);
+  auto was_queued = CancelUnfinished(id);
+  if (!was_queued.ok()) return was_queued.status();
+  if (!*was_queued) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait_ms);
     while (std::chrono::steady_clock::now() < deadline) {
       auto r = store_->GetJob(id);

@@ -18,6 +18,7 @@
 #include <random>
 #include <string>
 
+#include "server/jobs/campaign_cursor.h"
 #include "server/jobs/job_queue.h"
 #include "server/jobs/progress_hub.h"
 #include "server/jobs/runner_fns.h"
@@ -52,9 +53,19 @@ class JobService {
   void Shutdown();
 
   Result<std::string> Submit(const v1::JobSpec& spec);
-  // Expands, validates every job, then stores and queues them (each in its own transaction,
-  // after all passed validation). The jobs carry the campaign id in spec.campaign_id.
+  // Expands (a preset with the request's overrides, or base + axes), validates every job,
+  // then stores the campaign and all its jobs in one transaction and queues them. The jobs
+  // carry the campaign id in spec.campaign_id.
   Result<v1::SubmitCampaignResponse> SubmitCampaign(const v1::SubmitCampaignRequest& req);
+  // The campaign with its jobs counted by state, progress and ETA. NotFound.
+  Result<v1::Campaign> GetCampaign(const std::string& id);
+  Result<v1::ListCampaignsResponse> ListCampaigns(const v1::ListCampaignsRequest& req);
+  // Marks the campaign cancelled (durably first, so a restart cancels what is left), cancels
+  // its queued jobs and stops its running ones, waiting up to `wait_ms` for them to end.
+  // FailedPrecondition when every job has already ended.
+  Result<v1::Campaign> CancelCampaign(const std::string& id, int wait_ms = 2000);
+  Result<std::unique_ptr<CampaignCursor>> WatchCampaign(const v1::WatchCampaignRequest& req,
+                                                        std::function<void()> notify);
   Result<v1::Job> Get(const std::string& id);
   Result<v1::ListJobsResponse> List(const v1::ListJobsRequest& req);
   // Waits up to `wait_ms` for a running job to end, then returns the job as stored.
@@ -72,6 +83,9 @@ class JobService {
   // ResourceExhausted. `campaign_id` non-empty: a campaign job (the field may be set).
   Result<v1::JobSpec> Resolve(const v1::JobSpec& in, const std::string& campaign_id);
   Result<std::string> Enqueue(const v1::JobSpec& spec);
+  // Ends a QUEUED job as CANCELLED (when it is still in the queue) or requests a running
+  // one's stop. True when the job was queued and is now cancelled.
+  Result<bool> CancelUnfinished(const std::string& id);
 
   Store* store_;
   RunnerFns runner_;

@@ -9,6 +9,7 @@ Subscription::Drained Subscription::Drain() {
   samples_.clear();
   d.overflowed = overflowed_;
   d.state_changed = state_changed_;
+  d.changed_jobs.swap(changed_jobs_);
   overflowed_ = state_changed_ = false;
   return d;
 }
@@ -57,14 +58,22 @@ void ProgressHub::PublishSamples(const std::string& job_id, std::span<const v1::
 
 void ProgressHub::PublishState(const std::string& job_id) {
   std::lock_guard lock(mu_);
-  auto [b, e] = subs_.equal_range(job_id);
-  for (auto it = b; it != e; ++it) {
-    Subscription& s = *it->second;
-    {
-      std::lock_guard sl(s.mu_);
-      s.state_changed_ = true;
+  for (const std::string& key : {job_id, std::string(kAllJobs)}) {
+    auto [b, e] = subs_.equal_range(key);
+    for (auto it = b; it != e; ++it) {
+      Subscription& s = *it->second;
+      {
+        std::lock_guard sl(s.mu_);
+        s.state_changed_ = true;
+        if (key == kAllJobs) {
+          if (s.changed_jobs_.size() < s.capacity_)
+            s.changed_jobs_.push_back(job_id);
+          else
+            s.overflowed_ = true;  // the watcher reloads its campaign instead
+        }
+      }
+      if (s.notify_) s.notify_();
     }
-    if (s.notify_) s.notify_();
   }
 }
 

@@ -29,6 +29,7 @@ class Subscription {
     std::vector<v1::Sample> samples;
     bool overflowed = false;
     bool state_changed = false;
+    std::vector<std::string> changed_jobs;  // kAllJobs subscriptions: whose state changed
   };
   // Takes everything queued so far and clears the flags.
   Drained Drain();
@@ -39,13 +40,17 @@ class Subscription {
   size_t capacity_ = 0;
   std::function<void()> notify_;
   std::mutex mu_;
-  std::deque<v1::Sample> samples_;  // GUARDED_BY(mu_)
-  bool overflowed_ = false;         // GUARDED_BY(mu_)
-  bool state_changed_ = false;      // GUARDED_BY(mu_)
+  std::deque<v1::Sample> samples_;         // GUARDED_BY(mu_)
+  bool overflowed_ = false;                // GUARDED_BY(mu_)
+  bool state_changed_ = false;             // GUARDED_BY(mu_)
+  std::vector<std::string> changed_jobs_;  // GUARDED_BY(mu_)
 };
 
 class ProgressHub {
  public:
+  // A subscription to kAllJobs gets the state changes of every job (and no samples): the
+  // campaign watchers' feed.
+  static constexpr const char* kAllJobs = "*";
   std::shared_ptr<Subscription> Subscribe(const std::string& job_id, size_t capacity,
                                           std::function<void()> notify);
   void Unsubscribe(const std::shared_ptr<Subscription>& sub);

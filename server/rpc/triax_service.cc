@@ -55,21 +55,23 @@ grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const std::str
   return reactor;
 }
 
-// One watcher. Reference counted: OnDone and every pending executor task hold a reference.
-class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchEvent> {
+// One watcher of a job (WatchCursor, WatchEvent) or of a campaign (CampaignCursor,
+// CampaignEvent). Reference counted: OnDone and every pending executor task hold a reference.
+template <typename Event, typename Cursor>
+class WatchReactor final : public grpc::ServerWriteReactor<Event> {
  public:
-  WatchReactor(JobService* jobs, Executor* ex, const v1::WatchJobRequest& req, Status auth)
-      : ex_(ex) {
+  using Open = std::function<Result<std::unique_ptr<Cursor>>(std::function<void()> notify)>;
+  WatchReactor(Executor* ex, const Open& open, Status auth) : ex_(ex) {
     std::lock_guard lock(mu_);
     if (!auth.ok()) {
       finished_ = true;
-      Finish(ToGrpcStatus(auth));
+      this->Finish(ToGrpcStatus(auth));
       return;
     }
-    auto cur = jobs->Watch(req, [this] { Notify(); });
+    auto cur = open([this] { Notify(); });
     if (!cur.ok()) {
       finished_ = true;
-      Finish(ToGrpcStatus(cur.status()));
+      this->Finish(ToGrpcStatus(cur.status()));
       return;
     }
     cursor_ = std::move(*cur);
@@ -122,7 +124,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchEvent> {
     if (finished_) return;
     finished_ = true;
     if (cursor_) cursor_->Close();
-    Finish(st);
+    this->Finish(st);
   }
 
   void PumpLocked() {
@@ -138,18 +140,18 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchEvent> {
       return;
     }
     switch (*k) {
-      case WatchCursor::Kind::kEvent: {
+      case Cursor::Kind::kEvent: {
         writing_ = true;
         // More already waiting: let gRPC coalesce them into fewer frames and syscalls.
         grpc::WriteOptions opts;
         if (cursor_->HasBuffered()) opts.set_buffer_hint();
-        StartWrite(&ev_, opts);
+        this->StartWrite(&ev_, opts);
         break;
       }
-      case WatchCursor::Kind::kEnd:
+      case Cursor::Kind::kEnd:
         FinishLocked(grpc::Status::OK);
         break;
-      case WatchCursor::Kind::kWait:
+      case Cursor::Kind::kWait:
       default:
         break;
     }
@@ -159,11 +161,11 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchEvent> {
   std::atomic<int> refs_{1};
   std::atomic<bool> scheduled_{false};
   std::recursive_mutex mu_;
-  std::unique_ptr<WatchCursor> cursor_;  // GUARDED_BY(mu_)
-  v1::WatchEvent ev_;                    // GUARDED_BY(mu_); alive until OnWriteDone
-  bool writing_ = false;                 // GUARDED_BY(mu_)
-  bool finished_ = false;                // GUARDED_BY(mu_)
-  bool cancelled_ = false;               // GUARDED_BY(mu_)
+  std::unique_ptr<Cursor> cursor_;  // GUARDED_BY(mu_)
+  Event ev_;                        // GUARDED_BY(mu_); alive until OnWriteDone
+  bool writing_ = false;            // GUARDED_BY(mu_)
+  bool finished_ = false;           // GUARDED_BY(mu_)
+  bool cancelled_ = false;          // GUARDED_BY(mu_)
 };
 
 }  // namespace
@@ -229,7 +231,52 @@ grpc::ServerUnaryReactor* TriaxServiceImpl::CancelJob(grpc::CallbackServerContex
 
 grpc::ServerWriteReactor<v1::WatchEvent>* TriaxServiceImpl::WatchJob(
     grpc::CallbackServerContext* ctx, const v1::WatchJobRequest* req) {
-  return new WatchReactor(jobs_, &executor_, *req, CheckToken(*ctx, token_));
+  const v1::WatchJobRequest r = *req;
+  return new WatchReactor<v1::WatchEvent, WatchCursor>(
+      &executor_, [&](std::function<void()> notify) { return jobs_->Watch(r, std::move(notify)); },
+      CheckToken(*ctx, token_));
+}
+
+grpc::ServerWriteReactor<v1::CampaignEvent>* TriaxServiceImpl::WatchCampaign(
+    grpc::CallbackServerContext* ctx, const v1::WatchCampaignRequest* req) {
+  const v1::WatchCampaignRequest r = *req;
+  return new WatchReactor<v1::CampaignEvent, CampaignCursor>(
+      &executor_,
+      [&](std::function<void()> notify) { return jobs_->WatchCampaign(r, std::move(notify)); },
+      CheckToken(*ctx, token_));
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::GetCampaign(grpc::CallbackServerContext* ctx,
+                                                        const v1::GetCampaignRequest* req,
+                                                        v1::Campaign* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto c = jobs_->GetCampaign(req->id());
+    if (!c.ok()) return c.status();
+    *resp = std::move(*c);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::ListCampaigns(grpc::CallbackServerContext* ctx,
+                                                          const v1::ListCampaignsRequest* req,
+                                                          v1::ListCampaignsResponse* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto r = jobs_->ListCampaigns(*req);
+    if (!r.ok()) return r.status();
+    *resp = std::move(*r);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::CancelCampaign(grpc::CallbackServerContext* ctx,
+                                                           const v1::CancelCampaignRequest* req,
+                                                           v1::Campaign* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto c = jobs_->CancelCampaign(req->id());
+    if (!c.ok()) return c.status();
+    *resp = std::move(*c);
+    return Status::Ok();
+  });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetSamples(grpc::CallbackServerContext* ctx,

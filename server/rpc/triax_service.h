@@ -58,6 +58,17 @@ class TriaxServiceImpl final : public v1::Triax::CallbackService {
   grpc::ServerUnaryReactor* SubmitCampaign(grpc::CallbackServerContext* ctx,
                                            const v1::SubmitCampaignRequest* req,
                                            v1::SubmitCampaignResponse* resp) override;
+  grpc::ServerUnaryReactor* GetCampaign(grpc::CallbackServerContext* ctx,
+                                        const v1::GetCampaignRequest* req,
+                                        v1::Campaign* resp) override;
+  grpc::ServerUnaryReactor* ListCampaigns(grpc::CallbackServerContext* ctx,
+                                          const v1::ListCampaignsRequest* req,
+                                          v1::ListCampaignsResponse* resp) override;
+  grpc::ServerUnaryReactor* CancelCampaign(grpc::CallbackServerContext* ctx,
+                                           const v1::CancelCampaignRequest* req,
+                                           v1::Campaign* resp) override;
+  grpc::ServerWriteReactor<v1::CampaignEvent>* WatchCampaign(
+      grpc::CallbackServerContext* ctx, const v1::WatchCampaignRequest* req) override;
   grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* ctx,
                                           const v1::GetServerInfoRequest* req,
                                           v1::ServerInfo* resp) override;

@@ -55,6 +55,13 @@ CREATE TABLE results(
   steps INTEGER, wall_time_s REAL,
   data BLOB NOT NULL);
 )sql",
+    // 2: campaigns become stored objects (what was submitted, its job count, a durable
+    // cancel flag); listed in creation order (rowid).
+    R"sql(
+ALTER TABLE campaigns ADD COLUMN description TEXT NOT NULL DEFAULT '';
+ALTER TABLE campaigns ADD COLUMN num_jobs INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE campaigns ADD COLUMN cancel_requested INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
 
@@ -239,6 +246,10 @@ Result<int64_t> SqliteStore::OrderOf(const std::string& id, v1::JobState* state)
 Status SqliteStore::CreateJob(JobRecord* rec) {
   std::lock_guard lock(mu_);
   TRIAX_RETURN_IF_ERROR(WriteGuard());
+  return InsertJob(rec);  // autocommit: one durable transaction
+}
+
+Status SqliteStore::InsertJob(JobRecord* rec) {
   sqlite3_stmt* s = Prepare(
       "INSERT INTO jobs(id, state, priority, campaign_id, name, spec, created_unix_ms) "
       "VALUES(?, ?, ?, ?, ?, ?, ?)");
@@ -251,10 +262,145 @@ Status SqliteStore::CreateJob(JobRecord* rec) {
   BindText(s, 5, rec->spec.name());
   BindBlob(s, 6, rec->spec.SerializeAsString());
   sqlite3_bind_int64(s, 7, rec->created_unix_ms);
-  const int rc = sqlite3_step(s);  // autocommit: one durable transaction
+  const int rc = sqlite3_step(s);
   if (rc == SQLITE_CONSTRAINT) return Status(StatusCode::kAlreadyExists, "job id exists");
   if (rc != SQLITE_DONE) return Fail(Error("insert job"));
   rec->order = sqlite3_last_insert_rowid(db_);
+  return Status::Ok();
+}
+
+Status SqliteStore::CreateCampaign(CampaignRecord* c, std::vector<JobRecord>* jobs) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  TRIAX_RETURN_IF_ERROR(Begin());
+  sqlite3_stmt* s = Prepare(
+      "INSERT INTO campaigns(id, name, spec, created_unix_ms, description, num_jobs) "
+      "VALUES(?, ?, ?, ?, ?, ?)");
+  if (!s) return Fail(Error("prepare"));
+  {
+    Reset r{s};
+    BindText(s, 1, c->id);
+    BindText(s, 2, c->name);
+    BindBlob(s, 3, c->request.SerializeAsString());
+    sqlite3_bind_int64(s, 4, c->created_unix_ms);
+    BindText(s, 5, c->description);
+    sqlite3_bind_int(s, 6, static_cast<int>(jobs->size()));
+    const int rc = sqlite3_step(s);
+    if (rc == SQLITE_CONSTRAINT) {
+      Rollback();
+      return Status(StatusCode::kAlreadyExists, "campaign id exists");
+    }
+    if (rc != SQLITE_DONE) return Fail(Error("insert campaign"));
+    c->order = sqlite3_last_insert_rowid(db_);
+  }
+  for (JobRecord& j : *jobs) {
+    if (Status st = InsertJob(&j); !st.ok()) {
+      Rollback();  // all or nothing
+      return st;
+    }
+  }
+  if (Status st = Commit(); !st.ok()) return Fail(st);
+  c->num_jobs = static_cast<int32_t>(jobs->size());
+  return Status::Ok();
+}
+
+namespace {
+constexpr char kCampaignColumns[] =
+    "rowid, id, name, spec, created_unix_ms, description, num_jobs, cancel_requested";
+
+Result<CampaignRecord> ReadCampaign(sqlite3_stmt* s) {
+  CampaignRecord c;
+  c.order = sqlite3_column_int64(s, 0);
+  c.id = Text(s, 1);
+  c.name = Text(s, 2);
+  if (!c.request.ParseFromString(Blob(s, 3)))
+    return Status::DataLoss("stored campaign request is corrupt");
+  c.created_unix_ms = sqlite3_column_int64(s, 4);
+  c.description = Text(s, 5);
+  c.num_jobs = sqlite3_column_int(s, 6);
+  c.cancel_requested = sqlite3_column_int(s, 7) != 0;
+  return c;
+}
+}  // namespace
+
+Result<CampaignRecord> SqliteStore::GetCampaign(const std::string& id) {
+  std::lock_guard lock(mu_);
+  sqlite3_stmt* s =
+      Prepare((std::string("SELECT ") + kCampaignColumns + " FROM campaigns WHERE id = ?").c_str());
+  if (!s) return Error("prepare");
+  Reset r{s};
+  BindText(s, 1, id);
+  const int rc = sqlite3_step(s);
+  if (rc == SQLITE_DONE)
+    return Status::NotFound("no campaign with id \"" + id.substr(0, 64) + "\"");
+  if (rc != SQLITE_ROW) return Error("get campaign");
+  return ReadCampaign(s);
+}
+
+Result<std::vector<CampaignRecord>> SqliteStore::ListCampaigns(int64_t after_order, int32_t limit) {
+  std::lock_guard lock(mu_);
+  sqlite3_stmt* s = Prepare((std::string("SELECT ") + kCampaignColumns +
+                             " FROM campaigns WHERE rowid > ? ORDER BY rowid LIMIT ?")
+                                .c_str());
+  if (!s) return Error("prepare");
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, after_order);
+  sqlite3_bind_int(s, 2, limit);
+  std::vector<CampaignRecord> out;
+  int rc;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    auto c = ReadCampaign(s);
+    if (!c.ok()) return c.status();
+    out.push_back(std::move(*c));
+  }
+  if (rc != SQLITE_DONE) return Error("list campaigns");
+  return out;
+}
+
+Result<CampaignCounts> SqliteStore::CountCampaignJobs(const std::string& id) {
+  std::lock_guard lock(mu_);
+  sqlite3_stmt* e = Prepare("SELECT 1 FROM campaigns WHERE id = ?");
+  if (!e) return Error("prepare");
+  {
+    Reset r{e};
+    BindText(e, 1, id);
+    const int rc = sqlite3_step(e);
+    if (rc == SQLITE_DONE)
+      return Status::NotFound("no campaign with id \"" + id.substr(0, 64) + "\"");
+    if (rc != SQLITE_ROW) return Error("find campaign");
+  }
+  sqlite3_stmt* s = Prepare(
+      "SELECT state, COUNT(*), MIN(NULLIF(started_unix_ms, 0)), MAX(finished_unix_ms) "
+      "FROM jobs WHERE campaign_id = ? GROUP BY state");
+  if (!s) return Error("prepare");
+  Reset r{s};
+  BindText(s, 1, id);
+  CampaignCounts c;
+  int rc;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    const int state = sqlite3_column_int(s, 0);
+    if (state > 0 && state < 6) c.by_state[state] = sqlite3_column_int(s, 1);
+    if (sqlite3_column_type(s, 2) != SQLITE_NULL) {
+      const int64_t t = sqlite3_column_int64(s, 2);
+      if (c.first_started_unix_ms == 0 || t < c.first_started_unix_ms) c.first_started_unix_ms = t;
+    }
+    c.last_finished_unix_ms =
+        std::max<int64_t>(c.last_finished_unix_ms, sqlite3_column_int64(s, 3));
+  }
+  if (rc != SQLITE_DONE) return Error("count campaign jobs");
+  return c;
+}
+
+Status SqliteStore::MarkCampaignCancelled(const std::string& id) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  sqlite3_stmt* s = Prepare("UPDATE campaigns SET cancel_requested = 1 WHERE id = ?");
+  if (!s) return Fail(Error("prepare"));
+  Reset r{s};
+  BindText(s, 1, id);
+  if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("cancel campaign"));
+  if (sqlite3_changes(db_) == 0)
+    return Status::NotFound("no campaign with id \"" + id.substr(0, 64) + "\"");
   return Status::Ok();
 }
 

@@ -26,7 +26,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = 2;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -42,6 +42,11 @@ class SqliteStore final : public Store {
                    const FinalState& fin) override;
   Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
                                              int32_t limit) override;
+  Status CreateCampaign(CampaignRecord* c, std::vector<JobRecord>* jobs) override;
+  Result<CampaignRecord> GetCampaign(const std::string& id) override;
+  Result<std::vector<CampaignRecord>> ListCampaigns(int64_t after_order, int32_t limit) override;
+  Result<CampaignCounts> CountCampaignJobs(const std::string& id) override;
+  Status MarkCampaignCancelled(const std::string& id) override;
 
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}
@@ -56,6 +61,7 @@ class SqliteStore final : public Store {
   Status Fail(Status s);                   // rollback + sticky; REQUIRES: mu_ held
   Result<int64_t> OrderOf(const std::string& id, v1::JobState* state);       // REQUIRES: mu_ held
   Status InsertSamples(int64_t order, std::span<const v1::Sample> samples);  // REQUIRES: mu_ held
+  Status InsertJob(JobRecord* rec);                                          // REQUIRES: mu_ held
   Result<std::vector<JobRecord>> QueryJobs(const std::string& where, const JobFilter& f);
 
   std::mutex mu_;

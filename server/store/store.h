@@ -37,6 +37,25 @@ struct JobRecord {
   std::optional<v1::Sample> last_sample;
 };
 
+// A campaign as stored: what was submitted; its progress is counted from its jobs.
+struct CampaignRecord {
+  std::string id;
+  int64_t order = 0;  // creation order (monotonic), assigned by the store
+  std::string name;
+  std::string description;
+  v1::SubmitCampaignRequest request;
+  int64_t created_unix_ms = 0;
+  int32_t num_jobs = 0;
+  bool cancel_requested = false;
+};
+
+// A campaign's jobs counted by state, with the timings the progress estimate needs.
+struct CampaignCounts {
+  int32_t by_state[6] = {0, 0, 0, 0, 0, 0};  // indexed by v1::JobState
+  int64_t first_started_unix_ms = 0;         // 0 when no job has started
+  int64_t last_finished_unix_ms = 0;         // 0 when no job has ended
+};
+
 struct JobFilter {
   v1::JobState state = v1::JOB_STATE_UNSPECIFIED;  // UNSPECIFIED: any
   std::string campaign_id;                         // empty: any
@@ -88,6 +107,18 @@ class Store {
   // FailedPrecondition when the job is already final.
   virtual Status FinishJob(const std::string& id, std::span<const v1::Sample> samples,
                            const FinalState& fin) = 0;
+  // Stores the campaign and all its QUEUED jobs in one transaction (all or nothing); fills
+  // the orders. AlreadyExists for a duplicate campaign or job id (nothing stored).
+  virtual Status CreateCampaign(CampaignRecord* c, std::vector<JobRecord>* jobs) = 0;
+  // NotFound for an unknown id.
+  virtual Result<CampaignRecord> GetCampaign(const std::string& id) = 0;
+  // Campaigns with order > after_order, oldest first, at most `limit`.
+  virtual Result<std::vector<CampaignRecord>> ListCampaigns(int64_t after_order, int32_t limit) = 0;
+  // Its jobs counted by state. NotFound for an unknown campaign.
+  virtual Result<CampaignCounts> CountCampaignJobs(const std::string& id) = 0;
+  // Sets cancel_requested (durably, before any job is cancelled). NotFound.
+  virtual Status MarkCampaignCancelled(const std::string& id) = 0;
+
   // Stored samples with seq >= from_seq, in order, at most `limit`.
   virtual Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
                                                      int32_t limit) = 0;

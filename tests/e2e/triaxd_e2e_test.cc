@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <thread>
 
 #include "testutil/triaxd_process.h"
@@ -430,7 +431,7 @@ TEST_F(E2eTest, CampaignSubmitShowAndCslAnalysis) {
   int rc = 0;
   std::string out = Cli("campaign show " + resp.id(), &rc);
   EXPECT_EQ(rc, 0) << out;
-  EXPECT_NE(out.find("4 jobs: 4 completed"), std::string::npos) << out;
+  EXPECT_NE(out.find("4/4 completed"), std::string::npos) << out;
   out = Cli("analyze csl --campaign " + resp.id() + " --json", &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("\"points\":4"), std::string::npos) << out;
@@ -438,6 +439,89 @@ TEST_F(E2eTest, CampaignSubmitShowAndCslAnalysis) {
   out = Cli("campaign submit s7", &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("INVALID_ARGUMENT"), std::string::npos) << out;
+}
+
+TEST_F(E2eTest, CampaignSurvivesKillNineAndTheCliFollowsListsAndCancels) {
+  StartDaemon();
+  // A campaign from a JSON file, with an override from the command line.
+  v1::SubmitCampaignRequest req;
+  *req.mutable_base() = Medium();
+  auto* a = req.add_axes();
+  a->set_field("seed");
+  for (double s : {1, 2, 3}) a->add_values(s);
+  std::string json;
+  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(req, &json).ok());
+  const std::string file = dir_ + "/campaign.json";
+  std::ofstream(file) << json;
+  int rc = 0;
+  std::string out =
+      Cli("campaign submit " + file + " --name survive --set shear.stop_strain=0.3 -q", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const auto at = out.find("c-");
+  ASSERT_NE(at, std::string::npos) << out;
+  const std::string cid = out.substr(at, 14);
+  ASSERT_NE(out.find("(3 jobs)"), std::string::npos) << out;
+  // Kill the daemon while the first job runs with samples stored.
+  v1::ListJobsRequest lr;
+  lr.set_campaign_id(cid);
+  v1::ListJobsResponse jobs;
+  const auto end = std::chrono::steady_clock::now() + kJobTimeout;
+  while (std::chrono::steady_clock::now() < end) {
+    grpc::ClientContext ctx;
+    jobs.Clear();
+    ASSERT_TRUE(stub_->ListJobs(&ctx, lr, &jobs).ok());
+    ASSERT_EQ(jobs.jobs_size(), 3);
+    if (jobs.jobs(0).num_samples() >= 10) break;
+    std::this_thread::sleep_for(5ms);
+  }
+  EXPECT_EQ(jobs.jobs(0).spec().shear().stop_strain(), 0.3);
+  daemon_->Signal(SIGKILL);
+  EXPECT_EQ(daemon_->Wait(), 128 + SIGKILL);
+  StartDaemon();
+  // The CLI follows it to the end (a line per job state change).
+  out = Cli("campaign watch " + cid, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("3/3 completed"), std::string::npos) << out;
+  {
+    grpc::ClientContext ctx;
+    jobs.Clear();
+    ASSERT_TRUE(stub_->ListJobs(&ctx, lr, &jobs).ok());
+  }
+  ASSERT_EQ(jobs.jobs_size(), 3);  // nothing lost, nothing duplicated
+  std::set<uint64_t> seeds;
+  for (const v1::Job& j : jobs.jobs()) {
+    EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED) << j.error();
+    seeds.insert(j.spec().seed());
+    auto smp = Samples(j.id());
+    ExpectContinuous(smp);
+    EXPECT_EQ(static_cast<int64_t>(smp.size()), j.num_samples());
+  }
+  EXPECT_EQ(seeds, (std::set<uint64_t>{1, 2, 3}));
+  out = Cli("campaign list", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(cid), std::string::npos) << out;
+  EXPECT_NE(out.find("DONE"), std::string::npos) << out;
+  out = Cli("campaign cancel " + cid + " 2>&1", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("FAILED_PRECONDITION"), std::string::npos) << out;
+
+  // A second campaign cancelled while it runs: every job ends CANCELLED, the watch exits 1.
+  out = Cli("campaign submit " + file + " --name doomed -q", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string cid2 = out.substr(out.find("c-"), 14);
+  std::this_thread::sleep_for(300ms);
+  out = Cli("campaign cancel " + cid2, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("CANCELLED"), std::string::npos) << out;
+  out = Cli("campaign watch " + cid2, &rc);
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("3 cancelled"), std::string::npos) << out;
+  out = Cli("campaign show " + cid2 + " --json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("CAMPAIGN_STATE_CANCELLED"), std::string::npos) << out;
+  out = Cli("campaign submit " + file + " --set shear.colour=1 2>&1", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("colour"), std::string::npos) << out;
 }
 
 }  // namespace

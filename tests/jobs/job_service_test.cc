@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <set>
 #include <thread>
 
 #include "server/store/sqlite_store.h"
@@ -386,11 +387,35 @@ class CampaignServiceTest : public ::testing::Test {
     auto s = SqliteStore::Open(path_);
     ASSERT_TRUE(s.ok());
     store_ = std::move(*s);
+    Restart();
+  }
+  void Restart(testutil::FakeRunnerOptions r = {}) {
+    svc_.reset();
     ServiceOptions o;
     o.worker.workers = 1;
     o.worker.checkpoint_interval_s = 0;
-    svc_ = std::make_unique<JobService>(store_.get(), testutil::FakeRunner(), o);
+    svc_ = std::make_unique<JobService>(store_.get(), testutil::FakeRunner(r), o);
     ASSERT_TRUE(svc_->Start().ok());
+  }
+  static v1::SubmitCampaignRequest PressureSweep(int n) {
+    v1::SubmitCampaignRequest req;
+    req.set_name("sweep");
+    req.mutable_base()->set_num_clumps(20);
+    auto* a = req.add_axes();
+    a->set_field("confining_pressure_pa");
+    for (int i = 0; i < n; ++i) a->add_values(1e3 * (i + 1));
+    return req;
+  }
+  v1::Campaign WaitCampaignEnded(const std::string& id) {
+    v1::Campaign c;
+    for (int i = 0; i < 3000; ++i) {
+      auto r = svc_->GetCampaign(id);
+      EXPECT_TRUE(r.ok());
+      c = *r;
+      if (CampaignEnded(c)) break;
+      std::this_thread::sleep_for(10ms);
+    }
+    return c;
   }
   std::string path_;
   std::unique_ptr<SqliteStore> store_;
@@ -450,6 +475,165 @@ TEST_F(CampaignServiceTest, BadCampaignStoresNothingAndPresetsExpand) {
   EXPECT_NE(p->description().find("N = 200"), std::string::npos) << p->description();
   preset.set_preset("s9");
   EXPECT_EQ(svc_->SubmitCampaign(preset).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(CampaignServiceTest, StoredCampaignCountsProgressAndWatchEvents) {
+  auto r = svc_->SubmitCampaign(PressureSweep(3));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  // Watch from the start: the campaign first, then job state changes, ending at the last one.
+  std::atomic<int> notified{0};
+  auto cur = svc_->WatchCampaign(
+      [&] {
+        v1::WatchCampaignRequest w;
+        w.set_id(r->id());
+        return w;
+      }(),
+      [&] { notified.fetch_add(1); });
+  ASSERT_TRUE(cur.ok()) << cur.status().ToString();
+  std::vector<v1::CampaignEvent> events;
+  const auto end = std::chrono::steady_clock::now() + 30s;
+  while (std::chrono::steady_clock::now() < end) {
+    v1::CampaignEvent ev;
+    auto k = (*cur)->Next(&ev);
+    ASSERT_TRUE(k.ok());
+    if (*k == CampaignCursor::Kind::kEnd) break;
+    if (*k == CampaignCursor::Kind::kWait) {
+      std::this_thread::sleep_for(1ms);
+      continue;
+    }
+    events.push_back(ev);
+  }
+  ASSERT_GE(events.size(), 4u);  // the campaign, then at least each job's COMPLETED
+  EXPECT_FALSE(events.front().has_job());
+  EXPECT_EQ(events.front().campaign().total(), 3);
+  std::set<std::string> completed;
+  int last_done = 0;
+  for (const auto& ev : events) {
+    EXPECT_GE(ev.campaign().completed(), last_done);  // never goes back
+    last_done = ev.campaign().completed();
+    if (ev.has_job()) {
+      EXPECT_EQ(ev.job().spec().campaign_id(), r->id());
+      if (ev.job().state() == v1::JOB_STATE_COMPLETED) completed.insert(ev.job().id());
+    }
+  }
+  EXPECT_EQ(completed.size(), 3u);
+  EXPECT_GT(notified.load(), 0);
+  const v1::Campaign& last = events.back().campaign();
+  EXPECT_EQ(last.completed(), 3);
+  EXPECT_EQ(last.state(), v1::CAMPAIGN_STATE_DONE);
+  EXPECT_DOUBLE_EQ(last.progress(), 1.0);
+  EXPECT_EQ(last.eta_s(), 0);
+  EXPECT_GT(last.finished_unix_ms(), 0);
+  EXPECT_GE(last.finished_unix_ms(), last.started_unix_ms());
+  // A job of another campaign or a lone job does not show up; unknown ids are NOT_FOUND.
+  v1::WatchCampaignRequest bad;
+  bad.set_id("c-nope");
+  EXPECT_EQ(svc_->WatchCampaign(bad, [] {}).status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(svc_->GetCampaign("c-nope").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(svc_->GetCampaign("").status().code(), StatusCode::kInvalidArgument);
+  v1::ListCampaignsRequest lr;
+  auto list = svc_->ListCampaigns(lr);
+  ASSERT_TRUE(list.ok());
+  ASSERT_EQ(list->campaigns_size(), 1);
+  EXPECT_EQ(list->campaigns(0).id(), r->id());
+  EXPECT_EQ(list->campaigns(0).request().name(), "sweep");
+  lr.set_page_size(-1);
+  EXPECT_EQ(svc_->ListCampaigns(lr).status().code(), StatusCode::kInvalidArgument);
+  lr.set_page_size(0);
+  lr.set_page_token("x");
+  EXPECT_EQ(svc_->ListCampaigns(lr).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(CampaignServiceTest, CancelStopsTheRunningJobAndCancelsTheQueuedOnes) {
+  testutil::FakeRunnerOptions slow;
+  slow.samples = 400;
+  slow.period = 10ms;  // 4 s per job: still running when cancelled
+  Restart(slow);
+  auto r = svc_->SubmitCampaign(PressureSweep(4));
+  ASSERT_TRUE(r.ok());
+  for (int i = 0; i < 500 && svc_->GetCampaign(r->id())->running() == 0; ++i)
+    std::this_thread::sleep_for(5ms);
+  ASSERT_EQ(svc_->GetCampaign(r->id())->running(), 1);
+  auto c = svc_->CancelCampaign(r->id());
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->state(), v1::CAMPAIGN_STATE_CANCELLED);
+  EXPECT_EQ(c->cancelled(), 4) << c->DebugString();
+  EXPECT_EQ(c->running() + c->queued(), 0);
+  EXPECT_EQ(svc_->CancelCampaign(r->id()).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(svc_->CancelCampaign("c-nope").status().code(), StatusCode::kNotFound);
+  // Other work goes on.
+  Restart();
+  auto other = svc_->SubmitCampaign(PressureSweep(1));
+  ASSERT_TRUE(other.ok());
+  EXPECT_EQ(WaitCampaignEnded(other->id()).completed(), 1);
+}
+
+TEST_F(CampaignServiceTest, ACancelInterruptedByARestartIsFinishedOnStart) {
+  testutil::FakeRunnerOptions slow;
+  slow.samples = 400;
+  slow.period = 10ms;
+  Restart(slow);
+  auto r = svc_->SubmitCampaign(PressureSweep(3));
+  ASSERT_TRUE(r.ok());
+  for (int i = 0; i < 500 && svc_->GetCampaign(r->id())->running() == 0; ++i)
+    std::this_thread::sleep_for(5ms);
+  svc_->Shutdown();  // one job left RUNNING, two QUEUED
+  // The daemon died after storing the cancel flag, before cancelling any job.
+  ASSERT_TRUE(store_->MarkCampaignCancelled(r->id()).ok());
+  Restart();
+  auto c = svc_->GetCampaign(r->id());
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c->cancelled(), 3) << c->DebugString();
+  EXPECT_EQ(c->state(), v1::CAMPAIGN_STATE_CANCELLED);
+  EXPECT_EQ(svc_->Info().queued(), 0);
+}
+
+TEST_F(CampaignServiceTest, ACampaignSurvivesARestartWithoutLosingOrDuplicatingJobs) {
+  testutil::FakeRunnerOptions slow;
+  slow.samples = 60;
+  slow.period = 5ms;
+  Restart(slow);
+  auto r = svc_->SubmitCampaign(PressureSweep(4));
+  ASSERT_TRUE(r.ok());
+  for (int i = 0; i < 1000 && svc_->GetCampaign(r->id())->completed() == 0; ++i)
+    std::this_thread::sleep_for(5ms);
+  Restart(slow);  // stop mid-campaign, start again on the same store
+  const v1::Campaign c = WaitCampaignEnded(r->id());
+  EXPECT_EQ(c.total(), 4);
+  EXPECT_EQ(c.completed(), 4) << c.DebugString();
+  JobFilter f;
+  f.campaign_id = r->id();
+  auto jobs = store_->ListJobs(f);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 4u);
+  for (const JobRecord& j : *jobs) EXPECT_EQ(j.num_samples, 60) << j.id;
+}
+
+TEST_F(CampaignServiceTest, PresetOverridesReplaceBaseFieldsAndAxes) {
+  v1::SubmitCampaignRequest req;
+  req.set_preset("stability");
+  req.mutable_base()->set_seed(7);
+  auto* a = req.add_axes();
+  a->set_field("servo_gain");
+  a->add_values(0.5);
+  auto* b = req.add_axes();
+  b->set_field("seed");  // not an axis of the preset: added
+  b->add_values(1);
+  b->add_values(2);
+  auto r = svc_->SubmitCampaign(req);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->job_ids_size(), 5 * 5 * 1 * 2);  // dt factors x e_n x one gain x two seeds
+  EXPECT_NE(r->description().find("axis servo_gain overridden"), std::string::npos)
+      << r->description();
+  EXPECT_NE(r->description().find("50 jobs"), std::string::npos) << r->description();
+  auto j = svc_->Get(r->job_ids(0));
+  ASSERT_TRUE(j.ok());
+  EXPECT_EQ(j->spec().num_clumps(), 200);  // the preset's base kept
+  EXPECT_EQ(j->spec().compaction().servo_gain(), 0.5);
+  auto stored = store_->GetCampaign(r->id());
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->request.base().seed(), 7u);  // the request as submitted
+  EXPECT_EQ(stored->num_jobs, 50);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include "server/store/sqlite_store.h"
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include <filesystem>
 #include <fstream>
@@ -152,6 +153,145 @@ TEST_F(SqliteStoreTest, RunningThenFinishedWithResult) {
   EXPECT_EQ(r->num_samples, 3);
   EXPECT_EQ(store_->FinishJob("a", {}, fin).code(), StatusCode::kFailedPrecondition);
   EXPECT_EQ(store_->MarkRunning("a", 1).code(), StatusCode::kFailedPrecondition);
+}
+
+CampaignRecord NewCampaign(const std::string& id, int64_t t = 5000) {
+  CampaignRecord c;
+  c.id = id;
+  c.name = "camp " + id;
+  c.description = "2 axes";
+  c.request.set_preset("s2");
+  c.request.set_scale(0.1);
+  c.created_unix_ms = t;
+  return c;
+}
+
+std::vector<JobRecord> CampaignJobs(const std::string& cid, const std::vector<std::string>& ids) {
+  std::vector<JobRecord> v;
+  for (const std::string& id : ids) {
+    JobRecord r;
+    r.id = id;
+    r.spec.set_campaign_id(cid);
+    r.spec.set_num_clumps(20);
+    r.created_unix_ms = 5000;
+    v.push_back(r);
+  }
+  return v;
+}
+
+TEST_F(SqliteStoreTest, CampaignAndItsJobsAreStoredTogetherOrNotAtAll) {
+  NewJob("lone");
+  CampaignRecord c = NewCampaign("c1");
+  auto jobs = CampaignJobs("c1", {"j1", "j2", "j3"});
+  ASSERT_TRUE(store_->CreateCampaign(&c, &jobs).ok());
+  EXPECT_GT(c.order, 0);
+  EXPECT_EQ(c.num_jobs, 3);
+  EXPECT_LT(jobs[0].order, jobs[2].order);
+  Reopen();
+  auto got = store_->GetCampaign("c1");
+  ASSERT_TRUE(got.ok()) << got.status().ToString();
+  EXPECT_EQ(got->name, "camp c1");
+  EXPECT_EQ(got->description, "2 axes");
+  EXPECT_EQ(got->request.preset(), "s2");
+  EXPECT_EQ(got->request.scale(), 0.1);
+  EXPECT_EQ(got->num_jobs, 3);
+  EXPECT_FALSE(got->cancel_requested);
+  JobFilter f;
+  f.campaign_id = "c1";
+  EXPECT_EQ(store_->ListJobs(f)->size(), 3u);
+
+  // A job id that exists already ("j2") makes the whole campaign fail: nothing of it stored.
+  CampaignRecord c2 = NewCampaign("c2");
+  auto jobs2 = CampaignJobs("c2", {"k1", "j2", "k3"});
+  EXPECT_EQ(store_->CreateCampaign(&c2, &jobs2).code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(store_->GetCampaign("c2").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(store_->GetJob("k1").status().code(), StatusCode::kNotFound);
+  f.campaign_id = "c2";
+  EXPECT_EQ(store_->ListJobs(f)->size(), 0u);
+  // A duplicate campaign id too.
+  CampaignRecord c3 = NewCampaign("c1");
+  auto jobs3 = CampaignJobs("c1", {"m1"});
+  EXPECT_EQ(store_->CreateCampaign(&c3, &jobs3).code(), StatusCode::kAlreadyExists);
+  EXPECT_EQ(store_->GetJob("m1").status().code(), StatusCode::kNotFound);
+  // The store still takes writes after the refused ones.
+  NewJob("after");
+  EXPECT_TRUE(store_->GetJob("after").ok());
+}
+
+TEST_F(SqliteStoreTest, CampaignCountsListAndCancelFlag) {
+  for (const char* id : {"c1", "c2", "c3"}) {
+    CampaignRecord c = NewCampaign(id);
+    auto jobs =
+        CampaignJobs(id, {std::string(id) + "-a", std::string(id) + "-b", std::string(id) + "-c"});
+    ASSERT_TRUE(store_->CreateCampaign(&c, &jobs).ok());
+  }
+  ASSERT_TRUE(store_->MarkRunning("c2-a", 7000).ok());
+  ASSERT_TRUE(store_->MarkRunning("c2-b", 6000).ok());
+  FinalState done{v1::JOB_STATE_COMPLETED, v1::FAILURE_REASON_UNSPECIFIED, "", {}, 9000};
+  ASSERT_TRUE(store_->FinishJob("c2-b", {}, done).ok());
+  FinalState failed{v1::JOB_STATE_FAILED, v1::FAILURE_REASON_NON_FINITE, "boom", {}, 9500};
+  ASSERT_TRUE(store_->FinishJob("c2-c", {}, failed).ok());
+  auto n = store_->CountCampaignJobs("c2");
+  ASSERT_TRUE(n.ok());
+  EXPECT_EQ(n->by_state[v1::JOB_STATE_RUNNING], 1);
+  EXPECT_EQ(n->by_state[v1::JOB_STATE_COMPLETED], 1);
+  EXPECT_EQ(n->by_state[v1::JOB_STATE_FAILED], 1);
+  EXPECT_EQ(n->by_state[v1::JOB_STATE_QUEUED], 0);
+  EXPECT_EQ(n->first_started_unix_ms, 6000);
+  EXPECT_EQ(n->last_finished_unix_ms, 9500);
+  auto q = store_->CountCampaignJobs("c1");
+  ASSERT_TRUE(q.ok());
+  EXPECT_EQ(q->by_state[v1::JOB_STATE_QUEUED], 3);
+  EXPECT_EQ(q->first_started_unix_ms, 0);
+  EXPECT_EQ(store_->CountCampaignJobs("zz").status().code(), StatusCode::kNotFound);
+
+  auto page1 = store_->ListCampaigns(0, 2);
+  ASSERT_TRUE(page1.ok());
+  ASSERT_EQ(page1->size(), 2u);
+  EXPECT_EQ((*page1)[0].id, "c1");
+  EXPECT_EQ((*page1)[1].id, "c2");
+  auto page2 = store_->ListCampaigns(page1->back().order, 2);
+  ASSERT_TRUE(page2.ok());
+  ASSERT_EQ(page2->size(), 1u);
+  EXPECT_EQ((*page2)[0].id, "c3");
+
+  ASSERT_TRUE(store_->MarkCampaignCancelled("c3").ok());
+  EXPECT_EQ(store_->MarkCampaignCancelled("zz").code(), StatusCode::kNotFound);
+  Reopen();
+  EXPECT_TRUE(store_->GetCampaign("c3")->cancel_requested);
+  EXPECT_FALSE(store_->GetCampaign("c1")->cancel_requested);
+}
+
+TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
+  NewJob("old");
+  store_.reset();
+  {  // Turn the file back into schema version 1 (no campaign columns), as an old daemon left it.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    for (const char* sql :
+         {"ALTER TABLE campaigns DROP COLUMN description",
+          "ALTER TABLE campaigns DROP COLUMN num_jobs",
+          "ALTER TABLE campaigns DROP COLUMN cancel_requested", "PRAGMA user_version=1"}) {
+      ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
+    }
+    sqlite3_close(db);
+  }
+  Reopen();
+  EXPECT_TRUE(store_->GetJob("old").ok());
+  CampaignRecord c = NewCampaign("c1");
+  auto jobs = CampaignJobs("c1", {"j1"});
+  ASSERT_TRUE(store_->CreateCampaign(&c, &jobs).ok());
+  EXPECT_EQ(store_->GetCampaign("c1")->num_jobs, 1);
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* s = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(s), SQLITE_ROW);
+    EXPECT_EQ(sqlite3_column_int(s, 0), SqliteStore::kSchemaVersion);
+    sqlite3_finalize(s);
+    sqlite3_close(db);
+  }
 }
 
 TEST_F(SqliteStoreTest, RefusesAFileThatIsNotADatabase) {

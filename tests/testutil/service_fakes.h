@@ -116,6 +116,21 @@ class CrashingStore final : public server::Store {
                                              int32_t limit) override {
     return inner_->GetSamples(id, from, limit);
   }
+  Status CreateCampaign(server::CampaignRecord* c, std::vector<server::JobRecord>* j) override {
+    return W() ? inner_->CreateCampaign(c, j) : Dead();
+  }
+  Result<server::CampaignRecord> GetCampaign(const std::string& id) override {
+    return inner_->GetCampaign(id);
+  }
+  Result<std::vector<server::CampaignRecord>> ListCampaigns(int64_t after, int32_t n) override {
+    return inner_->ListCampaigns(after, n);
+  }
+  Result<server::CampaignCounts> CountCampaignJobs(const std::string& id) override {
+    return inner_->CountCampaignJobs(id);
+  }
+  Status MarkCampaignCancelled(const std::string& id) override {
+    return W() ? inner_->MarkCampaignCancelled(id) : Dead();
+  }
 
  private:
   bool W() { return writes_.fetch_add(1) < crash_at_; }

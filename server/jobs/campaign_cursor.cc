@@ -1,0 +1,120 @@
+#include "server/jobs/campaign_cursor.h"
+
+#include <algorithm>
+
+#include "server/jobs/watch_cursor.h"
+#include "server/jobs/worker_pool.h"
+
+namespace triax::server {
+
+Result<v1::Campaign> LoadCampaign(Store* store, const std::string& id, int64_t now_unix_ms) {
+  auto rec = store->GetCampaign(id);
+  if (!rec.ok()) return rec.status();
+  auto counts = store->CountCampaignJobs(id);
+  if (!counts.ok()) return counts.status();
+  v1::Campaign c;
+  c.set_id(rec->id);
+  c.set_name(rec->name);
+  c.set_description(rec->description);
+  *c.mutable_request() = rec->request;
+  c.set_created_unix_ms(rec->created_unix_ms);
+  const auto& n = counts->by_state;
+  c.set_queued(n[v1::JOB_STATE_QUEUED]);
+  c.set_running(n[v1::JOB_STATE_RUNNING]);
+  c.set_completed(n[v1::JOB_STATE_COMPLETED]);
+  c.set_failed(n[v1::JOB_STATE_FAILED]);
+  c.set_cancelled(n[v1::JOB_STATE_CANCELLED]);
+  const int32_t total = c.queued() + c.running() + c.completed() + c.failed() + c.cancelled();
+  c.set_total(total);
+  c.set_started_unix_ms(counts->first_started_unix_ms);
+  const int32_t ended = c.completed() + c.failed() + c.cancelled();
+  double work = ended;
+  if (c.running() > 0) {
+    JobFilter f;
+    f.state = v1::JOB_STATE_RUNNING;
+    f.campaign_id = id;
+    f.limit = 1000;
+    for (;;) {
+      auto page = store->ListJobs(f);
+      if (!page.ok()) return page.status();
+      for (const JobRecord& j : *page) work += ToJobProto(j).progress();
+      if (static_cast<int32_t>(page->size()) < f.limit) break;
+      f.after_order = page->back().order;
+    }
+  }
+  const bool all_ended = ended == total;
+  c.set_progress(total > 0 ? std::clamp(work / total, 0.0, 1.0) : 1.0);
+  if (all_ended) {
+    c.set_eta_s(0);
+    c.set_finished_unix_ms(counts->last_finished_unix_ms);
+  } else if (c.progress() >= 0.01 && counts->first_started_unix_ms > 0) {
+    const double elapsed_s =
+        std::max<int64_t>(0, now_unix_ms - counts->first_started_unix_ms) / 1000.0;
+    c.set_eta_s(elapsed_s * (1 - c.progress()) / c.progress());
+  } else {
+    c.set_eta_s(-1);
+  }
+  c.set_state(rec->cancel_requested ? v1::CAMPAIGN_STATE_CANCELLED
+              : all_ended           ? v1::CAMPAIGN_STATE_DONE
+                                    : v1::CAMPAIGN_STATE_ACTIVE);
+  return c;
+}
+
+bool CampaignEnded(const v1::Campaign& c) { return c.queued() == 0 && c.running() == 0; }
+
+CampaignCursor::CampaignCursor(Store* store, ProgressHub* hub, std::string id, size_t capacity,
+                               std::function<void()> notify)
+    : store_(store), hub_(hub), id_(std::move(id)) {
+  // Subscribed before the first load: no change after it can be missed.
+  sub_ = hub_->Subscribe(ProgressHub::kAllJobs, capacity, std::move(notify));
+}
+
+CampaignCursor::~CampaignCursor() { Close(); }
+
+void CampaignCursor::Close() {
+  if (sub_) {
+    hub_->Unsubscribe(sub_);
+    sub_.reset();
+  }
+}
+
+Result<CampaignCursor::Kind> CampaignCursor::Next(v1::CampaignEvent* ev) {
+  if (done_) return Kind::kEnd;
+  if (!started_) {
+    auto c = LoadCampaign(store_, id_, NowUnixMs());
+    if (!c.ok()) return c.status();
+    started_ = true;
+    *ev->mutable_campaign() = std::move(*c);
+    done_ = CampaignEnded(ev->campaign());
+    return Kind::kEvent;
+  }
+  bool overflowed = false;
+  if (sub_) {
+    Subscription::Drained d = sub_->Drain();
+    overflowed = d.overflowed;
+    for (std::string& j : d.changed_jobs) pending_.push_back(std::move(j));
+  }
+  while (!pending_.empty()) {
+    const std::string job_id = std::move(pending_.front());
+    pending_.pop_front();
+    auto rec = store_->GetJob(job_id);
+    if (!rec.ok() || rec->spec.campaign_id() != id_) continue;  // another campaign's job
+    auto c = LoadCampaign(store_, id_, NowUnixMs());
+    if (!c.ok()) return c.status();
+    *ev->mutable_job() = ToJobProto(*rec);
+    *ev->mutable_campaign() = std::move(*c);
+    done_ = CampaignEnded(ev->campaign());
+    if (done_) pending_.clear();
+    return Kind::kEvent;
+  }
+  if (overflowed) {  // changes were dropped: report the campaign as it is now
+    auto c = LoadCampaign(store_, id_, NowUnixMs());
+    if (!c.ok()) return c.status();
+    *ev->mutable_campaign() = std::move(*c);
+    done_ = CampaignEnded(ev->campaign());
+    return Kind::kEvent;
+  }
+  return Kind::kWait;
+}
+
+}  // namespace triax::server
