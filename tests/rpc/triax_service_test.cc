@@ -406,3 +406,102 @@ TEST(Auth, ConstantTimeEqualsAndLoopback) {
 
 }  // namespace
 }  // namespace triax::server
+
+namespace triax::server {
+namespace {
+
+TEST(TriaxServiceRpc, CampaignRpcsNeedTheTokenAndWatchersSeeEveryJobEnd) {
+  Options o;
+  o.token = "s3cret-token";
+  o.runner.samples = 20;
+  o.runner.period = 2ms;
+  InProcServer srv("campaign", o);
+  const std::string bearer = "Bearer s3cret-token";
+  v1::SubmitCampaignRequest req;
+  *req.mutable_base() = Tiny();
+  auto* a = req.add_axes();
+  a->set_field("seed");
+  for (double s : {1, 2, 3, 4}) a->add_values(s);
+  {
+    grpc::ClientContext c;
+    v1::SubmitCampaignResponse r;
+    EXPECT_EQ(srv.stub()->SubmitCampaign(&c, req, &r).error_code(),
+              grpc::StatusCode::UNAUTHENTICATED);
+  }
+  EXPECT_EQ(srv.Fingerprint(), "");
+  v1::SubmitCampaignResponse resp;
+  {
+    grpc::ClientContext c;
+    c.AddMetadata("authorization", bearer);
+    ASSERT_TRUE(srv.stub()->SubmitCampaign(&c, req, &resp).ok());
+  }
+  for (auto call : {0, 1, 2, 3}) {  // each campaign RPC refuses a call without the token
+    grpc::ClientContext c;
+    grpc::Status st;
+    v1::Campaign camp;
+    if (call == 0) {
+      v1::GetCampaignRequest g;
+      g.set_id(resp.id());
+      st = srv.stub()->GetCampaign(&c, g, &camp);
+    } else if (call == 1) {
+      v1::ListCampaignsResponse l;
+      st = srv.stub()->ListCampaigns(&c, {}, &l);
+    } else if (call == 2) {
+      v1::CancelCampaignRequest x;
+      x.set_id(resp.id());
+      st = srv.stub()->CancelCampaign(&c, x, &camp);
+    } else {
+      v1::WatchCampaignRequest w;
+      w.set_id(resp.id());
+      auto reader = srv.stub()->WatchCampaign(&c, w);
+      v1::CampaignEvent ev;
+      while (reader->Read(&ev)) {
+      }
+      st = reader->Finish();
+    }
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::UNAUTHENTICATED) << call;
+  }
+  // Ten watchers, some joining late: each ends with every job completed, never going back.
+  constexpr int kWatchers = 10;
+  std::vector<v1::Campaign> last(kWatchers);
+  std::vector<grpc::Status> st(kWatchers);
+  std::vector<int> regressions(kWatchers, 0);
+  std::vector<std::thread> threads;
+  for (int w = 0; w < kWatchers; ++w) {
+    threads.emplace_back([&, w] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(15 * w));
+      grpc::ClientContext c;
+      c.AddMetadata("authorization", bearer);
+      c.set_deadline(std::chrono::system_clock::now() + 60s);
+      v1::WatchCampaignRequest wr;
+      wr.set_id(resp.id());
+      auto reader = srv.stub()->WatchCampaign(&c, wr);
+      v1::CampaignEvent ev;
+      int done = 0;
+      while (reader->Read(&ev)) {
+        if (ev.campaign().completed() < done) ++regressions[w];
+        done = ev.campaign().completed();
+        last[w] = ev.campaign();
+      }
+      st[w] = reader->Finish();
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int w = 0; w < kWatchers; ++w) {
+    EXPECT_TRUE(st[w].ok()) << w << ": " << st[w].error_message();
+    EXPECT_EQ(last[w].completed(), 4) << w;
+    EXPECT_EQ(last[w].state(), v1::CAMPAIGN_STATE_DONE) << w;
+    EXPECT_EQ(regressions[w], 0) << w;
+  }
+  grpc::ClientContext c;
+  c.AddMetadata("authorization", bearer);
+  v1::WatchCampaignRequest unknown;
+  unknown.set_id("c-unknown");
+  auto reader = srv.stub()->WatchCampaign(&c, unknown);
+  v1::CampaignEvent ev;
+  EXPECT_FALSE(reader->Read(&ev));
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+}  // namespace
+}  // namespace triax::server
