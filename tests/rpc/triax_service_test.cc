@@ -320,11 +320,20 @@ TEST(TriaxServiceRpc, QueueLimit) {
     std::this_thread::sleep_for(2ms);
   ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
   ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
-  const std::string before = srv.Fingerprint();
+  // The running job keeps storing samples, so compare the jobs, not their sample counts.
+  auto ids = [&] {
+    std::string s;
+    auto jobs = srv.store()->ListJobs({});
+    EXPECT_TRUE(jobs.ok());
+    if (jobs.ok())
+      for (const auto& j : *jobs) s += j.id + ";";
+    return s;
+  };
+  const std::string before = ids();
   grpc::Status st = Submit(srv.stub(), Tiny());
   EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
   EXPECT_NE(st.error_message().find("queue"), std::string::npos);
-  EXPECT_EQ(srv.Fingerprint(), before);
+  EXPECT_EQ(ids(), before);
 }
 
 TEST(TriaxServiceRpc, TokenRequiredWhenConfigured) {

@@ -245,3 +245,32 @@ TEST(FailureTest, TooSmallSampleWallTimeAndTimeStepEndWithReasons) {
 
 }  // namespace
 }  // namespace triax::protocol
+
+namespace triax::protocol {
+namespace {
+
+// With servo gain 1 the compaction walls fall into a period-2 limit cycle (P_w flips between
+// ~94 and ~103 kPa every step, volume fixed): the stall watch ends the job with its reason
+// instead of letting it run to the wall-time limit. The same sample at gain 0.25 compacts.
+TEST(FailureTest, ACompactionServoCaughtInALimitCycleEndsStalled) {
+  v1::JobSpec s;
+  s.set_num_clumps(30);
+  s.mutable_compaction()->set_servo_gain(1.0);
+  s.mutable_shear()->set_stop_strain(0.02);
+  s.mutable_shear()->set_inertial_number(5e-3);
+  s.mutable_limits()->set_wall_time_s(60);
+  Recorded r = RunSpec(s);
+  ASSERT_EQ(r.outcome.state, v1::JOB_STATE_FAILED) << r.outcome.message;
+  EXPECT_EQ(r.outcome.reason, v1::FAILURE_REASON_SERVO_STALLED) << r.outcome.message;
+  EXPECT_NE(r.outcome.message.find("compaction servo stalled"), std::string::npos)
+      << r.outcome.message;
+  ASSERT_FALSE(r.samples.empty());
+  EXPECT_EQ(r.samples.back().phase(), v1::PHASE_COMPACTION);
+  EXPECT_LT(r.outcome.result.steps(), 200000);  // caught within ~20,000 steps of the stall
+  s.mutable_compaction()->set_servo_gain(0.25);
+  Recorded ok = RunSpec(s);
+  EXPECT_EQ(ok.outcome.state, v1::JOB_STATE_COMPLETED) << ok.outcome.message;
+}
+
+}  // namespace
+}  // namespace triax::protocol
