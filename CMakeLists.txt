@@ -47,6 +47,7 @@ add_subdirectory(proto)
 add_subdirectory(src)
 add_subdirectory(server)
 add_subdirectory(client)
+add_subdirectory(worker)
 
 if(TRIAX_BUILD_TESTS)
   find_package(GTest CONFIG REQUIRED)

@@ -10,7 +10,8 @@ target_link_libraries(triax_store PUBLIC triax_core triax_proto_msgs PRIVATE SQL
 # triax_jobs: JobQueue, WorkerPool, ProgressHub, WatchCursor, JobService. No gRPC.
 file(GLOB TRIAX_JOBS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/jobs/*.cc)
 add_library(triax_jobs STATIC ${TRIAX_JOBS_SOURCES})
-target_link_libraries(triax_jobs PUBLIC triax_store triax_protocol Threads::Threads PRIVATE spdlog::spdlog)
+find_package(OpenSSL REQUIRED)  # SHA-256 and RAND_bytes for the Slurm workers' credentials
+target_link_libraries(triax_jobs PUBLIC triax_store triax_protocol Threads::Threads PRIVATE spdlog::spdlog OpenSSL::Crypto)
 
 # triax_rpc: TriaxServiceImpl, status conversion, token check.
 file(GLOB TRIAX_RPC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/rpc/*.cc)

@@ -22,8 +22,10 @@
 
 #include "server/jobs/job_service.h"
 #include "server/jobs/runner_fns.h"
+#include "server/jobs/slurm_executor.h"
 #include "server/rpc/auth.h"
 #include "server/rpc/triax_service.h"
+#include "server/rpc/worker_service.h"
 #include "server/store/sqlite_store.h"
 
 namespace {
@@ -121,6 +123,62 @@ int main(int argc, char** argv) {
                  "samples queued per watcher; a slower watcher catches up from the store")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();
+  // --executor slurm (deploy/slurm/README.md).
+  std::string executor = "local", slurm_template_file, slurm_daemon_address;
+  triax::server::SlurmCommandOptions slurm_cmd;
+  slurm_cmd.cpus_per_task = 0;
+  triax::server::SlurmOptions slurm;
+  app.add_option("--executor", executor,
+                 "who runs the jobs: local (this daemon's worker threads) or slurm (one sbatch "
+                 "job per job, running triax-worker on a node)")
+      ->check(CLI::IsMember({"local", "slurm"}))
+      ->capture_default_str();
+  app.add_option("--slurm-partition", slurm_cmd.partition,
+                 "sbatch --partition (default: the "
+                 "cluster's default partition)");
+  app.add_option("--slurm-cpus-per-job", slurm_cmd.cpus_per_task,
+                 "sbatch --cpus-per-task (default: --threads-per-job)")
+      ->check(CLI::Range(0, 1024));
+  app.add_option("--slurm-time-limit", slurm_cmd.time_limit,
+                 "sbatch --time, e.g. 1-00:00:00 (a job past it resumes from its checkpoint in "
+                 "a new Slurm job)");
+  app.add_option("--slurm-sbatch-arg", slurm_cmd.extra,
+                 "one more sbatch argument, e.g. --slurm-sbatch-arg=--account=geo (repeatable)");
+  app.add_option("--slurm-output", slurm_cmd.output,
+                 "sbatch --output pattern for the worker logs, a path valid on the nodes "
+                 "(default: Slurm's slurm-%j.out in triaxd's working directory)");
+  app.add_option("--slurm-worker", slurm.worker_command,
+                 "the worker command on the nodes (path of triax-worker there)")
+      ->capture_default_str();
+  app.add_option("--slurm-worker-args", slurm.worker_args,
+                 "more worker arguments, e.g. '--ca-file /etc/triax/ca.pem' (no secrets: "
+                 "the batch script is visible to the job's user)");
+  app.add_option("--slurm-daemon-address", slurm_daemon_address,
+                 "host:port the workers dial (default: the --listen host, or this machine's "
+                 "hostname for 0.0.0.0 / [::], with the bound port)");
+  app.add_option("--slurm-template", slurm_template_file,
+                 "batch script template (default: the built-in one, as in "
+                 "deploy/slurm/sbatch.template)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--slurm-max-jobs", slurm.max_jobs, "Slurm jobs submitted at once, at most")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app.add_option("--slurm-max-resubmits", slurm.max_resubmits,
+                 "lost attempts (killed worker, lost node, time limit, preemption) resubmitted "
+                 "from the last checkpoint before the job fails WORKER_LOST")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  app.add_option("--slurm-poll-interval", slurm.poll_interval_s, "seconds between squeue passes")
+      ->check(CLI::Range(0.05, 3600.0))
+      ->capture_default_str();
+  app.add_option("--slurm-heartbeat-interval", slurm.heartbeat_interval_s,
+                 "seconds between a worker's heartbeats")
+      ->check(CLI::Range(0.05, 3600.0))
+      ->capture_default_str();
+  app.add_option("--slurm-heartbeat-timeout", slurm.heartbeat_timeout_s,
+                 "a running worker silent this long is lost (scancelled and resubmitted)")
+      ->check(CLI::Range(0.1, 86400.0))
+      ->capture_default_str();
   app.add_option("--port-file", port_file, "write the bound port to this file once listening");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
@@ -182,8 +240,30 @@ int main(int argc, char** argv) {
   opt.max_clumps = max_clumps;
   opt.watcher_buffer = static_cast<size_t>(watcher_buffer);
   opt.database_name = std::filesystem::path(db).filename().string();
-  triax::server::JobService jobs(store->get(), triax::server::ProtocolRunner(), opt);
+  triax::server::ExecutorFactory factory;
+  triax::server::SlurmExecutor* slurm_executor = nullptr;
+  if (executor == "slurm") {
+    if (!slurm_template_file.empty() && !ReadFile(slurm_template_file, &slurm.script_template)) {
+      std::cerr << "triaxd: cannot read --slurm-template " << slurm_template_file << "\n";
+      return 2;
+    }
+    if (slurm_cmd.cpus_per_task == 0) slurm_cmd.cpus_per_task = threads_per_job;
+    slurm.checkpoint_interval_s = checkpoint_interval_s;
+    slurm.sample_batch = sample_batch;
+    slurm.flush_interval_s = flush_interval_s;
+    factory = [&](triax::server::Store* st, triax::server::JobQueue* q,
+                  triax::server::ProgressHub* hub) {
+      auto ex = std::make_unique<triax::server::SlurmExecutor>(
+          st, q, hub, std::make_unique<triax::server::CommandSlurmClient>(slurm_cmd), slurm);
+      slurm_executor = ex.get();
+      return ex;
+    };
+  }
+  triax::server::JobService jobs(store->get(), triax::server::ProtocolRunner(), opt, factory);
   triax::server::TriaxServiceImpl service(&jobs, token);
+  std::unique_ptr<triax::server::TriaxWorkerServiceImpl> worker_service;
+  if (slurm_executor)
+    worker_service = std::make_unique<triax::server::TriaxWorkerServiceImpl>(slurm_executor);
 
   std::shared_ptr<grpc::ServerCredentials> creds;
   if (!tls_cert.empty()) {
@@ -206,27 +286,44 @@ int main(int argc, char** argv) {
   builder.AddListeningPort(listen, creds, &port);
   builder.SetMaxReceiveMessageSize(max_request_bytes);
   builder.RegisterService(&service);
+  if (worker_service) builder.RegisterService(worker_service.get());
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) {
     std::cerr << "triaxd: cannot listen on " << listen << "\n";
     return 1;
+  }
+  const std::string host = listen.substr(0, listen.rfind(':'));
+  if (slurm_executor) {
+    std::string addr = slurm_daemon_address;
+    if (addr.empty()) {
+      std::string h = host;
+      if (h == "0.0.0.0" || h == "[::]" || h.empty()) {
+        char name[256] = {0};
+        gethostname(name, sizeof name - 1);
+        h = name;
+      }
+      addr = h + ":" + std::to_string(port);
+    }
+    slurm_executor->SetDaemonAddress(addr);
+    spdlog::info("executor slurm: workers dial {}, worker command '{}', {} CPU(s) per job", addr,
+                 slurm.worker_command, slurm_cmd.cpus_per_task);
   }
   if (triax::Status st = jobs.Start(); !st.ok()) {
     std::cerr << "triaxd: recovery failed: " << st.ToString() << "\n";
     server->Shutdown();
     return 1;
   }
-  const std::string host = listen.substr(0, listen.rfind(':'));
   std::cout << "listening on " << host << ":" << port << std::endl;
   if (!port_file.empty()) {
     const std::string tmp = port_file + ".tmp";
     { std::ofstream(tmp) << port << "\n"; }
     std::filesystem::rename(tmp, port_file, ec);
   }
-  spdlog::info(
-      "triaxd {} serving {}:{} ({}), db {}, {} worker(s) x {} thread(s), checkpoint every {} s",
-      opt.version, host, port, tls_cert.empty() ? "plaintext" : "TLS", db, workers, threads_per_job,
-      checkpoint_interval_s);
+  spdlog::info("triaxd {} serving {}:{} ({}), db {}, {} {} x {} thread(s), checkpoint every {} s",
+               opt.version, host, port, tls_cert.empty() ? "plaintext" : "TLS", db,
+               slurm_executor ? slurm.max_jobs : workers,
+               slurm_executor ? "Slurm job(s) at most" : "worker(s)", threads_per_job,
+               checkpoint_interval_s);
 
   int sig = 0;
   sigwait(&sigs, &sig);

@@ -27,12 +27,15 @@ Status CheckId(const std::string& id) {
 
 }  // namespace
 
-JobService::JobService(Store* store, RunnerFns runner, ServiceOptions opt)
+JobService::JobService(Store* store, RunnerFns runner, ServiceOptions opt, ExecutorFactory executor)
     : store_(store),
       runner_(std::move(runner)),
       opt_(std::move(opt)),
       rng_(std::random_device{}()) {
-  pool_ = std::make_unique<WorkerPool>(store_, &queue_, &hub_, runner_, opt_.worker);
+  if (executor)
+    pool_ = executor(store_, &queue_, &hub_);
+  else
+    pool_ = std::make_unique<WorkerPool>(store_, &queue_, &hub_, runner_, opt_.worker);
 }
 
 JobService::~JobService() { Shutdown(); }
@@ -40,15 +43,20 @@ JobService::~JobService() { Shutdown(); }
 Status JobService::Start() {
   auto jobs = store_->UnfinishedJobs();
   if (!jobs.ok()) return jobs.status();
-  int resumed = 0, queued = 0;
+  int resumed = 0, queued = 0, reattached = 0;
   for (const JobRecord& j : *jobs) {
     const bool was_running = j.state == v1::JOB_STATE_RUNNING;
+    if (was_running && pool_->Reattach(j)) {  // still running remotely (Slurm)
+      ++reattached;
+      continue;
+    }
     queue_.Push(j.id, j.spec.priority(), j.order, was_running);
     (was_running ? resumed : queued)++;
   }
-  if (resumed + queued > 0)
-    spdlog::info("recovery: {} running job(s) to resume, {} queued job(s) re-queued", resumed,
-                 queued);
+  if (resumed + queued + reattached > 0)
+    spdlog::info(
+        "recovery: {} running job(s) to resume, {} queued job(s) re-queued, {} re-attached",
+        resumed, queued, reattached);
   pool_->Start();
   accepting_ = true;
   return Status::Ok();

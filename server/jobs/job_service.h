@@ -18,6 +18,7 @@
 #include <random>
 #include <string>
 
+#include "server/jobs/executor.h"
 #include "server/jobs/job_queue.h"
 #include "server/jobs/progress_hub.h"
 #include "server/jobs/runner_fns.h"
@@ -40,8 +41,10 @@ struct ServiceOptions {
 
 class JobService {
  public:
-  // `store` is borrowed and must outlive the service.
-  JobService(Store* store, RunnerFns runner, ServiceOptions opt);
+  // `store` is borrowed and must outlive the service. Without `executor`, jobs run on the
+  // local WorkerPool (opt.worker); with it, on what it builds (e.g. SlurmExecutor).
+  JobService(Store* store, RunnerFns runner, ServiceOptions opt,
+             ExecutorFactory executor = nullptr);
   ~JobService();  // Shutdown()
 
   // Re-queues the stored QUEUED jobs and the RUNNING ones (they resume from their last
@@ -78,7 +81,7 @@ class JobService {
   ServiceOptions opt_;
   JobQueue queue_;
   ProgressHub hub_;
-  std::unique_ptr<WorkerPool> pool_;
+  std::unique_ptr<JobExecutor> pool_;
   std::atomic<bool> accepting_{false};
   std::mutex mu_;
   std::mt19937_64 rng_;  // GUARDED_BY(mu_)

@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "server/jobs/executor.h"
 #include "server/jobs/job_queue.h"
 #include "server/jobs/progress_hub.h"
 #include "server/jobs/runner_fns.h"
@@ -38,21 +39,20 @@ struct WorkerOptions {
   double flush_interval_s = 0.2;        // longest a sample waits before its commit [s]
 };
 
-class WorkerPool {
+class WorkerPool final : public JobExecutor {
  public:
   // Borrowed pointers must outlive the pool.
   WorkerPool(Store* store, JobQueue* queue, ProgressHub* hub, RunnerFns runner, WorkerOptions opt);
-  ~WorkerPool();  // Stop()
+  ~WorkerPool() override;  // Stop()
 
-  void Start();
+  void Start() override;
   // Stops every running job (left RUNNING for resume) and joins the workers. Idempotent.
-  void Stop();
+  void Stop() override;
 
-  enum class CancelResult { kRunning, kNotRunning };
   // Requests the stop of a running job (or of one a worker has just taken).
-  CancelResult Cancel(const std::string& id);
-  int NumRunning() const;
-  int NumWorkers() const { return opt_.workers; }
+  CancelResult Cancel(const std::string& id) override;
+  int NumRunning() const override;
+  int NumWorkers() const override { return opt_.workers; }
 
  private:
   struct Running {

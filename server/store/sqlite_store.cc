@@ -55,6 +55,16 @@ CREATE TABLE results(
   steps INTEGER, wall_time_s REAL,
   data BLOB NOT NULL);
 )sql",
+    // Executor records (--executor slurm): one row per job handed to a remote executor.
+    R"sql(
+CREATE TABLE executor_runs(
+  job_order INTEGER PRIMARY KEY REFERENCES jobs(job_order),
+  external_id TEXT NOT NULL DEFAULT '',
+  generation INTEGER NOT NULL,
+  credential_hash BLOB NOT NULL,
+  resubmits INTEGER NOT NULL DEFAULT 0,
+  submitted_unix_ms INTEGER NOT NULL);
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
 
@@ -552,6 +562,48 @@ Result<std::vector<v1::Sample>> SqliteStore::GetSamples(const std::string& id, i
   while ((rc = sqlite3_step(s)) == SQLITE_ROW) out.push_back(ReadSample(s, 0));
   if (rc != SQLITE_DONE) return Error("read samples");
   return out;
+}
+
+Result<std::optional<ExecutorRecord>> SqliteStore::GetExecutorRecord(const std::string& id) {
+  std::lock_guard lock(mu_);
+  auto order = OrderOf(id, nullptr);
+  if (!order.ok()) return order.status();
+  sqlite3_stmt* s = Prepare(
+      "SELECT external_id, generation, credential_hash, resubmits, submitted_unix_ms "
+      "FROM executor_runs WHERE job_order = ?");
+  if (!s) return Error("prepare");
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, *order);
+  const int rc = sqlite3_step(s);
+  if (rc == SQLITE_DONE) return std::optional<ExecutorRecord>();
+  if (rc != SQLITE_ROW) return Error("get executor record");
+  ExecutorRecord rec;
+  rec.external_id = Text(s, 0);
+  rec.generation = sqlite3_column_int64(s, 1);
+  rec.credential_hash = Blob(s, 2);
+  rec.resubmits = sqlite3_column_int(s, 3);
+  rec.submitted_unix_ms = sqlite3_column_int64(s, 4);
+  return std::optional<ExecutorRecord>(std::move(rec));
+}
+
+Status SqliteStore::PutExecutorRecord(const std::string& id, const ExecutorRecord& rec) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  auto order = OrderOf(id, nullptr);
+  if (!order.ok()) return order.status();
+  sqlite3_stmt* s = Prepare(
+      "INSERT OR REPLACE INTO executor_runs(job_order, external_id, generation, "
+      "credential_hash, resubmits, submitted_unix_ms) VALUES(?, ?, ?, ?, ?, ?)");
+  if (!s) return Fail(Error("prepare"));
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, *order);
+  BindText(s, 2, rec.external_id);
+  sqlite3_bind_int64(s, 3, rec.generation);
+  BindBlob(s, 4, rec.credential_hash);
+  sqlite3_bind_int(s, 5, rec.resubmits);
+  sqlite3_bind_int64(s, 6, rec.submitted_unix_ms);
+  if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("put executor record"));  // autocommit
+  return Status::Ok();
 }
 
 }  // namespace triax::server

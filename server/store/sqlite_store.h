@@ -26,7 +26,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = 2;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -42,6 +42,8 @@ class SqliteStore final : public Store {
                    const FinalState& fin) override;
   Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
                                              int32_t limit) override;
+  Result<std::optional<ExecutorRecord>> GetExecutorRecord(const std::string& id) override;
+  Status PutExecutorRecord(const std::string& id, const ExecutorRecord& rec) override;
 
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}

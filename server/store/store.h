@@ -57,6 +57,16 @@ struct FinalState {
   int64_t finished_unix_ms = 0;
 };
 
+// A remote executor's record of a job (`--executor slurm`): the scheduler job running its
+// current attempt, that attempt's generation and credential hash, the resubmits used.
+struct ExecutorRecord {
+  std::string external_id;      // the Slurm job id; '' while sbatch has not answered
+  int64_t generation = 0;       // the attempt (1, 2, ...): a worker must present it
+  std::string credential_hash;  // SHA-256 of the attempt's credential (32 raw bytes)
+  int32_t resubmits = 0;        // submissions after the first (lost workers)
+  int64_t submitted_unix_ms = 0;
+};
+
 class Store {
  public:
   virtual ~Store() = default;
@@ -91,6 +101,19 @@ class Store {
   // Stored samples with seq >= from_seq, in order, at most `limit`.
   virtual Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
                                                      int32_t limit) = 0;
+
+  // The executor record of a job, or nullopt where none was written. NotFound for an unknown
+  // job. (Defaults: Unimplemented, for stores used only with the local executor.)
+  virtual Result<std::optional<ExecutorRecord>> GetExecutorRecord(const std::string& id) {
+    (void)id;
+    return Status(StatusCode::kUnimplemented, "this store keeps no executor records");
+  }
+  // Inserts or replaces the executor record of a job. NotFound for an unknown job.
+  virtual Status PutExecutorRecord(const std::string& id, const ExecutorRecord& rec) {
+    (void)id;
+    (void)rec;
+    return Status(StatusCode::kUnimplemented, "this store keeps no executor records");
+  }
 };
 
 }  // namespace triax::server

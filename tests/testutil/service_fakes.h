@@ -116,6 +116,12 @@ class CrashingStore final : public server::Store {
                                              int32_t limit) override {
     return inner_->GetSamples(id, from, limit);
   }
+  Result<std::optional<server::ExecutorRecord>> GetExecutorRecord(const std::string& id) override {
+    return inner_->GetExecutorRecord(id);
+  }
+  Status PutExecutorRecord(const std::string& id, const server::ExecutorRecord& r) override {
+    return W() ? inner_->PutExecutorRecord(id, r) : Dead();
+  }
 
  private:
   bool W() { return writes_.fetch_add(1) < crash_at_; }
