@@ -31,3 +31,29 @@ target_include_directories(service_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(service_bench PRIVATE triax_store triax_jobs triax_proto)
 target_compile_definitions(service_bench PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>")
 add_dependencies(service_bench triaxd)
+
+# Slurm (label `slurm`): triaxd --executor slurm on a one-node test cluster, which the ctest
+# fixture slurm_cluster starts and stops (deploy/slurm/test-cluster.sh; needs root and the
+# Slurm packages). If the cluster cannot start, the fixture fails and so do these tests.
+file(GLOB TRIAX_SLURM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/slurm/*_test.cc)
+if(TRIAX_SLURM_TEST_SOURCES)
+  set(TRIAX_SLURM_TEST_DIR /tmp/triax-slurm)
+  add_executable(slurm_tests ${TRIAX_SLURM_TEST_SOURCES})
+  target_include_directories(slurm_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(slurm_tests PRIVATE triax_proto GTest::gtest_main)
+  target_compile_definitions(slurm_tests PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>"
+                                                 TRIAX_CLI_PATH="$<TARGET_FILE:triax>"
+                                                 TRIAX_WORKER_PATH="$<TARGET_FILE:triax-worker>")
+  add_dependencies(slurm_tests triaxd triax triax-worker)
+  gtest_discover_tests(slurm_tests DISCOVERY_TIMEOUT 60 PROPERTIES
+    LABELS slurm FIXTURES_REQUIRED slurm_cluster TIMEOUT 240
+    ENVIRONMENT "SLURM_CONF=${TRIAX_SLURM_TEST_DIR}/slurm.conf;TRIAX_SLURM_DIR=${TRIAX_SLURM_TEST_DIR}")
+  add_test(NAME slurm_cluster_start
+           COMMAND bash ${CMAKE_SOURCE_DIR}/deploy/slurm/test-cluster.sh start)
+  add_test(NAME slurm_cluster_stop
+           COMMAND bash ${CMAKE_SOURCE_DIR}/deploy/slurm/test-cluster.sh stop)
+  set_tests_properties(slurm_cluster_start PROPERTIES FIXTURES_SETUP slurm_cluster LABELS slurm
+    ENVIRONMENT "TRIAX_SLURM_DIR=${TRIAX_SLURM_TEST_DIR}")
+  set_tests_properties(slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster LABELS slurm
+    ENVIRONMENT "TRIAX_SLURM_DIR=${TRIAX_SLURM_TEST_DIR}")
+endif()

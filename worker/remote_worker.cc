@@ -63,9 +63,11 @@ bool ReadCredential(const std::string& file, std::string* out) {
 }
 
 bool Retryable(grpc::StatusCode c) {
+  // CANCELLED: the daemon shutting down cancels the calls in flight (the worker never
+  // cancels its own).
   return c == grpc::StatusCode::UNAVAILABLE || c == grpc::StatusCode::DEADLINE_EXCEEDED ||
-         c == grpc::StatusCode::INTERNAL || c == grpc::StatusCode::UNKNOWN ||
-         c == grpc::StatusCode::ABORTED;
+         c == grpc::StatusCode::CANCELLED || c == grpc::StatusCode::INTERNAL ||
+         c == grpc::StatusCode::UNKNOWN || c == grpc::StatusCode::ABORTED;
 }
 
 // The daemon connection: every call retried while retryable, for reconnect_timeout_s.
