@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs triax's build and test dependencies from Debian's packages. Idempotent:
+# Installs triax's build and test dependencies from Debian's packages (Slurm and munge for
+# the one-node test cluster of the `slurm` tests included). Idempotent:
 # a machine that has them all returns at once without touching apt.
 set -euo pipefail
 
@@ -7,8 +8,9 @@ PKGS=(
   build-essential cmake ninja-build pkg-config ccache
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libsqlite3-dev libspdlog-dev libfmt-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libssl-dev
   gnuplot-nox
+  slurmctld slurmd slurm-client munge
 )
 
 missing=()

@@ -2,6 +2,9 @@
 # The test command: installs what is missing, builds, runs the whole GoogleTest suite under
 # ctest (long physics validations carry the label `validation` and are excluded here; run
 # them with `ctest --test-dir build -L validation`).
+# The Slurm tests (label `slurm`) need the one-node test cluster: it is started here
+# (deploy/slurm/test-cluster.sh) and stopped on exit, even on failure. If it cannot start,
+# this script says so and fails; the Slurm tests are never skipped.
 # Usage: deploy/test.sh            (Release)
 #        TRIAX_SANITIZE=1 deploy/test.sh   (Debug + AddressSanitizer + UBSan, in build-asan/)
 set -euo pipefail
@@ -13,4 +16,10 @@ else
   bash deploy/build.sh
 fi
 BUILD_DIR="${TRIAX_BUILD_DIR:-build}"
+export TRIAX_SLURM_DIR=/tmp/triax-slurm  # where tests/CMakeLists.txt expects the cluster
+trap 'bash deploy/slurm/test-cluster.sh stop || true' EXIT
+if ! bash deploy/slurm/test-cluster.sh start; then
+  echo "test.sh: FAILED: the Slurm test cluster did not start (see above); the Slurm tests cannot run" >&2
+  exit 1
+fi
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" -LE validation
