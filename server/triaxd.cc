@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
   triax::server::SlurmOptions slurm;
   app.add_option("--executor", executor,
                  "who runs the jobs: local (this daemon's worker threads) or slurm (one sbatch "
-                 "job per job, running triax-worker on a node)")
+                 "job per job, running triax-worker on a node; --workers does not apply)")
       ->check(CLI::IsMember({"local", "slurm"}))
       ->capture_default_str();
   app.add_option("--slurm-partition", slurm_cmd.partition,

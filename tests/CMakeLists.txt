@@ -43,7 +43,8 @@ if(TRIAX_SLURM_TEST_SOURCES)
   target_link_libraries(slurm_tests PRIVATE triax_proto GTest::gtest_main)
   target_compile_definitions(slurm_tests PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>"
                                                  TRIAX_CLI_PATH="$<TARGET_FILE:triax>"
-                                                 TRIAX_WORKER_PATH="$<TARGET_FILE:triax-worker>")
+                                                 TRIAX_WORKER_PATH="$<TARGET_FILE:triax-worker>"
+                                                 TRIAX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(slurm_tests triaxd triax triax-worker)
   gtest_discover_tests(slurm_tests DISCOVERY_TIMEOUT 60 PROPERTIES
     LABELS slurm FIXTURES_REQUIRED slurm_cluster TIMEOUT 240

@@ -65,7 +65,7 @@ class SlurmE2eTest : public ::testing::Test {
   }
 
   void StartDaemon(const std::string& executor, const std::string& db_name = "triax.db",
-                   const std::string& listen = "127.0.0.1:0") {
+                   const std::string& listen = "127.0.0.1:0", std::vector<std::string> extra = {}) {
     std::vector<std::string> args = {"--listen",
                                      listen,
                                      "--db",
@@ -86,6 +86,7 @@ class SlurmE2eTest : public ::testing::Test {
             std::string("--slurm-heartbeat-timeout=20"), std::string("--slurm-max-resubmits=2")})
         args.push_back(a);
     }
+    args.insert(args.end(), extra.begin(), extra.end());
     daemon_ = TriaxdProcess::Start(TRIAXD_PATH, args, dir_ + "/triaxd.log");
     ASSERT_TRUE(daemon_) << "triaxd did not start; log: " << Log();
     stub_ = v1::Triax::NewStub(
@@ -363,7 +364,10 @@ TEST_F(SlurmE2eTest, CancelEndsTheSlurmJob) {
 }
 
 TEST_F(SlurmE2eTest, DaemonRestartMidCampaignReattaches) {
-  StartDaemon("slurm");
+  // This one runs deploy/slurm/sbatch.template (the others the built-in copy of it).
+  const std::vector<std::string> tmpl = {"--slurm-template",
+                                         TRIAX_SOURCE_DIR "/deploy/slurm/sbatch.template"};
+  StartDaemon("slurm", "triax.db", "127.0.0.1:0", tmpl);
   std::vector<std::string> ids;
   for (uint64_t seed : {11, 12, 13}) ids.push_back(Submit(Medium(seed)));
   WaitFor(
@@ -371,8 +375,8 @@ TEST_F(SlurmE2eTest, DaemonRestartMidCampaignReattaches) {
   const std::string address = daemon_->address();
   daemon_->Signal(SIGTERM);
   ASSERT_EQ(daemon_->Wait(), 0);
-  std::this_thread::sleep_for(1s);            // the workers go on, retrying their calls
-  StartDaemon("slurm", "triax.db", address);  // back at the address the workers dial
+  std::this_thread::sleep_for(1s);                  // the workers go on, retrying their calls
+  StartDaemon("slurm", "triax.db", address, tmpl);  // back at the address the workers dial
   EXPECT_NE(Log().find("re-attached to Slurm job"), std::string::npos) << Log();
   for (const auto& id : ids) {
     v1::Job j = WaitFinal(id);
