@@ -29,12 +29,15 @@ Status CheckId(const std::string& id) {
 
 }  // namespace
 
-JobService::JobService(Store* store, RunnerFns runner, ServiceOptions opt)
+JobService::JobService(Store* store, RunnerFns runner, ServiceOptions opt, ExecutorFactory executor)
     : store_(store),
       runner_(std::move(runner)),
       opt_(std::move(opt)),
       rng_(std::random_device{}()) {
-  pool_ = std::make_unique<WorkerPool>(store_, &queue_, &hub_, runner_, opt_.worker);
+  if (executor)
+    pool_ = executor(store_, &queue_, &hub_);
+  else
+    pool_ = std::make_unique<WorkerPool>(store_, &queue_, &hub_, runner_, opt_.worker);
 }
 
 JobService::~JobService() { Shutdown(); }
@@ -42,9 +45,11 @@ JobService::~JobService() { Shutdown(); }
 Status JobService::Start() {
   auto jobs = store_->UnfinishedJobs();
   if (!jobs.ok()) return jobs.status();
-  int resumed = 0, queued = 0, cancelled = 0;
+  int resumed = 0, queued = 0, cancelled = 0, reattached = 0;
   std::map<std::string, bool> campaign_cancelled;
+  std::vector<std::string> stop_after_start;  // re-attached jobs of cancelled campaigns
   for (const JobRecord& j : *jobs) {
+    const bool was_running = j.state == v1::JOB_STATE_RUNNING;
     const std::string& cid = j.spec.campaign_id();
     if (!cid.empty()) {
       auto it = campaign_cancelled.find(cid);
@@ -54,23 +59,31 @@ Status JobService::Start() {
         it = campaign_cancelled.emplace(cid, c.ok() && c->cancel_requested).first;
       }
       if (it->second) {  // the campaign was cancelled before the restart: finish the cancel
+        ++cancelled;
+        if (was_running && pool_->Reattach(j)) {  // still running remotely: stop it there
+          stop_after_start.push_back(j.id);
+          continue;
+        }
         FinalState fin{
             v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
         TRIAX_RETURN_IF_ERROR(store_->FinishJob(j.id, {}, fin));
-        ++cancelled;
         continue;
       }
     }
-    const bool was_running = j.state == v1::JOB_STATE_RUNNING;
+    if (was_running && pool_->Reattach(j)) {  // still running remotely (Slurm)
+      ++reattached;
+      continue;
+    }
     queue_.Push(j.id, j.spec.priority(), j.order, was_running);
     (was_running ? resumed : queued)++;
   }
-  if (resumed + queued + cancelled > 0)
+  if (resumed + queued + cancelled + reattached > 0)
     spdlog::info(
-        "recovery: {} running job(s) to resume, {} queued job(s) re-queued, {} job(s) of "
-        "cancelled campaigns cancelled",
-        resumed, queued, cancelled);
+        "recovery: {} running job(s) to resume, {} queued job(s) re-queued, {} re-attached, {} "
+        "job(s) of cancelled campaigns cancelled",
+        resumed, queued, reattached, cancelled);
   pool_->Start();
+  for (const std::string& id : stop_after_start) (void)pool_->Cancel(id);
   accepting_ = true;
   return Status::Ok();
 }

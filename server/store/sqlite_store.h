@@ -26,7 +26,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 2;
+  static constexpr int kSchemaVersion = 3;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -47,6 +47,8 @@ class SqliteStore final : public Store {
   Result<std::vector<CampaignRecord>> ListCampaigns(int64_t after_order, int32_t limit) override;
   Result<CampaignCounts> CountCampaignJobs(const std::string& id) override;
   Status MarkCampaignCancelled(const std::string& id) override;
+  Result<std::optional<ExecutorRecord>> GetExecutorRecord(const std::string& id) override;
+  Status PutExecutorRecord(const std::string& id, const ExecutorRecord& rec) override;
 
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}
