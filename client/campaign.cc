@@ -81,45 +81,4 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id) {
   return 0;
 }
 
-int RunAnalyzeCsl(const RemoteOptions& o, const std::string& id, bool json) {
-  auto stub = MakeStub(o);
-  std::vector<v1::Job> jobs;
-  if (grpc::Status st = CampaignJobs(stub.get(), o, id, &jobs); !st.ok()) return PrintError(st);
-  std::vector<analysis::CriticalPoint> pts;
-  for (const v1::Job& j : jobs) {
-    if (j.state() != v1::JOB_STATE_COMPLETED) continue;
-    pts.push_back({j.spec().confining_pressure_pa(), j.result().p_crit_pa(), j.result().e_crit(),
-                   j.result().e_wor_crit()});
-  }
-  const std::vector<analysis::CslFit> fits = analysis::FitCsl(pts);
-  if (json) {
-    std::printf("{\"campaign_id\":\"%s\",\"points\":%zu,\"fits\":[", id.c_str(), pts.size());
-    for (size_t i = 0; i < fits.size(); ++i) {
-      const auto& f = fits[i];
-      std::printf(
-          "%s{\"range\":\"%s\",\"void_ratio\":\"%s\",\"ok\":%s,\"slope\":%.6g,\"intercept\":%.6g,"
-          "\"r2\":%.6g,\"n\":%d}",
-          i ? "," : "", f.range.c_str(), f.void_ratio.c_str(), f.ok ? "true" : "false", f.fit.slope,
-          f.fit.intercept, f.fit.r2, f.fit.n);
-    }
-    std::printf("]}\n");
-    return 0;
-  }
-  std::printf(
-      "critical state line of campaign %s: %zu completed jobs; void ratio against log10(p_crit / "
-      "Pa)\n",
-      id.c_str(), pts.size());
-  std::printf("%-16s %-6s %10s %10s %7s %4s\n", "range", "e", "slope", "intercept", "R2", "n");
-  for (const auto& f : fits) {
-    if (!f.ok) {
-      std::printf("%-16s %-6s %10s %10s %7s %4d\n", f.range.c_str(), f.void_ratio.c_str(), "-", "-",
-                  "-", f.fit.n);
-      continue;
-    }
-    std::printf("%-16s %-6s %+10.5f %10.5f %7.3f %4d\n", f.range.c_str(), f.void_ratio.c_str(),
-                f.fit.slope, f.fit.intercept, f.fit.r2, f.fit.n);
-  }
-  return 0;
-}
-
 }  // namespace triax::client

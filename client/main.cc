@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 
+#include "client/analyze.h"
 #include "client/lab.h"
 #include "client/remote.h"
 #include "client/run_local.h"
@@ -145,12 +146,28 @@ int main(int argc, char** argv) {
       campaign->add_subcommand("show", "a campaign's jobs by state, progress, ETA");
   campaign_show->add_option("id", campaign_id, "campaign id")->required();
 
-  auto* analyze = app.add_subcommand("analyze", "the study's analyses on stored results");
+  auto* analyze = app.add_subcommand(
+      "analyze", "the study's analyses of a campaign, by the daemon: tables, --json, --plot");
   analyze->require_subcommand(1);
-  bool analyze_json = false;
-  auto* csl = analyze->add_subcommand("csl", "critical state line fits, with e and e_WOR");
-  csl->add_option("--campaign", campaign_id, "campaign id")->required();
-  csl->add_flag("--json", analyze_json, "print one JSON object");
+  triax::client::AnalyzeArgs an;
+  std::vector<CLI::App*> analyses;
+  for (const auto& [name, help] : triax::client::AnalysisCommands()) {
+    auto* c = analyze->add_subcommand(name, help);
+    c->add_option("--campaign", an.campaign, "campaign id")->required();
+    c->add_flag("--json", an.json, "print one JSON object instead of tables");
+    c->add_option("--plot", an.plot, "also draw the charts to FILE.png or FILE.svg (gnuplot)");
+    c->add_option("--size", an.size, "chart size in pixels, WIDTHxHEIGHT");
+    if (name == "rve" || name == "speed-accuracy") {
+      c->add_option("--reference", an.reference, "reference job id (default: see docs)");
+      c->add_option("--grid-step", an.grid_step, "Eq. 4 eps_ax grid step (default: sampling)");
+      c->add_option("--grid-eps-max", an.grid_eps_max, "Eq. 4 grid end (default: stop strain)");
+    }
+    if (name == "csl" || name == "rattlers")
+      c->add_option("--split-pressure", an.split_pressure_pa, "P_c split of the fits [Pa]");
+    if (name == "rattlers")
+      c->add_option("--max-curve-points", an.max_curve_points, "curve points per job");
+    analyses.push_back(c);
+  }
 
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
@@ -168,6 +185,10 @@ int main(int argc, char** argv) {
   if (info->parsed()) return triax::client::RunInfo(remote);
   if (campaign_submit->parsed()) return triax::client::RunCampaignSubmit(remote, ca);
   if (campaign_show->parsed()) return triax::client::RunCampaignShow(remote, campaign_id);
-  if (csl->parsed()) return triax::client::RunAnalyzeCsl(remote, campaign_id, analyze_json);
+  for (auto* c : analyses) {
+    if (!c->parsed()) continue;
+    an.kind = c->get_name();
+    return triax::client::RunAnalyze(remote, an);
+  }
   return 1;
 }

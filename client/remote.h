@@ -107,9 +107,5 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a);
 // `triax campaign show ID`: its jobs by state, progress and a rough ETA (computed here from
 // ListJobs(campaign_id); there is no campaign row yet).
 int RunCampaignShow(const RemoteOptions& o, const std::string& id);
-// `triax analyze csl --campaign ID [--json]`: the four CSL fits (P_c below / from 40 kPa, with
-// e and e_WOR, against log10 p_crit) over the campaign's completed jobs, computed here with
-// triax::analysis::FitCsl.
-int RunAnalyzeCsl(const RemoteOptions& o, const std::string& id, bool json);
 
 }  // namespace triax::client

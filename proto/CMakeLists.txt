@@ -2,7 +2,7 @@
 # triax_proto_msgs: the messages only (libprotobuf): what the engine-side protocol library and
 # the local runner use. triax_proto: adds the gRPC service stubs (only server/rpc and the
 # client's remote commands link it).
-add_library(triax_proto_msgs STATIC triax/v1/triax.proto)
+add_library(triax_proto_msgs STATIC triax/v1/triax.proto triax/v1/analysis.proto)
 target_link_libraries(triax_proto_msgs PUBLIC protobuf::libprotobuf)
 target_include_directories(triax_proto_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 protobuf_generate(TARGET triax_proto_msgs LANGUAGE cpp)

@@ -10,7 +10,7 @@ target_link_libraries(triax_store PUBLIC triax_core triax_proto_msgs PRIVATE SQL
 # triax_jobs: JobQueue, WorkerPool, ProgressHub, WatchCursor, JobService. No gRPC.
 file(GLOB TRIAX_JOBS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/jobs/*.cc)
 add_library(triax_jobs STATIC ${TRIAX_JOBS_SOURCES})
-target_link_libraries(triax_jobs PUBLIC triax_store triax_protocol Threads::Threads PRIVATE spdlog::spdlog)
+target_link_libraries(triax_jobs PUBLIC triax_store triax_protocol triax_analysis Threads::Threads PRIVATE spdlog::spdlog)
 
 # triax_rpc: TriaxServiceImpl, status conversion, token check.
 file(GLOB TRIAX_RPC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/rpc/*.cc)

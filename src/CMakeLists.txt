@@ -14,7 +14,8 @@ file(GLOB TRIAX_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/t
 add_library(triax_protocol STATIC ${TRIAX_PROTOCOL_SOURCES})
 target_link_libraries(triax_protocol PUBLIC triax_dem triax_proto_msgs PRIVATE spdlog::spdlog)
 
-# triax_analysis: CSL fits, RVE error, Pareto front; pure functions. Needs: core.
+# triax_analysis: CSL fits, RVE error, Pareto front, the study's analyses (study.h: jobs ->
+# AnalysisReport messages); pure functions. Needs: core, proto messages.
 file(GLOB TRIAX_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/*.cc)
 add_library(triax_analysis STATIC ${TRIAX_ANALYSIS_SOURCES})
-target_link_libraries(triax_analysis PUBLIC triax_core PRIVATE fmt::fmt)
+target_link_libraries(triax_analysis PUBLIC triax_core triax_proto_msgs PRIVATE fmt::fmt)

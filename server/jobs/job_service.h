@@ -65,6 +65,8 @@ class JobService {
   v1::ServerInfo Info();
 
   ProgressHub* hub() { return &hub_; }
+  // The borrowed store (for the read-only services beside this one, e.g. AnalysisService).
+  Store* store() { return store_; }
 
  private:
   std::string NewId(char prefix = 'j');

@@ -169,7 +169,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::WatchEvent> {
 }  // namespace
 
 TriaxServiceImpl::TriaxServiceImpl(JobService* jobs, std::string token)
-    : jobs_(jobs), token_(std::move(token)) {}
+    : jobs_(jobs), analysis_(jobs->store()), token_(std::move(token)) {}
 
 TriaxServiceImpl::~TriaxServiceImpl() { executor_.Stop(); }
 
@@ -189,6 +189,17 @@ grpc::ServerUnaryReactor* TriaxServiceImpl::SubmitCampaign(grpc::CallbackServerC
                                                            v1::SubmitCampaignResponse* resp) {
   return Unary(ctx, token_, [&]() -> Status {
     auto r = jobs_->SubmitCampaign(*req);
+    if (!r.ok()) return r.status();
+    *resp = std::move(*r);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::Analyze(grpc::CallbackServerContext* ctx,
+                                                    const v1::AnalyzeRequest* req,
+                                                    v1::AnalysisReport* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto r = analysis_.Analyze(*req);
     if (!r.ok()) return r.status();
     *resp = std::move(*r);
     return Status::Ok();

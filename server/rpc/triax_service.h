@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "server/jobs/analysis_service.h"
 #include "server/jobs/job_service.h"
 #include "triax/v1/triax.grpc.pb.h"
 
@@ -61,9 +62,12 @@ class TriaxServiceImpl final : public v1::Triax::CallbackService {
   grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* ctx,
                                           const v1::GetServerInfoRequest* req,
                                           v1::ServerInfo* resp) override;
+  grpc::ServerUnaryReactor* Analyze(grpc::CallbackServerContext* ctx, const v1::AnalyzeRequest* req,
+                                    v1::AnalysisReport* resp) override;
 
  private:
   JobService* jobs_;
+  AnalysisService analysis_;  // over jobs_->store()
   std::string token_;
   Executor executor_;
 };

@@ -1,0 +1,380 @@
+#include "client/report/chart.h"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <vector>
+
+namespace triax::client {
+namespace {
+
+constexpr int kPanelWidthPx = 640;
+constexpr int kPanelHeightPx = 480;
+const int kPointTypes[] = {7, 5, 9, 11, 13, 15, 1, 2, 3, 4, 6, 8};
+
+// A gnuplot single-quoted string: '' is a literal quote, nothing else is special.
+std::string Quote(const std::string& s) {
+  std::string o = "'";
+  for (char c : s) {
+    if (c == '\'')
+      o += "''";
+    else if (c == '\n' || c == '\r')
+      o += ' ';
+    else
+      o += c;
+  }
+  return o + "'";
+}
+
+std::optional<double> Number(const v1::AnalysisRow& row, int col) {
+  if (col < 0 || col >= row.cells_size()) return std::nullopt;
+  const auto& c = row.cells(col);
+  if (c.kind_case() != v1::AnalysisValue::kNumber || !std::isfinite(c.number()))
+    return std::nullopt;
+  return c.number();
+}
+
+// The cell as a grouping key (numbers as %g).
+std::string Key(const v1::AnalysisRow& row, int col) {
+  if (col < 0 || col >= row.cells_size()) return "";
+  const auto& c = row.cells(col);
+  if (c.kind_case() == v1::AnalysisValue::kNumber) return fmt::format("{:g}", c.number());
+  if (c.kind_case() == v1::AnalysisValue::kText) return c.text();
+  return "";
+}
+
+std::string Label(const v1::AnalysisColumn& c) {
+  return c.unit().empty() ? c.name() : fmt::format("{} [{}]", c.name(), c.unit());
+}
+
+// "name = value unit" for a numeric grouping column, the value itself for a text one.
+std::string GroupTitle(const v1::AnalysisColumn& c, const std::string& key, bool numeric) {
+  if (!numeric) return key.empty() ? "(none)" : key;
+  if (c.unit().empty() || c.unit() == "-") return fmt::format("{} = {}", c.name(), key);
+  return fmt::format("{} = {} {}", c.name(), key, c.unit());
+}
+
+struct TableView {
+  const v1::AnalysisTable* t = nullptr;
+  std::map<std::string, int> col;
+};
+
+// Column index of `name` in the chart's table; optional columns may be empty (-1).
+Result<int> Column(const TableView& v, const v1::AnalysisChart& c, const std::string& name,
+                   const char* field, bool numeric, bool optional) {
+  if (name.empty()) {
+    if (optional) return -1;
+    return Status::InvalidArgument(fmt::format("chart {}: {} is empty", c.name(), field));
+  }
+  auto it = v.col.find(name);
+  if (it == v.col.end())
+    return Status::InvalidArgument(fmt::format("chart {}: {} '{}' is not a column of table {}",
+                                               c.name(), field, name, v.t->name()));
+  if (numeric) {
+    for (const auto& r : v.t->rows())
+      if (it->second < r.cells_size() &&
+          r.cells(it->second).kind_case() == v1::AnalysisValue::kText)
+        return Status::InvalidArgument(
+            fmt::format("chart {}: {} '{}' holds text, not numbers", c.name(), field, name));
+  }
+  return it->second;
+}
+
+bool IsNumericColumn(const v1::AnalysisTable& t, int col) {
+  for (const auto& r : t.rows())
+    if (col < r.cells_size() && r.cells(col).kind_case() == v1::AnalysisValue::kText) return false;
+  return true;
+}
+
+// Distinct keys of a column in order of first appearance; numbers sorted ascending.
+std::vector<std::string> Distinct(const v1::AnalysisTable& t, const std::vector<int>& rows,
+                                  int col) {
+  std::vector<std::string> keys;
+  if (col < 0) return {""};
+  for (int i : rows) {
+    std::string k = Key(t.rows(i), col);
+    if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+  }
+  if (IsNumericColumn(t, col)) {
+    std::stable_sort(keys.begin(), keys.end(), [](const std::string& a, const std::string& b) {
+      if (a.empty() || b.empty()) return !a.empty() && b.empty();
+      return std::stod(a) < std::stod(b);
+    });
+  }
+  return keys;
+}
+
+struct Builder {
+  std::ostringstream data;   // datablocks
+  std::ostringstream plots;  // panels
+  int blocks = 0;
+  int panels = 0;
+
+  // Writes points (x, y) grouped in curves (a blank line between curves) as a datablock;
+  // returns its name, or "" when it has no valid point.
+  std::string Block(const std::vector<std::vector<std::pair<double, double>>>& curves) {
+    size_t n = 0;
+    for (const auto& c : curves) n += c.size();
+    if (n == 0) return "";
+    const std::string name = fmt::format("$d{}", ++blocks);
+    data << name << " << EOD\n";
+    bool first = true;
+    for (const auto& c : curves) {
+      if (c.empty()) continue;
+      if (!first) data << "\n";
+      first = false;
+      for (const auto& [x, y] : c) data << fmt::format("{:.10g} {:.10g}\n", x, y);
+    }
+    data << "EOD\n";
+    return name;
+  }
+};
+
+const char* StyleText(v1::ChartStyle s) {
+  switch (s) {
+    case v1::CHART_STYLE_LINES:
+      return "lines lw 1.5";
+    case v1::CHART_STYLE_LINES_POINTS:
+      return "linespoints lw 1.5";
+    case v1::CHART_STYLE_POINTS:
+    case v1::CHART_STYLE_UNSPECIFIED:
+    default:
+      return "points";
+  }
+}
+
+Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const TableView& v,
+             const std::vector<int>& rows, const std::string& title_suffix, Builder* b) {
+  const v1::AnalysisTable& t = *v.t;
+  auto xc = Column(v, c, c.x_column(), "x_column", true, false);
+  if (!xc.ok()) return xc.status();
+  if (c.y_columns().empty())
+    return Status::InvalidArgument(fmt::format("chart {}: y_columns is empty", c.name()));
+  std::vector<int> ys;
+  for (const auto& y : c.y_columns()) {
+    auto yc = Column(v, c, y, "y_columns", true, false);
+    if (!yc.ok()) return yc.status();
+    ys.push_back(*yc);
+  }
+  auto sc = Column(v, c, c.series_column(), "series_column", false, true);
+  if (!sc.ok()) return sc.status();
+  auto cc = Column(v, c, c.curve_column(), "curve_column", false, true);
+  if (!cc.ok()) return cc.status();
+  auto hc = Column(v, c, c.highlight_column(), "highlight_column", true, true);
+  if (!hc.ok()) return hc.status();
+  const bool lines =
+      c.style() == v1::CHART_STYLE_LINES || c.style() == v1::CHART_STYLE_LINES_POINTS;
+  auto valid = [&](std::optional<double> x, std::optional<double> y) {
+    return x && y && (!c.x_log() || *x > 0) && (!c.y_log() || *y > 0);
+  };
+
+  std::vector<std::string> clauses;
+  const std::vector<std::string> series = Distinct(t, rows, *sc);
+  const bool series_numeric = *sc >= 0 && IsNumericColumn(t, *sc);
+  int index = 0;
+  for (size_t yi = 0; yi < ys.size(); ++yi) {
+    for (const std::string& s : series) {
+      std::vector<std::string> curve_keys;
+      std::map<std::string, std::vector<std::pair<double, double>>> curves;
+      for (int i : rows) {
+        const auto& row = t.rows(i);
+        if (*sc >= 0 && Key(row, *sc) != s) continue;
+        const auto x = Number(row, *xc), y = Number(row, ys[yi]);
+        if (!valid(x, y)) continue;
+        const std::string ck = *cc >= 0 ? Key(row, *cc) : "";
+        if (!curves.count(ck)) curve_keys.push_back(ck);
+        curves[ck].emplace_back(*x, *y);
+      }
+      std::vector<std::vector<std::pair<double, double>>> ordered;
+      for (const auto& k : curve_keys) {
+        auto pts = curves[k];
+        if (lines && *cc < 0) std::stable_sort(pts.begin(), pts.end());
+        ordered.push_back(std::move(pts));
+      }
+      const std::string block = b->Block(ordered);
+      const int colour = index + 1;
+      const int pt = kPointTypes[index % (sizeof kPointTypes / sizeof kPointTypes[0])];
+      ++index;
+      if (block.empty()) continue;
+      std::string title;
+      const std::string yname = c.y_columns(static_cast<int>(yi));
+      if (*sc >= 0) {
+        title = GroupTitle(t.columns(*sc), s, series_numeric);
+        if (ys.size() > 1) title = yname + ", " + title;
+      } else {
+        title = yname;
+      }
+      clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} title {}", block,
+                                    StyleText(c.style()), colour, pt, Quote(title)));
+    }
+  }
+  if (*hc >= 0) {
+    std::vector<std::pair<double, double>> front;
+    for (int i : rows) {
+      const auto& row = t.rows(i);
+      const auto h = Number(row, *hc);
+      const auto x = Number(row, *xc), y = Number(row, ys[0]);
+      if (h && *h != 0.0 && valid(x, y)) front.emplace_back(*x, *y);
+    }
+    std::stable_sort(front.begin(), front.end());
+    const std::string block = b->Block({front});
+    if (!block.empty())
+      clauses.push_back(fmt::format(
+          "{} using 1:2 with linespoints lw 2 dt 2 lc rgb 'black' pt 6 ps 2 title {}", block,
+          Quote(c.highlight_title().empty() ? c.highlight_column() : c.highlight_title())));
+  }
+  for (const std::string& name : c.fits()) {
+    const v1::AnalysisFit* fit = nullptr;
+    for (const auto& f : report.fits())
+      if (f.name() == name) fit = &f;
+    if (!fit)
+      return Status::InvalidArgument(
+          fmt::format("chart {}: fit '{}' is not in the report", c.name(), name));
+    if (!fit->ok()) continue;
+    clauses.push_back(fmt::format(
+        "(x >= {:.10g} && x <= {:.10g}) ? ({:.10g} * x + {:.10g}) : 1/0 with lines lw 2 lc {} "
+        "title {}",
+        fit->x_min(), fit->x_max(), fit->slope(), fit->intercept(), ++index,
+        Quote(fmt::format("fit {}: slope {:+.4g}", fit->name(), fit->slope()))));
+  }
+
+  auto& p = b->plots;
+  ++b->panels;
+  p << "set title " << Quote(c.title() + title_suffix) << "\n";
+  p << "set xlabel " << Quote(Label(t.columns(*xc))) << "\n";
+  std::string ylabel = c.y_label();
+  if (ylabel.empty()) {
+    if (ys.size() == 1) {
+      ylabel = Label(t.columns(ys[0]));
+    } else {
+      for (int y : ys) {
+        if (!ylabel.empty()) ylabel += ", ";
+        ylabel += Label(t.columns(y));
+      }
+    }
+  }
+  p << "set ylabel " << Quote(ylabel) << "\n";
+  p << "unset logscale\n";
+  if (c.x_log()) p << "set logscale x\n";
+  if (c.y_log()) p << "set logscale y\n";
+  p << "unset label\nset autoscale\n";
+  bool has_data = false;
+  for (const auto& cl : clauses)
+    if (cl[0] == '$') has_data = true;
+  if (!has_data) {
+    // gnuplot refuses a plot with no valid point: draw an empty, labelled frame instead.
+    p << "set label 1 'no data' at graph 0.5, 0.5 center\n"
+      << "set xrange [0:1]\nset yrange [0:1]\nunset logscale\n"
+      << "plot 2 notitle\n";
+    return Status::Ok();
+  }
+  p << "plot ";
+  for (size_t i = 0; i < clauses.size(); ++i) p << (i ? ", \\\n     " : "") << clauses[i];
+  p << "\n";
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ParseSize(const std::string& text, ChartOptions* opt) {
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X'))
+    return Status::InvalidArgument(fmt::format("--size: '{}' is not WIDTHxHEIGHT", text));
+  opt->width_px = w;
+  opt->height_px = h;
+  return Status::Ok();
+}
+
+Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartOptions& opt) {
+  const std::string ext = std::filesystem::path(opt.output).extension().string();
+  if (ext != ".png" && ext != ".svg")
+    return Status::InvalidArgument(
+        fmt::format("--plot: '{}' must end in .png or .svg", opt.output));
+  for (int v : {opt.width_px, opt.height_px})
+    if (v != 0 && (v < 100 || v > 10000))
+      return Status::InvalidArgument(fmt::format("--size: {} px is outside [100, 10000]", v));
+  if (report.charts().empty()) return Status::InvalidArgument("--plot: the report has no chart");
+
+  Builder b;
+  for (const auto& c : report.charts()) {
+    TableView v;
+    for (const auto& t : report.tables())
+      if (t.name() == c.table()) v.t = &t;
+    if (!v.t)
+      return Status::InvalidArgument(
+          fmt::format("chart {}: table '{}' is not in the report", c.name(), c.table()));
+    for (int i = 0; i < v.t->columns_size(); ++i) v.col[v.t->columns(i).name()] = i;
+    std::vector<int> all(v.t->rows_size());
+    for (int i = 0; i < v.t->rows_size(); ++i) all[i] = i;
+    auto pc = Column(v, c, c.panel_column(), "panel_column", false, true);
+    if (!pc.ok()) return pc.status();
+    if (*pc < 0 || all.empty()) {
+      TRIAX_RETURN_IF_ERROR(Panel(report, c, v, all, "", &b));
+      continue;
+    }
+    const bool numeric = IsNumericColumn(*v.t, *pc);
+    for (const std::string& k : Distinct(*v.t, all, *pc)) {
+      std::vector<int> rows;
+      for (int i : all)
+        if (Key(v.t->rows(i), *pc) == k) rows.push_back(i);
+      TRIAX_RETURN_IF_ERROR(
+          Panel(report, c, v, rows, " (" + GroupTitle(v.t->columns(*pc), k, numeric) + ")", &b));
+    }
+  }
+  const int cols = b.panels == 1 ? 1 : 2;
+  const int rows = (b.panels + cols - 1) / cols;
+  const int w = opt.width_px > 0 ? opt.width_px : cols * kPanelWidthPx;
+  const int h = opt.height_px > 0 ? opt.height_px : rows * kPanelHeightPx;
+  std::ostringstream g;
+  if (ext == ".png")
+    g << fmt::format("set terminal pngcairo size {},{} noenhanced font ',10'\n", w, h);
+  else
+    g << fmt::format("set terminal svg size {},{} dynamic noenhanced font ',10'\n", w, h);
+  g << "set output " << Quote(opt.output) << "\n"
+    << "set encoding utf8\nset grid\nset key outside right top\nset samples 400\n"
+    << b.data.str();
+  std::string title = report.title();
+  if (!report.campaign_id().empty()) title = "campaign " + report.campaign_id() + ": " + title;
+  g << fmt::format("set multiplot layout {},{} title {}\n", rows, cols, Quote(title))
+    << b.plots.str() << "unset multiplot\nset output\n";
+  return g.str();
+}
+
+Status RenderCharts(const v1::AnalysisReport& report, const ChartOptions& opt) {
+  auto script = GnuplotScript(report, opt);
+  if (!script.ok()) return script.status();
+  char tmpl[] = "/tmp/triax-chart-XXXXXX";
+  if (!mkdtemp(tmpl)) return Status::Internal("cannot make a temporary directory");
+  const std::filesystem::path dir = tmpl;
+  {
+    std::ofstream f(dir / "chart.gp");
+    f << *script;
+    if (!f) return Status::Internal("cannot write the gnuplot script in " + dir.string());
+  }
+  const std::string cmd =
+      "gnuplot '" + (dir / "chart.gp").string() + "' 2>'" + (dir / "gnuplot.err").string() + "'";
+  const int rc = std::system(cmd.c_str());
+  std::string err;
+  if (rc != 0) {
+    std::ifstream e(dir / "gnuplot.err");
+    std::stringstream ss;
+    ss << e.rdbuf();
+    err = ss.str();
+    if (err.size() > 2000) err = err.substr(0, 2000) + "...";
+  }
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+  if (rc != 0) return Status::Internal("gnuplot failed (is gnuplot-nox installed?): " + err);
+  return Status::Ok();
+}
+
+}  // namespace triax::client

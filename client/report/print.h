@@ -1,0 +1,24 @@
+// An analysis report (v1::AnalysisReport) as text tables or as one JSON object, for the
+// `triax analyze` commands. One code path for every analysis.
+//
+// Thread safety: pure functions.
+#pragma once
+
+#include <string>
+
+#include "triax/v1/analysis.pb.h"
+
+namespace triax::client {
+
+// The title, each table (bulk tables by their size only), the fits and the notes, as
+// aligned columns with "name [unit]" headers; numbers %.6g, missing cells "-".
+std::string ReportText(const v1::AnalysisReport& report);
+
+// {"campaign_id", "kind", "title", "tables": [{"name", "title", "bulk", "columns":
+// [{"name", "unit", "description"}], "rows": [{COLUMN: value, ...}]}], "fits": [{"name",
+// "table", "x_column", "y_column", "ok", "slope", "intercept", "r2", "n", "x_min",
+// "x_max"}], "notes": [...]}: rows keyed by column name, missing cells null. Charts are
+// rendering hints and are left out.
+std::string ReportJson(const v1::AnalysisReport& report);
+
+}  // namespace triax::client

@@ -1,0 +1,58 @@
+#include "server/jobs/analysis_service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+
+#include "analysis/study.h"
+#include "server/jobs/watch_cursor.h"
+
+namespace triax::server {
+namespace {
+constexpr int32_t kJobPage = 1000;
+constexpr int32_t kSamplePage = 100000;
+}  // namespace
+
+Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& req) {
+  TRIAX_RETURN_IF_ERROR(analysis::ValidateAnalyzeRequest(req));
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<analysis::StudyJob> jobs;
+  JobFilter f;
+  f.campaign_id = req.campaign_id();
+  f.limit = kJobPage;
+  for (;;) {
+    auto page = store_->ListJobs(f);
+    if (!page.ok()) return page.status();
+    for (const JobRecord& rec : *page) jobs.push_back({ToJobProto(rec), {}});
+    if (static_cast<int32_t>(page->size()) < kJobPage) break;
+    f.after_order = page->back().order;
+  }
+  if (jobs.empty())
+    return Status::NotFound("campaign_id: no job carries campaign id " + req.campaign_id());
+  size_t samples = 0;
+  if (analysis::NeedsCurves(req.kind())) {
+    for (analysis::StudyJob& j : jobs) {
+      if (j.job.state() != v1::JOB_STATE_COMPLETED) continue;
+      int64_t from = 0;
+      for (;;) {
+        auto s = store_->GetSamples(j.job.id(), from, kSamplePage);
+        if (!s.ok()) return s.status();
+        if (s->empty()) break;
+        from = s->back().seq() + 1;
+        const bool last = static_cast<int32_t>(s->size()) < kSamplePage;
+        for (v1::Sample& x : *s)
+          if (x.phase() == v1::PHASE_SHEAR) j.samples.push_back(std::move(x));
+        if (last) break;
+      }
+      samples += j.samples.size();
+    }
+  }
+  auto report = analysis::Analyze(req, jobs);
+  spdlog::info("analysis {} of campaign {}: {} jobs, {} samples, {:.3f} s: {}",
+               analysis::AnalysisKindName(req.kind()), req.campaign_id(), jobs.size(), samples,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+               report.ok() ? "ok" : report.status().message());
+  return report;
+}
+
+}  // namespace triax::server
