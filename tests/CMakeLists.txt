@@ -13,6 +13,7 @@ triax_test_folder(core_tests core triax_core)
 triax_test_folder(dem_tests dem triax_dem)
 triax_test_folder(triaxial_tests triaxial triax_protocol)
 triax_test_folder(analysis_tests analysis triax_analysis)
+triax_test_folder(client_tests client triax_report)  # the CLI's report printing and charts
 
 # The service (server/): store, jobs, rpc over an in-process channel, e2e with real processes.
 triax_test_folder(store_tests store triax_store)

@@ -326,8 +326,9 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
       std::vector<int> rows;
       for (int i : all)
         if (Key(v.t->rows(i), *pc) == k) rows.push_back(i);
-      TRIAX_RETURN_IF_ERROR(
-          Panel(report, c, v, rows, " (" + GroupTitle(v.t->columns(*pc), k, numeric) + ")", &b));
+      std::string value = GroupTitle(v.t->columns(*pc), k, numeric);
+      if (!numeric) value = v.t->columns(*pc).name() + " = " + k;
+      TRIAX_RETURN_IF_ERROR(Panel(report, c, v, rows, " (" + value + ")", &b));
     }
   }
   const int cols = b.panels == 1 ? 1 : 2;
@@ -340,7 +341,7 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
   else
     g << fmt::format("set terminal svg size {},{} dynamic noenhanced font ',10'\n", w, h);
   g << "set output " << Quote(opt.output) << "\n"
-    << "set encoding utf8\nset grid\nset key outside right top\nset samples 400\n"
+    << "set encoding utf8\nset grid\nset key below\nset samples 400\n"
     << b.data.str();
   std::string title = report.title();
   if (!report.campaign_id().empty()) title = "campaign " + report.campaign_id() + ": " + title;

@@ -1,0 +1,232 @@
+// Charts and printing of analysis reports (client/report): real gnuplot output checked for
+// a valid PNG of the requested size and an SVG holding each expected series; the text and
+// JSON forms of a report; bad chart descriptions refused with the field named.
+#include "client/report/chart.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "analysis/study.h"
+#include "client/report/print.h"
+
+namespace triax::client {
+namespace {
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+uint32_t BigEndian32(const std::string& s, size_t at) {
+  uint32_t v = 0;
+  for (size_t i = 0; i < 4; ++i) v = (v << 8) | static_cast<unsigned char>(s[at + i]);
+  return v;
+}
+
+// A speed-accuracy-like report: two knobs (two series), a Pareto column, plus a CSL-like
+// panel with two y columns and a fit.
+v1::AnalysisReport SampleReport() {
+  v1::AnalysisReport r;
+  r.set_campaign_id("c-chart");
+  r.set_kind(v1::ANALYSIS_KIND_SPEED_ACCURACY);
+  r.set_title("test report");
+  auto* t = r.add_tables();
+  t->set_name("runs");
+  for (auto [n, u] : {std::pair{"job", ""},
+                      {"knob", ""},
+                      {"wall_time", "s"},
+                      {"q_err", "%"},
+                      {"front", "-"},
+                      {"log10_p", "-"},
+                      {"e", "-"},
+                      {"e_wor", "-"}}) {
+    auto* c = t->add_columns();
+    c->set_name(n);
+    c->set_unit(u);
+  }
+  struct Row {
+    const char *job, *knob;
+    double wall, err, front, lp, e, ew;
+  };
+  const Row rows[] = {{"j1", "I_n", 1.0, 30, 1, 3.0, 0.60, 0.70},
+                      {"j2", "I_n", 2.0, 40, 0, 3.5, 0.61, 0.68},
+                      {"j3", "dt factor", 4.0, 5, 1, 4.0, 0.62, 0.66},
+                      {"j4", "dt factor", 8.0, 10, 0, 4.5, 0.63, 0.64}};
+  for (const Row& x : rows) {
+    auto* row = t->add_rows();
+    row->add_cells()->set_text(x.job);
+    row->add_cells()->set_text(x.knob);
+    for (double v : {x.wall, x.err, x.front, x.lp, x.e, x.ew}) row->add_cells()->set_number(v);
+  }
+  auto* c = r.add_charts();
+  c->set_name("pareto");
+  c->set_title("error against time");
+  c->set_table("runs");
+  c->set_x_column("wall_time");
+  c->add_y_columns("q_err");
+  c->set_x_log(true);
+  c->set_series_column("knob");
+  c->set_highlight_column("front");
+  c->set_highlight_title("Pareto front");
+  auto* f = r.add_fits();
+  f->set_name("e line");
+  f->set_ok(true);
+  f->set_slope(0.02);
+  f->set_intercept(0.54);
+  f->set_x_min(3.0);
+  f->set_x_max(4.5);
+  auto* c2 = r.add_charts();
+  c2->set_name("csl");
+  c2->set_title("void ratios");
+  c2->set_table("runs");
+  c2->set_x_column("log10_p");
+  c2->add_y_columns("e");
+  c2->add_y_columns("e_wor");
+  c2->add_fits("e line");
+  return r;
+}
+
+std::string TempPath(const std::string& name) {
+  return ::testing::TempDir() + "/chart_test_" + name;
+}
+
+TEST(ChartTest, PngHasTheSignatureAndTheRequestedSize) {
+  ChartOptions opt;
+  opt.output = TempPath("a.png");
+  opt.width_px = 900;
+  opt.height_px = 500;
+  std::filesystem::remove(opt.output);
+  Status st = RenderCharts(SampleReport(), opt);
+  ASSERT_TRUE(st.ok()) << st.message();
+  const std::string png = ReadFile(opt.output);
+  ASSERT_GT(png.size(), 33u);
+  EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_EQ(png.substr(12, 4), "IHDR");
+  EXPECT_EQ(BigEndian32(png, 16), 900u);
+  EXPECT_EQ(BigEndian32(png, 20), 500u);
+}
+
+TEST(ChartTest, SvgHoldsEverySeriesTheFrontAndTheFit) {
+  ChartOptions opt;
+  opt.output = TempPath("a.svg");
+  std::filesystem::remove(opt.output);
+  Status st = RenderCharts(SampleReport(), opt);
+  ASSERT_TRUE(st.ok()) << st.message();
+  const std::string svg = ReadFile(opt.output);
+  EXPECT_EQ(svg.rfind("<?xml", 0), 0u) << svg.substr(0, 80);
+  EXPECT_NE(svg.find("</svg>"), std::string::npos);
+  // Default size: two panels side by side, 640 x 480 each.
+  EXPECT_NE(svg.find("width=\"1280\""), std::string::npos);
+  for (const char* title :
+       {"I_n", "dt factor", "Pareto front", "e", "e_wor", "fit e line: slope +0.02",
+        "wall_time [s]", "q_err [%]", "error against time", "void ratios"}) {
+    EXPECT_NE(svg.find(std::string(">") + title + "<"), std::string::npos) << title;
+  }
+}
+
+TEST(ChartTest, TheScriptGroupsSeriesAndPanels) {
+  v1::AnalysisReport r = SampleReport();
+  ChartOptions opt;
+  opt.output = TempPath("b.svg");
+  auto plain = GnuplotScript(r, opt);
+  ASSERT_TRUE(plain.ok()) << plain.status().message();
+  EXPECT_NE(plain->find("set multiplot layout 1,2"), std::string::npos);
+  // The Pareto block holds the two front rows, sorted by x.
+  EXPECT_NE(plain->find("1 30\n4 5\nEOD"), std::string::npos) << *plain;
+  // Series of the first chart: one block per knob, in order of appearance.
+  EXPECT_NE(plain->find("1 30\n2 40\nEOD"), std::string::npos);
+  EXPECT_NE(plain->find("4 5\n8 10\nEOD"), std::string::npos);
+  // A panel per value of a column: two knobs -> two panels of the first chart.
+  r.mutable_charts(0)->set_panel_column("knob");
+  auto script = GnuplotScript(r, opt);
+  ASSERT_TRUE(script.ok()) << script.status().message();
+  EXPECT_NE(script->find("set multiplot layout 2,2"), std::string::npos);  // 3 panels
+  EXPECT_NE(script->find("error against time (knob = I_n)"), std::string::npos);
+  EXPECT_NE(script->find("error against time (knob = dt factor)"), std::string::npos);
+  EXPECT_NE(script->find("set logscale x"), std::string::npos);
+}
+
+TEST(ChartTest, BadChartsAndOptionsAreRefusedNamingTheField) {
+  ChartOptions opt;
+  opt.output = TempPath("c.svg");
+  v1::AnalysisReport r = SampleReport();
+  r.mutable_charts(0)->set_x_column("nope");
+  auto s = GnuplotScript(r, opt);
+  EXPECT_EQ(s.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.status().message().find("x_column 'nope'"), std::string::npos);
+  r = SampleReport();
+  r.mutable_charts(0)->set_x_column("knob");  // text
+  s = GnuplotScript(r, opt);
+  EXPECT_NE(s.status().message().find("holds text"), std::string::npos);
+  r = SampleReport();
+  r.mutable_charts(0)->set_table("missing");
+  EXPECT_FALSE(GnuplotScript(r, opt).ok());
+  r = SampleReport();
+  r.mutable_charts(1)->add_fits("no such fit");
+  EXPECT_FALSE(GnuplotScript(r, opt).ok());
+  opt.output = TempPath("c.pdf");
+  s = GnuplotScript(SampleReport(), opt);
+  EXPECT_NE(s.status().message().find("--plot"), std::string::npos);
+  opt.output = TempPath("c.png");
+  opt.width_px = 50;
+  s = GnuplotScript(SampleReport(), opt);
+  EXPECT_NE(s.status().message().find("--size"), std::string::npos);
+  ChartOptions size;
+  EXPECT_TRUE(ParseSize("800x600", &size).ok());
+  EXPECT_EQ(size.width_px, 800);
+  EXPECT_EQ(size.height_px, 600);
+  EXPECT_FALSE(ParseSize("800", &size).ok());
+  EXPECT_FALSE(ParseSize("800x600x2", &size).ok());
+}
+
+TEST(ChartTest, AnEmptyReportStillDrawsLabelledFrames) {
+  // A campaign with no completed job yet: the analysis gives tables without rows.
+  std::vector<analysis::StudyJob> jobs(1);
+  jobs[0].job.set_id("j-q");
+  jobs[0].job.set_state(v1::JOB_STATE_QUEUED);
+  v1::AnalyzeRequest req;
+  req.set_campaign_id("c");
+  req.set_kind(v1::ANALYSIS_KIND_CSL);
+  auto r = analysis::Analyze(req, jobs);
+  ASSERT_TRUE(r.ok());
+  ChartOptions opt;
+  opt.output = TempPath("empty.png");
+  Status st = RenderCharts(*r, opt);
+  EXPECT_TRUE(st.ok()) << st.message();
+  EXPECT_TRUE(std::filesystem::exists(opt.output));
+}
+
+TEST(PrintTest, TextAndJsonCarryTablesFitsAndNotes) {
+  v1::AnalysisReport r = SampleReport();
+  r.add_notes("2 jobs left out");
+  auto* bulk = r.add_tables();
+  bulk->set_name("curves");
+  bulk->set_bulk(true);
+  bulk->add_columns()->set_name("x");
+  bulk->add_rows()->add_cells()->set_number(1);
+  r.mutable_tables(0)->mutable_rows(1)->mutable_cells(3)->Clear();  // a missing cell
+  const std::string text = ReportText(r);
+  EXPECT_NE(text.find("wall_time [s]"), std::string::npos);
+  EXPECT_NE(text.find("dt factor"), std::string::npos);
+  EXPECT_NE(text.find("note: 2 jobs left out"), std::string::npos);
+  EXPECT_NE(text.find("e line"), std::string::npos);
+  EXPECT_NE(text.find("+0.02"), std::string::npos);
+  EXPECT_NE(text.find("(curves, 1 rows)"), std::string::npos);
+  EXPECT_NE(text.find("see --json or --plot"), std::string::npos);
+  const std::string json = ReportJson(r);
+  EXPECT_NE(json.find("\"kind\":\"speed-accuracy\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"knob\":\"dt factor\""), std::string::npos);
+  EXPECT_NE(json.find("\"q_err\":null"), std::string::npos);
+  EXPECT_NE(json.find("\"wall_time\":8"), std::string::npos);
+  EXPECT_NE(json.find("\"slope\":0.02"), std::string::npos);
+  EXPECT_NE(json.find("\"notes\":[\"2 jobs left out\"]"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace triax::client
