@@ -342,6 +342,7 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
     g << fmt::format("set terminal svg size {},{} dynamic noenhanced font ',10'\n", w, h);
   g << "set output " << Quote(opt.output) << "\n"
     << "set encoding utf8\nset grid\nset key below\nset samples 400\n"
+    << "set offsets graph 0.02, graph 0.02, graph 0.05, graph 0.05\n"
     << b.data.str();
   std::string title = report.title();
   if (!report.campaign_id().empty()) title = "campaign " + report.campaign_id() + ": " + title;

@@ -520,6 +520,20 @@ Result<v1::AnalysisReport> SpeedAccuracy(const v1::AnalyzeRequest& req,
     AddColumn(t, fmt::format("pareto_{}", e), "-",
               fmt::format("1 on the Pareto front of wall time against {}", e));
 
+  // Everything but the knobs (and the labels), to tell a knob change from another one.
+  auto rest = [](const v1::JobSpec& in, const v1::JobSpec& knobs_from) {
+    v1::JobSpec s = in;
+    s.clear_name();
+    s.clear_campaign_id();
+    s.clear_priority();
+    s.mutable_shear()->set_inertial_number(knobs_from.shear().inertial_number());
+    s.mutable_numerics()->set_time_step_factor(knobs_from.numerics().time_step_factor());
+    s.set_num_clumps(knobs_from.num_clumps());
+    s.mutable_numerics()->set_skin_factor(knobs_from.numerics().skin_factor());
+    s.mutable_numerics()->clear_threads();
+    return s.SerializeAsString();
+  };
+  const std::string ref_rest = rest(rj.job.spec(), rj.job.spec());
   struct Row {
     const StudyJob* j;
     std::string knob;
@@ -532,16 +546,18 @@ Result<v1::AnalysisReport> SpeedAccuracy(const v1::AnalyzeRequest& req,
     std::vector<const Knob*> diff;
     for (const Knob& k : kKnobs)
       if (k.get(j->job.spec()) != k.get(rj.job.spec())) diff.push_back(&k);
+    const bool other = rest(j->job.spec(), rj.job.spec()) != ref_rest;
     if (j == &rj) {
       row.knob = "reference";
-    } else if (diff.empty()) {
+    } else if (diff.empty() && !other) {
       row.knob = "none";
     } else {
       for (const Knob* k : diff) {
         if (!row.knob.empty()) row.knob += '+';
         row.knob += k->name;
       }
-      if (diff.size() == 1) row.knob_value = diff[0]->get(j->job.spec());
+      if (other) row.knob += row.knob.empty() ? "other" : "+other";
+      if (diff.size() == 1 && !other) row.knob_value = diff[0]->get(j->job.spec());
     }
     const auto& res = j->job.result();
     if (rres.q_crit_pa() != 0.0)

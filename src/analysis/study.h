@@ -24,7 +24,8 @@
 //    Pareto front is computed for each error separately (analysis::ParetoFront).
 //  - A job's knob is what differs from the reference among I_n, the time-step factor, N
 //    and the skin factor: "reference", one knob name, "a+b" for several, "none" for a
-//    repeat of the reference.
+//    repeat of the reference; "other" is added when anything else differs too (P_c, seed,
+//    ...; threads and the name excepted).
 //  - phi_comp of a completed job is JobResult.compaction_friction_deg (the friction at the
 //    end of compaction: the spec's in fixed-friction mode, the lowered one in e_0 mode).
 //  - e_n of a stability job is the mean of the particle-particle restitution range (the

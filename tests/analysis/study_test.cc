@@ -411,6 +411,20 @@ TEST(StudySpeedAccuracyTest, KnobsErrorsAndParetoFrontsByHand) {
   EXPECT_DOUBLE_EQ(Num(t, row["dt3"], "knob_value"), 0.3);
   EXPECT_EQ(Text(t, row["both"], "knob"), "I_n+N");
   EXPECT_TRUE(Missing(t, row["both"], "knob_value"));
+  // A change outside the knobs is named as such.
+  {
+    StudyJob pc = make("pc", 100, 0.5, 1);
+    pc.job.mutable_spec()->set_confining_pressure_pa(2e3);
+    StudyJob pc_in = pc;
+    pc_in.job.set_id("pc_in");
+    pc_in.job.mutable_spec()->mutable_shear()->set_inertial_number(1e-3);
+    auto ro = Analyze(Req(v1::ANALYSIS_KIND_SPEED_ACCURACY), {ref, pc, pc_in});
+    ASSERT_TRUE(ro.ok());
+    const auto& to = Table(*ro, "speed_accuracy");
+    EXPECT_EQ(Text(to, 1, "knob"), "other");
+    EXPECT_EQ(Text(to, 2, "knob"), "I_n+other");
+    EXPECT_TRUE(Missing(to, 2, "knob_value"));
+  }
   EXPECT_NEAR(Num(t, row["in5"], "q_crit_err"), 10.0, 1e-9);
   EXPECT_NEAR(Num(t, row["in1"], "q_crit_err"), 30.0, 1e-9);
   EXPECT_DOUBLE_EQ(Num(t, row["dt3"], "e_crit_err"), 0.25);

@@ -433,7 +433,7 @@ TEST_F(E2eTest, CampaignSubmitShowAndCslAnalysis) {
   EXPECT_NE(out.find("4 jobs: 4 completed"), std::string::npos) << out;
   out = Cli("analyze csl --campaign " + resp.id() + " --json", &rc);
   EXPECT_EQ(rc, 0) << out;
-  EXPECT_NE(out.find("\"points\":4"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"n\":2"), std::string::npos) << out;       // analysis.proto's report
   EXPECT_EQ(out.find("\"ok\":false"), std::string::npos) << out;  // 2 points in each range
   out = Cli("campaign submit s7", &rc);
   EXPECT_NE(rc, 0);

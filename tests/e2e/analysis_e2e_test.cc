@@ -1,0 +1,200 @@
+// End to end: a tiny campaign (N 60 and 100, I_n 5e-3, stop strain 0.05; ~1 s a job) run by
+// a real triaxd, then the Analyze RPC (csl, rve, stability) and `triax analyze` (tables,
+// --json, --plot, errors) on its stored results.
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "testutil/triaxd_process.h"
+#include "triax/v1/triax.grpc.pb.h"
+
+namespace triax {
+namespace {
+
+using namespace std::chrono_literals;
+using testutil::RunCommand;
+using testutil::TriaxdProcess;
+
+class AnalysisE2eTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/analysis_e2e";
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    daemon_ = TriaxdProcess::Start(
+        TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", dir_ + "/triax.db", "--workers", "1"},
+        dir_ + "/triaxd.log");
+    ASSERT_TRUE(daemon_) << "triaxd did not start";
+    stub_ = v1::Triax::NewStub(
+        grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
+  }
+
+  std::string Cli(const std::string& args, int* rc) {
+    auto r =
+        RunCommand(std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() + " " + args);
+    *rc = r.rc;
+    return r.out;
+  }
+
+  grpc::Status Analyze(const v1::AnalyzeRequest& req, v1::AnalysisReport* out) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 30s);
+    return stub_->Analyze(&ctx, req, out);
+  }
+
+  std::string dir_;
+  std::unique_ptr<TriaxdProcess> daemon_;
+  std::unique_ptr<v1::Triax::Stub> stub_;
+};
+
+const v1::AnalysisTable* FindTable(const v1::AnalysisReport& r, const std::string& name) {
+  for (const auto& t : r.tables())
+    if (t.name() == name) return &t;
+  return nullptr;
+}
+
+int Col(const v1::AnalysisTable& t, const std::string& name) {
+  for (int i = 0; i < t.columns_size(); ++i)
+    if (t.columns(i).name() == name) return i;
+  return -1;
+}
+
+TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
+  v1::SubmitCampaignRequest req;
+  req.set_name("tiny analyses");
+  auto* base = req.mutable_base();
+  base->mutable_shear()->set_inertial_number(5e-3);
+  base->mutable_shear()->set_stop_strain(0.05);
+  auto* a = req.add_axes();
+  a->set_field("confining_pressure_pa");
+  a->add_values(2e3);
+  a->add_values(100e3);
+  auto* b = req.add_axes();
+  b->set_field("num_clumps");
+  b->add_values(60);
+  b->add_values(100);
+  v1::SubmitCampaignResponse resp;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->SubmitCampaign(&ctx, req, &resp).ok());
+  }
+  ASSERT_EQ(resp.job_ids_size(), 4);
+  const std::string cid = resp.id();
+  // Wait for all four (generous: ~1 s each alone, slower on a loaded machine).
+  const auto end = std::chrono::steady_clock::now() + 120s;
+  int completed = 0;
+  while (std::chrono::steady_clock::now() < end) {
+    completed = 0;
+    bool all = true;
+    for (const auto& id : resp.job_ids()) {
+      grpc::ClientContext ctx;
+      v1::GetJobRequest g;
+      g.set_id(id);
+      v1::Job j;
+      ASSERT_TRUE(stub_->GetJob(&ctx, g, &j).ok());
+      all = all && j.state() >= v1::JOB_STATE_COMPLETED;
+      completed += j.state() == v1::JOB_STATE_COMPLETED;
+    }
+    if (all) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_EQ(completed, 4);
+
+  // csl: one row per job with a positive p_crit near its P_c, and the four fits (2 points each).
+  v1::AnalyzeRequest ar;
+  ar.set_campaign_id(cid);
+  ar.set_kind(v1::ANALYSIS_KIND_CSL);
+  v1::AnalysisReport rep;
+  grpc::Status st = Analyze(ar, &rep);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const auto* cp = FindTable(rep, "critical_points");
+  ASSERT_NE(cp, nullptr);
+  ASSERT_EQ(cp->rows_size(), 4);
+  for (const auto& row : cp->rows()) {
+    const double pc = row.cells(Col(*cp, "p_c")).number();
+    const double p = row.cells(Col(*cp, "p_crit")).number();
+    EXPECT_GT(p, 0.2 * pc);  // kPa: p under triaxial compression exceeds P_c, within reason
+    EXPECT_LT(p, 5.0 * pc);
+    const double e = row.cells(Col(*cp, "e_crit")).number();
+    EXPECT_GT(e, 0.3);
+    EXPECT_LT(e, 1.5);
+    EXPECT_GE(row.cells(Col(*cp, "e_wor_crit")).number(), e - 1e-12);  // Eq. 5: e_WOR >= e
+  }
+  ASSERT_EQ(rep.fits_size(), 4);
+  for (const auto& f : rep.fits()) {
+    EXPECT_TRUE(f.ok()) << f.name();
+    EXPECT_EQ(f.n(), 2) << f.name();
+  }
+
+  // rve: the reference is the first N = 100 job; its own error is 0, the others' positive.
+  ar.set_kind(v1::ANALYSIS_KIND_RVE);
+  st = Analyze(ar, &rep);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const auto* rve = FindTable(rep, "rve");
+  ASSERT_NE(rve, nullptr);
+  ASSERT_EQ(rve->rows_size(), 4);
+  int zeros = 0;
+  for (const auto& row : rve->rows()) {
+    const double q = row.cells(Col(*rve, "q_rms")).number();
+    EXPECT_GE(q, 0.0);
+    EXPECT_GT(row.cells(Col(*rve, "wall_time")).number(), 0.0);
+    zeros += q == 0.0;
+  }
+  EXPECT_EQ(zeros, 1);
+  EXPECT_EQ(rve->rows(3).cells(Col(*rve, "n")).number(), 100);
+
+  // stability: every job is a finished run with its outcome.
+  ar.set_kind(v1::ANALYSIS_KIND_STABILITY);
+  st = Analyze(ar, &rep);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const auto* runs = FindTable(rep, "runs");
+  ASSERT_NE(runs, nullptr);
+  ASSERT_EQ(runs->rows_size(), 4);
+  EXPECT_EQ(runs->rows(0).cells(Col(*runs, "outcome")).text(), "COMPLETED");
+
+  // Codes: an unknown campaign, no kind.
+  ar.set_campaign_id("c-unknown");
+  EXPECT_EQ(Analyze(ar, &rep).error_code(), grpc::StatusCode::NOT_FOUND);
+  ar.set_campaign_id(cid);
+  ar.set_kind(v1::ANALYSIS_KIND_UNSPECIFIED);
+  EXPECT_EQ(Analyze(ar, &rep).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  // The CLI: a table, JSON, a chart with one series per P_c, and its errors.
+  int rc = 0;
+  std::string out = Cli("analyze compaction --campaign " + cid, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("e0 [-]"), std::string::npos) << out;
+  EXPECT_NE(out.find("study_e0_min"), std::string::npos) << out;
+  out = Cli("analyze csl --campaign " + cid + " --json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("\"name\":\"critical_points\""), std::string::npos) << out;
+  EXPECT_EQ(out.find("\"ok\":false"), std::string::npos) << out;
+  const std::string svg = dir_ + "/rattlers.svg";
+  out = Cli("analyze rattlers --campaign " + cid + " --plot " + svg, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  std::ifstream f(svg);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  for (const char* series : {">p_c = 2 kPa<", ">p_c = 100 kPa<", "rattler_fraction [-]"})
+    EXPECT_NE(ss.str().find(series), std::string::npos) << series;
+  out = Cli("analyze speed-accuracy --campaign " + cid + " --plot " + dir_ + "/sa.png", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_TRUE(std::filesystem::exists(dir_ + "/sa.png"));
+  out = Cli("analyze csl --campaign c-unknown", &rc);
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(out.find("NOT_FOUND"), std::string::npos) << out;
+  out = Cli("analyze csl --campaign " + cid + " --plot x.pdf", &rc);
+  EXPECT_EQ(rc, 2);
+  EXPECT_NE(out.find("--plot"), std::string::npos) << out;
+  out = Cli("analyze rve --campaign " + cid + " --reference j-nope", &rc);
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(out.find("INVALID_ARGUMENT: reference_job_id"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace triax
