@@ -231,6 +231,7 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
           "{} using 1:2 with linespoints lw 2 dt 2 lc rgb 'black' pt 6 ps 2 title {}", block,
           Quote(c.highlight_title().empty() ? c.highlight_column() : c.highlight_title())));
   }
+  std::map<int, int> fits_of_colour;
   for (const std::string& name : c.fits()) {
     const v1::AnalysisFit* fit = nullptr;
     for (const auto& f : report.fits())
@@ -239,10 +240,18 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
       return Status::InvalidArgument(
           fmt::format("chart {}: fit '{}' is not in the report", c.name(), name));
     if (!fit->ok()) continue;
+    // A fit of one of the y columns (no series split) takes that series' colour; the fits
+    // of one colour alternate solid and dashed.
+    int colour = ++index;
+    if (*sc < 0) {
+      for (size_t yi = 0; yi < ys.size(); ++yi)
+        if (c.y_columns(static_cast<int>(yi)) == fit->y_column()) colour = static_cast<int>(yi) + 1;
+    }
+    const int dash = 1 + fits_of_colour[colour]++ % 2;
     clauses.push_back(fmt::format(
         "(x >= {:.10g} && x <= {:.10g}) ? ({:.10g} * x + {:.10g}) : 1/0 with lines lw 2 lc {} "
-        "title {}",
-        fit->x_min(), fit->x_max(), fit->slope(), fit->intercept(), ++index,
+        "dt {} title {}",
+        fit->x_min(), fit->x_max(), fit->slope(), fit->intercept(), colour, dash,
         Quote(fmt::format("fit {}: slope {:+.4g}", fit->name(), fit->slope()))));
   }
 
@@ -333,8 +342,10 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
   }
   const int cols = b.panels == 1 ? 1 : 2;
   const int rows = (b.panels + cols - 1) / cols;
-  const int w = opt.width_px > 0 ? opt.width_px : cols * kPanelWidthPx;
-  const int h = opt.height_px > 0 ? opt.height_px : rows * kPanelHeightPx;
+  // A lone panel gets more room (its key sits below it).
+  const double grow = b.panels == 1 ? 1.25 : 1.0;
+  const int w = opt.width_px > 0 ? opt.width_px : static_cast<int>(cols * kPanelWidthPx * grow);
+  const int h = opt.height_px > 0 ? opt.height_px : static_cast<int>(rows * kPanelHeightPx * grow);
   std::ostringstream g;
   if (ext == ".png")
     g << fmt::format("set terminal pngcairo size {},{} noenhanced font ',10'\n", w, h);
