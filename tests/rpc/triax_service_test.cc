@@ -320,11 +320,21 @@ TEST(TriaxServiceRpc, QueueLimit) {
     std::this_thread::sleep_for(2ms);
   ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
   ASSERT_TRUE(Submit(srv.stub(), Tiny()).ok());
-  const std::string before = srv.Fingerprint();
+  // Jobs and states only: the running job keeps storing samples meanwhile.
+  auto jobs = [&] {
+    JobFilter f;
+    f.limit = 1000;
+    auto list = srv.store()->ListJobs(f);
+    std::string s;
+    if (!list.ok()) return s;
+    for (const auto& j : *list) s += j.id + ":" + std::to_string(j.state) + ";";
+    return s;
+  };
+  const std::string before = jobs();
   grpc::Status st = Submit(srv.stub(), Tiny());
   EXPECT_EQ(st.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
   EXPECT_NE(st.error_message().find("queue"), std::string::npos);
-  EXPECT_EQ(srv.Fingerprint(), before);
+  EXPECT_EQ(jobs(), before);
 }
 
 TEST(TriaxServiceRpc, TokenRequiredWhenConfigured) {
