@@ -119,9 +119,5 @@ int RunCampaignCancel(const RemoteOptions& o, const std::string& id);
 // `triax campaign watch ID`: a line per job state change until every job has ended; exit 0
 // when all completed, 1 otherwise.
 int RunCampaignWatch(const RemoteOptions& o, const std::string& id);
-// `triax analyze csl --campaign ID [--json]`: the four CSL fits (P_c below / from 40 kPa, with
-// e and e_WOR, against log10 p_crit) over the campaign's completed jobs, computed here with
-// triax::analysis::FitCsl.
-int RunAnalyzeCsl(const RemoteOptions& o, const std::string& id, bool json);
 
 }  // namespace triax::client
