@@ -287,30 +287,36 @@ class TestRun {
           st_.friction_deg = std::max(0.01, st_.friction_deg * 0.99);
           sim_->SetParticleFriction(st_.friction_deg);
         }
-        // A stalled servo: P_w stays more than max(2 %, 4 x tolerance) off P_c for
-        // kStallChecks checks while the box volume does not change (|dV/V| < 1e-4). A servo
-        // that moves its walls (outside its dead band of tolerance / 2) changes the volume by
-        // ~10x more over that window even at 0.25 kPa, 2 % off and N = 20,000; walls caught in
-        // a period-2 limit cycle (they and the particles touching them flip every step, so
+        // A stalled servo: some wall stress stays more than max(2 %, 4 x tolerance) off P_c
+        // for kStallChecks checks while no box length changes by more than 1e-4 (relative).
+        // A servo that moves its walls (outside its dead band of tolerance / 2) changes them
+        // by ~10x more over that window even at 0.25 kPa, 2 % off and N = 20,000; walls caught
+        // in a period-2 limit cycle (they and the particles touching them flip every step, so
         // every check, at even steps, sees the same state) do not, and would otherwise run to
         // the wall-time limit. Seen with the stability preset at e_n = 0.01 and 0.1 (gain
-        // 0.25), e_n = 0.5 (gain 0.25 and 1) and the default e_n with gain 1: the servo's wall
-        // stiffness counts k_n only, while a wall's one-step force response is about
-        // k_n + c_n/dt, and c_n/dt grows past k_n as e_n falls, so the effective gain exceeds
-        // what the servo assumes.
+        // 0.25), e_n = 0.5 (gain 0.25 and 1), the default e_n with gain 1, and the default
+        // e_n and gain with dt factor 0.05: the servo's wall stiffness counts k_n only, while
+        // a wall's one-step force response is about k_n + c_n/dt, and c_n/dt grows past k_n as
+        // e_n or dt falls, so the effective gain exceeds what the servo assumes.
         constexpr int32_t kStallChecks = 200;
         const double stall_off = std::max(0.02, 4.0 * k.pressure_tolerance());
-        if (std::abs(pw / pc - 1.0) > stall_off) {
+        const Vec3 sw = WallStresses(*sim_);
+        const double off = (sw / pc - Vec3::Ones()).cwiseAbs().maxCoeff();
+        if (off > stall_off) {
           const Vec3 lb = BoxLengths(*sim_);
-          const double vol = lb.x() * lb.y() * lb.z();
-          if (stall_checks_ == 0) stall_volume_ = vol;
+          if (stall_checks_ == 0) stall_lengths_ = lb;
           if (++stall_checks_ >= kStallChecks) {
-            if (std::abs(vol / stall_volume_ - 1.0) < 1e-4)
-              return Fail(v1::FAILURE_REASON_SERVO_STALLED,
-                          fmt::format("compaction servo stalled: the walls held the box volume "
-                                      "within 1e-4 for {} steps while P_w = {:.4g} Pa stayed "
-                                      "more than {:.0f}% off P_c = {:.4g} Pa (u_F = {:.3g})",
-                                      kStallChecks * kCheckEvery, pw, 100 * stall_off, pc, uf));
+            const double moved =
+                (lb.cwiseQuotient(stall_lengths_) - Vec3::Ones()).cwiseAbs().maxCoeff();
+            if (moved < 1e-4)
+              return Fail(
+                  v1::FAILURE_REASON_SERVO_STALLED,
+                  fmt::format("compaction servo stalled: no wall moved the box by more than "
+                              "1e-4 in {} steps while the wall stresses ({:.4g}, {:.4g}, "
+                              "{:.4g}) Pa stayed up to {:.0f}% off P_c = {:.4g} Pa (u_F = "
+                              "{:.3g})",
+                              kStallChecks * kCheckEvery, sw.x(), sw.y(), sw.z(), 100 * off, pc,
+                              uf));
             stall_checks_ = 0;
           }
         } else {
@@ -500,8 +506,8 @@ class TestRun {
   std::unique_ptr<dem::Simulation> sim_;
   RunState st_;
   // Compaction stall watch (not checkpointed: a resumed run starts a new window).
-  int32_t stall_checks_ = 0;   // consecutive checks with P_w far off its target
-  double stall_volume_ = 0.0;  // box volume at the start of that window [m^3]
+  int32_t stall_checks_ = 0;           // consecutive checks with a wall stress far off P_c
+  Vec3 stall_lengths_ = Vec3::Zero();  // box lengths at the start of that window [m]
   Clock::time_point segment_start_ = Clock::now();
   Clock::time_point last_checkpoint_ = Clock::now();
 };
