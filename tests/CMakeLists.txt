@@ -48,7 +48,7 @@ if(TRIAX_SLURM_TEST_SOURCES)
                                                  TRIAX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(slurm_tests triaxd triax triax-worker)
   gtest_discover_tests(slurm_tests DISCOVERY_TIMEOUT 60 PROPERTIES
-    LABELS slurm FIXTURES_REQUIRED slurm_cluster TIMEOUT 240
+    LABELS slurm FIXTURES_REQUIRED slurm_cluster RESOURCE_LOCK slurm_node TIMEOUT 240
     ENVIRONMENT "SLURM_CONF=${TRIAX_SLURM_TEST_DIR}/slurm.conf;TRIAX_SLURM_DIR=${TRIAX_SLURM_TEST_DIR}")
   add_test(NAME slurm_cluster_start
            COMMAND bash ${CMAKE_SOURCE_DIR}/deploy/slurm/test-cluster.sh start)

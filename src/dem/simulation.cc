@@ -527,7 +527,10 @@ void Simulation::ComputeForces(double dt) {
       f[A] += r.force;
       tq[A] += arm_a.cross(r.force);
       acc.wall_force[p.wall] -= r.force;
-      acc.wall_stiffness[p.wall] += lp.k_n;
+      // The wall's one-step force response to its own displacement: k_n + c_n / dt (the
+      // dashpot answers a displacement dx made in one step with c_n dx / dt; the onset
+      // correction of the first step is left out).
+      acc.wall_stiffness[p.wall] += dt > 0.0 ? lp.k_n + p.c_n / dt : lp.k_n;
       acc.wall_contacts[p.wall] += 1;
       wall_power += r.force.dot(w.velocity_m_s);
       e_damp += r.e_damp;

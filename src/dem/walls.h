@@ -19,7 +19,11 @@ struct Wall {
 
   // Reported by the last force evaluation:
   Vec3 force_n = Vec3::Zero();     // force exerted by the particles on the wall [N]
-  double stiffness_n_per_m = 0.0;  // sum of K_n over the wall's touching sphere contacts [N/m]
+  // Sum of K_n + c_n / dt over the wall's touching sphere contacts [N/m]: the force
+  // response to a displacement made in one step (elastic spring plus dashpot), which the
+  // stress servos divide by. Counting K_n alone let the servos overshoot and lock into a
+  // period-2 limit cycle wherever c_n / dt is comparable to K_n (small e_n or small dt).
+  double stiffness_n_per_m = 0.0;
   int contacts = 0;                // touching sphere-wall pairs
 
   // Signed distance [m] of x from the plane, positive on the sample side.

@@ -192,9 +192,9 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     p.base.mutable_limits()->set_wall_time_s(600);
     p.axes = {{"numerics.time_step_factor", {0.1, 0.5, 1.0, 1.5, 2.5}},
               {"material.restitution", {0.01, 0.1, 0.5, 0.9, 0.99}},
-              {"servo_gain", {0.25, 1.0}}};
+              {"servo_gain", {0.25, 0.5, 1.0}}};
     p.description =
-        "stability: N = 200, time-step factor x e_n x servo gain (50 jobs), short shear";
+        "stability: N = 200, time-step factor x e_n x servo gain (75 jobs), short shear";
   } else {
     return Status::InvalidArgument(
         fmt::format("preset: '{}' is not one of s1, s2, speed-accuracy, stability", name));

@@ -70,7 +70,7 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   if (!c->has_friction_deg()) c->set_friction_deg(0.01);
   if (!c->has_friction_deg_start()) c->set_friction_deg_start(27.0);
   if (!c->has_max_wall_speed_m_s()) c->set_max_wall_speed_m_s(0.5);
-  if (!c->has_servo_gain()) c->set_servo_gain(0.25);
+  if (!c->has_servo_gain()) c->set_servo_gain(0.5);
   if (!c->has_pressure_tolerance()) c->set_pressure_tolerance(0.005);
   if (!c->has_unbalanced_max()) c->set_unbalanced_max(1e-2);
   if (!c->has_bounding_fraction()) c->set_bounding_fraction(0.2);
@@ -80,7 +80,7 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   if (!sh->has_critical_strain_max()) sh->set_critical_strain_max(sh->stop_strain());
   if (!sh->has_critical_strain_min())
     sh->set_critical_strain_min(sh->critical_strain_max() - 0.25 * sh->critical_strain_max());
-  if (!sh->has_servo_gain()) sh->set_servo_gain(0.25);
+  if (!sh->has_servo_gain()) sh->set_servo_gain(0.5);
   auto* m = s.mutable_material();
   DefaultContact(m->mutable_particle_particle(), 58250.0, 28.0, 44.0, 0.74, 0.84);
   DefaultContact(m->mutable_particle_wall(), 77666.0, 0.0, 0.0, 0.70, 0.82);

@@ -75,7 +75,16 @@ TEST(DiagnosticsTest, WallForceAndStiffnessReported) {
   sim.AddBody(sph, Vec3(0, 0, kR - 2e-5), Quat::Identity());
   ASSERT_TRUE(sim.Initialize().ok());
   EXPECT_NEAR(sim.wall(0).NormalForce(), 77666.0 * 2e-5, 1e-9);
-  EXPECT_EQ(sim.wall(0).stiffness_n_per_m, 77666.0);
+  EXPECT_EQ(sim.wall(0).stiffness_n_per_m, 77666.0);  // Initialize evaluates without a step
+  // After a step: K_n plus the dashpot's one-step response c_n / dt, c_n = 2 xi sqrt(m K_n)
+  // for e_n 0.8.
+  ASSERT_TRUE(sim.Step(1).ok());
+  EXPECT_EQ(sim.wall(0).contacts, 1);
+  const double m = 1111.0 * 4.0 / 3.0 * M_PI * kR * kR * kR;
+  const double xi = DampingRatio(RestitutionLaw::kForceEnd, 0.8).value();
+  const double c_n = 2.0 * xi * std::sqrt(m * 77666.0);
+  EXPECT_NEAR(sim.wall(0).stiffness_n_per_m, 77666.0 + c_n / sim.dt(), 1e-6 * 77666.0);
+  EXPECT_GT(sim.wall(0).stiffness_n_per_m, 77666.0 * 1.1);
   EXPECT_EQ(sim.wall(0).contacts, 1);
 }
 

@@ -35,8 +35,9 @@ std::string SlurmProblem() {
            "). Start the test cluster: deploy/slurm/test-cluster.sh start, and export "
            "SLURM_CONF=/tmp/triax-slurm/slurm.conf (deploy/test.sh and ctest's slurm_cluster "
            "fixture do both)";
+  // "completing" is transient (a previous test's job is being cleaned up); jobs still queue.
   if (r.out.find("idle") == std::string::npos && r.out.find("mix") == std::string::npos &&
-      r.out.find("alloc") == std::string::npos)
+      r.out.find("alloc") == std::string::npos && r.out.find("comp") == std::string::npos)
     return "the Slurm test node is not usable (sinfo: " + r.out + ")";
   return "";
 }

@@ -249,13 +249,21 @@ TEST(FailureTest, TooSmallSampleWallTimeAndTimeStepEndWithReasons) {
 namespace triax::protocol {
 namespace {
 
-// With servo gain 1 the compaction walls fall into a period-2 limit cycle (P_w flips between
-// ~94 and ~103 kPa every step, volume fixed): the stall watch ends the job with its reason
-// instead of letting it run to the wall-time limit. The same sample at gain 0.25 compacts.
+// e_n = 0.1 with servo gain 1: the walls fall into a period-2 limit cycle (P_w flips every
+// step, the box frozen), which the stall watch ends with its reason instead of letting it
+// run to the wall-time limit. At gain 0.25 the same sample compacts: the servo divides by
+// the wall's one-step response K_n + c_n/dt (before it counted K_n alone, gain 1 stalled
+// even at the default e_n, and gain 0.25 at dt factor 0.05).
 TEST(FailureTest, ACompactionServoCaughtInALimitCycleEndsStalled) {
   v1::JobSpec s;
   s.set_num_clumps(30);
+  for (auto* c : {s.mutable_material()->mutable_particle_particle(),
+                  s.mutable_material()->mutable_particle_wall()}) {
+    c->set_restitution_min(0.1);
+    c->set_restitution_max(0.1);
+  }
   s.mutable_compaction()->set_servo_gain(1.0);
+  s.mutable_shear()->set_servo_gain(1.0);
   s.mutable_shear()->set_stop_strain(0.02);
   s.mutable_shear()->set_inertial_number(5e-3);
   s.mutable_limits()->set_wall_time_s(60);
@@ -268,6 +276,7 @@ TEST(FailureTest, ACompactionServoCaughtInALimitCycleEndsStalled) {
   EXPECT_EQ(r.samples.back().phase(), v1::PHASE_COMPACTION);
   EXPECT_LT(r.outcome.result.steps(), 200000);  // caught within ~20,000 steps of the stall
   s.mutable_compaction()->set_servo_gain(0.25);
+  s.mutable_shear()->set_servo_gain(0.25);
   Recorded ok = RunSpec(s);
   EXPECT_EQ(ok.outcome.state, v1::JOB_STATE_COMPLETED) << ok.outcome.message;
 }
