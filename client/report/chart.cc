@@ -177,7 +177,11 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   };
 
   std::vector<std::string> clauses;
-  const std::vector<std::string> series = Distinct(t, rows, *sc);
+  // Series over the whole table, not this panel's rows: a series keeps its colour and point
+  // type in every panel (a panel without it skips its index).
+  std::vector<int> all_rows(static_cast<size_t>(t.rows_size()));
+  for (int i = 0; i < t.rows_size(); ++i) all_rows[static_cast<size_t>(i)] = i;
+  const std::vector<std::string> series = Distinct(t, all_rows, *sc);
   const bool series_numeric = *sc >= 0 && IsNumericColumn(t, *sc);
   int index = 0;
   for (size_t yi = 0; yi < ys.size(); ++yi) {

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "analysis/study.h"
@@ -150,6 +151,25 @@ TEST(ChartTest, TheScriptGroupsSeriesAndPanels) {
   EXPECT_NE(script->find("error against time (knob = I_n)"), std::string::npos);
   EXPECT_NE(script->find("error against time (knob = dt factor)"), std::string::npos);
   EXPECT_NE(script->find("set logscale x"), std::string::npos);
+  // A panel per job, coloured by knob: each panel holds one knob only, yet each knob keeps
+  // one colour in every panel (the stability map's outcomes must not swap colours between
+  // its gain panels).
+  r.mutable_charts(0)->set_panel_column("job");
+  auto by_front = GnuplotScript(r, opt);
+  ASSERT_TRUE(by_front.ok()) << by_front.status().message();
+  auto colour_of = [&](const std::string& title) {
+    std::set<std::string> colours;
+    for (size_t at = by_front->find("title '" + title + "'"); at != std::string::npos;
+         at = by_front->find("title '" + title + "'", at + 1)) {
+      const size_t lc = by_front->rfind(" lc ", at);
+      colours.insert(by_front->substr(lc, by_front->find(" pt ", lc) - lc));
+    }
+    return colours;
+  };
+  const auto in = colour_of("I_n"), dt = colour_of("dt factor");
+  EXPECT_EQ(in.size(), 1u) << *by_front;  // the same colour in both of its panels
+  EXPECT_EQ(dt.size(), 1u) << *by_front;
+  EXPECT_NE(in, dt);
 }
 
 TEST(ChartTest, BadChartsAndOptionsAreRefusedNamingTheField) {
