@@ -22,4 +22,10 @@ if ! bash deploy/slurm/test-cluster.sh start; then
   echo "test.sh: FAILED: the Slurm test cluster did not start (see above); the Slurm tests cannot run" >&2
   exit 1
 fi
-ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" -LE validation
+if [ "${TRIAX_SANITIZE:-0}" = "1" ]; then
+  # Debug + ASan runs the engine ~20x slower: the Slurm e2e tests' 90 s job deadlines and the
+  # longer physics tests do not fit; the service, store and analysis tests are the point here.
+  ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" -LE "validation|slurm"
+else
+  ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" -LE validation
+fi
