@@ -11,7 +11,6 @@
 #include <iostream>
 #include <sstream>
 
-#include "analysis/analysis.h"
 #include "client/remote.h"
 
 namespace triax::client {

@@ -6,8 +6,8 @@
 // resubmitted by the daemon and resumes from the last checkpoint the daemon stored.
 //
 // Calls that fail with UNAVAILABLE, DEADLINE_EXCEEDED, CANCELLED, INTERNAL, UNKNOWN or
-// ABORTED (the daemon restarting, the network) are retried with backoff (0.2 s doubling to 5 s) for at
-// most reconnect_timeout_s, while the runner goes on; then the worker gives up. A refusal
+// ABORTED (the daemon restarting, the network) are retried with backoff (0.2 s doubling to 5 s) for
+// at most reconnect_timeout_s, while the runner goes on; then the worker gives up. A refusal
 // (FAILED_PRECONDITION: the job was cancelled or the attempt superseded; PERMISSION_DENIED)
 // stops the runner at once and nothing more is sent.
 //

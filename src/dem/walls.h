@@ -18,13 +18,13 @@ struct Wall {
   Vec3 velocity_m_s = Vec3::Zero();  // imposed velocity [m/s]
 
   // Reported by the last force evaluation:
-  Vec3 force_n = Vec3::Zero();     // force exerted by the particles on the wall [N]
+  Vec3 force_n = Vec3::Zero();  // force exerted by the particles on the wall [N]
   // Sum of K_n + c_n / dt over the wall's touching sphere contacts [N/m]: the force
   // response to a displacement made in one step (elastic spring plus dashpot), which the
   // stress servos divide by. Counting K_n alone let the servos overshoot and lock into a
   // period-2 limit cycle wherever c_n / dt is comparable to K_n (small e_n or small dt).
   double stiffness_n_per_m = 0.0;
-  int contacts = 0;                // touching sphere-wall pairs
+  int contacts = 0;  // touching sphere-wall pairs
 
   // Signed distance [m] of x from the plane, positive on the sample side.
   double Distance(const Vec3& x) const { return (x - point_m).dot(normal); }
