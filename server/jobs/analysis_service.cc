@@ -20,13 +20,9 @@ Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& re
   JobFilter f;
   f.campaign_id = req.campaign_id();
   f.limit = kJobPage;
-  for (;;) {
-    auto page = store_->ListJobs(f);
-    if (!page.ok()) return page.status();
-    for (const JobRecord& rec : *page) jobs.push_back({ToJobProto(rec), {}});
-    if (static_cast<int32_t>(page->size()) < kJobPage) break;
-    f.after_order = page->back().order;
-  }
+  TRIAX_RETURN_IF_ERROR(ForEachJob(store_, f, [&](const JobRecord& rec) {
+    jobs.push_back({ToJobProto(rec), {}});
+  }));
   if (jobs.empty())
     return Status::NotFound("campaign_id: no job carries campaign id " + req.campaign_id());
   size_t samples = 0;

@@ -33,14 +33,8 @@ Result<v1::Campaign> LoadCampaign(Store* store, const std::string& id, int64_t n
     JobFilter f;
     f.state = v1::JOB_STATE_RUNNING;
     f.campaign_id = id;
-    f.limit = 1000;
-    for (;;) {
-      auto page = store->ListJobs(f);
-      if (!page.ok()) return page.status();
-      for (const JobRecord& j : *page) work += ToJobProto(j).progress();
-      if (static_cast<int32_t>(page->size()) < f.limit) break;
-      f.after_order = page->back().order;
-    }
+    TRIAX_RETURN_IF_ERROR(
+        ForEachJob(store, f, [&](const JobRecord& j) { work += ToJobProto(j).progress(); }));
   }
   const bool all_ended = ended == total;
   c.set_progress(total > 0 ? std::clamp(work / total, 0.0, 1.0) : 1.0);

@@ -246,16 +246,10 @@ Result<v1::Campaign> JobService::CancelCampaign(const std::string& id, int wait_
   TRIAX_RETURN_IF_ERROR(store_->MarkCampaignCancelled(id));
   JobFilter f;
   f.campaign_id = id;
-  f.limit = 1000;
   std::vector<std::string> unfinished;
-  for (;;) {
-    auto page = store_->ListJobs(f);
-    if (!page.ok()) return page.status();
-    for (const JobRecord& j : *page)
-      if (!IsFinal(j.state)) unfinished.push_back(j.id);
-    if (static_cast<int32_t>(page->size()) < f.limit) break;
-    f.after_order = page->back().order;
-  }
+  TRIAX_RETURN_IF_ERROR(ForEachJob(store_, f, [&](const JobRecord& j) {
+    if (!IsFinal(j.state)) unfinished.push_back(j.id);
+  }));
   int queued = 0;
   for (const std::string& j : unfinished) {
     auto r = CancelUnfinished(j);

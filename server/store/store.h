@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -146,5 +147,19 @@ class Store {
     return Status(StatusCode::kUnimplemented, "this store keeps no executor records");
   }
 };
+
+// Calls fn for every job matching `f` (all pages, in submission order; f.limit is the page
+// size, f.after_order the start). Returns the first store error.
+inline Status ForEachJob(Store* store, JobFilter f,
+                         const std::function<void(const JobRecord&)>& fn) {
+  if (f.limit <= 0) f.limit = 1000;
+  for (;;) {
+    auto page = store->ListJobs(f);
+    if (!page.ok()) return page.status();
+    for (const JobRecord& j : *page) fn(j);
+    if (static_cast<int32_t>(page->size()) < f.limit) return Status::Ok();
+    f.after_order = page->back().order;
+  }
+}
 
 }  // namespace triax::server

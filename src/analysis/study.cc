@@ -27,6 +27,13 @@ void AddColumn(v1::AnalysisTable* t, const std::string& name, const std::string&
   c->set_description(description);
 }
 
+// The identity columns most per-job tables start with (filled by RowWriter::Job).
+void AddJobColumns(v1::AnalysisTable* t) {
+  AddColumn(t, "job", "", "job id");
+  AddColumn(t, "p_c", "kPa", "confining pressure P_c");
+  AddColumn(t, "phi_comp", "deg", "particle friction at the end of compaction");
+}
+
 v1::AnalysisTable* AddTable(v1::AnalysisReport* r, const std::string& name,
                             const std::string& title) {
   auto* t = r->add_tables();
@@ -54,6 +61,12 @@ class RowWriter {
   RowWriter& Missing() {
     row_->add_cells();
     return *this;
+  }
+  // The cells of AddJobColumns: job id, P_c [kPa], phi_comp [deg].
+  RowWriter& Job(const v1::Job& job) {
+    return Text(job.id())
+        .Num(job.spec().confining_pressure_pa() / kKpa)
+        .Num(job.result().compaction_friction_deg());
   }
 
  private:
@@ -139,8 +152,6 @@ std::vector<const StudyJob*> Usable(const std::vector<StudyJob>& jobs, v1::Analy
   return use;
 }
 
-double PcKpa(const v1::Job& j) { return j.spec().confining_pressure_pa() / kKpa; }
-
 // The shear curve of one quantity, eps ascending (samples of other phases skipped).
 Curve ShearCurve(const StudyJob& j, double (*value)(const v1::Sample&)) {
   Curve c;
@@ -217,19 +228,13 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
   r.set_title("initial void ratio e_0 against phi_comp per P_c (the study's figure 5, Table 2)");
   auto use = Usable(jobs, &r);
   auto* t = AddTable(&r, "e0", "e_0 of each completed job");
-  AddColumn(t, "job", "", "job id");
-  AddColumn(t, "p_c", "kPa", "confining pressure P_c");
-  AddColumn(t, "phi_comp", "deg", "particle friction at the end of compaction");
+  AddJobColumns(t);
   AddColumn(t, "e0", "-", "void ratio at the end of compaction");
   std::map<double, std::pair<double, double>> range;  // P_c [Pa] -> (e0 min, e0 max)
   std::map<double, int> count;
   for (const StudyJob* j : use) {
     const auto& res = j->job.result();
-    RowWriter(t)
-        .Text(j->job.id())
-        .Num(PcKpa(j->job))
-        .Num(res.compaction_friction_deg())
-        .Num(res.e0());
+    RowWriter(t).Job(j->job).Num(res.e0());
     const double pc = j->job.spec().confining_pressure_pa();
     auto [it, fresh] = range.try_emplace(pc, res.e0(), res.e0());
     if (!fresh) {
@@ -275,9 +280,7 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
   r.set_title("critical state lines with e and e_WOR (the study's figure 6)");
   auto use = Usable(jobs, &r);
   auto* t = AddTable(&r, "critical_points", "critical state of each completed job");
-  AddColumn(t, "job", "", "job id");
-  AddColumn(t, "p_c", "kPa", "confining pressure P_c");
-  AddColumn(t, "phi_comp", "deg", "particle friction at the end of compaction");
+  AddJobColumns(t);
   AddColumn(t, "p_crit", "kPa", "critical mean stress (mean over the critical window)");
   AddColumn(t, "log10_p_crit", "-", "log10(p_crit / 1 Pa)");
   AddColumn(t, "q_crit", "kPa", "critical deviatoric stress");
@@ -289,9 +292,7 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
     const auto& res = j->job.result();
     const double p = res.p_crit_pa();
     RowWriter(t)
-        .Text(j->job.id())
-        .Num(PcKpa(j->job))
-        .Num(res.compaction_friction_deg())
+        .Job(j->job)
         .Num(p / kKpa)
         .Num(p > 0 ? std::optional<double>(std::log10(p)) : std::nullopt)
         .Num(res.q_crit_pa() / kKpa)
@@ -352,15 +353,11 @@ Result<v1::AnalysisReport> Rattlers(const v1::AnalyzeRequest& req,
   auto use = Usable(jobs, &r);
   auto* t = AddTable(&r, "rattler_curves", "rattler proportion through the shear of each job");
   t->set_bulk(true);
-  AddColumn(t, "job", "", "job id");
-  AddColumn(t, "p_c", "kPa", "confining pressure P_c");
-  AddColumn(t, "phi_comp", "deg", "particle friction at the end of compaction");
+  AddJobColumns(t);
   AddColumn(t, "eps_ax", "-", "axial true strain");
   AddColumn(t, "rattler_fraction", "-", "rattlers (0 or 1 contact) / N");
   auto* tc = AddTable(&r, "critical", "critical rattler proportion and coordination");
-  AddColumn(tc, "job", "", "job id");
-  AddColumn(tc, "p_c", "kPa", "confining pressure P_c");
-  AddColumn(tc, "phi_comp", "deg", "particle friction at the end of compaction");
+  AddJobColumns(tc);
   AddColumn(tc, "rattler_fraction_crit", "-", "mean rattlers / N over the critical window");
   AddColumn(tc, "z_crit", "-", "critical mean coordination number Z");
   AddColumn(tc, "z_m_crit", "-", "critical coordination number without rattlers Z_m");
@@ -376,16 +373,12 @@ Result<v1::AnalysisReport> Rattlers(const v1::AnalyzeRequest& req,
     for (size_t i = 0; i < shear.size(); ++i) {
       if (i % every != 0 && i + 1 != shear.size()) continue;
       RowWriter(t)
-          .Text(j->job.id())
-          .Num(PcKpa(j->job))
-          .Num(res.compaction_friction_deg())
+          .Job(j->job)
           .Num(shear[i]->eps_ax())
           .Num(static_cast<double>(shear[i]->rattlers()) / n);
     }
     RowWriter(tc)
-        .Text(j->job.id())
-        .Num(PcKpa(j->job))
-        .Num(res.compaction_friction_deg())
+        .Job(j->job)
         .Num(res.rattler_fraction_crit())
         .Num(res.z_crit())
         .Num(res.z_m_crit());
