@@ -43,12 +43,7 @@ class E2eTest : public ::testing::Test {
         grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
   }
 
-  std::string Log() {
-    std::ifstream f(dir_ + "/triaxd.log");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-  }
+  std::string Log() { return testutil::ReadFile(dir_ + "/triaxd.log"); }
 
   std::string Cli(const std::string& args, int* rc = nullptr) {
     auto r =

@@ -94,12 +94,7 @@ class SlurmE2eTest : public ::testing::Test {
         grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
   }
 
-  std::string Log() {
-    std::ifstream f(dir_ + "/triaxd.log");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    return ss.str();
-  }
+  std::string Log() { return testutil::ReadFile(dir_ + "/triaxd.log"); }
 
   // Slurm id -> job name, for every job Slurm remembers.
   std::map<std::string, std::string> SlurmJobs() {

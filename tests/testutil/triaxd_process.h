@@ -11,7 +11,9 @@
 
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -109,6 +111,14 @@ struct CliResult {
 };
 
 // Runs a shell command line and captures its output.
+// The whole file (empty when it cannot be read): the daemon's log in failure messages.
+inline std::string ReadFile(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
 inline CliResult RunCommand(const std::string& cmd) {
   CliResult r;
   FILE* f = popen((cmd + " 2>&1").c_str(), "r");
