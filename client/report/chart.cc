@@ -120,18 +120,24 @@ struct Builder {
 
   // Writes points (x, y) grouped in curves (a blank line between curves) as a datablock;
   // returns its name, or "" when it has no valid point.
-  std::string Block(const std::vector<std::vector<std::pair<double, double>>>& curves) {
+  std::string Block(const std::vector<std::vector<std::pair<double, double>>>& curves,
+                    const std::vector<std::vector<double>>* errors = nullptr) {
     size_t n = 0;
     for (const auto& c : curves) n += c.size();
     if (n == 0) return "";
     const std::string name = fmt::format("$d{}", ++blocks);
     data << name << " << EOD\n";
     bool first = true;
-    for (const auto& c : curves) {
+    for (size_t ci = 0; ci < curves.size(); ++ci) {
+      const auto& c = curves[ci];
       if (c.empty()) continue;
       if (!first) data << "\n";
       first = false;
-      for (const auto& [x, y] : c) data << fmt::format("{:.10g} {:.10g}\n", x, y);
+      for (size_t i = 0; i < c.size(); ++i) {
+        data << fmt::format("{:.10g} {:.10g}", c[i].first, c[i].second);
+        if (errors) data << fmt::format(" {:.10g}", (*errors)[ci][i]);
+        data << "\n";
+      }
     }
     data << "EOD\n";
     return name;
@@ -170,6 +176,8 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   if (!cc.ok()) return cc.status();
   auto hc = Column(v, c, c.highlight_column(), "highlight_column", true, true);
   if (!hc.ok()) return hc.status();
+  auto ec = Column(v, c, c.y_error_column(), "y_error_column", true, true);
+  if (!ec.ok()) return ec.status();
   const bool lines =
       c.style() == v1::CHART_STYLE_LINES || c.style() == v1::CHART_STYLE_LINES_POINTS;
   auto valid = [&](std::optional<double> x, std::optional<double> y) {
@@ -188,6 +196,7 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
     for (const std::string& s : series) {
       std::vector<std::string> curve_keys;
       std::map<std::string, std::vector<std::pair<double, double>>> curves;
+      std::map<std::string, std::vector<double>> bars;  // error half-widths, 0 when missing
       for (int i : rows) {
         const auto& row = t.rows(i);
         if (*sc >= 0 && Key(row, *sc) != s) continue;
@@ -196,14 +205,17 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
         const std::string ck = *cc >= 0 ? Key(row, *cc) : "";
         if (!curves.count(ck)) curve_keys.push_back(ck);
         curves[ck].emplace_back(*x, *y);
+        if (*ec >= 0) bars[ck].push_back(Number(row, *ec).value_or(0.0));
       }
       std::vector<std::vector<std::pair<double, double>>> ordered;
+      std::vector<std::vector<double>> ordered_bars;
       for (const auto& k : curve_keys) {
         auto pts = curves[k];
-        if (lines && *cc < 0) std::stable_sort(pts.begin(), pts.end());
+        if (lines && *cc < 0 && *ec < 0) std::stable_sort(pts.begin(), pts.end());
         ordered.push_back(std::move(pts));
+        ordered_bars.push_back(bars[k]);
       }
-      const std::string block = b->Block(ordered);
+      const std::string block = b->Block(ordered, *ec >= 0 ? &ordered_bars : nullptr);
       const int colour = index + 1;
       const int pt = kPointTypes[index % (sizeof kPointTypes / sizeof kPointTypes[0])];
       ++index;
@@ -216,8 +228,12 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
       } else {
         title = yname;
       }
-      clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} title {}", block,
-                                    StyleText(c.style()), colour, pt, Quote(title)));
+      if (*ec >= 0)
+        clauses.push_back(fmt::format("{} using 1:2:3 with yerrorbars lc {} pt {} title {}", block,
+                                      colour, pt, Quote(title)));
+      else
+        clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} title {}", block,
+                                      StyleText(c.style()), colour, pt, Quote(title)));
     }
   }
   if (*hc >= 0) {
@@ -258,6 +274,9 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
         fit->x_min(), fit->x_max(), fit->slope(), fit->intercept(), colour, dash,
         Quote(fmt::format("fit {}: slope {:+.4g}", fit->name(), fit->slope()))));
   }
+
+  for (double yr : c.y_reference_lines())
+    clauses.push_back(fmt::format("{:.10g} with lines lw 1 dt 3 lc rgb 'gray40' notitle", yr));
 
   auto& p = b->plots;
   ++b->panels;

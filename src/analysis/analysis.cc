@@ -98,6 +98,41 @@ Result<double> RmsError(const Curve& s, const Curve& ref, double grid_step, doub
   return std::sqrt(sum / n);
 }
 
+SeedStats MeanSd(const std::vector<double>& values) {
+  SeedStats s;
+  s.n = static_cast<int>(values.size());
+  if (s.n == 0) return s;
+  double sum = 0.0;
+  for (double v : values) sum += v;
+  s.mean = sum / s.n;
+  if (s.n < 2) return s;
+  double ss = 0.0;
+  for (double v : values) ss += (v - s.mean) * (v - s.mean);
+  s.sd = std::sqrt(ss / (s.n - 1));
+  return s;
+}
+
+Curve MeanCurve(const std::vector<Curve>& curves, double grid_step, double eps_max) {
+  Curve out;
+  if (curves.empty() || !(grid_step > 0.0)) return out;
+  double lo = -INFINITY, hi = eps_max;
+  for (const Curve& c : curves) {
+    if (c.eps.empty() || c.eps.size() != c.value.size()) return out;
+    lo = std::max(lo, c.eps.front());
+    hi = std::min(hi, c.eps.back());
+  }
+  for (int k = 0;; ++k) {
+    const double x = k * grid_step;
+    if (x > hi + 1e-12) break;
+    if (x < lo - 1e-12) continue;
+    double sum = 0.0;
+    for (const Curve& c : curves) sum += Interpolate(c, std::clamp(x, c.eps.front(), c.eps.back()));
+    out.eps.push_back(x);
+    out.value.push_back(sum / static_cast<double>(curves.size()));
+  }
+  return out;
+}
+
 std::vector<int> ParetoFront(const std::vector<double>& cost, const std::vector<double>& error) {
   std::vector<int> idx(cost.size());
   std::iota(idx.begin(), idx.end(), 0);

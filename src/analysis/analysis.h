@@ -56,6 +56,19 @@ double Interpolate(const Curve& c, double x);
 // grid_step <= 0, or no common point.
 Result<double> RmsError(const Curve& s, const Curve& reference, double grid_step, double eps_max);
 
+// Mean and sample standard deviation (n - 1 in the denominator; 0 for n < 2) of values.
+struct SeedStats {
+  int n = 0;
+  double mean = 0.0;
+  double sd = 0.0;
+};
+SeedStats MeanSd(const std::vector<double>& values);
+
+// The pointwise mean of curves on the grid eps_k = k * grid_step, 0 <= eps_k <=
+// min(eps_max, every curve's last eps), each interpolated linearly. Empty when a curve is
+// empty or they share no grid point. REQUIRES: grid_step > 0, each curve's eps ascending.
+Curve MeanCurve(const std::vector<Curve>& curves, double grid_step, double eps_max);
+
 // Indices of the points not dominated in (cost, error), both to be minimised: no other point
 // has cost <= and error <= with one strictly smaller. Sorted by cost.
 std::vector<int> ParetoFront(const std::vector<double>& cost, const std::vector<double>& error);

@@ -1,9 +1,12 @@
 #include "analysis/study.h"
 
 #include <fmt/format.h>
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/text_format.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <optional>
 #include <string>
@@ -46,6 +49,8 @@ v1::AnalysisTable* AddTable(v1::AnalysisReport* r, const std::string& name,
 class RowWriter {
  public:
   explicit RowWriter(v1::AnalysisTable* t) : row_(t->add_rows()) {}
+  // Appends to an existing row.
+  RowWriter(v1::AnalysisTable* t, int row) : row_(t->mutable_rows(row)) {}
   RowWriter& Num(double v) {
     if (std::isfinite(v))
       row_->add_cells()->set_number(v);
@@ -461,6 +466,332 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
   return r;
 }
 
+// ---------------------------------------------------------------- seeded settings (SPEC §6)
+//
+// A knob is judged over seeds: jobs are grouped into settings (every spec field equal except
+// the seed, the labels and the thread count), and each setting's seed mean of each quantity
+// is compared with the reference setting's, in units of the reference's seed standard
+// deviation (shift_sd) and of the standard error of the difference of the two means
+// (shift_se). Curves: each job's Eq. 4 RMS against the reference setting's seed-mean curve.
+
+// The spec with everything that does not define a setting cleared.
+v1::JobSpec SettingSpec(const v1::JobSpec& in) {
+  v1::JobSpec s = in;
+  s.clear_name();
+  s.clear_campaign_id();
+  s.clear_priority();
+  s.clear_seed();
+  s.mutable_numerics()->clear_threads();
+  return s;
+}
+
+// The leaf fields of `a` that differ from `ref` (both JobSpec-like messages), as
+// (path, a's value in text format, or "unset").
+void DiffLeaves(const google::protobuf::Message& a, const google::protobuf::Message& ref,
+                const std::string& prefix, std::vector<std::pair<std::string, std::string>>* out) {
+  const auto* d = a.GetDescriptor();
+  const auto* ra = a.GetReflection();
+  const auto* rr = ref.GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const auto* f = d->field(i);
+    const std::string path = prefix.empty() ? f->name() : prefix + "." + f->name();
+    if (f->is_repeated()) {
+      std::string va, vr;
+      google::protobuf::TextFormat::PrintFieldValueToString(a, f, -1, &va);
+      google::protobuf::TextFormat::PrintFieldValueToString(ref, f, -1, &vr);
+      if (ra->FieldSize(a, f) != rr->FieldSize(ref, f) || va != vr) out->emplace_back(path, "…");
+      continue;
+    }
+    if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE) {
+      DiffLeaves(ra->GetMessage(a, f), rr->GetMessage(ref, f), path, out);
+      continue;
+    }
+    const bool ha = ra->HasField(a, f), hr = rr->HasField(ref, f);
+    std::string va, vr;
+    if (ha) google::protobuf::TextFormat::PrintFieldValueToString(a, f, -1, &va);
+    if (hr) google::protobuf::TextFormat::PrintFieldValueToString(ref, f, -1, &vr);
+    if (ha != hr || va != vr) out->emplace_back(path, ha ? va : "unset");
+  }
+}
+
+// Mean of eps_V over the shear samples inside the job's critical window.
+std::optional<double> EpsVCrit(const StudyJob& j) {
+  const auto& h = j.job.spec().shear();
+  double sum = 0.0;
+  int n = 0;
+  for (const v1::Sample& s : j.samples) {
+    if (s.phase() != v1::PHASE_SHEAR) continue;
+    if (s.eps_ax() >= h.critical_strain_min() - 1e-12 &&
+        s.eps_ax() <= h.critical_strain_max() + 1e-9) {
+      sum += s.eps_v();
+      ++n;
+    }
+  }
+  if (n == 0) return std::nullopt;
+  return sum / n;
+}
+
+struct Quantity {
+  const char* name;
+  const char* unit;
+  const char* description;
+  std::optional<double> (*get)(const StudyJob&);
+};
+
+const Quantity kQuantities[] = {
+    {"e0", "-", "void ratio at the end of compaction",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().e0(); }},
+    {"q_peak", "kPa", "peak deviatoric stress",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().q_peak_pa() / kKpa; }},
+    {"eps_ax_peak", "-", "axial strain at the peak",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().eps_ax_peak(); }},
+    {"q_crit", "kPa", "critical deviatoric stress",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().q_crit_pa() / kKpa; }},
+    {"p_crit", "kPa", "critical mean stress",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().p_crit_pa() / kKpa; }},
+    {"e_crit", "-", "critical void ratio",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().e_crit(); }},
+    {"e_wor_crit", "-", "critical void ratio without rattlers",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().e_wor_crit(); }},
+    {"eps_v_crit", "-", "volumetric strain, mean over the critical window", EpsVCrit},
+    {"z_crit", "-", "critical coordination number Z",
+     [](const StudyJob& j) -> std::optional<double> { return j.job.result().z_crit(); }},
+    {"rattler_fraction_crit", "-", "critical rattler proportion",
+     [](const StudyJob& j) -> std::optional<double> {
+       return j.job.result().rattler_fraction_crit();
+     }},
+};
+constexpr int kNumQuantities = sizeof kQuantities / sizeof kQuantities[0];
+// A setting is "within scatter" when no mean moves by more than this many reference seed
+// SDs (SPEC §6 / issue 11's rule for defaults).
+constexpr double kWithinSd = 1.0 / 3.0;
+
+struct Setting {
+  std::string key;
+  std::vector<const StudyJob*> jobs;
+  std::string knob;                  // differing field paths, ", "-joined; "reference"
+  std::string label;                 // path=value, ", "-joined; "reference"
+  std::optional<double> knob_value;  // the value when exactly one numeric field differs
+  SeedStats q[kNumQuantities];
+  SeedStats wall, steps, compaction_steps, shear_steps, q_rms, eps_v_rms;
+};
+
+// Adds the tables "settings" and "shifts" and their charts; returns the number of
+// settings with at least two seeds.
+int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJob*>& use,
+                   const StudyJob& rj, v1::AnalysisReport* r) {
+  std::vector<Setting> settings;
+  std::map<std::string, size_t> at;
+  for (const StudyJob* j : use) {
+    std::string key = SettingSpec(j->job.spec()).SerializeAsString();
+    auto [it, fresh] = at.try_emplace(key, settings.size());
+    if (fresh) {
+      settings.emplace_back();
+      settings.back().key = key;
+    }
+    settings[it->second].jobs.push_back(j);
+  }
+  const size_t ref_at = at.at(SettingSpec(rj.job.spec()).SerializeAsString());
+  Setting& ref = settings[ref_at];
+  const v1::JobSpec ref_spec = SettingSpec(rj.job.spec());
+  // The reference's seed-mean curves.
+  const Grid g = GridFor(req, rj.job);
+  std::vector<Curve> rq, rv;
+  for (const StudyJob* j : ref.jobs) {
+    rq.push_back(ShearCurve(*j, SampleQ));
+    rv.push_back(ShearCurve(*j, SampleEpsV));
+  }
+  const Curve mean_q = MeanCurve(rq, g.step, g.eps_max);
+  const Curve mean_v = MeanCurve(rv, g.step, g.eps_max);
+  int seeded = 0;
+  for (size_t si = 0; si < settings.size(); ++si) {
+    Setting& s = settings[si];
+    if (si == ref_at) {
+      s.knob = s.label = "reference";
+    } else {
+      std::vector<std::pair<std::string, std::string>> diff;
+      DiffLeaves(SettingSpec(s.jobs.front()->job.spec()), ref_spec, "", &diff);
+      for (const auto& [path, value] : diff) {
+        s.knob += (s.knob.empty() ? "" : ", ") + path;
+        s.label += (s.label.empty() ? "" : ", ") + path + "=" + value;
+      }
+      if (diff.size() == 1) {
+        char* end = nullptr;
+        const double v = std::strtod(diff[0].second.c_str(), &end);
+        if (end && *end == '\0' && end != diff[0].second.c_str()) s.knob_value = v;
+      }
+    }
+    for (int k = 0; k < kNumQuantities; ++k) {
+      std::vector<double> v;
+      for (const StudyJob* j : s.jobs)
+        if (auto x = kQuantities[k].get(*j); x && std::isfinite(*x)) v.push_back(*x);
+      s.q[k] = MeanSd(v);
+    }
+    std::vector<double> wall, steps, cs, ss, qr, vr;
+    for (const StudyJob* j : s.jobs) {
+      const auto& res = j->job.result();
+      wall.push_back(res.wall_time_s());
+      steps.push_back(static_cast<double>(res.steps()));
+      cs.push_back(static_cast<double>(res.compaction().steps()));
+      ss.push_back(static_cast<double>(res.shear().steps()));
+      if (!mean_q.eps.empty())
+        if (auto e = RmsError(ShearCurve(*j, SampleQ), mean_q, g.step, g.eps_max); e.ok())
+          qr.push_back(*e / kKpa);
+      if (!mean_v.eps.empty())
+        if (auto e = RmsError(ShearCurve(*j, SampleEpsV), mean_v, g.step, g.eps_max); e.ok())
+          vr.push_back(*e);
+    }
+    s.wall = MeanSd(wall);
+    s.steps = MeanSd(steps);
+    s.compaction_steps = MeanSd(cs);
+    s.shear_steps = MeanSd(ss);
+    s.q_rms = MeanSd(qr);
+    s.eps_v_rms = MeanSd(vr);
+    if (s.jobs.size() >= 2) ++seeded;
+  }
+
+  auto* sh = AddTable(r, "shifts", "seed mean of each quantity per setting, against the reference");
+  AddColumn(sh, "setting", "", "what differs from the reference setting (field=value)");
+  AddColumn(sh, "knob", "", "the differing field(s)");
+  AddColumn(sh, "knob_value", "", "its value (when one numeric field differs)");
+  AddColumn(sh, "quantity", "", "the measured quantity");
+  AddColumn(sh, "unit", "", "its unit");
+  AddColumn(sh, "seeds", "-", "seeds (completed jobs) of the setting");
+  AddColumn(sh, "mean", "", "seed mean (unit: the quantity's)");
+  AddColumn(sh, "sd", "", "seed standard deviation (n - 1)");
+  AddColumn(sh, "ref_mean", "", "the reference setting's seed mean");
+  AddColumn(sh, "ref_sd", "", "the reference setting's seed standard deviation");
+  AddColumn(sh, "shift", "", "mean - ref_mean");
+  AddColumn(sh, "shift_sd", "-", "shift / ref_sd: the shift in reference seed SDs");
+  AddColumn(sh, "se_sd", "-",
+            "standard error of the shift, sqrt(sd^2/n + ref_sd^2/n_ref), over ref_sd");
+  AddColumn(sh, "shift_se", "-", "shift / its standard error (|.| > 2: beyond chance)");
+  AddColumn(sh, "wall_time", "s", "the setting's mean wall time per job");
+  auto* st = AddTable(r, "settings", "cost and verdict per setting (seed means)");
+  AddColumn(st, "setting", "", "what differs from the reference setting (field=value)");
+  AddColumn(st, "knob", "", "the differing field(s)");
+  AddColumn(st, "knob_value", "", "its value (when one numeric field differs)");
+  AddColumn(st, "seeds", "-", "seeds (completed jobs)");
+  AddColumn(st, "wall_time", "s", "mean wall time per job");
+  AddColumn(st, "wall_time_sd", "s", "its seed standard deviation");
+  AddColumn(st, "steps", "-", "mean time steps per job, both phases");
+  AddColumn(st, "compaction_steps", "-", "mean compaction steps");
+  AddColumn(st, "shear_steps", "-", "mean shear steps");
+  AddColumn(st, "q_rms", "kPa",
+            "mean Eq. 4 RMS of q(eps_ax) against the reference's seed-mean curve");
+  AddColumn(st, "eps_v_rms", "-",
+            "mean Eq. 4 RMS of eps_V(eps_ax) against the reference's seed-mean curve");
+  AddColumn(st, "worst_shift_sd", "-", "largest |shift_sd| over the quantities");
+  AddColumn(st, "worst_quantity", "", "the quantity of worst_shift_sd");
+  AddColumn(st, "worst_shift_se", "-", "largest |shift_se| over the quantities");
+  AddColumn(st, "within_scatter", "-",
+            "1 when every |shift_sd| <= 1/3 (the rule for defaults), 0 otherwise");
+  AddColumn(st, "pareto", "-", "1 on the Pareto front of wall time against worst_shift_sd");
+
+  std::vector<std::optional<double>> worst(settings.size());
+  std::vector<double> worst_se(settings.size(), 0.0);
+  std::vector<std::string> worst_q(settings.size());
+  for (size_t si = 0; si < settings.size(); ++si) {
+    const Setting& s = settings[si];
+    for (int k = 0; k < kNumQuantities; ++k) {
+      const SeedStats& a = s.q[k];
+      const SeedStats& b = ref.q[k];
+      RowWriter w(sh);
+      w.Text(s.label).Text(s.knob).Num(s.knob_value).Text(kQuantities[k].name);
+      w.Text(kQuantities[k].unit).Num(static_cast<double>(a.n));
+      if (a.n == 0 || b.n == 0) {
+        w.Missing().Missing().Missing().Missing().Missing().Missing().Missing().Missing();
+        w.Num(s.wall.mean);
+        continue;
+      }
+      const double shift = a.mean - b.mean;
+      std::optional<double> shift_sd, se_sd, shift_se;
+      const double se = std::sqrt((a.n >= 2 ? a.sd * a.sd / a.n : 0.0) + b.sd * b.sd / b.n);
+      if (b.n >= 2 && b.sd > 0) {
+        shift_sd = shift / b.sd;
+        se_sd = se / b.sd;
+        if (si != ref_at && (!worst[si] || std::abs(*shift_sd) > *worst[si])) {
+          worst[si] = std::abs(*shift_sd);
+          worst_q[si] = kQuantities[k].name;
+        }
+      }
+      if (se > 0 && si != ref_at) {
+        shift_se = shift / se;
+        worst_se[si] = std::max(worst_se[si], std::abs(*shift_se));
+      }
+      w.Num(a.mean).Num(a.n >= 2 ? std::optional<double>(a.sd) : std::nullopt);
+      w.Num(b.mean).Num(b.n >= 2 ? std::optional<double>(b.sd) : std::nullopt);
+      w.Num(shift).Num(shift_sd).Num(se_sd).Num(shift_se).Num(s.wall.mean);
+    }
+  }
+  if (ref_at < worst.size()) worst[ref_at] = 0.0;
+  std::vector<double> cost, err;
+  std::vector<size_t> idx;
+  for (size_t si = 0; si < settings.size(); ++si) {
+    if (!worst[si]) continue;
+    cost.push_back(settings[si].wall.mean);
+    err.push_back(*worst[si]);
+    idx.push_back(si);
+  }
+  std::vector<bool> front(settings.size(), false);
+  for (int k : ParetoFront(cost, err)) front[idx[static_cast<size_t>(k)]] = true;
+  for (size_t si = 0; si < settings.size(); ++si) {
+    const Setting& s = settings[si];
+    auto sd = [](const SeedStats& x) {
+      return x.n >= 2 ? std::optional<double>(x.sd) : std::nullopt;
+    };
+    auto mean = [](const SeedStats& x) {
+      return x.n >= 1 ? std::optional<double>(x.mean) : std::nullopt;
+    };
+    RowWriter w(st);
+    w.Text(s.label).Text(s.knob).Num(s.knob_value).Num(static_cast<double>(s.jobs.size()));
+    w.Num(s.wall.mean).Num(sd(s.wall)).Num(s.steps.mean).Num(s.compaction_steps.mean);
+    w.Num(s.shear_steps.mean).Num(mean(s.q_rms)).Num(mean(s.eps_v_rms));
+    w.Num(worst[si]);
+    if (si == ref_at || worst_q[si].empty())
+      w.Missing();
+    else
+      w.Text(worst_q[si]);
+    w.Num(si == ref_at ? std::optional<double>() : std::optional<double>(worst_se[si]));
+    w.Num(worst[si] ? std::optional<double>(*worst[si] <= kWithinSd ? 1.0 : 0.0) : std::nullopt);
+    w.Num(front[si] ? 1.0 : 0.0);
+  }
+  if (seeded == 0) {
+    r->add_notes(
+        "no setting has 2 or more seeds: single realisations rank nothing (SPEC §6); the "
+        "per-job errors are charted instead. Add a seed axis (--axis seed=1,2,3,4,5)");
+    return seeded;
+  }
+  auto* c = AddChart(r, "shifts", "shift of the seed mean against wall time (error bar: 1 SE)",
+                     "shifts", "wall_time", {"shift_sd"}, v1::CHART_STYLE_POINTS);
+  c->set_x_log(true);
+  c->set_series_column("knob");
+  c->set_panel_column("quantity");
+  c->set_y_error_column("se_sd");
+  c->set_y_label("shift of the mean [reference seed SD]");
+  c->add_y_reference_lines(-kWithinSd);
+  c->add_y_reference_lines(kWithinSd);
+  auto* c2 = AddChart(r, "worst_shift", "largest shift over the quantities against wall time",
+                      "settings", "wall_time", {"worst_shift_sd"}, v1::CHART_STYLE_POINTS);
+  c2->set_x_log(true);
+  c2->set_series_column("knob");
+  c2->set_highlight_column("pareto");
+  c2->set_highlight_title("Pareto front");
+  c2->set_y_label("largest |shift| [reference seed SD]");
+  c2->add_y_reference_lines(kWithinSd);
+  r->add_notes(fmt::format(
+      "seeds: {} settings, {} with >= 2 seeds; the reference setting has {} seeds. A setting "
+      "is within scatter when every mean stays within {:.2f} reference seed SD (shift_sd); "
+      "with n seeds per side the standard error of a shift is about sqrt(2/n) SD, so "
+      "shift_se (|.| > 2: beyond chance) says which shifts the seeds can resolve",
+      settings.size(), seeded, ref.jobs.size(), kWithinSd));
+  if (ref.jobs.size() < 2)
+    r->add_notes(
+        "the reference setting has fewer than 2 seeds: no seed SD, no verdict; add a "
+        "seed axis (--axis seed=1,2,3,4,5)");
+  return seeded;
+}
+
 // ---------------------------------------------------------------- speed-accuracy (SPEC §6)
 
 struct Knob {
@@ -477,7 +808,9 @@ const Knob kKnobs[] = {
 
 Result<v1::AnalysisReport> SpeedAccuracy(const v1::AnalyzeRequest& req,
                                          const std::vector<StudyJob>& jobs, v1::AnalysisReport r) {
-  r.set_title("speed against accuracy: errors against the reference and wall time per job");
+  r.set_title(
+      "speed against accuracy: each setting's seed means against the reference's, and the "
+      "wall time");
   auto use = Usable(jobs, &r);
   auto ref = Reference(jobs, req.reference_job_id(), [&]() -> const StudyJob* {
     return jobs.front().job.state() == v1::JOB_STATE_COMPLETED ? &jobs.front() : nullptr;
@@ -593,10 +926,13 @@ Result<v1::AnalysisReport> SpeedAccuracy(const v1::AnalyzeRequest& req,
     for (int e = 0; e < 4; ++e) w.Num(row.err[e]);
     for (int e = 0; e < 4; ++e) w.Num(front[e][i] ? 1.0 : 0.0);
   }
+  const int seeded = SeededSettings(req, use, rj, &r);
   const char* kTitles[] = {"error of q_crit against wall time", "error of e_crit against wall time",
                            "RMS error of the q curve against wall time",
                            "RMS error of the eps_V curve against wall time"};
-  for (int e = 0; e < 4; ++e) {
+  // Per-job charts only when no setting has seeds to judge it by (single realisations rank
+  // nothing: SPEC §6); with seeds the charts are the seeded ones.
+  for (int e = 0; e < 4 && seeded == 0; ++e) {
     auto* c = AddChart(&r, kErrors[e], kTitles[e], "speed_accuracy", "wall_time", {kErrors[e]},
                        v1::CHART_STYLE_POINTS);
     c->set_x_log(true);
@@ -633,6 +969,11 @@ Result<v1::AnalysisReport> Stability(const v1::AnalyzeRequest&, const std::vecto
   AddColumn(t, "steps", "-", "time steps run (completed: both phases; failed: last sample's)");
   AddColumn(t, "wall_time", "s", "wall time (failed: from start to the end)");
   AddColumn(t, "error", "", "the failure message");
+  AddColumn(t, "bound_factor", "-",
+            "the dense-packing stability bound of the time step as a factor of the critical "
+            "step (JobResult.dt_crit_packing_s / dt_crit_s); missing for older jobs");
+  AddColumn(t, "dt_over_bound", "-", "dt / the dense-packing bound: > 1 is past it");
+  bool any_bound = false;
   struct Tally {
     int jobs = 0;
     double dt_min = INFINITY, dt_max = -INFINITY;
@@ -668,6 +1009,15 @@ Result<v1::AnalysisReport> Stability(const v1::AnalyzeRequest&, const std::vecto
                 : (has_last ? static_cast<double>(last.step()) : NAN))
         .Num(wall)
         .Text(ok ? "" : j->job.error());
+    const auto& res = j->job.result();
+    if (res.dt_crit_packing_s() > 0 && res.dt_crit_s() > 0 && res.dt_s() > 0) {
+      any_bound = true;
+      RowWriter(t, t->rows_size() - 1)
+          .Num(res.dt_crit_packing_s() / res.dt_crit_s())
+          .Num(res.dt_s() / res.dt_crit_packing_s());
+    } else {
+      RowWriter(t, t->rows_size() - 1).Missing().Missing();
+    }
     Tally& y = tally[outcome];
     ++y.jobs;
     y.dt_min = std::min(y.dt_min, dt);
@@ -684,6 +1034,16 @@ Result<v1::AnalysisReport> Stability(const v1::AnalyzeRequest&, const std::vecto
                      "dt_factor", {"e_n"}, v1::CHART_STYLE_POINTS);
   c->set_series_column("outcome");
   c->set_panel_column("servo_gain");
+  if (any_bound) {
+    auto* m = AddChart(&r, "packing_bound", "time step over the dense-packing bound, by outcome",
+                       "runs", "e_n", {"dt_over_bound"}, v1::CHART_STYLE_POINTS);
+    m->set_series_column("outcome");
+    m->set_y_label("dt / dense-packing bound [-]");
+    m->add_y_reference_lines(1.0);
+    r.add_notes(
+        "dt_over_bound: the time step over the dense-packing stability bound of "
+        "src/dem/time_step.h (Z_k = 1.8, Z_c = 6.9); a run above 1 is expected to blow up");
+  }
   return r;
 }
 

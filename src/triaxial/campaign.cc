@@ -19,6 +19,7 @@ const std::vector<std::string>& SweepableFields() {
                                                    "shear.inertial_number",
                                                    "numerics.time_step_factor",
                                                    "numerics.skin_factor",
+                                                   "sampling.strain_interval",
                                                    "material.restitution",
                                                    "servo_gain"};
   return kFields;
@@ -47,6 +48,8 @@ Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
     s.mutable_numerics()->set_time_step_factor(v);
   } else if (f == "numerics.skin_factor") {
     s.mutable_numerics()->set_skin_factor(v);
+  } else if (f == "sampling.strain_interval") {
+    s.mutable_sampling()->set_strain_interval(v);
   } else if (f == "material.restitution") {
     for (v1::ContactSpec* c : {s.mutable_material()->mutable_particle_particle(),
                                s.mutable_material()->mutable_particle_wall()}) {
@@ -75,12 +78,25 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
     v1::JobSpec probe = base;
     TRIAX_RETURN_IF_ERROR(SetSweepField(probe, axes[i].field, axes[i].values.front()));
   }
+  // One-at-a-time: a "seed" axis is the replicate dimension, crossed with every setting
+  // (the base and each knob value), so every setting is judged over the same seeds.
+  int seed_axis = -1;
+  if (mode == SweepMode::kOneAtATime)
+    for (size_t i = 0; i < axes.size(); ++i)
+      if (axes[i].field == "seed") {
+        if (seed_axis >= 0)
+          return Status::InvalidArgument(
+              fmt::format("axes[{}].field: a second seed axis (axes[{}] is one)", i, seed_axis));
+        seed_axis = static_cast<int>(i);
+      }
   // Count first, so nothing is built past the limit.
   double count = 1.0;
   if (mode == SweepMode::kCrossProduct) {
     for (const auto& a : axes) count *= static_cast<double>(a.values.size());
   } else {
-    for (const auto& a : axes) count += static_cast<double>(a.values.size());
+    for (size_t i = 0; i < axes.size(); ++i)
+      if (static_cast<int>(i) != seed_axis) count += static_cast<double>(axes[i].values.size());
+    if (seed_axis >= 0) count *= static_cast<double>(axes[seed_axis].values.size());
   }
   if (count > static_cast<double>(max_jobs))
     return Status::ResourceExhausted(
@@ -95,14 +111,31 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
     return Status::Ok();
   };
   if (mode == SweepMode::kOneAtATime) {
-    TRIAX_RETURN_IF_ERROR(finish(base, "base"));
-    for (size_t i = 0; i < axes.size(); ++i)
+    // Settings in order (the base first), each repeated over the seeds (seed fastest).
+    const size_t seeds = seed_axis >= 0 ? axes[seed_axis].values.size() : 1;
+    auto replicate = [&](const v1::JobSpec& s, const std::string& where) -> Status {
+      for (size_t k = 0; k < seeds; ++k) {
+        v1::JobSpec r = s;
+        std::string w = where;
+        if (seed_axis >= 0) {
+          const double v = axes[seed_axis].values[k];
+          TRIAX_RETURN_IF_ERROR(SetSweepField(r, "seed", v));
+          w += fmt::format(", axes[{}].values[{}] (seed = {})", seed_axis, k, v);
+        }
+        TRIAX_RETURN_IF_ERROR(finish(r, w));
+      }
+      return Status::Ok();
+    };
+    TRIAX_RETURN_IF_ERROR(replicate(base, "base"));
+    for (size_t i = 0; i < axes.size(); ++i) {
+      if (static_cast<int>(i) == seed_axis) continue;
       for (size_t j = 0; j < axes[i].values.size(); ++j) {
         v1::JobSpec s = base;
         TRIAX_RETURN_IF_ERROR(SetSweepField(s, axes[i].field, axes[i].values[j]));
-        TRIAX_RETURN_IF_ERROR(finish(s, fmt::format("axes[{}].values[{}] ({} = {})", i, j,
-                                                    axes[i].field, axes[i].values[j])));
+        TRIAX_RETURN_IF_ERROR(replicate(s, fmt::format("axes[{}].values[{}] ({} = {})", i, j,
+                                                       axes[i].field, axes[i].values[j])));
       }
+    }
     return jobs;
   }
   std::vector<size_t> idx(axes.size(), 0);
@@ -172,18 +205,26 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
         "({} jobs), I_n = {:g}",
         n, phis, 7 * phis, in);
   } else if (name == "speed-accuracy") {
-    const int n = Scaled(7500, scale, 200);
+    // SPEC §6: each knob alone around a fine reference, every setting at the same 5 seeds
+    // (the seed axis is the replicate dimension of a one-at-a-time sweep).
+    const int n = Scaled(1000, scale, 200);
     p.base.set_num_clumps(n);
-    p.base.mutable_shear()->set_inertial_number(2e-4);
+    p.base.mutable_shear()->set_inertial_number(in);
+    p.base.mutable_numerics()->set_time_step_factor(0.05);
     p.mode = SweepMode::kOneAtATime;
-    p.axes = {{"shear.inertial_number", {5e-4, 1e-3, 2e-3, 5e-3, 1e-2}},
-              {"numerics.time_step_factor", {0.05, 0.2, 0.3}},
+    p.axes = {{"numerics.time_step_factor", {0.1, 0.2, 0.3, 0.4, 0.5}},
               {"numerics.skin_factor", {0.1, 1.0}},
-              {"num_clumps", {std::round(n / 4.0), std::round(n / 2.0)}}};
+              {"servo_gain", {0.25, 1.0}},
+              {"compaction.max_wall_speed_m_s", {0.1, 2.0}},
+              {"sampling.strain_interval", {0.005, 0.01}},
+              {"num_clumps", {std::round(n / 2.0), 2.0 * n}},
+              {"shear.inertial_number", {2.5 * in, 5.0 * in, 10.0 * in}},
+              {"seed", {1, 2, 3, 4, 5}}};
     p.description = fmt::format(
-        "speed-accuracy: reference N = {}, I_n = 2e-4, dt factor 0.1, skin 0.3; "
-        "each knob varied alone",
-        n);
+        "speed-accuracy: reference N = {}, I_n = {:g}, dt factor 0.05, skin 0.3, servo gain "
+        "0.5; each knob varied alone (dt factor, skin, servo gain, wall-speed cap, sampling "
+        "interval, N, I_n), every setting at seeds 1-5 ({} jobs)",
+        n, in, 19 * 5);
   } else if (name == "stability") {
     p.base.set_num_clumps(200);
     p.base.mutable_numerics()->set_allow_supercritical_dt(true);

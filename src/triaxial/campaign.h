@@ -15,7 +15,7 @@ namespace triax::protocol {
 // One swept parameter. `field` is one of:
 //   confining_pressure_pa, num_clumps, seed, compaction.friction_deg, compaction.target_e0,
 //   compaction.max_wall_speed_m_s, shear.inertial_number, numerics.time_step_factor,
-//   numerics.skin_factor, material.restitution (sets both contact types' e_n to one value),
+//   numerics.skin_factor, sampling.strain_interval, material.restitution (sets both contact types' e_n to one value),
 //   servo_gain (compaction and shear).
 struct SweepAxis {
   std::string field;
@@ -24,7 +24,9 @@ struct SweepAxis {
 
 enum class SweepMode {
   kCrossProduct = 0,  // every combination (the study's S1, S2)
-  kOneAtATime = 1,    // the base job, then each axis varied alone (speed-accuracy)
+  // The base job, then each axis varied alone (speed-accuracy); an axis on "seed" is not a
+  // knob but the replicate dimension: every one of those settings is run at each seed.
+  kOneAtATime = 1,
 };
 
 // Sets one sweepable field. InvalidArgument naming the field if it is not sweepable.

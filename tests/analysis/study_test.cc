@@ -458,6 +458,109 @@ TEST(StudySpeedAccuracyTest, KnobsErrorsAndParetoFrontsByHand) {
   EXPECT_TRUE(Analyze(req, bad).ok());
 }
 
+TEST(StudySpeedAccuracyTest, SeededSettingsShiftsInReferenceSdsByHand) {
+  // Three settings x 3 seeds (names and threads differ: they do not define a setting).
+  //   reference dt 0.05: q_crit 90/100/110 kPa (mean 100, SD 10), e_crit 0.48/0.5/0.52
+  //                      (SD 0.02), wall 100 s, q curves 1e5 eps + {-1, 0, +1} kPa
+  //   dt 0.2:            q_crit 92/102/112 (shift +2 kPa = 0.2 SD), e_crit as the ref,
+  //                      wall 25 s, q curves 1e5 eps + 3 kPa
+  //   dt 0.4:            q_crit 120/130/140 (shift 3 SD), wall 12 s, no curve
+  // SE of the dt 0.2 shift: sqrt(10^2/3 + 10^2/3) = 8.165 kPa -> shift_se 0.2449, se_sd 0.8165.
+  // Reference seed-mean q curve: 1e5 eps, so the reference's own q_rms are 1, 0, 1 kPa
+  // (mean 2/3) and dt 0.2's are 3 kPa. Pareto of (wall, worst shift): all three.
+  std::vector<StudyJob> jobs;
+  const double dts[] = {0.05, 0.2, 0.4}, walls[] = {100, 25, 12}, dq[] = {0, 2, 30};
+  int k = 0;
+  for (int si = 0; si < 3; ++si)
+    for (int seed = 1; seed <= 3; ++seed) {
+      StudyJob j = Completed(Id(k), 100e3);
+      j.job.mutable_spec()->set_name("job " + Id(k++));
+      j.job.mutable_spec()->set_seed(static_cast<uint64_t>(seed));
+      j.job.mutable_spec()->mutable_numerics()->set_threads(seed);
+      j.job.mutable_spec()->mutable_numerics()->set_time_step_factor(dts[si]);
+      auto* res = j.job.mutable_result();
+      res->set_q_crit_pa((90.0 + 10.0 * (seed - 1) + dq[si]) * 1e3);
+      res->set_e_crit(0.48 + 0.02 * (seed - 1));
+      res->set_wall_time_s(walls[si]);
+      res->set_steps(1000 * (si + 1));
+      const std::vector<double> eps = {0, 0.1, 0.2};
+      if (si == 0) {
+        static double (*const kRef[])(double) = {[](double e) { return 1e5 * e - 1000; },
+                                                 [](double e) { return 1e5 * e; },
+                                                 [](double e) { return 1e5 * e + 1000; }};
+        AddCurve(&j, eps, kRef[seed - 1], Zero);
+      } else if (si == 1) {
+        AddCurve(
+            &j, eps, [](double e) { return 1e5 * e + 3000; }, Zero);
+      }
+      jobs.push_back(j);
+    }
+  auto r = Analyze(Req(v1::ANALYSIS_KIND_SPEED_ACCURACY), jobs);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ExpectWellFormed(*r);
+  const auto& st = Table(*r, "settings");
+  ASSERT_EQ(st.rows_size(), 3);
+  EXPECT_EQ(Text(st, 0, "setting"), "reference");
+  EXPECT_EQ(Text(st, 1, "knob"), "numerics.time_step_factor");
+  EXPECT_EQ(Text(st, 1, "setting"), "numerics.time_step_factor=0.2");
+  EXPECT_DOUBLE_EQ(Num(st, 1, "knob_value"), 0.2);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(Num(st, i, "seeds"), 3);
+  EXPECT_DOUBLE_EQ(Num(st, 2, "wall_time"), 12);
+  EXPECT_DOUBLE_EQ(Num(st, 1, "steps"), 2000);
+  EXPECT_NEAR(Num(st, 1, "worst_shift_sd"), 0.2, 1e-9);
+  EXPECT_EQ(Text(st, 1, "worst_quantity"), "q_crit");
+  EXPECT_EQ(Num(st, 1, "within_scatter"), 1);
+  EXPECT_NEAR(Num(st, 2, "worst_shift_sd"), 3.0, 1e-9);
+  EXPECT_EQ(Num(st, 2, "within_scatter"), 0);
+  EXPECT_NEAR(Num(st, 0, "q_rms"), 2.0 / 3.0, 1e-9);
+  EXPECT_NEAR(Num(st, 1, "q_rms"), 3.0, 1e-9);
+  EXPECT_TRUE(Missing(st, 2, "q_rms"));
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(Num(st, i, "pareto"), 1) << i;
+  const auto& sh = Table(*r, "shifts");
+  bool seen = false;
+  for (int i = 0; i < sh.rows_size(); ++i) {
+    if (Text(sh, i, "setting") != "numerics.time_step_factor=0.2" ||
+        Text(sh, i, "quantity") != "q_crit")
+      continue;
+    seen = true;
+    EXPECT_NEAR(Num(sh, i, "mean"), 102, 1e-9);
+    EXPECT_NEAR(Num(sh, i, "sd"), 10, 1e-9);
+    EXPECT_NEAR(Num(sh, i, "ref_sd"), 10, 1e-9);
+    EXPECT_NEAR(Num(sh, i, "shift"), 2, 1e-9);
+    EXPECT_NEAR(Num(sh, i, "shift_sd"), 0.2, 1e-9);
+    EXPECT_NEAR(Num(sh, i, "se_sd"), std::sqrt(2.0 / 3.0), 1e-9);
+    EXPECT_NEAR(Num(sh, i, "shift_se"), 2.0 / std::sqrt(200.0 / 3.0), 1e-9);
+  }
+  EXPECT_TRUE(seen);
+  // Seeded charts replace the per-job ones: shifts with error bars, one panel per quantity.
+  ASSERT_EQ(r->charts_size(), 2);
+  EXPECT_EQ(r->charts(0).y_error_column(), "se_sd");
+  EXPECT_EQ(r->charts(0).panel_column(), "quantity");
+  EXPECT_EQ(r->charts(1).highlight_column(), "pareto");
+  EXPECT_TRUE(HasNote(*r, "3 with >= 2 seeds"));
+}
+
+TEST(StudyStabilityTest, TheTimeStepAgainstTheDensePackingBound) {
+  StudyJob ok = Completed("ok", 100e3), bad = Failed("bad", v1::FAILURE_REASON_ENERGY_GROWTH, "e");
+  ok.job.mutable_result()->set_dt_s(1e-5);
+  ok.job.mutable_result()->set_dt_crit_s(5e-5);
+  ok.job.mutable_result()->set_dt_crit_packing_s(2.5e-5);  // bound factor 0.5, dt 0.4 of it
+  bad.job.mutable_result()->set_dt_s(3e-5);
+  bad.job.mutable_result()->set_dt_crit_s(5e-5);
+  bad.job.mutable_result()->set_dt_crit_packing_s(2e-5);  // 1.5 times the bound
+  auto r = Analyze(Req(v1::ANALYSIS_KIND_STABILITY), {ok, bad});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ExpectWellFormed(*r);
+  const auto& t = Table(*r, "runs");
+  EXPECT_DOUBLE_EQ(Num(t, 0, "bound_factor"), 0.5);
+  EXPECT_NEAR(Num(t, 0, "dt_over_bound"), 0.4, 1e-12);
+  EXPECT_NEAR(Num(t, 1, "dt_over_bound"), 1.5, 1e-12);
+  ASSERT_EQ(r->charts_size(), 2);
+  EXPECT_EQ(r->charts(1).y_columns(0), "dt_over_bound");
+  ASSERT_EQ(r->charts(1).y_reference_lines_size(), 1);
+  EXPECT_EQ(r->charts(1).y_reference_lines(0), 1.0);
+}
+
 TEST(StudyStabilityTest, FailuresAreTheDataAndUnfinishedJobsAreLeftOut) {
   auto job = [](const std::string& id, double dt, double en, double gain) {
     StudyJob j = Completed(id, 100e3);

@@ -37,6 +37,26 @@ TEST(CampaignTest, OneAtATimeStartsWithTheBase) {
   EXPECT_EQ((*jobs)[3].shear().inertial_number(), 2e-4);
 }
 
+TEST(CampaignTest, OneAtATimeRunsEverySettingAtEverySeed) {
+  v1::JobSpec base;
+  auto jobs = ExpandCampaign(base, {{"numerics.time_step_factor", {0.2, 0.3}}, {"seed", {7, 8, 9}}},
+                             SweepMode::kOneAtATime);
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  ASSERT_EQ(jobs->size(), 9u);  // (base + 2 knob values) x 3 seeds, seed fastest
+  const double factors[] = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2, 0.3, 0.3, 0.3};
+  for (size_t i = 0; i < 9; ++i) {
+    EXPECT_EQ((*jobs)[i].numerics().time_step_factor(), factors[i]) << i;
+    EXPECT_EQ((*jobs)[i].seed(), 7 + i % 3) << i;
+  }
+  // The count limit counts the replicates, and a second seed axis is refused by name.
+  auto r = ExpandCampaign(base, {{"numerics.time_step_factor", {0.2, 0.3}}, {"seed", {1, 2, 3}}},
+                          SweepMode::kOneAtATime, 8);
+  EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted);
+  r = ExpandCampaign(base, {{"seed", {1}}, {"seed", {2}}}, SweepMode::kOneAtATime);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("axes[1].field"), std::string::npos) << r.status().message();
+}
+
 TEST(CampaignTest, BadAxesAreRefusedNamingTheFieldAndNothingIsReturned) {
   v1::JobSpec base;
   auto r = ExpandCampaign(base, {{"colour", {1}}});
