@@ -14,6 +14,7 @@
 #include "core/units.h"
 #include "dem/simulation.h"
 #include "dem/snapshot.h"
+#include "triaxial/compaction.h"
 #include "triaxial/measure.h"
 #include "triaxial/sample.h"
 
@@ -22,7 +23,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr int64_t kCheckEvery = 100;  // steps between stop-rule, cancel and time checks
+constexpr int64_t kCheckEvery = Compactor::kCheckEvery;  // steps between wall-time checks
 constexpr char kJobMagic[8] = {'T', 'R', 'I', 'A', 'X', 'J', 'O', 'B'};
 constexpr uint32_t kJobVersion = 1;
 
@@ -225,27 +226,21 @@ class TestRun {
     st_.lateral_off_samples = std::abs(lateral / pc - 1.0) > 0.2 ? st_.lateral_off_samples + 1 : 0;
   }
 
-  // Sets each of the walls `walls` to the servo velocity for stress target_pa: proportional,
-  // v_p = gain (F_target - F) / (K_wall dt) with K_wall its contacts' stiffness (sample.h),
-  // plus an integral part v_i += kIntegral v_p per step. The proportional part alone leaves a
-  // steady error F_err = v K dt / gain whenever the wall must keep moving (a dilating sample
-  // in shear); relative to P_c it grows as 1/sqrt(P_c) at fixed I_n (6% at 1 kPa), which the
-  // integral removes over ~1/kIntegral steps. Both parts and their sum are capped.
-  // dead_band > 0 (compaction): a wall within that relative stress error stands still, so
-  // the servo stops feeding jitter into a sample that is settling (u_F falls ~10x faster at
-  // 0.25 kPa with phi_comp = 0.01 deg than with an always-moving wall).
-  void Servo(std::initializer_list<int> walls, double target_pa, double gain, double cap,
-             bool integral, double dead_band = 0.0) {
+  // Shear: sets the four lateral walls to the servo velocity for P_c: proportional,
+  // v_p = gain (F_target - F) / (K_wall dt) with K_wall its contacts' one-step response
+  // (sample.h), plus an integral part v_i += kIntegral v_p per step. The proportional part
+  // alone leaves a steady error F_err = v K dt / gain whenever the wall must keep moving (a
+  // dilating sample); relative to P_c it grows as 1/sqrt(P_c) at fixed I_n (6% at 1 kPa),
+  // which the integral removes over ~1/kIntegral steps. Both parts and their sum are capped.
+  // (Compaction's servo is Compactor::Servo, compaction.h.)
+  void LateralServo(double target_pa, double gain, double cap) {
     constexpr double kIntegral = 0.01;
     const Vec3 l = BoxLengths(*sim_);
-    for (int w : walls) {
-      const int a = w / 2;
-      const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
+    for (int w : {0, 1, 2, 3}) {
       dem::Wall& wall = sim_->wall(w);
       double f_err = 0.0;
       double speed = ServoSpeed(*sim_, w, l, target_pa, gain, cap, &f_err);
-      if (std::abs(f_err) < dead_band * target_pa * area) speed = 0.0;
-      if (integral && wall.stiffness_n_per_m > 0.0) {
+      if (wall.stiffness_n_per_m > 0.0) {
         double& vi = st_.servo_integral[w];
         vi = std::clamp(vi + kIntegral * speed, -cap, cap);
         speed = std::clamp(speed + vi, -cap, cap);
@@ -257,8 +252,16 @@ class TestRun {
   std::optional<JobOutcome> Compact() {
     const auto& k = spec_.compaction();
     const double pc = spec_.confining_pressure_pa();
-    const bool e0_mode = k.has_target_e0();
     const int64_t sample_every = spec_.sampling().compaction_interval_steps();
+    CompactionControl control;
+    control.pressure_pa = pc;
+    control.servo_gain = k.servo_gain();
+    control.max_wall_speed_m_s = k.max_wall_speed_m_s();
+    control.pressure_tolerance = k.pressure_tolerance();
+    control.unbalanced_max = k.unbalanced_max();
+    if (k.has_target_e0()) control.target_e0 = k.target_e0();
+    Compactor compactor(control);
+    CompactionProgress progress{st_.friction_deg, st_.held_checks};
     sim_->SetParticleFriction(st_.friction_deg);
     if (sim_->step_count() == 0) Emit(v1::PHASE_COMPACTION, st_.l0_compaction);
     while (true) {
@@ -269,61 +272,18 @@ class TestRun {
                 "compaction did not reach {} Pa with u_F < {} in {} steps (P_w = {:.4g} Pa)", pc,
                 k.unbalanced_max(), spec_.limits().max_steps(), WallStresses(*sim_).mean()));
       if (stop_.stop_requested()) return CancelledAtStepBoundary();
-      Servo({0, 1, 2, 3, 4, 5}, pc, k.servo_gain(), k.max_wall_speed_m_s(), false,
-            0.5 * k.pressure_tolerance());
+      compactor.Servo(*sim_);
       Status s = sim_->Step(1);
       if (!s.ok()) return EngineStop(s);
       const int64_t step = sim_->step_count();
-      if (step % kCheckEvery == 0) {
+      if (step % Compactor::kCheckEvery == 0) {
         if (auto o = Check()) return o;
-        const double pw = WallStresses(*sim_).mean();
-        const double uf = sim_->UnbalancedForce();
-        const bool stable =
-            std::abs(pw / pc - 1.0) < k.pressure_tolerance() && uf < k.unbalanced_max() && uf > 0.0;
-        const bool lowering =
-            e0_mode && st_.friction_deg > 0.01 && VoidRatio(*sim_) > k.target_e0();
-        if (lowering) {
-          // Lower phi_comp slowly while the sample is looser than the target: 1% per check.
-          st_.friction_deg = std::max(0.01, st_.friction_deg * 0.99);
-          sim_->SetParticleFriction(st_.friction_deg);
-        }
-        // A stalled servo: some wall stress stays more than max(2 %, 4 x tolerance) off P_c
-        // for kStallChecks checks while no box length changes by more than 1e-4 (relative).
-        // A servo that moves its walls (outside its dead band of tolerance / 2) changes them
-        // by ~10x more over that window even at 0.25 kPa, 2 % off and N = 20,000; walls caught
-        // in a period-2 limit cycle (they and the particles touching them flip every step, so
-        // every check, at even steps, sees the same state) do not, and would otherwise run to
-        // the wall-time limit. Seen with the stability preset at e_n = 0.01 and 0.1 (gain
-        // 0.25), e_n = 0.5 (gain 0.25 and 1), the default e_n with gain 1, and the default
-        // e_n and gain with dt factor 0.05: the servo's wall stiffness counts k_n only, while
-        // a wall's one-step force response is about k_n + c_n/dt, and c_n/dt grows past k_n as
-        // e_n or dt falls, so the effective gain exceeds what the servo assumes.
-        constexpr int32_t kStallChecks = 200;
-        const double stall_off = std::max(0.02, 4.0 * k.pressure_tolerance());
-        const Vec3 sw = WallStresses(*sim_);
-        const double off = (sw / pc - Vec3::Ones()).cwiseAbs().maxCoeff();
-        if (off > stall_off) {
-          const Vec3 lb = BoxLengths(*sim_);
-          if (stall_checks_ == 0) stall_lengths_ = lb;
-          if (++stall_checks_ >= kStallChecks) {
-            const double moved =
-                (lb.cwiseQuotient(stall_lengths_) - Vec3::Ones()).cwiseAbs().maxCoeff();
-            if (moved < 1e-4)
-              return Fail(
-                  v1::FAILURE_REASON_SERVO_STALLED,
-                  fmt::format("compaction servo stalled: no wall moved the box by more than "
-                              "1e-4 in {} steps while the wall stresses ({:.4g}, {:.4g}, "
-                              "{:.4g}) Pa stayed up to {:.0f}% off P_c = {:.4g} Pa (u_F = "
-                              "{:.3g})",
-                              kStallChecks * kCheckEvery, sw.x(), sw.y(), sw.z(), 100 * off, pc,
-                              uf));
-            stall_checks_ = 0;
-          }
-        } else {
-          stall_checks_ = 0;
-        }
-        st_.held_checks = stable && !lowering ? st_.held_checks + 1 : 0;
-        if (st_.held_checks >= 2) break;  // the stop rule held at two checks in a row
+        std::string why;
+        const CompactionVerdict v = compactor.Check(*sim_, progress, &why);
+        st_.friction_deg = progress.friction_deg;
+        st_.held_checks = progress.held_checks;
+        if (v == CompactionVerdict::kStalled) return Fail(v1::FAILURE_REASON_SERVO_STALLED, why);
+        if (v == CompactionVerdict::kDone) break;
       }
       if (step % sample_every == 0) Emit(v1::PHASE_COMPACTION, st_.l0_compaction);
     }
@@ -376,7 +336,7 @@ class TestRun {
                     fmt::format("shear did not reach eps_ax = {} in {} steps", h.stop_strain(),
                                 spec_.limits().max_steps()));
       if (stop_.stop_requested()) return CancelledAtStepBoundary();
-      Servo({0, 1, 2, 3}, pc, h.servo_gain(), cap, true);
+      LateralServo(pc, h.servo_gain(), cap);
       const double lz = BoxLengths(*sim_).z();
       sim_->wall(4).velocity_m_s.setZero();
       sim_->wall(5).velocity_m_s = sim_->wall(5).normal * (rate * lz);  // true strain rate
@@ -408,6 +368,7 @@ class TestRun {
     r.set_e0(st_.e0);
     r.set_dt_s(sim_->dt());
     r.set_dt_crit_s(sim_->time_step().dt_crit_s);
+    r.set_dt_crit_packing_s(sim_->time_step().dt_crit_packing_s);
     r.set_compaction_friction_deg(st_.friction_deg);
     r.set_max_wall_speed_m_s(spec_.compaction().max_wall_speed_m_s());
     const double wall = WallTime();
@@ -505,9 +466,6 @@ class TestRun {
   std::stop_token stop_;
   std::unique_ptr<dem::Simulation> sim_;
   RunState st_;
-  // Compaction stall watch (not checkpointed: a resumed run starts a new window).
-  int32_t stall_checks_ = 0;           // consecutive checks with a wall stress far off P_c
-  Vec3 stall_lengths_ = Vec3::Zero();  // box lengths at the start of that window [m]
   Clock::time_point segment_start_ = Clock::now();
   Clock::time_point last_checkpoint_ = Clock::now();
 };

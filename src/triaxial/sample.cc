@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "core/rng.h"
+#include "triaxial/compaction.h"
 
 namespace triax::protocol {
 
@@ -104,32 +105,34 @@ Result<CompactionResult> CompactIsotropic(
   if (!(spec.pressure_pa > 0.0)) return Status::InvalidArgument("pressure_pa: must be > 0");
   if (!(spec.gain > 0.0 && spec.gain <= 1.0))
     return Status::InvalidArgument("gain: outside (0, 1]");
+  CompactionControl control;
+  control.pressure_pa = spec.pressure_pa;
+  control.servo_gain = spec.gain;
+  control.max_wall_speed_m_s = spec.max_wall_speed_m_s;
+  control.pressure_tolerance = spec.pressure_tolerance;
+  control.unbalanced_max = spec.unbalanced_max;
+  Compactor compactor(control);
+  CompactionProgress state{spec.friction_deg, 0};
   sim.SetParticleFriction(spec.friction_deg);
   double v_clp_total = 0.0;
   for (int b = 0; b < sim.num_bodies(); ++b) v_clp_total += sim.body_template(b).volume_m3();
   CompactionResult r;
   for (int64_t step = 0; step < spec.max_steps; ++step) {
-    const Vec3 l = BoxLengths(sim);
-    for (int w = 0; w < 6; ++w) {
-      double f_err = 0.0;
-      const double speed =
-          ServoSpeed(sim, w, l, spec.pressure_pa, spec.gain, spec.max_wall_speed_m_s, &f_err);
-      sim.wall(w).velocity_m_s = sim.wall(w).normal * speed;
-    }
+    compactor.Servo(sim);
     TRIAX_RETURN_IF_ERROR(sim.Step(1));
-    if ((step + 1) % spec.check_every == 0) {
-      const Vec3 s = WallStresses(sim);
-      const Vec3 lb = BoxLengths(sim);
-      r.steps = step + 1;
-      r.pressure_pa = s.mean();
-      r.unbalanced = sim.UnbalancedForce();
-      r.solid_fraction = v_clp_total / (lb.x() * lb.y() * lb.z());
-      if (progress) progress(r);
-      if (std::abs(r.pressure_pa / spec.pressure_pa - 1.0) < spec.pressure_tolerance &&
-          r.unbalanced < spec.unbalanced_max && r.unbalanced > 0.0) {
-        for (int w = 0; w < 6; ++w) sim.wall(w).velocity_m_s.setZero();
-        return r;
-      }
+    if ((step + 1) % Compactor::kCheckEvery != 0) continue;
+    std::string why;
+    const CompactionVerdict v = compactor.Check(sim, state, &why);
+    const Vec3 lb = BoxLengths(sim);
+    r.steps = step + 1;
+    r.pressure_pa = WallStresses(sim).mean();
+    r.unbalanced = sim.UnbalancedForce();
+    r.solid_fraction = v_clp_total / (lb.x() * lb.y() * lb.z());
+    if (progress) progress(r);
+    if (v == CompactionVerdict::kStalled) return Status(StatusCode::kDeadlineExceeded, why);
+    if (v == CompactionVerdict::kDone) {
+      for (int w = 0; w < 6; ++w) sim.wall(w).velocity_m_s.setZero();
+      return r;
     }
   }
   return Status(StatusCode::kDeadlineExceeded,

@@ -3,11 +3,12 @@
 // Walls are numbered 2a (the low wall of axis a, normal +e_a) and 2a+1 (the high wall,
 // normal -e_a). The box is the space between the wall planes.
 //
-// Compaction servo (stiffness-based, like YADE's TriaxialStressController): each wall moves
-// with the velocity that would cancel its force error through its own contacts' stiffness,
+// Servo (stiffness-based, like YADE's TriaxialStressController): each wall moves with the
+// velocity that would cancel its force error through its own contacts' one-step response,
 // v = gain * (F_target - F) / (K_wall dt), capped at max_wall_speed; a wall without contacts
 // moves at the cap. The springs of the sample are in series with the wall's contacts, so
-// this under-corrects (never overshoots) for gain <= 1.
+// this under-corrects (never overshoots) for gain <= 1. The compaction loop is Compactor
+// (compaction.h).
 //
 // Thread safety: functions on a Simulation the caller owns.
 #pragma once
@@ -50,14 +51,15 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
                                                        const dem::EngineOptions& options,
                                                        const CloudSpec& spec);
 
+// A compaction outside a job (`triax lab bench`'s packings, tests): the job's defaults,
+// run by the same Compactor (compaction.h) as the triaxial runner.
 struct CompactionSpec {
   double pressure_pa = 100e3;         // target P_c [Pa], > 0
   double friction_deg = 0.01;         // phi_comp [deg]
-  double gain = 0.25;                 // servo gain, dimensionless, (0, 1]
-  double max_wall_speed_m_s = 1.0;    // cap on each wall's speed [m/s]
+  double gain = 0.5;                  // servo gain, dimensionless, (0, 1]
+  double max_wall_speed_m_s = 0.5;    // cap on each wall's speed [m/s]
   double pressure_tolerance = 0.005;  // |P_w/P_c - 1| < this
   double unbalanced_max = 1e-2;       // u_F < this
-  int64_t check_every = 200;          // steps between checks of the stop rule
   int64_t max_steps = 5'000'000;
 };
 
@@ -68,8 +70,9 @@ struct CompactionResult {
   double solid_fraction = 0.0;  // N V_clp / V_box
 };
 
-// Compacts until both stop rules hold at a check. `progress` (may be empty) is called at
-// every check. Returns Aborted (engine failure) or DeadlineExceeded after max_steps.
+// Compacts until the stop rule holds at two consecutive checks (Compactor, compaction.h).
+// `progress` (may be empty) is called at every check. Returns Aborted (engine failure), or
+// DeadlineExceeded after max_steps or when the servo stalls (the message says which).
 Result<CompactionResult> CompactIsotropic(
     dem::Simulation& sim, const CompactionSpec& spec,
     const std::function<void(const CompactionResult&)>& progress = {});

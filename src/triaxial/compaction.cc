@@ -1,0 +1,66 @@
+#include "triaxial/compaction.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "triaxial/measure.h"
+#include "triaxial/sample.h"
+
+namespace triax::protocol {
+
+void Compactor::Servo(dem::Simulation& sim) const {
+  const Vec3 l = BoxLengths(sim);
+  const double dead_band = 0.5 * c_.pressure_tolerance;
+  for (int w = 0; w < 6; ++w) {
+    const int a = w / 2;
+    const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
+    double f_err = 0.0;
+    double speed =
+        ServoSpeed(sim, w, l, c_.pressure_pa, c_.servo_gain, c_.max_wall_speed_m_s, &f_err);
+    if (std::abs(f_err) < dead_band * c_.pressure_pa * area) speed = 0.0;
+    sim.wall(w).velocity_m_s = sim.wall(w).normal * speed;
+  }
+}
+
+CompactionVerdict Compactor::Check(dem::Simulation& sim, CompactionProgress& p, std::string* why) {
+  const double pc = c_.pressure_pa;
+  const Vec3 sw = WallStresses(sim);
+  const double pw = sw.mean();
+  const double uf = sim.UnbalancedForce();
+  const bool stable =
+      std::abs(pw / pc - 1.0) < c_.pressure_tolerance && uf < c_.unbalanced_max && uf > 0.0;
+  const bool lowering = c_.target_e0 && p.friction_deg > 0.01 && VoidRatio(sim) > *c_.target_e0;
+  if (lowering) {
+    p.friction_deg = std::max(0.01, p.friction_deg * 0.99);
+    sim.SetParticleFriction(p.friction_deg);
+  }
+  // The stall watch. A servo that moves its walls (outside its dead band) changes the box
+  // by ~10x more than 1e-4 over the window even at 0.25 kPa, 2 % off and N = 20,000.
+  const double stall_off = std::max(0.02, 4.0 * c_.pressure_tolerance);
+  const double off = (sw / pc - Vec3::Ones()).cwiseAbs().maxCoeff();
+  if (off > stall_off) {
+    const Vec3 lb = BoxLengths(sim);
+    if (stall_checks_ == 0) stall_lengths_ = lb;
+    if (++stall_checks_ >= kStallChecks) {
+      const double moved = (lb.cwiseQuotient(stall_lengths_) - Vec3::Ones()).cwiseAbs().maxCoeff();
+      if (moved < 1e-4) {
+        if (why)
+          *why = fmt::format(
+              "compaction servo stalled: no wall moved the box by more than 1e-4 in {} steps "
+              "while the wall stresses ({:.4g}, {:.4g}, {:.4g}) Pa stayed up to {:.0f}% off "
+              "P_c = {:.4g} Pa (u_F = {:.3g})",
+              kStallChecks * kCheckEvery, sw.x(), sw.y(), sw.z(), 100 * off, pc, uf);
+        return CompactionVerdict::kStalled;
+      }
+      stall_checks_ = 0;
+    }
+  } else {
+    stall_checks_ = 0;
+  }
+  p.held_checks = stable && !lowering ? p.held_checks + 1 : 0;
+  return p.held_checks >= 2 ? CompactionVerdict::kDone : CompactionVerdict::kGoOn;
+}
+
+}  // namespace triax::protocol
