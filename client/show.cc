@@ -29,6 +29,9 @@ int RunShow(const RemoteOptions& o, const ShowArgs& a) {
               j.spec().num_clumps(), j.spec().confining_pressure_pa() / 1e3,
               static_cast<unsigned long long>(j.spec().seed()),
               static_cast<long long>(j.num_samples()), 100 * j.progress());
+  // The critical window follows the stop strain unless set (triax.proto, ShearSpec).
+  std::printf("window    eps_ax in [%g, %g] (critical values: means over it)\n",
+              j.spec().shear().critical_strain_min(), j.spec().shear().critical_strain_max());
   if (j.state() == v1::JOB_STATE_COMPLETED) {
     const v1::JobResult& r = j.result();
     std::printf(

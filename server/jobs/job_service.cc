@@ -154,6 +154,9 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
       axes.push_back({a.field(), {a.values().begin(), a.values().end()}});
     description = std::to_string(axes.size()) + " axes";
   }
+  // ExpandCampaign fills every default (numerics.threads = 1 among them): the daemon's
+  // --threads-per-job must be in the base before, as Resolve does for a single job.
+  if (!base.numerics().has_threads()) base.mutable_numerics()->set_threads(opt_.threads_per_job);
   auto jobs = protocol::ExpandCampaign(base, axes, mode, static_cast<size_t>(opt_.max_queue));
   if (!jobs.ok()) return jobs.status();
   // Validate every job before storing any.

@@ -223,6 +223,11 @@ Status Simulation::Initialize() {
                            options_.time_step_factor, ts_.dt_s, ts_.dt_crit_s));
     return Status::FailedPrecondition(failure_message_);
   }
+  if (ts_.dt_s > ts_.dt_crit_packing_s)
+    spdlog::warn(
+        "time step {:.4g} s (factor {}) is past the dense-packing bound {:.4g} s (factor "
+        "{:.2g}, time_step.h): a dense damped packing may blow up (ENERGY_GROWTH)",
+        ts_.dt_s, ts_.factor, ts_.dt_crit_packing_s, ts_.dt_crit_packing_s / ts_.dt_crit_s);
 
   SetUpThreads();
   for (int b = 0; b < n; ++b) UpdateOmega(b);
@@ -681,8 +686,10 @@ Status Simulation::CheckHealth() {
   if (err > 0.2 * scale + 1e-12)
     return Fail(EngineFailure::kEnergyGrowth,
                 fmt::format("energy grew by {:.4g} J beyond the {:.4g} J put in: the time step "
-                            "({:.4g} s, factor {}) is unstable for this packing",
-                            err, scale, ts_.dt_s, ts_.factor));
+                            "({:.4g} s, factor {}) is unstable for this packing (the dense-"
+                            "packing bound is {:.4g} s, factor {:.2g})",
+                            err, scale, ts_.dt_s, ts_.factor, ts_.dt_crit_packing_s,
+                            ts_.dt_crit_packing_s / ts_.dt_crit_s));
   return Status::Ok();
 }
 

@@ -12,6 +12,9 @@ TimeStepInfo CriticalTimeStep(const ContactStiffness& c, double factor) {
   info.dt_crit_translation_s = 2.0 / std::sqrt(w_t2) * damping;
   info.dt_crit_rotation_s = 2.0 / std::sqrt(w_r2) * damping;
   info.dt_crit_s = 2.0 / std::sqrt(w_t2 + w_r2) * damping;
+  const double xi_p = kPackingDampingContacts / std::sqrt(kPackingStiffnessContacts) * c.xi;
+  info.dt_crit_packing_s = 2.0 / std::sqrt(kPackingStiffnessContacts * (w_t2 + w_r2)) *
+                           (std::sqrt(1.0 + xi_p * xi_p) - xi_p);
   info.factor = factor;
   info.dt_s = factor * info.dt_crit_s;
   return info;
@@ -21,6 +24,7 @@ TimeStepInfo MinTimeStep(const TimeStepInfo& a, const TimeStepInfo& b) {
   TimeStepInfo m = a.dt_crit_s <= b.dt_crit_s ? a : b;
   m.dt_crit_translation_s = std::fmin(a.dt_crit_translation_s, b.dt_crit_translation_s);
   m.dt_crit_rotation_s = std::fmin(a.dt_crit_rotation_s, b.dt_crit_rotation_s);
+  m.dt_crit_packing_s = std::fmin(a.dt_crit_packing_s, b.dt_crit_packing_s);
   return m;
 }
 

@@ -14,6 +14,20 @@
 // This is a one-contact bound: a body with Z contacts has modes up to sqrt(Z) faster, which
 // is why the default factor is well below 1 (see EngineOptions::time_step_factor).
 //
+// The packing bound (dt_crit_packing_s) accounts for that, measured rather than assumed: on a
+// compacting packing of 200 tetrahedral clumps at 100 kPa, the largest stable factor fell
+// from 0.6 (e_n = 0.9) to 0.5 (0.79), 0.4 (0.7), 0.3 (0.5) and below 0.3 (e_n <= 0.3), far
+// faster than the one-contact damping term does (docs/results.md, "the time step on a dense
+// damped packing"). The fastest mode of a body in a packing behaves like one contact of
+// stiffness Z_k k with the dashpots of Z_c contacts: omega_p = sqrt(Z_k) omega and
+// xi_p = (Z_c / sqrt(Z_k)) xi, so dt_crit_packing = 2/omega_p (sqrt(1 + xi_p^2) - xi_p).
+// Z_k = 1.8, Z_c = 6.9 fit all 36 runs of that map (6 e_n x 6 factors from 0.3 to 0.85):
+// every stable run lies below the bound and every unstable one above it, each by at least
+// 7 %, the best worst-case margin over a grid of (Z_k, Z_c). At the study's material (e_n
+// from 0.74, xi = 0.102) the bound is 0.50 of dt_crit_s. It is an empirical bound for dense
+// packings of this kind of clump, from one N = 200 map: the engine logs a warning when dt
+// exceeds it and its energy-growth failure names it, but it refuses nothing.
+//
 // Thread safety: pure function.
 #pragma once
 
@@ -29,11 +43,16 @@ struct ContactStiffness {
 
 struct TimeStepInfo {
   double dt_crit_s = 0.0;              // critical step, coupled translation + rotation [s]
+  double dt_crit_packing_s = 0.0;      // the packing bound (above), <= dt_crit_s [s]
   double dt_crit_translation_s = 0.0;  // 2/omega_t alone [s]
   double dt_crit_rotation_s = 0.0;     // 2/omega_r alone [s]
   double factor = 0.0;                 // safety factor, dimensionless
   double dt_s = 0.0;                   // factor * dt_crit_s [s]
 };
+
+// The packing bound's effective contact counts (see above).
+inline constexpr double kPackingStiffnessContacts = 1.8;  // Z_k
+inline constexpr double kPackingDampingContacts = 6.9;    // Z_c
 
 // Critical step of one contact type; REQUIRES all fields > 0 except xi >= 0.
 TimeStepInfo CriticalTimeStep(const ContactStiffness& c, double factor);

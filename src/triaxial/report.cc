@@ -31,11 +31,12 @@ std::string ResultToJson(const v1::JobResult& r) {
       "\"e_wor_crit\":{:.9g},\"z_crit\":{:.9g},\"z_m_crit\":{:.9g},\"rattler_fraction_crit\":{:.9g}"
       ","
       "\"steps\":{},\"wall_time_s\":{:.6g},\"compaction_friction_deg\":{:.9g},"
-      "\"max_wall_speed_m_s\":{:.9g},\"compaction\":{},\"shear\":{}}}",
+      "\"max_wall_speed_m_s\":{:.9g},\"dt_crit_packing_s\":{:.9g},\"compaction\":{},"
+      "\"shear\":{}}}",
       r.e0(), r.dt_s(), r.dt_crit_s(), r.q_peak_pa(), r.eps_ax_peak(), r.q_crit_pa(), r.p_crit_pa(),
       r.m_crit(), r.e_crit(), r.e_wor_crit(), r.z_crit(), r.z_m_crit(), r.rattler_fraction_crit(),
       r.steps(), r.wall_time_s(), r.compaction_friction_deg(), r.max_wall_speed_m_s(),
-      PhaseJson(r.compaction()), PhaseJson(r.shear()));
+      r.dt_crit_packing_s(), PhaseJson(r.compaction()), PhaseJson(r.shear()));
 }
 
 std::string SampleCsvHeader() {

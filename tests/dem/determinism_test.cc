@@ -139,6 +139,10 @@ TEST(TimeStepTest, StudyClumpCriticalStepMatchesHandValue) {
   EXPECT_NEAR(ts.dt_crit_s, 5.4842e-5 * 0.90320, 2e-3 * 5.4842e-5);
   EXPECT_LT(ts.dt_crit_rotation_s, ts.dt_crit_translation_s);  // rotation is the faster mode
   EXPECT_DOUBLE_EQ(sim->dt(), 0.1 * ts.dt_crit_s);
+  // The dense-packing bound (time_step.h): xi_p = 6.9 / sqrt(1.8) x 0.101977 = 0.52448,
+  // 2/omega / sqrt(1.8) x (sqrt(1 + xi_p^2) - xi_p) = 5.4842e-5 x 0.74536 x 0.60472.
+  EXPECT_NEAR(ts.dt_crit_packing_s, 5.4842e-5 * 0.74536 * 0.60472, 2e-3 * 2.47e-5);
+  EXPECT_NEAR(ts.dt_crit_packing_s / ts.dt_crit_s, 0.499, 0.003);
 }
 
 TEST(TimeStepTest, FactorAboveOneIsRefused) {

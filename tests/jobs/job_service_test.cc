@@ -452,6 +452,33 @@ TEST_F(CampaignServiceTest, AxesExpandToJobsCarryingTheCampaignId) {
   EXPECT_EQ(svc_->Submit(lone).status().code(), StatusCode::kInvalidArgument);
 }
 
+TEST_F(CampaignServiceTest, CampaignJobsTakeTheDaemonsThreadsPerJob) {
+  // ExpandCampaign fills numerics.threads = 1 by default; the daemon's --threads-per-job
+  // must win for jobs whose spec leaves it unset, as for a single Submit.
+  svc_.reset();
+  ServiceOptions o;
+  o.worker.workers = 1;
+  o.worker.checkpoint_interval_s = 0;
+  o.threads_per_job = 2;
+  svc_ = std::make_unique<JobService>(store_.get(), testutil::FakeRunner({}), o);
+  ASSERT_TRUE(svc_->Start().ok());
+  auto r = svc_->SubmitCampaign(PressureSweep(2));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  JobFilter f;
+  f.campaign_id = r->id();
+  auto jobs = store_->ListJobs(f);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 2u);
+  for (const auto& j : *jobs) EXPECT_EQ(j.spec.numerics().threads(), 2);
+  // A base that sets threads keeps them (within the limit).
+  v1::SubmitCampaignRequest one = PressureSweep(1);
+  one.mutable_base()->mutable_numerics()->set_threads(1);
+  auto r1 = svc_->SubmitCampaign(one);
+  ASSERT_TRUE(r1.ok());
+  f.campaign_id = r1->id();
+  EXPECT_EQ(store_->ListJobs(f)->front().spec.numerics().threads(), 1);
+}
+
 TEST_F(CampaignServiceTest, BadCampaignStoresNothingAndPresetsExpand) {
   v1::SubmitCampaignRequest bad;
   auto* a = bad.add_axes();
