@@ -13,6 +13,7 @@ option(TRIAX_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TRIAX_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TRIAX_WERROR "Treat warnings as errors" ON)
 option(TRIAX_NATIVE "Tune for the build machine (-march=native)" OFF)
+option(TRIAX_FUZZ "Build the libFuzzer target spec_campaign_fuzz (clang; deploy/fuzz.sh)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -32,6 +33,13 @@ if(TRIAX_NATIVE)
 endif()
 if(TRIAX_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(TRIAX_FUZZ)
+  # Coverage for libFuzzer in everything the target links, plus ASan and UBSan.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

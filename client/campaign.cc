@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "client/remote.h"
+#include "client/report/print.h"
 
 namespace triax::client {
 namespace {
@@ -202,7 +203,8 @@ int RunCampaignList(const RemoteOptions& o, bool json) {
               "FAIL", "RUN", "TOTAL", "PROG", "ETA", "CREATED");
   for (const v1::Campaign& c : all) {
     std::printf("%-16s %-20.20s %-9s %5d %5d %5d %5d %6.1f%% %6s  %s\n", c.id().c_str(),
-                c.name().c_str(), CampaignStateName(c.state()).c_str(), c.completed(), c.failed(),
+                Printable(c.name()).c_str(), CampaignStateName(c.state()).c_str(), c.completed(),
+                c.failed(),
                 c.running(), c.total(), 100.0 * c.progress(), Duration(c.eta_s()).c_str(),
                 Clock(c.created_unix_ms()).c_str());
   }
@@ -241,12 +243,12 @@ int RunCampaignWatch(const RemoteOptions& o, const std::string& id) {
       const v1::Job& j = ev.job();
       std::string what = StateName(j.state());
       if (j.state() == v1::JOB_STATE_FAILED)
-        what += " (" + ReasonName(j.failure_reason()) + ": " + j.error() + ")";
+        what += " (" + ReasonName(j.failure_reason()) + ": " + Printable(j.error()) + ")";
       std::printf("%s  %s %-24.24s %-40s | %s\n", now.c_str(), j.id().c_str(),
-                  j.spec().name().c_str(), what.c_str(), CampaignLine(last).c_str());
+                  Printable(j.spec().name()).c_str(), what.c_str(), CampaignLine(last).c_str());
     } else {
       std::printf("%s  campaign %s (%s): %s | %s\n", now.c_str(), last.id().c_str(),
-                  last.name().c_str(), CampaignStateName(last.state()).c_str(),
+                  Printable(last.name()).c_str(), CampaignStateName(last.state()).c_str(),
                   CampaignLine(last).c_str());
     }
     std::fflush(stdout);
@@ -304,9 +306,9 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
     std::printf("]}\n");
     return 0;
   }
-  std::printf("campaign %s (%s): %s\n", c.id().c_str(), c.name().c_str(),
+  std::printf("campaign %s (%s): %s\n", c.id().c_str(), Printable(c.name()).c_str(),
               CampaignStateName(c.state()).c_str());
-  std::printf("  %s\n", c.description().c_str());
+  std::printf("  %s\n", Printable(c.description()).c_str());
   std::printf("  created %s, first start %s, finished %s\n", Clock(c.created_unix_ms()).c_str(),
               Clock(c.started_unix_ms()).c_str(), Clock(c.finished_unix_ms()).c_str());
   std::printf("  %s\n\n", CampaignLine(c).c_str());
@@ -322,7 +324,7 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
                 done ? Fmt("%.2f", r.q_crit_pa() / 1e3).c_str() : "--",
                 done ? Fmt("%.4f", r.e_crit()).c_str() : "--",
                 done ? r.wall_time_s() : (j.last_sample().wall_time_s()),
-                j.error() == "cancelled" ? "" : j.error().c_str());
+                j.error() == "cancelled" ? "" : Printable(j.error()).c_str());
   }
   return 0;
 }

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "client/remote.h"
+#include "client/report/print.h"
 
 namespace triax::client {
 
@@ -52,8 +53,8 @@ int PrintError(const grpc::Status& s) {
                                        "DATA_LOSS",
                                        "UNAUTHENTICATED"};
   const int c = static_cast<int>(s.error_code());
-  std::cerr << "triax: " << (c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN") << ": " << s.error_message()
-            << "\n";
+  std::cerr << "triax: " << (c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN") << ": "
+            << Printable(s.error_message()) << "\n";
   return 1;
 }
 

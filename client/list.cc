@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "client/remote.h"
+#include "client/report/print.h"
 
 namespace triax::client {
 
@@ -46,7 +47,7 @@ int RunList(const RemoteOptions& o, const ListArgs& a) {
         std::printf("%-16s %-10s %7d %10.4g %8lld %5.0f%%  %s\n", j.id().c_str(),
                     StateName(j.state()).c_str(), j.spec().num_clumps(),
                     j.spec().confining_pressure_pa() / 1e3, static_cast<long long>(j.num_samples()),
-                    100 * j.progress(), j.spec().name().c_str());
+                    100 * j.progress(), Printable(j.spec().name()).c_str());
       }
       ++printed;
     }

@@ -66,7 +66,8 @@ int main(int argc, char** argv) {
   run->add_option("--phi-comp", run_args.phi_comp_deg, "friction during compaction [deg]");
   run->add_option("--target-e0", run_args.target_e0, "compact to this void ratio instead");
   run->add_option("--inertial-number", run_args.inertial_number, "I_n of the shear strain rate");
-  run->add_option("--seed", run_args.seed, "seed of the cloud and the material draws");
+  run->add_option("--seed", run_args.seed, "seed of the cloud and the material draws")
+      ->check(CLI::NonNegativeNumber);
   run->add_option("--threads", run_args.threads, "engine threads");
   run->add_option("--stop-strain", run_args.stop_strain, "axial strain at which shear stops");
   triax::client::RemoteOptions remote;
@@ -88,7 +89,7 @@ int main(int argc, char** argv) {
   submit->add_option("--inertial-number", sub.inertial_number, "shear inertial number I_n");
   submit->add_option("--stop-strain", sub.stop_strain, "axial strain at which shear stops");
   submit->add_option("--threads", sub.threads, "engine threads for this job");
-  submit->add_option("--seed", sub.seed, "random seed");
+  submit->add_option("--seed", sub.seed, "random seed")->check(CLI::NonNegativeNumber);
   submit->add_option("--priority", sub.priority, "larger runs first, in [-1000, 1000]");
   submit->add_flag("--watch", sub.watch, "watch the job after submitting it");
 

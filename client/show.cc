@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "client/remote.h"
+#include "client/report/print.h"
 
 namespace triax::client {
 
@@ -20,11 +21,12 @@ int RunShow(const RemoteOptions& o, const ShowArgs& a) {
     std::printf("%s\n", JobToJson(j).c_str());
     return 0;
   }
-  std::printf("id        %s\nname      %s\nstate     %s\n", j.id().c_str(), j.spec().name().c_str(),
+  std::printf("id        %s\nname      %s\nstate     %s\n", Printable(j.id()).c_str(),
+              Printable(j.spec().name()).c_str(),
               StateName(j.state()).c_str());
   if (j.state() == v1::JOB_STATE_FAILED)
     std::printf("reason    %s\nerror     %s\n", ReasonName(j.failure_reason()).c_str(),
-                j.error().c_str());
+                Printable(j.error()).c_str());
   std::printf("N         %d\nP_c       %g kPa\nseed      %llu\nsamples   %lld\nprogress  %.1f%%\n",
               j.spec().num_clumps(), j.spec().confining_pressure_pa() / 1e3,
               static_cast<unsigned long long>(j.spec().seed()),

@@ -10,6 +10,7 @@ PKGS=(
   libeigen3-dev libsqlite3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libssl-dev
   gnuplot-nox
+  clang  # the spec/campaign fuzz target (libFuzzer): deploy/fuzz.sh
   slurmctld slurmd slurm-client munge
 )
 

@@ -5,12 +5,13 @@
 file(GLOB TRIAX_STORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/store/*.cc)
 add_library(triax_store STATIC ${TRIAX_STORE_SOURCES})
 target_include_directories(triax_store PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(triax_store PUBLIC triax_core triax_proto_msgs PRIVATE SQLite::SQLite3 spdlog::spdlog)
+find_package(OpenSSL REQUIRED)  # SHA-256: checkpoints bound to their job's spec
+target_link_libraries(triax_store PUBLIC triax_core triax_proto_msgs PRIVATE SQLite::SQLite3 spdlog::spdlog OpenSSL::Crypto)
 
 # triax_jobs: JobQueue, WorkerPool, ProgressHub, WatchCursor, JobService. No gRPC.
 file(GLOB TRIAX_JOBS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/jobs/*.cc)
 add_library(triax_jobs STATIC ${TRIAX_JOBS_SOURCES})
-find_package(OpenSSL REQUIRED)  # SHA-256 and RAND_bytes for the Slurm workers' credentials
+# OpenSSL (found above): SHA-256 and RAND_bytes for the Slurm workers' credentials.
 target_link_libraries(triax_jobs PUBLIC triax_store triax_protocol triax_analysis Threads::Threads PRIVATE spdlog::spdlog OpenSSL::Crypto)
 
 # triax_rpc: TriaxServiceImpl, status conversion, token check.

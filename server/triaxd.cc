@@ -9,14 +9,17 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
@@ -199,6 +202,10 @@ int main(int argc, char** argv) {
       return 2;
     }
     token = Trim(token);
+    struct stat st {};
+    if (stat(token_file.c_str(), &st) == 0 && (st.st_mode & 077) != 0)
+      spdlog::warn("token file {} is readable by group or others (mode {:04o}): chmod 600 it",
+                   token_file, st.st_mode & 07777);
   }
   if (!triax::server::IsLoopbackAddress(listen) && token.empty()) {
     std::cerr << "triaxd: refusing to listen on " << listen
@@ -218,7 +225,7 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(dir, ec);
   // One daemon per database: two would run the same jobs.
   const std::string lock_path = db + ".lock";
-  const int lock_fd = open(lock_path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  const int lock_fd = open(lock_path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0600);
   if (lock_fd < 0 || flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
     std::cerr << "triaxd: " << db << " is in use by another triaxd (cannot lock " << lock_path
               << ")\n";
@@ -313,6 +320,25 @@ int main(int argc, char** argv) {
     server->Shutdown();
     return 1;
   }
+  // Health: NOT_SERVING while the database's disk is full; a probe write each interval
+  // notices when it has room again (the store then takes writes by itself).
+  std::jthread health([&server, sqlite = store->get()](std::stop_token stop) {
+    std::mutex mu;
+    std::condition_variable_any cv;
+    bool serving = true;
+    while (!stop.stop_requested()) {
+      if (sqlite->DiskIsFull()) (void)sqlite->ProbeWrite();
+      const bool ok = !sqlite->DiskIsFull();
+      if (ok != serving) {
+        serving = ok;
+        server->GetHealthCheckService()->SetServingStatus(ok);
+        spdlog::warn("health: {}", ok ? "SERVING (the database's disk has room again)"
+                                      : "NOT_SERVING (the database's disk is full)");
+      }
+      std::unique_lock lock(mu);
+      cv.wait_for(lock, stop, std::chrono::milliseconds(500), [] { return false; });
+    }
+  });
   std::cout << "listening on " << host << ":" << port << std::endl;
   if (!port_file.empty()) {
     const std::string tmp = port_file + ".tmp";
@@ -335,6 +361,8 @@ int main(int argc, char** argv) {
     sigwait(&sigs, &again);
     std::_Exit(130);  // what is committed stays; the next start resumes from it
   }).detach();
+  health.request_stop();
+  health.join();
   jobs.Shutdown();
   server->Shutdown(std::chrono::system_clock::now() +
                    std::chrono::milliseconds(500));  // then watchers are cancelled

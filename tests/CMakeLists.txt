@@ -19,7 +19,7 @@ triax_test_folder(client_tests client triax_report)  # the CLI's report printing
 triax_test_folder(store_tests store triax_store SQLite::SQLite3)
 triax_test_folder(jobs_tests jobs triax_jobs)
 triax_test_folder(rpc_tests rpc triax_rpc)
-triax_test_folder(e2e_tests e2e triax_proto)
+triax_test_folder(e2e_tests e2e triax_proto SQLite::SQLite3)  # sqlite3: integrity checks
 if(TARGET e2e_tests)
   target_compile_definitions(e2e_tests PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>"
                                                TRIAX_CLI_PATH="$<TARGET_FILE:triax>")
@@ -58,4 +58,14 @@ if(TRIAX_SLURM_TEST_SOURCES)
     ENVIRONMENT "TRIAX_SLURM_DIR=${TRIAX_SLURM_TEST_DIR}")
   set_tests_properties(slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster LABELS slurm
     ENVIRONMENT "TRIAX_SLURM_DIR=${TRIAX_SLURM_TEST_DIR}")
+endif()
+
+# The spec/campaign parsers' fuzz target (not a test; deploy/fuzz.sh builds and runs it with
+# clang in build-fuzz/): the two parsers' sources, without the engine.
+if(TRIAX_FUZZ)
+  add_executable(spec_campaign_fuzz fuzz/spec_campaign_fuzz.cc
+                 ${CMAKE_SOURCE_DIR}/src/triaxial/job_spec.cc ${CMAKE_SOURCE_DIR}/src/triaxial/campaign.cc)
+  target_include_directories(spec_campaign_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(spec_campaign_fuzz PRIVATE triax_core triax_proto_msgs fmt::fmt)
+  target_link_options(spec_campaign_fuzz PRIVATE -fsanitize=fuzzer)
 endif()

@@ -1,7 +1,8 @@
 #include "client/report/chart.h"
 
+#include "client/report/gnuplot.h"
+
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -20,19 +21,7 @@ constexpr int kPanelWidthPx = 640;
 constexpr int kPanelHeightPx = 480;
 const int kPointTypes[] = {7, 5, 9, 11, 13, 15, 1, 2, 3, 4, 6, 8};
 
-// A gnuplot single-quoted string: '' is a literal quote, nothing else is special.
-std::string Quote(const std::string& s) {
-  std::string o = "'";
-  for (char c : s) {
-    if (c == '\'')
-      o += "''";
-    else if (c == '\n' || c == '\r')
-      o += ' ';
-    else
-      o += c;
-  }
-  return o + "'";
-}
+std::string Quote(const std::string& s) { return GnuplotQuote(s); }
 
 std::optional<double> Number(const v1::AnalysisRow& row, int col) {
   if (col < 0 || col >= row.cells_size()) return std::nullopt;
@@ -369,29 +358,7 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
 Status RenderCharts(const v1::AnalysisReport& report, const ChartOptions& opt) {
   auto script = GnuplotScript(report, opt);
   if (!script.ok()) return script.status();
-  char tmpl[] = "/tmp/triax-chart-XXXXXX";
-  if (!mkdtemp(tmpl)) return Status::Internal("cannot make a temporary directory");
-  const std::filesystem::path dir = tmpl;
-  {
-    std::ofstream f(dir / "chart.gp");
-    f << *script;
-    if (!f) return Status::Internal("cannot write the gnuplot script in " + dir.string());
-  }
-  const std::string cmd =
-      "gnuplot '" + (dir / "chart.gp").string() + "' 2>'" + (dir / "gnuplot.err").string() + "'";
-  const int rc = std::system(cmd.c_str());
-  std::string err;
-  if (rc != 0) {
-    std::ifstream e(dir / "gnuplot.err");
-    std::stringstream ss;
-    ss << e.rdbuf();
-    err = ss.str();
-    if (err.size() > 2000) err = err.substr(0, 2000) + "...";
-  }
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
-  if (rc != 0) return Status::Internal("gnuplot failed (is gnuplot-nox installed?): " + err);
-  return Status::Ok();
+  return RunGnuplot(*script, opt.output, "--plot");
 }
 
 }  // namespace triax::client

@@ -27,8 +27,9 @@ struct ChartOptions {
 // (or a text column as an axis), or a report with no chart.
 Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartOptions& opt);
 
-// Writes the script to a temporary directory and runs gnuplot on it. The errors of
-// GnuplotScript, or Internal with gnuplot's message when it fails (or is not installed).
+// Runs gnuplot on the script (RunGnuplot, client/report/gnuplot.h: no shell, stored strings
+// only as quoted text, the temporary directory removed on every path). The errors of
+// GnuplotScript or of RunGnuplot.
 Status RenderCharts(const v1::AnalysisReport& report, const ChartOptions& opt);
 
 // "640x480" -> (640, 480). InvalidArgument naming --size otherwise.

@@ -19,7 +19,7 @@ std::string Cell(const v1::AnalysisRow& row, int i) {
     case v1::AnalysisValue::kNumber:
       return fmt::format("{:.6g}", c.number());
     case v1::AnalysisValue::kText:
-      return c.text().empty() ? "-" : c.text();
+      return c.text().empty() ? "-" : Printable(c.text());
     default:
       return "-";
   }
@@ -68,11 +68,36 @@ google::protobuf::Value Bool(bool b) {
 
 }  // namespace
 
+std::string Printable(std::string_view s) {
+  std::string o;
+  o.reserve(s.size());
+  for (size_t i = 0; i < s.size(); ++i) {
+    const auto u = static_cast<unsigned char>(s[i]);
+    if (u == '\n') {
+      o += "\\n";
+    } else if (u == '\r') {
+      o += "\\r";
+    } else if (u == '\t') {
+      o += "\\t";
+    } else if (u < 0x20 || u == 0x7f) {
+      o += fmt::format("\\x{:02x}", u);
+    } else if (u == 0xc2 && i + 1 < s.size() && static_cast<unsigned char>(s[i + 1]) >= 0x80 &&
+               static_cast<unsigned char>(s[i + 1]) <= 0x9f) {
+      o += fmt::format("\\u{:04x}", static_cast<unsigned char>(s[++i]));
+    } else {
+      o += s[i];
+    }
+  }
+  return o;
+}
+
 std::string ReportText(const v1::AnalysisReport& r) {
-  std::string out = fmt::format("{} of campaign {}: {}\n", analysis::AnalysisKindName(r.kind()),
-                                r.campaign_id(), r.title());
+  std::string out =
+      fmt::format("{} of campaign {}: {}\n", analysis::AnalysisKindName(r.kind()),
+                  Printable(r.campaign_id()), Printable(r.title()));
   for (const auto& t : r.tables()) {
-    out += fmt::format("\n{} ({}, {} rows)\n", t.title(), t.name(), t.rows_size());
+    out += fmt::format("\n{} ({}, {} rows)\n", Printable(t.title()), Printable(t.name()),
+                       t.rows_size());
     if (t.bulk()) {
       out += "  (curves: see --json or --plot)\n";
       continue;
@@ -82,7 +107,8 @@ std::string ReportText(const v1::AnalysisReport& r) {
     std::vector<bool> numeric(t.columns_size(), true);
     for (int i = 0; i < t.columns_size(); ++i) {
       const auto& c = t.columns(i);
-      header.push_back(c.unit().empty() ? c.name() : fmt::format("{} [{}]", c.name(), c.unit()));
+      header.push_back(Printable(
+          c.unit().empty() ? c.name() : fmt::format("{} [{}]", c.name(), c.unit())));
     }
     std::vector<std::vector<std::string>> rows;
     for (const auto& row : t.rows()) {
@@ -101,11 +127,12 @@ std::string ReportText(const v1::AnalysisReport& r) {
     std::vector<std::vector<std::string>> rows;
     for (const auto& f : r.fits()) {
       if (!f.ok()) {
-        rows.push_back(
-            {f.name(), f.x_column(), f.y_column(), "-", "-", "-", std::to_string(f.n()), "-"});
+        rows.push_back({Printable(f.name()), Printable(f.x_column()), Printable(f.y_column()), "-",
+                        "-", "-", std::to_string(f.n()), "-"});
         continue;
       }
-      rows.push_back({f.name(), f.x_column(), f.y_column(), fmt::format("{:+.5g}", f.slope()),
+      rows.push_back({Printable(f.name()), Printable(f.x_column()), Printable(f.y_column()),
+                      fmt::format("{:+.5g}", f.slope()),
                       fmt::format("{:.5g}", f.intercept()), fmt::format("{:.3f}", f.r2()),
                       std::to_string(f.n()),
                       fmt::format("[{:.4g}, {:.4g}]", f.x_min(), f.x_max())});
@@ -115,7 +142,7 @@ std::string ReportText(const v1::AnalysisReport& r) {
   }
   if (!r.notes().empty()) {
     out += "\n";
-    for (const auto& n : r.notes()) out += "note: " + n + "\n";
+    for (const auto& n : r.notes()) out += "note: " + Printable(n) + "\n";
   }
   return out;
 }

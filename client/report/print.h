@@ -5,6 +5,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include "triax/v1/analysis.pb.h"
 
@@ -13,6 +14,13 @@ namespace triax::client {
 // The title, each table (bulk tables by their size only), the fits and the notes, as
 // aligned columns with "name [unit]" headers; numbers %.6g, missing cells "-".
 std::string ReportText(const v1::AnalysisReport& report);
+
+// A stored string (a job or campaign name, an error, a table cell) made safe to print on a
+// terminal: every control character is escaped, so a name cannot move the cursor, retitle
+// the window or recolour the text. \n \r \t as such; other C0 characters and DEL as \xHH;
+// the C1 controls U+0080..U+009F (0x9b is CSI on some terminals) as \u00HH. Everything
+// else, other UTF-8 included, is unchanged.
+std::string Printable(std::string_view s);
 
 // {"campaign_id", "kind", "title", "tables": [{"name", "title", "bulk", "columns":
 // [{"name", "unit", "description"}], "rows": [{COLUMN: value, ...}]}], "fits": [{"name",

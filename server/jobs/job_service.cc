@@ -15,6 +15,25 @@ namespace triax::server {
 namespace {
 
 constexpr size_t kMaxNameChars = 200;
+
+// "NAME #k", NAME cut (at a UTF-8 character boundary) so that the whole fits in
+// kMaxNameChars bytes: a legal campaign name always gives legal job names.
+std::string CampaignJobName(const std::string& name, size_t k) {
+  const std::string suffix = " #" + std::to_string(k);
+  std::string head = name;
+  if (head.size() + suffix.size() > kMaxNameChars) {
+    size_t cut = kMaxNameChars - suffix.size();
+    while (cut > 0 && (static_cast<unsigned char>(head[cut]) & 0xC0) == 0x80) --cut;
+    head.resize(cut);
+  }
+  return head + suffix;
+}
+
+std::string FormatDouble(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
 constexpr int32_t kMaxPriority = 1000;
 constexpr int32_t kMaxPageSize = 1000;
 constexpr int32_t kDefaultPageSize = 100;
@@ -119,6 +138,19 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
   if (req.name().size() > kMaxNameChars)
     return Status::InvalidArgument("name: " + std::to_string(req.name().size()) +
                                    " characters is outside [0, 200]");
+  if (req.has_scale() && !(req.scale() > 0.0 && req.scale() <= 1.0))
+    return Status::InvalidArgument("scale: " + FormatDouble(req.scale()) + " is outside (0, 1]");
+  if (!v1::SweepMode_IsValid(req.mode()))
+    return Status::InvalidArgument("mode: " + std::to_string(static_cast<int>(req.mode())) +
+                                   " is not a sweep mode (1 cross product, 2 one at a time)");
+  if (!req.base().campaign_id().empty())
+    return Status::InvalidArgument("base.campaign_id: must be empty (set by the daemon)");
+  for (int i = 0; i < req.axes_size(); ++i)
+    for (int k = 0; k < i; ++k)
+      if (req.axes(i).field() == req.axes(k).field())
+        return Status::InvalidArgument("axes[" + std::to_string(i) + "].field: " +
+                                       req.axes(i).field() + " is already axes[" +
+                                       std::to_string(k) + "]");
   v1::JobSpec base = req.base();
   std::vector<protocol::SweepAxis> axes;
   protocol::SweepMode mode = req.mode() == v1::SWEEP_MODE_ONE_AT_A_TIME
@@ -127,7 +159,7 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
   std::string description;
   bool count_in_description = req.preset().empty();
   if (!req.preset().empty()) {
-    auto p = protocol::MakePreset(req.preset(), req.scale() == 0.0 ? 1.0 : req.scale());
+    auto p = protocol::MakePreset(req.preset(), req.has_scale() ? req.scale() : 1.0);
     if (!p.ok()) return p.status();
     base = p->base;
     base.MergeFrom(req.base());  // the request's overrides win
@@ -161,8 +193,7 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
   std::string id = NewId('c');
   for (size_t k = 0; k < jobs->size(); ++k) {
     v1::JobSpec j = (*jobs)[k];
-    j.set_name((req.name().empty() ? std::string("campaign") : req.name()) + " #" +
-               std::to_string(k));
+    j.set_name(CampaignJobName(req.name().empty() ? std::string("campaign") : req.name(), k));
     auto r = Resolve(j, id);
     if (!r.ok())
       return Status(r.status().code(), "job " + std::to_string(k) + ": " + r.status().message());
@@ -280,7 +311,12 @@ Result<bool> JobService::CancelUnfinished(const std::string& id) {
   if (queue_.Remove(id)) {
     FinalState fin{
         v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
-    TRIAX_RETURN_IF_ERROR(store_->FinishJob(id, {}, fin));
+    if (Status st = store_->FinishJob(id, {}, fin); !st.ok()) {
+      // Not cancelled (a full disk): back in the queue as it was, not dropped.
+      if (auto rec = store_->GetJob(id); rec.ok() && !IsFinal(rec->state))
+        queue_.Push(id, rec->spec.priority(), rec->order);
+      return st;
+    }
     hub_.PublishState(id);
     spdlog::info("job {}: cancelled while queued", id);
     return true;
@@ -292,8 +328,7 @@ Result<bool> JobService::CancelUnfinished(const std::string& id) {
 Result<v1::JobSpec> JobService::Resolve(const v1::JobSpec& in, const std::string& campaign_id) {
   // Service-level fields first, then the runner's own validation.
   std::vector<std::string> bad;
-  if (in.name().size() > kMaxNameChars)
-    bad.push_back("name: " + std::to_string(in.name().size()) + " characters is outside [0, 200]");
+  // (name: the runner's validation checks it, once.)
   if (in.priority() < -kMaxPriority || in.priority() > kMaxPriority)
     bad.push_back("priority: " + std::to_string(in.priority()) + " is outside [-1000, 1000]");
   if (campaign_id.empty() && !in.campaign_id().empty())

@@ -33,6 +33,7 @@ void WorkerPool::Stop() {
     stopping_ = true;
     for (auto& [id, r] : running_) r->stop.request_stop();
   }
+  stop_cv_.notify_all();
   for (auto& t : threads_) t.request_stop();
   for (auto& t : threads_) {
     if (t.joinable()) t.join();
@@ -58,6 +59,13 @@ int WorkerPool::NumRunning() const {
   return static_cast<int>(running_.size());
 }
 
+bool WorkerPool::WaitToRetry() {
+  std::unique_lock lock(mu_);
+  stop_cv_.wait_for(lock, std::chrono::duration<double>(opt_.disk_retry_s),
+                    [&] { return stopping_; });
+  return !stopping_;
+}
+
 void WorkerPool::WorkerLoop(std::stop_token stop) {
   while (!stop.stop_requested()) {
     std::optional<std::string> id = queue_->Pop(stop);
@@ -75,13 +83,15 @@ namespace {
 // `flush_s` or more apart (sparse), and with a checkpoint (all pending samples plus the
 // checkpoint in one transaction, so a resume never leaves a gap). Close() commits a pending
 // checkpoint and joins the writer; what is left goes into the job's final transaction.
+// A full disk (ResourceExhausted) keeps the batch and the newest checkpoint for a retry
+// `retry_s` later (the runner goes on); Close() on a full disk drops the checkpoint only.
 //
 // Thread safety: Add/Checkpoint from the runner thread; the writer thread; mu_ guards the
 // queue. After Close(), TakePending/Published/error from the worker thread only.
 class SampleSink {
  public:
   SampleSink(Store* store, ProgressHub* hub, std::string id, int64_t next_seq, int batch,
-             double flush_s, std::stop_source* stop)
+             double flush_s, double retry_s, std::stop_source* stop)
       : store_(store),
         hub_(hub),
         id_(std::move(id)),
@@ -89,6 +99,8 @@ class SampleSink {
         batch_(batch),
         flush_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
             std::chrono::duration<double>(flush_s))),
+        retry_(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(retry_s))),
         stop_(stop) {
     writer_ = std::thread([this] { WriterLoop(); });
   }
@@ -165,20 +177,27 @@ class SampleSink {
     std::unique_lock lock(mu_);
     for (;;) {
       const auto ready = [&] {
-        return closing_ || ck_.has_value() || flush_now_ ||
-               (!pending_.empty() && std::chrono::steady_clock::now() - oldest_ >= flush_);
+        if (closing_) return true;
+        const auto now = std::chrono::steady_clock::now();
+        if (now < retry_at_) return false;  // the disk was full: wait for the retry
+        return ck_.has_value() || flush_now_ || (!pending_.empty() && now - oldest_ >= flush_);
       };
-      if (pending_.empty())
+      auto deadline = std::chrono::steady_clock::time_point::max();
+      if (!pending_.empty()) deadline = oldest_ + flush_;
+      if ((!pending_.empty() || ck_) && retry_at_ > std::chrono::steady_clock::now())
+        deadline = retry_at_;
+      if (deadline == std::chrono::steady_clock::time_point::max())
         cv_.wait(lock, ready);
       else
-        cv_.wait_until(lock, oldest_ + flush_, ready);
+        cv_.wait_until(lock, deadline, ready);
       if (!error_.ok()) {  // the store refuses writes: keep nothing more
         pending_.clear();
         ck_.reset();
         if (closing_) return;
         continue;
       }
-      if (closing_ && !ck_) return;  // the rest goes into the final transaction
+      // The rest goes into the final transaction (on a full disk, without the checkpoint).
+      if (closing_ && (!ck_ || disk_full_)) return;
       if (!ready()) continue;
       std::vector<v1::Sample> batch = std::move(pending_);
       pending_.clear();
@@ -189,6 +208,20 @@ class SampleSink {
       Status st = ck ? store_->SaveCheckpoint(id_, batch, *ck) : store_->AppendSamples(id_, batch);
       if (st.ok()) hub_->PublishSamples(id_, batch);  // committed first, then streamed
       lock.lock();
+      if (st.code() == StatusCode::kResourceExhausted) {
+        // A full disk: keep it all, in order, and try again later.
+        if (!disk_full_)
+          spdlog::warn("job {}: {}; keeping its samples in memory meanwhile", id_, st.message());
+        disk_full_ = true;
+        batch.insert(batch.end(), pending_.begin(), pending_.end());
+        pending_ = std::move(batch);
+        if (!ck_) ck_ = std::move(ck);
+        retry_at_ = std::chrono::steady_clock::now() + retry_;
+        continue;
+      }
+      if (disk_full_ && st.ok()) spdlog::info("job {}: samples stored again", id_);
+      disk_full_ = false;
+      retry_at_ = {};
       if (!st.ok()) RecordError(std::move(st));
     }
   }
@@ -212,6 +245,7 @@ class SampleSink {
   std::chrono::steady_clock::time_point last_add_ = std::chrono::steady_clock::now();
   const int batch_;
   const std::chrono::steady_clock::duration flush_;
+  const std::chrono::steady_clock::duration retry_;
   std::stop_source* stop_;
 
   std::mutex mu_;
@@ -221,6 +255,8 @@ class SampleSink {
   std::chrono::steady_clock::time_point oldest_;  // GUARDED_BY(mu_)
   bool flush_now_ = false;                        // GUARDED_BY(mu_)
   bool closing_ = false;                          // GUARDED_BY(mu_)
+  bool disk_full_ = false;                        // GUARDED_BY(mu_): the last write found it full
+  std::chrono::steady_clock::time_point retry_at_;  // GUARDED_BY(mu_): no write before
   Status error_;                                  // GUARDED_BY(mu_) until Close()
   std::thread writer_;
 };
@@ -259,11 +295,23 @@ void WorkerPool::RunJob(const std::string& id) {
   if (run->cancelled) {
     FinalState fin{
         v1::JOB_STATE_CANCELLED, v1::FAILURE_REASON_UNSPECIFIED, "cancelled", {}, NowUnixMs()};
-    if (store_->FinishJob(id, {}, fin).ok()) hub_->PublishState(id);
+    Status st;
+    while ((st = store_->FinishJob(id, {}, fin)).code() == StatusCode::kResourceExhausted &&
+           WaitToRetry()) {
+    }
+    if (st.ok()) hub_->PublishState(id);
     unregister();
     return;
   }
-  if (Status st = store_->MarkRunning(id, NowUnixMs()); !st.ok()) {
+  for (;;) {
+    Status st = store_->MarkRunning(id, NowUnixMs());
+    if (st.ok()) break;
+    if (st.code() == StatusCode::kResourceExhausted) {
+      // A full disk: this worker holds the job and tries again (the rest stay queued).
+      if (WaitToRetry()) continue;
+      unregister();  // shutting down: still QUEUED in the store, queued again on start
+      return;
+    }
     spdlog::error("job {}: cannot mark running: {}", id, st.ToString());
     unregister();
     return;
@@ -278,7 +326,7 @@ void WorkerPool::RunJob(const std::string& id) {
     spdlog::error("job {}: cannot load checkpoint ({}); restarting it", id, ck.status().ToString());
 
   SampleSink sink(store_, hub_, id, rec->num_samples, opt_.sample_batch, opt_.flush_interval_s,
-                  &run->stop);
+                  opt_.disk_retry_s, &run->stop);
   protocol::RunCallbacks cb;
   cb.on_sample = [&](const v1::Sample& s) { sink.Add(s); };
   cb.on_checkpoint = [&](const std::string& bytes, int64_t next_seq) {
@@ -369,7 +417,13 @@ void WorkerPool::RunJob(const std::string& id) {
     fin.reason = v1::FAILURE_REASON_UNSPECIFIED;
     fin.error = "cancelled";
   }
-  if (Status st = store_->FinishJob(id, sink.Pending(), fin); !st.ok()) {
+  Status st;
+  while ((st = store_->FinishJob(id, sink.Pending(), fin)).code() ==
+             StatusCode::kResourceExhausted &&
+         WaitToRetry()) {
+  }
+  if (!st.ok()) {
+    // (Shutdown during a full disk: still RUNNING in the store; it resumes on the next start.)
     spdlog::error("job {}: cannot store the outcome: {}", id, st.ToString());
   } else {
     sink.Published();

@@ -11,10 +11,16 @@
 // (daemon shutdown) requests every running job's stop and joins the workers: those jobs stay
 // RUNNING in the store, with their samples and last checkpoint, and resume on the next start.
 //
+// A full disk (the store's ResourceExhausted) loses and drops nothing: a job that cannot be
+// marked running waits in its worker and tries again every `disk_retry_s`; a running job
+// keeps its samples (and newest checkpoint) in memory and its writer retries them; its final
+// transaction is retried the same way. Shutdown ends the waits (the jobs resume on start).
+//
 // Thread safety: public methods may be called from any thread; running_ is guarded by mu_.
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -37,6 +43,7 @@ struct WorkerOptions {
   double checkpoint_interval_s = 60.0;  // wall time between checkpoints; <= 0: never
   int sample_batch = 64;                // samples per transaction, at most
   double flush_interval_s = 0.2;        // longest a sample waits before its commit [s]
+  double disk_retry_s = 1.0;            // a full disk: wait between write attempts [s]
 };
 
 class WorkerPool final : public JobExecutor {
@@ -61,6 +68,8 @@ class WorkerPool final : public JobExecutor {
   };
   void WorkerLoop(std::stop_token stop);
   void RunJob(const std::string& id);
+  // Waits disk_retry_s (a write found the disk full); false when the pool is stopping.
+  bool WaitToRetry();
 
   Store* store_;
   JobQueue* queue_;
@@ -72,6 +81,7 @@ class WorkerPool final : public JobExecutor {
   std::map<std::string, std::shared_ptr<Running>> running_;  // GUARDED_BY(mu_)
   std::set<std::string> pending_cancel_;                     // GUARDED_BY(mu_)
   bool stopping_ = false;                                    // GUARDED_BY(mu_)
+  std::condition_variable stop_cv_;                          // notified when stopping_ is set
   std::vector<std::jthread> threads_;                        // touched by Start/Stop only
 };
 

@@ -1,9 +1,13 @@
 #include "server/store/sqlite_store.h"
 
+#include <fcntl.h>
+#include <openssl/evp.h>
 #include <spdlog/spdlog.h>
 #include <sqlite3.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <tuple>
 #include <vector>
 
 namespace triax::server {
@@ -72,6 +76,15 @@ CREATE TABLE executor_runs(
   resubmits INTEGER NOT NULL DEFAULT 0,
   submitted_unix_ms INTEGER NOT NULL);
 )sql",
+    // 4: a checkpoint is bound to its job (CheckpointBinding; filled for existing rows by
+    // BindCheckpoints) and lives only while the job is unfinished; write_probe: one row
+    // ProbeWrite rewrites to learn whether the disk has room again.
+    R"sql(
+ALTER TABLE checkpoints ADD COLUMN job_id TEXT NOT NULL DEFAULT '';
+ALTER TABLE checkpoints ADD COLUMN binding BLOB NOT NULL DEFAULT x'';
+DELETE FROM checkpoints WHERE job_order IN (SELECT job_order FROM jobs WHERE state NOT IN (1, 2));
+CREATE TABLE write_probe(id INTEGER PRIMARY KEY, unix_ms INTEGER NOT NULL);
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
 
@@ -119,6 +132,29 @@ void BindText(sqlite3_stmt* s, int i, const std::string& t) {
   sqlite3_bind_text(s, i, t.data(), static_cast<int>(t.size()), SQLITE_TRANSIENT);
 }
 
+// What binds a checkpoint to its job: SHA-256 (32 raw bytes) over the job id, the job's
+// stored (resolved) spec, next_seq and the checkpoint bytes, each length-prefixed. A
+// checkpoint row, or its bytes alone, copied to another job no longer matches.
+std::string CheckpointBinding(const std::string& job_id, const std::string& spec_blob,
+                              int64_t next_seq, const std::string& data) {
+  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
+  EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr);
+  auto add = [&](const std::string& part) {
+    const uint64_t n = part.size();
+    EVP_DigestUpdate(ctx, &n, sizeof n);
+    EVP_DigestUpdate(ctx, part.data(), part.size());
+  };
+  add(job_id);
+  add(spec_blob);
+  EVP_DigestUpdate(ctx, &next_seq, sizeof next_seq);
+  add(data);
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  EVP_DigestFinal_ex(ctx, md, &n);
+  EVP_MD_CTX_free(ctx);
+  return std::string(reinterpret_cast<const char*>(md), n);
+}
+
 v1::Sample ReadSample(sqlite3_stmt* s, int c) {
   v1::Sample x;
   x.set_seq(sqlite3_column_int64(s, c + 0));
@@ -145,6 +181,12 @@ v1::Sample ReadSample(sqlite3_stmt* s, int c) {
 }  // namespace
 
 Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) {
+  // A new database is created 0600 (owner only); SQLite gives its -wal and -shm files the
+  // database's mode. An existing file keeps the mode its owner gave it.
+  if (path != ":memory:" && path.rfind("file:", 0) != 0) {
+    if (const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600); fd >= 0)
+      ::close(fd);
+  }
   sqlite3* db = nullptr;
   const int rc =
       sqlite3_open_v2(path.c_str(), &db,
@@ -155,6 +197,7 @@ Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) 
     return Status::Unavailable("cannot open the database");
   }
   std::unique_ptr<SqliteStore> store(new SqliteStore(db));
+  store->path_ = path;
   std::lock_guard lock(store->mu_);
   sqlite3_busy_timeout(db, 5000);
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
@@ -172,11 +215,38 @@ SqliteStore::~SqliteStore() {
 
 Status SqliteStore::Exec(const char* sql) {
   char* err = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+  if (const int rc = sqlite3_exec(db_, sql, nullptr, nullptr, &err); rc != SQLITE_OK) {
     spdlog::error("store: {} failed: {}", std::string(sql).substr(0, 60), err ? err : "?");
     sqlite3_free(err);
+    if ((rc & 0xff) == SQLITE_FULL) return DiskFull();
     return Status::Internal("database error");
   }
+  return Status::Ok();
+}
+
+Status SqliteStore::DiskFull() {
+  if (!disk_full_.exchange(true))
+    spdlog::error("store: the disk holding {} is full: writes are refused until it has room",
+                  path_);
+  return Status::ResourceExhausted(
+      "the disk holding the database is full: nothing was stored; free space on it (writes "
+      "resume by themselves)");
+}
+
+void SqliteStore::Written() {
+  if (disk_full_.exchange(false))
+    spdlog::info("store: the disk holding {} has room again: writes resume", path_);
+}
+
+Status SqliteStore::ProbeWrite() {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  sqlite3_stmt* s = Prepare("INSERT OR REPLACE INTO write_probe(id, unix_ms) VALUES(1, ?)");
+  if (!s) return Fail(Error("prepare"));
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, NowMs());
+  if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("probe write"));  // autocommit
+  Written();
   return Status::Ok();
 }
 
@@ -194,6 +264,7 @@ Status SqliteStore::Migrate() {
   for (int v = version; v < kSchemaVersion; ++v) {
     TRIAX_RETURN_IF_ERROR(Begin());
     Status st = Exec(kMigrations[v]);
+    if (st.ok() && v + 1 == 4) st = BindCheckpoints();
     if (st.ok()) st = Exec(("PRAGMA user_version=" + std::to_string(v + 1)).c_str());
     if (!st.ok()) {
       Rollback();
@@ -203,6 +274,55 @@ Status SqliteStore::Migrate() {
     spdlog::info("store: migrated schema to version {}", v + 1);
   }
   return Status::Ok();
+}
+
+Status SqliteStore::BindCheckpoints() {
+  // Not cached: runs once, during a migration.
+  sqlite3_stmt* q = nullptr;
+  if (sqlite3_prepare_v2(db_,
+                         "SELECT c.job_order, j.id, j.spec, c.next_seq, c.data FROM checkpoints c "
+                         "JOIN jobs j USING(job_order)",
+                         -1, &q, nullptr) != SQLITE_OK)
+    return Error("prepare");
+  std::vector<std::tuple<int64_t, std::string, std::string>> rows;
+  int rc;
+  while ((rc = sqlite3_step(q)) == SQLITE_ROW) {
+    const std::string id = Text(q, 1);
+    rows.emplace_back(sqlite3_column_int64(q, 0), id,
+                      CheckpointBinding(id, Blob(q, 2), sqlite3_column_int64(q, 3), Blob(q, 4)));
+  }
+  sqlite3_finalize(q);
+  if (rc != SQLITE_DONE) return Error("read checkpoints");
+  sqlite3_stmt* u = nullptr;
+  if (sqlite3_prepare_v2(db_, "UPDATE checkpoints SET job_id = ?, binding = ? WHERE job_order = ?",
+                         -1, &u, nullptr) != SQLITE_OK)
+    return Error("prepare");
+  for (const auto& [order, id, binding] : rows) {
+    BindText(u, 1, id);
+    BindBlob(u, 2, binding);
+    sqlite3_bind_int64(u, 3, order);
+    rc = sqlite3_step(u);
+    sqlite3_reset(u);
+    if (rc != SQLITE_DONE) {
+      sqlite3_finalize(u);
+      return Error("bind checkpoint");
+    }
+  }
+  sqlite3_finalize(u);
+  return Status::Ok();
+}
+
+Status SqliteStore::TEST_LimitPages(int64_t extra_pages) {
+  std::lock_guard lock(mu_);
+  sqlite3_stmt* s = Prepare("PRAGMA page_count");
+  if (!s) return Error("prepare");
+  int64_t pages;
+  {
+    Reset r{s};
+    if (sqlite3_step(s) != SQLITE_ROW) return Error("page count");
+    pages = sqlite3_column_int64(s, 0);
+  }
+  return Exec(("PRAGMA max_page_count = " + std::to_string(pages + extra_pages)).c_str());
 }
 
 sqlite3_stmt* SqliteStore::Prepare(const char* sql) {
@@ -222,20 +342,27 @@ Status SqliteStore::Error(const char* what) {
   spdlog::error("store: {}: {} ({})", what, sqlite3_errmsg(db_), code);
   if (code == SQLITE_BUSY || code == SQLITE_LOCKED) return Status::Unavailable("database busy");
   if (code == SQLITE_CORRUPT || code == SQLITE_NOTADB) return Status::DataLoss("database corrupt");
+  if (code == SQLITE_FULL) return DiskFull();
   return Status::Internal("database error");
 }
 
 Status SqliteStore::Begin() { return Exec("BEGIN IMMEDIATE"); }
-Status SqliteStore::Commit() { return Exec("COMMIT"); }
+Status SqliteStore::Commit() {
+  TRIAX_RETURN_IF_ERROR(Exec("COMMIT"));
+  Written();
+  return Status::Ok();
+}
 void SqliteStore::Rollback() {
   if (!sqlite3_get_autocommit(db_)) (void)Exec("ROLLBACK");
 }
 Status SqliteStore::WriteGuard() { return bg_error_; }
 Status SqliteStore::Fail(Status s) {
   Rollback();
-  // Domain errors (unknown id, wrong state, gap) are the caller's; others stick.
+  // Domain errors (unknown id, wrong state, gap) are the caller's, and a full disk passes
+  // (the transaction was rolled back whole; the next write tries again); others stick.
   if (s.code() != StatusCode::kNotFound && s.code() != StatusCode::kFailedPrecondition &&
-      s.code() != StatusCode::kAlreadyExists && s.code() != StatusCode::kDataLoss) {
+      s.code() != StatusCode::kAlreadyExists && s.code() != StatusCode::kDataLoss &&
+      s.code() != StatusCode::kResourceExhausted) {
     bg_error_ = s;
   }
   return s;
@@ -276,6 +403,7 @@ Status SqliteStore::InsertJob(JobRecord* rec) {
   if (rc == SQLITE_CONSTRAINT) return Status(StatusCode::kAlreadyExists, "job id exists");
   if (rc != SQLITE_DONE) return Fail(Error("insert job"));
   rec->order = sqlite3_last_insert_rowid(db_);
+  if (sqlite3_get_autocommit(db_)) Written();
   return Status::Ok();
 }
 
@@ -525,6 +653,7 @@ Status SqliteStore::MarkRunning(const std::string& id, int64_t now_unix_ms) {
   sqlite3_bind_int64(s, 1, now_unix_ms);
   sqlite3_bind_int64(s, 2, *order);
   if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("mark running"));
+  Written();
   return Status::Ok();
 }
 
@@ -603,11 +732,22 @@ Status SqliteStore::SaveCheckpoint(const std::string& id, std::span<const v1::Sa
   v1::JobState state;
   auto order = OrderOf(id, &state);
   if (!order.ok()) return order.status();
+  if (state != v1::JOB_STATE_QUEUED && state != v1::JOB_STATE_RUNNING)
+    return Status::FailedPrecondition("job already finished");
+  std::string binding;
+  {
+    sqlite3_stmt* q = Prepare("SELECT spec FROM jobs WHERE job_order = ?");
+    if (!q) return Error("prepare");
+    Reset r{q};
+    sqlite3_bind_int64(q, 1, *order);
+    if (sqlite3_step(q) != SQLITE_ROW) return Error("read spec");
+    binding = CheckpointBinding(id, Blob(q, 0), ck.next_seq, ck.bytes);
+  }
   if (Status st = Begin(); !st.ok()) return Fail(st);
   if (Status st = InsertSamples(*order, samples); !st.ok()) return Fail(st);
   sqlite3_stmt* s = Prepare(
-      "INSERT OR REPLACE INTO checkpoints(job_order, next_seq, data, saved_unix_ms) "
-      "VALUES(?, ?, ?, ?)");
+      "INSERT OR REPLACE INTO checkpoints(job_order, next_seq, data, saved_unix_ms, job_id, "
+      "binding) VALUES(?, ?, ?, ?, ?, ?)");
   if (!s) return Fail(Error("prepare"));
   {
     Reset r{s};
@@ -615,6 +755,8 @@ Status SqliteStore::SaveCheckpoint(const std::string& id, std::span<const v1::Sa
     sqlite3_bind_int64(s, 2, ck.next_seq);
     BindBlob(s, 3, ck.bytes);
     sqlite3_bind_int64(s, 4, NowMs());
+    BindText(s, 5, id);
+    BindBlob(s, 6, binding);
     if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("save checkpoint"));
   }
   if (Status st = Commit(); !st.ok()) return Fail(st);
@@ -625,16 +767,33 @@ Result<std::optional<Checkpoint>> SqliteStore::LoadCheckpoint(const std::string&
   std::lock_guard lock(mu_);
   auto order = OrderOf(id, nullptr);
   if (!order.ok()) return order.status();
-  sqlite3_stmt* s = Prepare("SELECT next_seq, data FROM checkpoints WHERE job_order = ?");
+  sqlite3_stmt* s = Prepare(
+      "SELECT c.next_seq, c.data, c.job_id, c.binding, j.spec FROM checkpoints c "
+      "JOIN jobs j USING(job_order) WHERE c.job_order = ?");
   if (!s) return Error("prepare");
   Reset r{s};
   sqlite3_bind_int64(s, 1, *order);
   const int rc = sqlite3_step(s);
   if (rc == SQLITE_DONE) return std::optional<Checkpoint>();
   if (rc != SQLITE_ROW) return Error("load checkpoint");
+  // A checkpoint of another job (or of another spec, or altered) is not this job's state:
+  // ignore it, so the job restarts from the beginning as it does after a corrupt one.
+  const int64_t next_seq = sqlite3_column_int64(s, 0);
+  std::string data = Blob(s, 1);
+  const std::string bound_id = Text(s, 2);
+  if (bound_id != id) {
+    spdlog::warn("store: job {}: ignoring a checkpoint bound to job '{}'", id,
+                 bound_id.substr(0, 64));
+    return std::optional<Checkpoint>();
+  }
+  if (Blob(s, 3) != CheckpointBinding(id, Blob(s, 4), next_seq, data)) {
+    spdlog::warn("store: job {}: ignoring a checkpoint that is not this job's (binding mismatch)",
+                 id);
+    return std::optional<Checkpoint>();
+  }
   Checkpoint ck;
-  ck.next_seq = sqlite3_column_int64(s, 0);
-  ck.bytes = Blob(s, 1);
+  ck.next_seq = next_seq;
+  ck.bytes = std::move(data);
   return std::optional<Checkpoint>(std::move(ck));
 }
 
@@ -685,6 +844,14 @@ Status SqliteStore::FinishJob(const std::string& id, std::span<const v1::Sample>
     sqlite3_bind_double(q, 13, res.wall_time_s());
     BindBlob(q, 14, res.SerializeAsString());
     if (sqlite3_step(q) != SQLITE_DONE) return Fail(Error("store result"));
+  }
+  {
+    // A final job is never resumed: its checkpoint goes with the transaction that ends it.
+    sqlite3_stmt* d = Prepare("DELETE FROM checkpoints WHERE job_order = ?");
+    if (!d) return Fail(Error("prepare"));
+    Reset r{d};
+    sqlite3_bind_int64(d, 1, *order);
+    if (sqlite3_step(d) != SQLITE_DONE) return Fail(Error("delete checkpoint"));
   }
   if (Status st = Commit(); !st.ok()) return Fail(st);
   return Status::Ok();

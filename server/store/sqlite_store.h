@@ -2,9 +2,13 @@
 //
 // Thread safety: one connection guarded by mu_; every method locks it, so calls from many
 // threads are serialised. Writes use BEGIN IMMEDIATE ... COMMIT, rolled back on any error.
-// A failed write sticks (bg_error_): later writes return it until the store is reopened.
+// A failed write sticks (bg_error_): later writes return it until the store is reopened;
+// except a full disk (SQLITE_FULL): that write returns ResourceExhausted naming the disk,
+// DiskIsFull() turns true, and every later write tries again; the first one that commits
+// (or ProbeWrite) turns it false.
 #pragma once
 
+#include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -26,7 +30,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 3;
+  static constexpr int kSchemaVersion = 4;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -50,9 +54,21 @@ class SqliteStore final : public Store {
   Result<std::optional<ExecutorRecord>> GetExecutorRecord(const std::string& id) override;
   Status PutExecutorRecord(const std::string& id, const ExecutorRecord& rec) override;
 
+  // True from a write that found the disk full until a write commits again (health).
+  bool DiskIsFull() const { return disk_full_.load(); }
+  // Rewrites one row of write_probe (a page or two of WAL): Ok, and DiskIsFull() false, when
+  // the disk has room; ResourceExhausted while it is full.
+  Status ProbeWrite();
+
+  // Tests only: caps the database at its current size plus `extra_pages` pages (PRAGMA
+  // max_page_count), so that growing it fails with SQLITE_FULL as on a full disk; a large
+  // value lifts the cap.
+  Status TEST_LimitPages(int64_t extra_pages);
+
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}
   Status Migrate();
+  Status BindCheckpoints();                // migration 4; REQUIRES: mu_ held (or in Open)
   Status Exec(const char* sql);            // REQUIRES: mu_ held (or in Open)
   sqlite3_stmt* Prepare(const char* sql);  // cached; REQUIRES: mu_ held
   Status Error(const char* what);          // REQUIRES: mu_ held
@@ -61,6 +77,8 @@ class SqliteStore final : public Store {
   void Rollback();                         // REQUIRES: mu_ held
   Status WriteGuard();                     // REQUIRES: mu_ held
   Status Fail(Status s);                   // rollback + sticky; REQUIRES: mu_ held
+  Status DiskFull();                       // sets disk_full_; the ResourceExhausted status
+  void Written();                          // a write committed: clears disk_full_
   Result<int64_t> OrderOf(const std::string& id, v1::JobState* state);       // REQUIRES: mu_ held
   Status InsertSamples(int64_t order, std::span<const v1::Sample> samples);  // REQUIRES: mu_ held
   Status InsertJob(JobRecord* rec);                                          // REQUIRES: mu_ held
@@ -70,6 +88,8 @@ class SqliteStore final : public Store {
   sqlite3* db_;                                 // GUARDED_BY(mu_)
   std::map<std::string, sqlite3_stmt*> stmts_;  // GUARDED_BY(mu_)
   Status bg_error_;                             // GUARDED_BY(mu_): sticky write error
+  std::atomic<bool> disk_full_{false};
+  std::string path_;
 };
 
 }  // namespace triax::server

@@ -35,8 +35,9 @@ const std::vector<std::string>& SweepableFields();
 // The jobs of a campaign, in a fixed order (the last axis varies fastest). Each job is the
 // base with its axis values set, then WithDefaults, then ValidateJobSpec: the first invalid
 // job fails the whole expansion with InvalidArgument naming "axes[i].values[j]" and the
-// spec's own message. ResourceExhausted when more than max_jobs would result; nothing
-// partial is returned.
+// spec's own message; an axis whose field repeats an earlier axis, or a value repeated
+// within an axis, is refused too (it would only repeat jobs). ResourceExhausted when more
+// than max_jobs would result; nothing partial is returned.
 Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
                                                 const std::vector<SweepAxis>& axes,
                                                 SweepMode mode = SweepMode::kCrossProduct,

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <set>
 #include <thread>
@@ -325,6 +326,57 @@ TEST_F(JobServiceTest, CrashAtEveryWriteThenRestartLosesNothing) {
   }
 }
 
+TEST_F(JobServiceTest, AFullDiskDropsNoJobAndEverythingGoesOnOnceItHasRoom) {
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 30;
+  fo.period = std::chrono::microseconds(2000);
+  fo.checkpoint_every = 7;
+  testutil::CrashingStore disk(store_.get(), 1 << 30);
+  ServiceOptions o;
+  o.worker.workers = 2;
+  o.worker.sample_batch = 4;
+  o.worker.flush_interval_s = 0.01;
+  o.worker.checkpoint_interval_s = 0;
+  o.worker.disk_retry_s = 0.02;
+  JobService svc(&disk, testutil::FakeRunner(fo), o);
+  ASSERT_TRUE(svc.Start().ok());
+  std::vector<std::string> ids;
+  for (uint64_t seed = 1; seed <= 5; ++seed) ids.push_back(*svc.Submit(Tiny(seed)));
+  std::this_thread::sleep_for(20ms);  // two of them running, with samples stored
+  disk.SetDiskFull(true);
+  auto refused = svc.Submit(Tiny(9));
+  EXPECT_EQ(refused.status().code(), StatusCode::kResourceExhausted);
+  // A cancel of a queued job cannot be stored either: the job stays queued, not dropped.
+  EXPECT_EQ(svc.Cancel(ids[4]).status().code(), StatusCode::kResourceExhausted);
+  std::this_thread::sleep_for(300ms);  // well past the runs' length: every write is refused
+  int unfinished = 0;
+  for (const auto& id : ids) unfinished += IsFinal(svc.Get(id)->state()) ? 0 : 1;
+  EXPECT_EQ(unfinished, 5);
+  const v1::ServerInfo info = svc.Info();
+  EXPECT_EQ(info.queued() + info.running(), 5) << "a job was dropped from the queue";
+  disk.SetDiskFull(false);
+  for (const auto& id : ids) {
+    v1::Job j = WaitFinal(svc, id);
+    EXPECT_EQ(j.state(), v1::JOB_STATE_COMPLETED) << id << ": " << j.error();
+    auto samples = store_->GetSamples(id, 0, 1000);
+    ASSERT_EQ(samples->size(), 30u) << id;
+    for (int i = 0; i < 30; ++i) ASSERT_EQ((*samples)[i].seq(), i);
+  }
+  EXPECT_TRUE(svc.Submit(Tiny(10)).ok());
+  svc.Shutdown();
+}
+
+TEST_F(JobServiceTest, ANameTooLongIsReportedOnce) {
+  auto svc = Make(testutil::FakeRunner());
+  v1::JobSpec s = Tiny();
+  s.set_name(std::string(201, 'n'));
+  auto r = svc->Submit(s);
+  ASSERT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  const std::string& m = r.status().message();
+  EXPECT_EQ(m.find("name:"), m.rfind("name:")) << m;
+  EXPECT_NE(m.find("name: 201 characters"), std::string::npos) << m;
+}
+
 TEST_F(JobServiceTest, ShutdownThenRestartResumesFromCheckpoint) {
   testutil::FakeRunnerOptions fo;
   fo.samples = 400;
@@ -475,6 +527,63 @@ TEST_F(CampaignServiceTest, BadCampaignStoresNothingAndPresetsExpand) {
   EXPECT_NE(p->description().find("N = 200"), std::string::npos) << p->description();
   preset.set_preset("s9");
   EXPECT_EQ(svc_->SubmitCampaign(preset).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(CampaignServiceTest, RequestsOutsideTheDocumentedRangesAreRefusedNamingTheField) {
+  auto refused = [&](const v1::SubmitCampaignRequest& req, const std::string& field) {
+    auto r = svc_->SubmitCampaign(req);
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument) << field;
+    EXPECT_EQ(r.status().message().rfind(field, 0), 0u) << r.status().message();
+  };
+  v1::SubmitCampaignRequest preset;
+  preset.set_preset("s1");
+  for (double scale : {0.0, -0.5, 1.5, std::nan("")}) {
+    preset.set_scale(scale);
+    refused(preset, "scale:");
+  }
+  v1::SubmitCampaignRequest sweep = PressureSweep(2);
+  sweep.set_mode(static_cast<v1::SweepMode>(99));
+  refused(sweep, "mode: 99");
+  sweep = PressureSweep(2);
+  sweep.mutable_base()->set_campaign_id("c-1");
+  refused(sweep, "base.campaign_id:");
+  sweep = PressureSweep(2);
+  *sweep.add_axes() = sweep.axes(0);  // the same axis twice
+  refused(sweep, "axes[1].field: confining_pressure_pa is already axes[0]");
+  sweep = PressureSweep(2);
+  sweep.mutable_axes(0)->add_values(1e3);  // a value twice
+  refused(sweep, "axes[0].values[2]");
+  sweep = PressureSweep(1);
+  auto* seed = sweep.add_axes();
+  seed->set_field("seed");
+  seed->add_values(1e30);
+  refused(sweep, "axes[1].values[0]");
+  // With a preset, a repeated override axis is refused too (it would silently replace).
+  v1::SubmitCampaignRequest twice;
+  twice.set_preset("s2");
+  twice.set_scale(0.02);
+  for (int i = 0; i < 2; ++i) {
+    auto* a = twice.add_axes();
+    a->set_field("compaction.friction_deg");
+    a->add_values(1.0 + i);
+  }
+  refused(twice, "axes[1].field");
+  EXPECT_EQ(store_->ListJobs({})->size(), 0u);
+  EXPECT_EQ(store_->ListCampaigns(0, 10)->size(), 0u);
+}
+
+TEST_F(CampaignServiceTest, ALegalLongNameGivesLegalJobNames) {
+  v1::SubmitCampaignRequest req = PressureSweep(12);
+  req.set_name(std::string(198, 'n') + "\xc3\xa9");  // 200 bytes, ending in a 2-byte character
+  auto r = svc_->SubmitCampaign(req);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  JobFilter f;
+  f.campaign_id = r->id();
+  auto jobs = store_->ListJobs(f);
+  ASSERT_EQ(jobs->size(), 12u);
+  EXPECT_EQ((*jobs)[11].spec.name(), std::string(196, 'n') + " #11");
+  for (const auto& j : *jobs) EXPECT_LE(j.spec.name().size(), 200u);
+  EXPECT_EQ((*jobs)[0].spec.name(), std::string(197, 'n') + " #0");  // cut before the 'é'
 }
 
 TEST_F(CampaignServiceTest, StoredCampaignCountsProgressAndWatchEvents) {

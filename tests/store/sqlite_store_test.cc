@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/stat.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -40,6 +42,27 @@ class SqliteStoreTest : public ::testing::Test {
   std::vector<v1::Sample> Samples(int64_t from, int64_t to) {
     std::vector<v1::Sample> v;
     for (int64_t i = from; i < to; ++i) v.push_back(testutil::FakeSample(1, i, 100));
+    return v;
+  }
+  // Runs SQL on the file directly, as an operator (or an attacker) with the file would.
+  void Sql(const std::string& sql) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    char* err = nullptr;
+    EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK)
+        << sql << ": " << (err ? err : "");
+    sqlite3_free(err);
+    sqlite3_close(db);
+  }
+  int64_t SqlInt(const std::string& sql) {
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* s = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &s, nullptr), SQLITE_OK) << sql;
+    int64_t v = -1;
+    if (sqlite3_step(s) == SQLITE_ROW) v = sqlite3_column_int64(s, 0);
+    sqlite3_finalize(s);
+    sqlite3_close(db);
     return v;
   }
   std::string path_;
@@ -128,6 +151,138 @@ TEST_F(SqliteStoreTest, CheckpointCommitsItsSamples) {
   EXPECT_EQ((*ck)->bytes, "bytes-8b");
   EXPECT_EQ((*ck)->next_seq, 8);
   EXPECT_EQ(store_->GetJob("a")->num_samples, 8);
+}
+
+TEST_F(SqliteStoreTest, AFinishedJobKeepsNoCheckpoint) {
+  for (const char* id : {"done", "failed", "cancelled", "running"}) {
+    NewJob(id);
+    ASSERT_TRUE(store_->SaveCheckpoint(id, Samples(0, 4), {std::string(1000, 'x'), 4}).ok());
+  }
+  ASSERT_TRUE(store_->FinishJob("done", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9})
+                  .ok());
+  ASSERT_TRUE(
+      store_->FinishJob("failed", {}, {v1::JOB_STATE_FAILED, v1::FAILURE_REASON_INTERNAL, "x", {}, 9})
+          .ok());
+  ASSERT_TRUE(store_->FinishJob("cancelled", {}, {v1::JOB_STATE_CANCELLED, {}, "cancelled", {}, 9})
+                  .ok());
+  EXPECT_EQ(SqlInt("SELECT COUNT(*) FROM checkpoints"), 1);  // only the unfinished job's
+  for (const char* id : {"done", "failed", "cancelled"}) {
+    EXPECT_FALSE(store_->LoadCheckpoint(id)->has_value()) << id;
+    // A late checkpoint (a Slurm worker's upload after a cancel) does not bring it back.
+    EXPECT_EQ(store_->SaveCheckpoint(id, {}, {"late", 4}).code(), StatusCode::kFailedPrecondition);
+    EXPECT_EQ(store_->GetJob(id)->num_samples, 4) << id;  // the samples stay
+  }
+  EXPECT_EQ(SqlInt("SELECT COUNT(*) FROM checkpoints"), 1);
+  EXPECT_TRUE(store_->LoadCheckpoint("running")->has_value());
+}
+
+TEST_F(SqliteStoreTest, ACheckpointIsBoundToItsJobAndSpec) {
+  NewJob("a");
+  NewJob("b");
+  ASSERT_TRUE(store_->SaveCheckpoint("a", Samples(0, 4), {"state of a", 4}).ok());
+  ASSERT_TRUE(store_->SaveCheckpoint("b", Samples(0, 4), {"state of b", 4}).ok());
+  store_.reset();
+  // The whole row of a copied over b's: b has no usable checkpoint (it restarts), a keeps its.
+  Sql("INSERT OR REPLACE INTO checkpoints(job_order, next_seq, data, saved_unix_ms, job_id, "
+      "binding) SELECT (SELECT job_order FROM jobs WHERE id = 'b'), next_seq, data, "
+      "saved_unix_ms, job_id, binding FROM checkpoints "
+      "WHERE job_order = (SELECT job_order FROM jobs WHERE id = 'a')");
+  Reopen();
+  EXPECT_FALSE(store_->LoadCheckpoint("b")->has_value());
+  ASSERT_TRUE(store_->LoadCheckpoint("a")->has_value());
+  EXPECT_EQ((*store_->LoadCheckpoint("a"))->bytes, "state of a");
+
+  // Only the bytes of a copied into b's (fresh) row.
+  ASSERT_TRUE(store_->SaveCheckpoint("b", {}, {"state of b", 4}).ok());
+  EXPECT_EQ((*store_->LoadCheckpoint("b"))->bytes, "state of b");
+  store_.reset();
+  Sql("UPDATE checkpoints SET data = 'state of a' "
+      "WHERE job_order = (SELECT job_order FROM jobs WHERE id = 'b')");
+  Reopen();
+  EXPECT_FALSE(store_->LoadCheckpoint("b")->has_value());
+
+  // The job's spec changed under its checkpoint (another spec's state): ignored too.
+  ASSERT_TRUE(store_->SaveCheckpoint("b", {}, {"state of b", 4}).ok());
+  store_.reset();
+  {
+    v1::JobSpec other;
+    other.set_num_clumps(21);
+    const std::string blob = other.SerializeAsString();
+    std::string hex;
+    for (unsigned char c : blob) {
+      char h[3];
+      std::snprintf(h, sizeof h, "%02x", c);
+      hex += h;
+    }
+    Sql("UPDATE jobs SET spec = x'" + hex + "' WHERE id = 'b'");
+  }
+  Reopen();
+  EXPECT_FALSE(store_->LoadCheckpoint("b")->has_value());
+  EXPECT_TRUE(store_->LoadCheckpoint("a")->has_value());
+}
+
+TEST_F(SqliteStoreTest, MigrationFourDropsFinishedJobsCheckpointsAndBindsTheRest) {
+  NewJob("done");
+  NewJob("running");
+  ASSERT_TRUE(store_->SaveCheckpoint("running", Samples(0, 3), {"run state", 3}).ok());
+  ASSERT_TRUE(store_->FinishJob("done", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9})
+                  .ok());
+  store_.reset();
+  // Back to schema 3, with the leftover checkpoint an old daemon kept for the finished job.
+  Sql("ALTER TABLE checkpoints DROP COLUMN job_id; ALTER TABLE checkpoints DROP COLUMN binding;"
+      "INSERT INTO checkpoints(job_order, next_seq, data, saved_unix_ms) "
+      "SELECT job_order, 0, zeroblob(100000), 1 FROM jobs WHERE id = 'done';"
+      "PRAGMA user_version=3;");
+  EXPECT_EQ(SqlInt("SELECT COUNT(*) FROM checkpoints"), 2);
+  Reopen();
+  EXPECT_EQ(SqlInt("PRAGMA user_version"), SqliteStore::kSchemaVersion);
+  EXPECT_EQ(SqlInt("SELECT COUNT(*) FROM checkpoints"), 1);
+  auto ck = store_->LoadCheckpoint("running");
+  ASSERT_TRUE(ck.ok() && ck->has_value());
+  EXPECT_EQ((*ck)->bytes, "run state");
+  EXPECT_EQ((*ck)->next_seq, 3);
+}
+
+TEST_F(SqliteStoreTest, AFullDiskIsResourceExhaustedAndPasses) {
+  NewJob("a");
+  ASSERT_TRUE(store_->MarkRunning("a", 1).ok());
+  EXPECT_FALSE(store_->DiskIsFull());
+  ASSERT_TRUE(store_->TEST_LimitPages(0).ok());  // SQLITE_FULL from here, as on a full disk
+  const std::string big(64 * 1024, 'c');
+  Status st = store_->SaveCheckpoint("a", Samples(0, 200), {big, 200});
+  EXPECT_EQ(st.code(), StatusCode::kResourceExhausted) << st.ToString();
+  EXPECT_NE(st.message().find("disk holding the database is full"), std::string::npos);
+  EXPECT_TRUE(store_->DiskIsFull());
+  JobRecord r;
+  r.id = "b";
+  r.spec.set_name(std::string(150, 'n'));
+  st = Status::Ok();
+  for (int i = 0; i < 50 && st.ok(); ++i) {  // small rows may fit the last page's slack
+    r.id = "b" + std::to_string(i);
+    st = store_->CreateJob(&r);
+  }
+  EXPECT_EQ(st.code(), StatusCode::kResourceExhausted) << st.ToString();
+  EXPECT_EQ(store_->ProbeWrite().code(), StatusCode::kResourceExhausted);
+  // Nothing of the refused transaction is stored.
+  EXPECT_EQ(store_->GetJob("a")->num_samples, 0);
+  EXPECT_FALSE(store_->LoadCheckpoint("a")->has_value());
+  // Room again: the very next write goes through (the error did not stick), health clears.
+  ASSERT_TRUE(store_->TEST_LimitPages(1 << 30).ok());
+  ASSERT_TRUE(store_->ProbeWrite().ok());
+  EXPECT_FALSE(store_->DiskIsFull());
+  ASSERT_TRUE(store_->SaveCheckpoint("a", Samples(0, 200), {big, 200}).ok());
+  EXPECT_EQ(store_->GetJob("a")->num_samples, 200);
+  ASSERT_TRUE(store_->FinishJob("a", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9})
+                  .ok());
+}
+
+TEST_F(SqliteStoreTest, ANewDatabaseIsOwnerOnly) {
+  NewJob("a");
+  for (const std::string& f : {path_, path_ + "-wal", path_ + "-shm"}) {
+    struct stat st {};
+    ASSERT_EQ(stat(f.c_str(), &st), 0) << f;
+    EXPECT_EQ(st.st_mode & 0777, 0600u) << f;
+  }
 }
 
 TEST_F(SqliteStoreTest, RunningThenFinishedWithResult) {
@@ -271,7 +426,9 @@ TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
     for (const char* sql : {"ALTER TABLE campaigns DROP COLUMN description",
                             "ALTER TABLE campaigns DROP COLUMN num_jobs",
                             "ALTER TABLE campaigns DROP COLUMN cancel_requested",
-                            "DROP TABLE executor_runs", "PRAGMA user_version=1"}) {
+                            "DROP TABLE executor_runs", "ALTER TABLE checkpoints DROP COLUMN job_id",
+                            "ALTER TABLE checkpoints DROP COLUMN binding",
+                            "PRAGMA user_version=1"}) {
       ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
     }
     sqlite3_close(db);

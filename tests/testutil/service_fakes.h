@@ -79,14 +79,19 @@ inline server::RunnerFns FakeRunner(FakeRunnerOptions o = {}) {
 }
 
 // Forwards to `inner` until the `crash_at`-th write (0-based); that write and all later ones
-// fail with UNAVAILABLE and change nothing. Reads always pass.
+// fail with UNAVAILABLE and change nothing. Reads always pass. SetDiskFull simulates a full
+// disk instead.
 class CrashingStore final : public server::Store {
  public:
   CrashingStore(server::Store* inner, int64_t crash_at) : inner_(inner), crash_at_(crash_at) {}
   bool crashed() const { return writes_.load() > crash_at_; }
+  // While set, every write fails with ResourceExhausted and changes nothing (a full disk);
+  // those writes are not counted towards crash_at.
+  void SetDiskFull(bool full) { disk_full_ = full; }
   int64_t writes() const { return writes_.load(); }
 
-  Status CreateJob(server::JobRecord* r) override { return W() ? inner_->CreateJob(r) : Dead(); }
+  Status CreateJob(server::JobRecord* r) override { if (Status g = Gate(); !g.ok()) return g;
+    return inner_->CreateJob(r); }
   Result<server::JobRecord> GetJob(const std::string& id) override { return inner_->GetJob(id); }
   Result<std::vector<server::JobRecord>> ListJobs(const server::JobFilter& f) override {
     return inner_->ListJobs(f);
@@ -96,28 +101,33 @@ class CrashingStore final : public server::Store {
   }
   Result<int64_t> CountJobs(v1::JobState s) override { return inner_->CountJobs(s); }
   Status MarkRunning(const std::string& id, int64_t t) override {
-    return W() ? inner_->MarkRunning(id, t) : Dead();
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->MarkRunning(id, t);
   }
   Status AppendSamples(const std::string& id, std::span<const v1::Sample> s) override {
-    return W() ? inner_->AppendSamples(id, s) : Dead();
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->AppendSamples(id, s);
   }
   Status SaveCheckpoint(const std::string& id, std::span<const v1::Sample> s,
                         const server::Checkpoint& ck) override {
-    return W() ? inner_->SaveCheckpoint(id, s, ck) : Dead();
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->SaveCheckpoint(id, s, ck);
   }
   Result<std::optional<server::Checkpoint>> LoadCheckpoint(const std::string& id) override {
     return inner_->LoadCheckpoint(id);
   }
   Status FinishJob(const std::string& id, std::span<const v1::Sample> s,
                    const server::FinalState& f) override {
-    return W() ? inner_->FinishJob(id, s, f) : Dead();
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->FinishJob(id, s, f);
   }
   Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from,
                                              int32_t limit) override {
     return inner_->GetSamples(id, from, limit);
   }
   Status CreateCampaign(server::CampaignRecord* c, std::vector<server::JobRecord>* j) override {
-    return W() ? inner_->CreateCampaign(c, j) : Dead();
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->CreateCampaign(c, j);
   }
   Result<server::CampaignRecord> GetCampaign(const std::string& id) override {
     return inner_->GetCampaign(id);
@@ -129,18 +139,25 @@ class CrashingStore final : public server::Store {
     return inner_->CountCampaignJobs(id);
   }
   Status MarkCampaignCancelled(const std::string& id) override {
-    return W() ? inner_->MarkCampaignCancelled(id) : Dead();
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->MarkCampaignCancelled(id);
   }
   Result<std::optional<server::ExecutorRecord>> GetExecutorRecord(const std::string& id) override {
     return inner_->GetExecutorRecord(id);
   }
   Status PutExecutorRecord(const std::string& id, const server::ExecutorRecord& r) override {
-    return W() ? inner_->PutExecutorRecord(id, r) : Dead();
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->PutExecutorRecord(id, r);
   }
 
  private:
-  bool W() { return writes_.fetch_add(1) < crash_at_; }
-  static Status Dead() { return Status::Unavailable("crashed (test)"); }
+  // A write passes, or fails as a crash (UNAVAILABLE, counted) or a full disk.
+  Status Gate() {
+    if (disk_full_.load()) return Status::ResourceExhausted("the disk is full (test)");
+    if (writes_.fetch_add(1) < crash_at_) return Status::Ok();
+    return Status::Unavailable("crashed (test)");
+  }
+  std::atomic<bool> disk_full_{false};
   server::Store* inner_;
   int64_t crash_at_;
   std::atomic<int64_t> writes_{0};

@@ -52,10 +52,33 @@ TEST(CampaignTest, BadAxesAreRefusedNamingTheFieldAndNothingIsReturned) {
   EXPECT_FALSE(r.ok());
   r = ExpandCampaign(base, {{"num_clumps", {10.5}}});
   EXPECT_FALSE(r.ok());
-  std::vector<double> many(100, 1000.0);
+  std::vector<double> many(100);
+  for (int i = 0; i < 100; ++i) many[i] = 1000.0 + i;
   r = ExpandCampaign(base, {{"num_clumps", many}, {"seed", many}}, SweepMode::kCrossProduct, 5000);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted);
+}
+
+TEST(CampaignTest, RepeatedAxesValuesAndHugeSeedsAreRefused) {
+  v1::JobSpec base;
+  base.set_num_clumps(20);
+  auto r = ExpandCampaign(base, {{"seed", {1, 2}}, {"seed", {3}}});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("axes[1].field: seed is already axes[0]"), std::string::npos)
+      << r.status().message();
+  r = ExpandCampaign(base, {{"seed", {1, 2, 1}}});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("axes[0].values[2]: seed = 1 repeats values[0]"),
+            std::string::npos)
+      << r.status().message();
+  for (double bad : {1e30, 1.8446744073709552e19, -1.0, 0.5}) {
+    r = ExpandCampaign(base, {{"seed", {bad}}});
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_NE(r.status().message().find("seed:"), std::string::npos) << r.status().message();
+  }
+  r = ExpandCampaign(base, {{"seed", {0, 9007199254740992.0}}});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ((*r)[1].seed(), 9007199254740992ull);
 }
 
 TEST(PresetTest, StudyPresetsAtFullScale) {

@@ -1,0 +1,62 @@
+#include "client/report/job_chart.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <sstream>
+
+#include "client/report/gnuplot.h"
+
+namespace triax::client {
+
+Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesResponse& samples,
+                                  const std::string& output) {
+  const std::string ext = std::filesystem::path(output).extension().string();
+  std::string terminal;
+  if (ext == ".png")
+    terminal = "pngcairo size 1400,1000 font ',11'";
+  else if (ext == ".svg")
+    terminal = "svg size 1400,1000 dynamic font ',11'";
+  else
+    return Status::InvalidArgument(fmt::format("-o: {} must end in .png or .svg", output));
+  const int n = std::max(1, job.spec().num_clumps());
+  std::ostringstream g;
+  g << "set terminal " << terminal << "\n"
+    << "set output " << GnuplotQuote(output) << "\n";
+  g << "$shear << EOD\n";
+  for (const v1::Sample& s : samples.samples()) {
+    if (s.phase() != v1::PHASE_SHEAR) continue;
+    g << fmt::format("{:.10g} {:.10g} {:.10g} {:.10g} {:.10g} {:.10g} {:.10g}\n", s.eps_ax(),
+                     s.q_pa() / 1e3, s.eps_v(), s.e(), s.e_wor(),
+                     static_cast<double>(s.rattlers()) / n, s.p_pa() / 1e3);
+  }
+  g << "EOD\n$all << EOD\n";
+  for (const v1::Sample& s : samples.samples())
+    g << fmt::format("{:.10g} {:.10g}\n", s.p_pa() / 1e3, s.q_pa() / 1e3);
+  g << "EOD\n";
+  std::string title = job.id();
+  if (!job.spec().name().empty()) title += " (" + job.spec().name() + ")";
+  title += fmt::format(": N = {}, P_c = {:g} kPa", job.spec().num_clumps(),
+                       job.spec().confining_pressure_pa() / 1e3);
+  g << "set grid\nset key top left\n"
+    << "set multiplot layout 2,2 title " << GnuplotQuote(title) << " noenhanced\n"
+    << "set xlabel 'axial strain {/Symbol e}_{ax} [-]'\n"
+    << "set ylabel 'deviatoric stress q [kPa]'\n"
+    << "set y2label 'volumetric strain {/Symbol e}_V [-]'\n"
+    << "set ytics nomirror\nset y2tics\n"
+    << "plot $shear using 1:2 with lines lw 2 title 'q', "
+       "$shear using 1:3 axes x1y2 with lines lw 2 title '{/Symbol e}_V'\n"
+    << "unset y2label\nunset y2tics\nset ytics mirror\n"
+    << "set ylabel 'void ratio [-]'\n"
+    << "plot $shear using 1:4 with lines lw 2 title 'e', "
+       "$shear using 1:5 with lines lw 2 title 'e_{WOR}'\n"
+    << "set ylabel 'rattler fraction [-]'\n"
+    << "plot $shear using 1:6 with lines lw 2 title 'rattlers / N'\n"
+    << "set xlabel 'mean stress p [kPa]'\nset ylabel 'deviatoric stress q [kPa]'\n"
+    << "plot $all using 1:2 with lines lw 2 title 'stress path'\n"
+    << "unset multiplot\nset output\n";
+  return g.str();
+}
+
+}  // namespace triax::client
