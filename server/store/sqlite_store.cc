@@ -4,9 +4,11 @@
 #include <openssl/evp.h>
 #include <spdlog/spdlog.h>
 #include <sqlite3.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <tuple>
 #include <vector>
 
@@ -87,6 +89,9 @@ CREATE TABLE write_probe(id INTEGER PRIMARY KEY, unix_ms INTEGER NOT NULL);
 )sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
+
+// ProbeWrite reports a full disk while its file system has less than this free [bytes].
+constexpr uint64_t kProbeFreeBytes = 256 * 1024;
 
 constexpr char kJobColumns[] =
     "job_order, id, state, spec, created_unix_ms, started_unix_ms, finished_unix_ms, attempts, "
@@ -241,6 +246,12 @@ void SqliteStore::Written() {
 Status SqliteStore::ProbeWrite() {
   std::lock_guard lock(mu_);
   TRIAX_RETURN_IF_ERROR(WriteGuard());
+  // Rewriting a row may fit in pages the file already has: ask the file system first.
+  const std::string dir = std::filesystem::path(path_).parent_path().string();
+  struct statvfs fs {};
+  if (statvfs(dir.empty() ? "." : dir.c_str(), &fs) == 0 &&
+      static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize < kProbeFreeBytes)
+    return DiskFull();
   sqlite3_stmt* s = Prepare("INSERT OR REPLACE INTO write_probe(id, unix_ms) VALUES(1, ?)");
   if (!s) return Fail(Error("prepare"));
   Reset r{s};

@@ -56,8 +56,9 @@ class SqliteStore final : public Store {
 
   // True from a write that found the disk full until a write commits again (health).
   bool DiskIsFull() const { return disk_full_.load(); }
-  // Rewrites one row of write_probe (a page or two of WAL): Ok, and DiskIsFull() false, when
-  // the disk has room; ResourceExhausted while it is full.
+  // Whether the disk has room again: ResourceExhausted while the database's file system has
+  // under 256 KiB free or rewriting the one row of write_probe (a page or two of WAL) fails
+  // with SQLITE_FULL; else Ok, and DiskIsFull() turns false.
   Status ProbeWrite();
 
   // Tests only: caps the database at its current size plus `extra_pages` pages (PRAGMA

@@ -156,16 +156,18 @@ class FaultE2eTest : public ::testing::Test {
 
 TEST_F(FaultE2eTest, HostileNamesArePrintedEscapedAndPlottingThemRunsNothing) {
   StartDaemon();
-  const std::string marks = dir_ + "/marks";
-  fs::create_directories(marks);
+  char tmpl[] = "/tmp/tx-XXXXXX";  // short: the name holds it three times in 200 bytes
+  ASSERT_NE(mkdtemp(tmpl), nullptr);
+  const std::string marks = tmpl;
   const std::string name = "x `touch " + marks + "/bq`\n!touch " + marks + "/bang\n" +
                            "') . system('touch " + marks + "/sq') . ('" +
                            " \x1b]0;pwned\x07\x1b[31mRED\r\xc2\x9b" "2J";
   std::string id;
-  ASSERT_TRUE(Submit(Tiny(name), &id).ok());
+  grpc::Status submitted = Submit(Tiny(name), &id);
+  ASSERT_TRUE(submitted.ok()) << submitted.error_message();
   WaitFinal(id);
   int rc;
-  for (const std::string& cmd : {"list", "show " + id, "campaign list"}) {
+  for (const std::string& cmd : std::vector<std::string>{"list", "show " + id, "campaign list"}) {
     const std::string out = Cli(cmd, &rc);
     EXPECT_EQ(rc, 0) << cmd << ": " << out;
     EXPECT_EQ(out.find('\x1b'), std::string::npos) << cmd << ": a raw ESC reached the terminal";
@@ -179,7 +181,7 @@ TEST_F(FaultE2eTest, HostileNamesArePrintedEscapedAndPlottingThemRunsNothing) {
     }
   }
   if (RunCommand("command -v gnuplot").rc == 0) {
-    const std::string out = Cli("plot " + id + " -o '" + dir_ + "/it''s.svg'", &rc);
+    const std::string out = Cli("plot " + id + " -o \"" + dir_ + "/it's.svg\"", &rc);
     EXPECT_EQ(rc, 0) << out;
     EXPECT_TRUE(fs::exists(dir_ + "/it's.svg"));
     // A path that cannot be written says why, and nothing is left in the temporary folder.
@@ -188,6 +190,7 @@ TEST_F(FaultE2eTest, HostileNamesArePrintedEscapedAndPlottingThemRunsNothing) {
     EXPECT_NE(bad.find("No such file or directory"), std::string::npos) << bad;
   }
   EXPECT_TRUE(fs::is_empty(marks)) << "a job name ran a command";
+  fs::remove_all(marks);
 }
 
 TEST_F(FaultE2eTest, AFullDiskRefusesWritesDropsNoJobAndRecoversByItself) {
@@ -255,7 +258,7 @@ TEST_F(FaultE2eTest, TheDatabaseIsOwnerOnlyAndAReadableTokenFileIsWarnedAbout) {
     v1::SubmitJobResponse resp;
     ASSERT_TRUE(stub_->SubmitJob(&ctx, req, &resp).ok());
   }
-  for (const std::string& f : {db_, db_ + "-wal", db_ + "-shm", db_ + ".lock"}) {
+  for (const std::string& f : std::vector<std::string>{db_, db_ + "-wal", db_ + "-shm", db_ + ".lock"}) {
     struct stat st {};
     ASSERT_EQ(stat(f.c_str(), &st), 0) << f;
     EXPECT_EQ(st.st_mode & 0777, 0600u) << f;

@@ -91,9 +91,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       mode = p->mode;
     }
     // A small job limit keeps each input fast; the limit itself is part of the contract.
-    auto jobs = protocol::ExpandCampaign(base, axes, mode, 64);
+    auto jobs = protocol::ExpandCampaign(base, axes, mode, 16);
     if (jobs.ok()) {
-      if (jobs->size() > 64) Broken("campaign", "more jobs than the limit");
+      if (jobs->size() > 16) Broken("campaign", "more jobs than the limit");
       for (const auto& j : *jobs) CheckAccepted(j, "campaign");
     } else {
       CheckRefusal(jobs.status(), "campaign");

@@ -372,7 +372,7 @@ TEST_F(JobServiceTest, ANameTooLongIsReportedOnce) {
   s.set_name(std::string(201, 'n'));
   auto r = svc->Submit(s);
   ASSERT_EQ(r.status().code(), StatusCode::kInvalidArgument);
-  const std::string& m = r.status().message();
+  const std::string m = r.status().message();
   EXPECT_EQ(m.find("name:"), m.rfind("name:")) << m;
   EXPECT_NE(m.find("name: 201 characters"), std::string::npos) << m;
 }
@@ -557,7 +557,7 @@ TEST_F(CampaignServiceTest, RequestsOutsideTheDocumentedRangesAreRefusedNamingTh
   auto* seed = sweep.add_axes();
   seed->set_field("seed");
   seed->add_values(1e30);
-  refused(sweep, "axes[1].values[0]");
+  refused(sweep, "seed: 1e+30 is not a whole number");
   // With a preset, a repeated override axis is refused too (it would silently replace).
   v1::SubmitCampaignRequest twice;
   twice.set_preset("s2");
