@@ -275,6 +275,14 @@ std::string PhysicsKey(const v1::JobSpec& s) {
   return k.SerializeAsString();
 }
 
+// A result without its wall times (the only fields a resume may change).
+std::string Physics(v1::JobResult r) {
+  r.clear_wall_time_s();
+  r.mutable_compaction()->clear_wall_time_s();
+  r.mutable_shear()->clear_wall_time_s();
+  return r.SerializeAsString();
+}
+
 TEST_F(FaultE2eTest, ChaosKillNineAtRandomMomentsLosesNothingAndChangesNoResult) {
   std::mt19937 rng(20261216);  // seeded: the same kill schedule every run
   constexpr int kRounds = 24;
@@ -376,7 +384,7 @@ TEST_F(FaultE2eTest, ChaosKillNineAtRandomMomentsLosesNothingAndChangesNoResult)
     for (const v1::Job& j : jobs) {
       SCOPED_TRACE(j.id());
       EXPECT_EQ(j.state(), ref.state()) << j.error() << " vs " << ref.error();
-      EXPECT_EQ(j.result().SerializeAsString(), ref.result().SerializeAsString());
+      EXPECT_EQ(Physics(j.result()), Physics(ref.result()));
       const auto samples = Samples(j.id());
       ASSERT_EQ(samples.size(), ref_samples.size());
       for (size_t k = 0; k < samples.size(); ++k) {
