@@ -204,9 +204,8 @@ int RunCampaignList(const RemoteOptions& o, bool json) {
   for (const v1::Campaign& c : all) {
     std::printf("%-16s %-20.20s %-9s %5d %5d %5d %5d %6.1f%% %6s  %s\n", c.id().c_str(),
                 Printable(c.name()).c_str(), CampaignStateName(c.state()).c_str(), c.completed(),
-                c.failed(),
-                c.running(), c.total(), 100.0 * c.progress(), Duration(c.eta_s()).c_str(),
-                Clock(c.created_unix_ms()).c_str());
+                c.failed(), c.running(), c.total(), 100.0 * c.progress(),
+                Duration(c.eta_s()).c_str(), Clock(c.created_unix_ms()).c_str());
   }
   return 0;
 }

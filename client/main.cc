@@ -13,6 +13,15 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"triax: drained triaxial DEM tests of clumped particles"};
+  // A seed is a uint64: "-1" must not wrap to 18446744073709551615.
+  const CLI::Validator kSeed(
+      [](std::string& v) -> std::string {
+        if (v.empty() || v.size() > 20 || v.find_first_not_of("0123456789") != std::string::npos ||
+            (v.size() == 20 && v > "18446744073709551615"))
+          return "'" + v + "' is not a whole number in [0, 18446744073709551615]";
+        return "";
+      },
+      "SEED");
   app.require_subcommand(1);
   app.fallthrough();  // --server, --token, --ca-file also after the command
   auto* lab = app.add_subcommand("lab", "calibration and benchmarks, run locally (no daemon)");
@@ -67,7 +76,7 @@ int main(int argc, char** argv) {
   run->add_option("--target-e0", run_args.target_e0, "compact to this void ratio instead");
   run->add_option("--inertial-number", run_args.inertial_number, "I_n of the shear strain rate");
   run->add_option("--seed", run_args.seed, "seed of the cloud and the material draws")
-      ->check(CLI::NonNegativeNumber);
+      ->check(kSeed);
   run->add_option("--threads", run_args.threads, "engine threads");
   run->add_option("--stop-strain", run_args.stop_strain, "axial strain at which shear stops");
   triax::client::RemoteOptions remote;
@@ -89,7 +98,7 @@ int main(int argc, char** argv) {
   submit->add_option("--inertial-number", sub.inertial_number, "shear inertial number I_n");
   submit->add_option("--stop-strain", sub.stop_strain, "axial strain at which shear stops");
   submit->add_option("--threads", sub.threads, "engine threads for this job");
-  submit->add_option("--seed", sub.seed, "random seed")->check(CLI::NonNegativeNumber);
+  submit->add_option("--seed", sub.seed, "random seed")->check(kSeed);
   submit->add_option("--priority", sub.priority, "larger runs first, in [-1000, 1000]");
   submit->add_flag("--watch", sub.watch, "watch the job after submitting it");
 

@@ -22,8 +22,7 @@ int RunShow(const RemoteOptions& o, const ShowArgs& a) {
     return 0;
   }
   std::printf("id        %s\nname      %s\nstate     %s\n", Printable(j.id()).c_str(),
-              Printable(j.spec().name()).c_str(),
-              StateName(j.state()).c_str());
+              Printable(j.spec().name()).c_str(), StateName(j.state()).c_str());
   if (j.state() == v1::JOB_STATE_FAILED)
     std::printf("reason    %s\nerror     %s\n", ReasonName(j.failure_reason()).c_str(),
                 Printable(j.error()).c_str());

@@ -5,6 +5,7 @@
 # The Slurm tests (label `slurm`) need the one-node test cluster: it is started here
 # (deploy/slurm/test-cluster.sh) and stopped on exit, even on failure. If it cannot start,
 # this script says so and fails; the Slurm tests are never skipped.
+# Then the fuzz target of the spec and campaign parsers runs for TRIAX_FUZZ_SECONDS (60).
 # Usage: deploy/test.sh            (Release)
 #        TRIAX_SANITIZE=1 deploy/test.sh   (Debug + AddressSanitizer + UBSan, in build-asan/)
 set -euo pipefail
@@ -28,4 +29,6 @@ if [ "${TRIAX_SANITIZE:-0}" = "1" ]; then
   ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" -LE "validation|slurm"
 else
   ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" -LE validation
+  # The spec/campaign parsers' fuzz target (clang + libFuzzer, build-fuzz/), time-bounded.
+  TRIAX_FUZZ_SECONDS="${TRIAX_FUZZ_SECONDS:-60}" bash deploy/fuzz.sh
 fi

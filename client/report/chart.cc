@@ -1,7 +1,5 @@
 #include "client/report/chart.h"
 
-#include "client/report/gnuplot.h"
-
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -13,6 +11,8 @@
 #include <optional>
 #include <sstream>
 #include <vector>
+
+#include "client/report/gnuplot.h"
 
 namespace triax::client {
 namespace {

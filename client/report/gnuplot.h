@@ -22,9 +22,9 @@ namespace triax::client {
 // and 0x7f) replaced by a space, so the string cannot end the line or the quote.
 std::string GnuplotQuote(std::string_view s);
 
-// Writes `script` to a new $TMPDIR/triax-gnuplot-XXXXXX directory (TMPDIR unset: /tmp) and runs `gnuplot SCRIPT`
-// there, without a shell; the directory is removed on every path. `output` (the file the
-// script writes, named by the flag `flag`) is created first so that a path that cannot be
+// Writes `script` to a new $TMPDIR/triax-gnuplot-XXXXXX directory (TMPDIR unset: /tmp) and runs
+// `gnuplot SCRIPT` there, without a shell; the directory is removed on every path. `output` (the
+// file the script writes, named by the flag `flag`) is created first so that a path that cannot be
 // written is reported with its cause ("--plot: nodir/x.png: No such file or directory")
 // rather than as a gnuplot failure; it is removed again when gnuplot fails.
 // InvalidArgument for such an output, FailedPrecondition when gnuplot is not installed,

@@ -92,9 +92,8 @@ std::string Printable(std::string_view s) {
 }
 
 std::string ReportText(const v1::AnalysisReport& r) {
-  std::string out =
-      fmt::format("{} of campaign {}: {}\n", analysis::AnalysisKindName(r.kind()),
-                  Printable(r.campaign_id()), Printable(r.title()));
+  std::string out = fmt::format("{} of campaign {}: {}\n", analysis::AnalysisKindName(r.kind()),
+                                Printable(r.campaign_id()), Printable(r.title()));
   for (const auto& t : r.tables()) {
     out += fmt::format("\n{} ({}, {} rows)\n", Printable(t.title()), Printable(t.name()),
                        t.rows_size());
@@ -107,8 +106,8 @@ std::string ReportText(const v1::AnalysisReport& r) {
     std::vector<bool> numeric(t.columns_size(), true);
     for (int i = 0; i < t.columns_size(); ++i) {
       const auto& c = t.columns(i);
-      header.push_back(Printable(
-          c.unit().empty() ? c.name() : fmt::format("{} [{}]", c.name(), c.unit())));
+      header.push_back(
+          Printable(c.unit().empty() ? c.name() : fmt::format("{} [{}]", c.name(), c.unit())));
     }
     std::vector<std::vector<std::string>> rows;
     for (const auto& row : t.rows()) {
@@ -132,9 +131,8 @@ std::string ReportText(const v1::AnalysisReport& r) {
         continue;
       }
       rows.push_back({Printable(f.name()), Printable(f.x_column()), Printable(f.y_column()),
-                      fmt::format("{:+.5g}", f.slope()),
-                      fmt::format("{:.5g}", f.intercept()), fmt::format("{:.3f}", f.r2()),
-                      std::to_string(f.n()),
+                      fmt::format("{:+.5g}", f.slope()), fmt::format("{:.5g}", f.intercept()),
+                      fmt::format("{:.3f}", f.r2()), std::to_string(f.n()),
                       fmt::format("[{:.4g}, {:.4g}]", f.x_min(), f.x_max())});
     }
     Table({"fit", "x", "y", "slope", "intercept", "R2", "n", "x range"}, rows,

@@ -148,8 +148,8 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
   for (int i = 0; i < req.axes_size(); ++i)
     for (int k = 0; k < i; ++k)
       if (req.axes(i).field() == req.axes(k).field())
-        return Status::InvalidArgument("axes[" + std::to_string(i) + "].field: " +
-                                       req.axes(i).field() + " is already axes[" +
+        return Status::InvalidArgument("axes[" + std::to_string(i) +
+                                       "].field: " + req.axes(i).field() + " is already axes[" +
                                        std::to_string(k) + "]");
   v1::JobSpec base = req.base();
   std::vector<protocol::SweepAxis> axes;

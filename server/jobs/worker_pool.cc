@@ -250,14 +250,14 @@ class SampleSink {
 
   std::mutex mu_;
   std::condition_variable cv_;
-  std::vector<v1::Sample> pending_;               // GUARDED_BY(mu_)
-  std::optional<server::Checkpoint> ck_;          // GUARDED_BY(mu_)
-  std::chrono::steady_clock::time_point oldest_;  // GUARDED_BY(mu_)
-  bool flush_now_ = false;                        // GUARDED_BY(mu_)
-  bool closing_ = false;                          // GUARDED_BY(mu_)
-  bool disk_full_ = false;                        // GUARDED_BY(mu_): the last write found it full
+  std::vector<v1::Sample> pending_;                 // GUARDED_BY(mu_)
+  std::optional<server::Checkpoint> ck_;            // GUARDED_BY(mu_)
+  std::chrono::steady_clock::time_point oldest_;    // GUARDED_BY(mu_)
+  bool flush_now_ = false;                          // GUARDED_BY(mu_)
+  bool closing_ = false;                            // GUARDED_BY(mu_)
+  bool disk_full_ = false;                          // GUARDED_BY(mu_): the last write found it full
   std::chrono::steady_clock::time_point retry_at_;  // GUARDED_BY(mu_): no write before
-  Status error_;                                  // GUARDED_BY(mu_) until Close()
+  Status error_;                                    // GUARDED_BY(mu_) until Close()
   std::thread writer_;
 };
 

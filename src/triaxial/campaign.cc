@@ -34,8 +34,7 @@ Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
   } else if (f == "seed") {
     // Whole doubles up to 2^53 are exact; a larger one (1e30) has no uint64 value.
     if (v != std::floor(v) || v < 0 || v > 9007199254740992.0)
-      return Status::InvalidArgument(
-          fmt::format("seed: {} is not a whole number in [0, 2^53]", v));
+      return Status::InvalidArgument(fmt::format("seed: {} is not a whole number in [0, 2^53]", v));
     s.set_seed(static_cast<uint64_t>(v));
   } else if (f == "compaction.friction_deg") {
     s.mutable_compaction()->set_friction_deg(v);
@@ -77,13 +76,14 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
     // A repeated axis or value would only repeat jobs.
     for (size_t k = 0; k < i; ++k)
       if (axes[k].field == axes[i].field)
-        return Status::InvalidArgument(fmt::format("axes[{}].field: {} is already axes[{}]", i,
-                                                   axes[i].field, k));
+        return Status::InvalidArgument(
+            fmt::format("axes[{}].field: {} is already axes[{}]", i, axes[i].field, k));
     for (size_t j = 0; j < axes[i].values.size(); ++j)
       for (size_t k = 0; k < j; ++k)
         if (axes[i].values[k] == axes[i].values[j])
-          return Status::InvalidArgument(fmt::format("axes[{}].values[{}]: {} = {} repeats values[{}]",
-                                                     i, j, axes[i].field, axes[i].values[j], k));
+          return Status::InvalidArgument(
+              fmt::format("axes[{}].values[{}]: {} = {} repeats values[{}]", i, j, axes[i].field,
+                          axes[i].values[j], k));
     v1::JobSpec probe = base;
     TRIAX_RETURN_IF_ERROR(SetSweepField(probe, axes[i].field, axes[i].values.front()));
   }

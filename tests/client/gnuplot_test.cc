@@ -32,9 +32,9 @@ bool HaveGnuplot() { return std::system("command -v gnuplot >/dev/null 2>&1") ==
 class GnuplotTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::path(::testing::TempDir()) /
-           ("gnuplot_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    dir_ =
+        fs::path(::testing::TempDir()) /
+        ("gnuplot_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "marks");
     fs::create_directories(dir_ / "tmp");
@@ -99,7 +99,9 @@ v1::GetSamplesResponse SomeSamples() {
 TEST(GnuplotQuoteTest, DoublesQuotesAndBlanksControlCharacters) {
   EXPECT_EQ(GnuplotQuote("plain"), "'plain'");
   EXPECT_EQ(GnuplotQuote("it's"), "'it''s'");
-  EXPECT_EQ(GnuplotQuote("a\nb\rc\td\x1b" "e\x7f"), "'a b c d e '");
+  EXPECT_EQ(GnuplotQuote("a\nb\rc\td\x1b"
+                         "e\x7f"),
+            "'a b c d e '");
   EXPECT_EQ(GnuplotQuote("`x` \"y\" \\ @z"), "'`x` \"y\" \\ @z'");
   EXPECT_EQ(GnuplotQuote(std::string("n\0ul", 4)), "'n ul'");
 }

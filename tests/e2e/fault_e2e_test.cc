@@ -9,8 +9,8 @@
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
-#include <sys/mount.h>
 #include <sqlite3.h>
+#include <sys/mount.h>
 #include <sys/stat.h>
 
 #include <cerrno>
@@ -49,9 +49,9 @@ class FaultE2eTest : public ::testing::Test {
   }
 
   void StartDaemon(std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"--listen", "127.0.0.1:0",   "--db",     db_,
-                                     "--workers", "1",             "--checkpoint-interval",
-                                     "0.2",       "--flush-interval", "0.05"};
+    std::vector<std::string> args = {
+        "--listen", "127.0.0.1:0",      "--db", db_, "--workers", "1", "--checkpoint-interval",
+        "0.2",      "--flush-interval", "0.05"};
     args.insert(args.end(), extra.begin(), extra.end());
     daemon_ = TriaxdProcess::Start(TRIAXD_PATH, args, dir_ + "/triaxd.log");
     ASSERT_TRUE(daemon_) << "triaxd did not start; log: " << Log();
@@ -161,7 +161,8 @@ TEST_F(FaultE2eTest, HostileNamesArePrintedEscapedAndPlottingThemRunsNothing) {
   const std::string marks = tmpl;
   const std::string name = "x `touch " + marks + "/bq`\n!touch " + marks + "/bang\n" +
                            "') . system('touch " + marks + "/sq') . ('" +
-                           " \x1b]0;pwned\x07\x1b[31mRED\r\xc2\x9b" "2J";
+                           " \x1b]0;pwned\x07\x1b[31mRED\r\xc2\x9b"
+                           "2J";
   std::string id;
   grpc::Status submitted = Submit(Tiny(name), &id);
   ASSERT_TRUE(submitted.ok()) << submitted.error_message();
@@ -237,11 +238,22 @@ TEST_F(FaultE2eTest, AFullDiskRefusesWritesDropsNoJobAndRecoversByItself) {
     EXPECT_NE(done.state(), v1::JOB_STATE_CANCELLED);
     const auto samples = Samples(j);
     EXPECT_EQ(static_cast<int64_t>(samples.size()), done.num_samples());
-    for (size_t k = 0; k < samples.size(); ++k) ASSERT_EQ(samples[k].seq(), static_cast<int64_t>(k));
+    for (size_t k = 0; k < samples.size(); ++k)
+      ASSERT_EQ(samples[k].seq(), static_cast<int64_t>(k));
     EXPECT_GT(samples.size(), 5u);
   }
   ASSERT_TRUE(Submit(Tiny(), &id).ok()) << "writes must resume without a restart";
   EXPECT_NE(Log().find("is full"), std::string::npos);
+}
+
+TEST(FaultCliTest, ANegativeSeedIsRefusedNotWrapped) {
+  for (const char* cmd : {"submit --seed -1", "run --local --seed -1", "submit --seed 1e3"}) {
+    auto r = RunCommand(std::string(TRIAX_CLI_PATH) + " --server 127.0.0.1:1 " + cmd);
+    EXPECT_NE(r.rc, 0) << cmd;
+    EXPECT_NE(r.out.find("--seed: '"), std::string::npos) << cmd << ": " << r.out;
+    EXPECT_NE(r.out.find("is not a whole number in [0, 18446744073709551615]"), std::string::npos)
+        << r.out;
+  }
 }
 
 TEST_F(FaultE2eTest, TheDatabaseIsOwnerOnlyAndAReadableTokenFileIsWarnedAbout) {
@@ -258,7 +270,8 @@ TEST_F(FaultE2eTest, TheDatabaseIsOwnerOnlyAndAReadableTokenFileIsWarnedAbout) {
     v1::SubmitJobResponse resp;
     ASSERT_TRUE(stub_->SubmitJob(&ctx, req, &resp).ok());
   }
-  for (const std::string& f : std::vector<std::string>{db_, db_ + "-wal", db_ + "-shm", db_ + ".lock"}) {
+  for (const std::string& f :
+       std::vector<std::string>{db_, db_ + "-wal", db_ + "-shm", db_ + ".lock"}) {
     struct stat st {};
     ASSERT_EQ(stat(f.c_str(), &st), 0) << f;
     EXPECT_EQ(st.st_mode & 0777, 0600u) << f;
@@ -416,11 +429,11 @@ TEST_F(FaultE2eTest, ChaosKillNineAtRandomMomentsLosesNothingAndChangesNoResult)
   EXPECT_EQ(sqlite3_column_int(st, 0), 0);
   sqlite3_finalize(st);
   sqlite3_close(db);
-  const double took =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("chaos: %d kills, %zu acknowledged jobs (%zu cancel calls), %d compared with "
-              "uninterrupted runs, %.1f s\n",
-              kRounds, acked.size(), cancelled.size(), compared, took);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf(
+      "chaos: %d kills, %zu acknowledged jobs (%zu cancel calls), %d compared with "
+      "uninterrupted runs, %.1f s\n",
+      kRounds, acked.size(), cancelled.size(), compared, took);
   EXPECT_LT(took, 120.0);
 }
 

@@ -69,7 +69,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (google::protobuf::util::JsonStringToMessage(text, &req, opt).ok()) {
     v1::JobSpec base = req.base();
     std::vector<protocol::SweepAxis> axes;
-    for (const auto& a : req.axes()) axes.push_back({a.field(), {a.values().begin(), a.values().end()}});
+    for (const auto& a : req.axes())
+      axes.push_back({a.field(), {a.values().begin(), a.values().end()}});
     protocol::SweepMode mode = req.mode() == v1::SWEEP_MODE_ONE_AT_A_TIME
                                    ? protocol::SweepMode::kOneAtATime
                                    : protocol::SweepMode::kCrossProduct;

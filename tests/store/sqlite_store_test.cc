@@ -158,13 +158,14 @@ TEST_F(SqliteStoreTest, AFinishedJobKeepsNoCheckpoint) {
     NewJob(id);
     ASSERT_TRUE(store_->SaveCheckpoint(id, Samples(0, 4), {std::string(1000, 'x'), 4}).ok());
   }
-  ASSERT_TRUE(store_->FinishJob("done", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9})
-                  .ok());
   ASSERT_TRUE(
-      store_->FinishJob("failed", {}, {v1::JOB_STATE_FAILED, v1::FAILURE_REASON_INTERNAL, "x", {}, 9})
+      store_->FinishJob("done", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9}).ok());
+  ASSERT_TRUE(
+      store_
+          ->FinishJob("failed", {}, {v1::JOB_STATE_FAILED, v1::FAILURE_REASON_INTERNAL, "x", {}, 9})
           .ok());
-  ASSERT_TRUE(store_->FinishJob("cancelled", {}, {v1::JOB_STATE_CANCELLED, {}, "cancelled", {}, 9})
-                  .ok());
+  ASSERT_TRUE(
+      store_->FinishJob("cancelled", {}, {v1::JOB_STATE_CANCELLED, {}, "cancelled", {}, 9}).ok());
   EXPECT_EQ(SqlInt("SELECT COUNT(*) FROM checkpoints"), 1);  // only the unfinished job's
   for (const char* id : {"done", "failed", "cancelled"}) {
     EXPECT_FALSE(store_->LoadCheckpoint(id)->has_value()) << id;
@@ -225,8 +226,8 @@ TEST_F(SqliteStoreTest, MigrationFourDropsFinishedJobsCheckpointsAndBindsTheRest
   NewJob("done");
   NewJob("running");
   ASSERT_TRUE(store_->SaveCheckpoint("running", Samples(0, 3), {"run state", 3}).ok());
-  ASSERT_TRUE(store_->FinishJob("done", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9})
-                  .ok());
+  ASSERT_TRUE(
+      store_->FinishJob("done", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9}).ok());
   store_.reset();
   // Back to schema 3, with the leftover checkpoint an old daemon kept for the finished job.
   Sql("ALTER TABLE checkpoints DROP COLUMN job_id; ALTER TABLE checkpoints DROP COLUMN binding;"
@@ -273,8 +274,8 @@ TEST_F(SqliteStoreTest, AFullDiskIsResourceExhaustedAndPasses) {
   EXPECT_FALSE(store_->DiskIsFull());
   ASSERT_TRUE(store_->SaveCheckpoint("a", Samples(0, 200), {big, 200}).ok());
   EXPECT_EQ(store_->GetJob("a")->num_samples, 200);
-  ASSERT_TRUE(store_->FinishJob("a", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9})
-                  .ok());
+  ASSERT_TRUE(
+      store_->FinishJob("a", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9}).ok());
 }
 
 TEST_F(SqliteStoreTest, ANewDatabaseIsOwnerOnly) {
@@ -424,12 +425,13 @@ TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
   {  // Turn the file back into schema version 1 (no campaign columns), as an old daemon left it.
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-    for (const char* sql : {"ALTER TABLE campaigns DROP COLUMN description",
-                            "ALTER TABLE campaigns DROP COLUMN num_jobs",
-                            "ALTER TABLE campaigns DROP COLUMN cancel_requested",
-                            "DROP TABLE executor_runs", "ALTER TABLE checkpoints DROP COLUMN job_id",
-                            "ALTER TABLE checkpoints DROP COLUMN binding", "DROP TABLE write_probe",
-                            "PRAGMA user_version=1"}) {
+    for (const char* sql :
+         {"ALTER TABLE campaigns DROP COLUMN description",
+          "ALTER TABLE campaigns DROP COLUMN num_jobs",
+          "ALTER TABLE campaigns DROP COLUMN cancel_requested", "DROP TABLE executor_runs",
+          "ALTER TABLE checkpoints DROP COLUMN job_id",
+          "ALTER TABLE checkpoints DROP COLUMN binding", "DROP TABLE write_probe",
+          "PRAGMA user_version=1"}) {
       ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
     }
     sqlite3_close(db);

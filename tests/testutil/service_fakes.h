@@ -90,8 +90,10 @@ class CrashingStore final : public server::Store {
   void SetDiskFull(bool full) { disk_full_ = full; }
   int64_t writes() const { return writes_.load(); }
 
-  Status CreateJob(server::JobRecord* r) override { if (Status g = Gate(); !g.ok()) return g;
-    return inner_->CreateJob(r); }
+  Status CreateJob(server::JobRecord* r) override {
+    if (Status g = Gate(); !g.ok()) return g;
+    return inner_->CreateJob(r);
+  }
   Result<server::JobRecord> GetJob(const std::string& id) override { return inner_->GetJob(id); }
   Result<std::vector<server::JobRecord>> ListJobs(const server::JobFilter& f) override {
     return inner_->ListJobs(f);
