@@ -1,5 +1,7 @@
 // `triax export ID --format csv|json [-o FILE]`: the stored samples (CSV: one row per
 // sample, SI units in the column names; JSON: {"job": ..., "samples": [...]}).
+// `triax export ID --format vtk -o DIR`: the job's particle snapshots as ParaView files
+// (client/report/vtk.h): DIR/snapshots.pvd and three .vtp files per snapshot.
 #include <grpcpp/grpcpp.h>
 
 #include <cstdio>
@@ -7,12 +9,56 @@
 #include <iostream>
 
 #include "client/remote.h"
+#include "client/report/vtk.h"
 
 namespace triax::client {
 
+namespace {
+
+int ExportVtk(const RemoteOptions& o, const ExportArgs& a) {
+  if (a.output.empty()) {
+    std::cerr << "triax: --format vtk needs -o DIR\n";
+    return 2;
+  }
+  auto stub = MakeStub(o);
+  v1::ListSnapshotsRequest lreq;
+  lreq.set_id(a.id);
+  v1::ListSnapshotsResponse list;
+  {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    if (grpc::Status st = stub->ListSnapshots(&ctx, lreq, &list); !st.ok()) return PrintError(st);
+  }
+  if (list.snapshots_size() == 0) {
+    std::cerr << "triax: job " << a.id
+              << " has no snapshots (submit it with sampling.snapshot_strain_interval set)\n";
+    return 1;
+  }
+  VtkSeries series(a.output);
+  for (const v1::SnapshotInfo& info : list.snapshots()) {
+    v1::GetSnapshotRequest req;
+    req.set_id(a.id);
+    req.set_seq(info.seq());
+    v1::ParticleSnapshot p;
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o, 120);
+    if (grpc::Status st = stub->GetSnapshot(&ctx, req, &p); !st.ok()) return PrintError(st);
+    if (Status s = series.Add(p); !s.ok()) {
+      std::cerr << "triax: " << s.message() << "\n";
+      return 2;
+    }
+  }
+  std::cerr << "triax: wrote " << list.snapshots_size() << " snapshots to " << a.output
+            << "/snapshots.pvd (" << series.files().size() << " .vtp files)\n";
+  return 0;
+}
+
+}  // namespace
+
 int RunExport(const RemoteOptions& o, const ExportArgs& a) {
+  if (a.format == "vtk") return ExportVtk(o, a);
   if (a.format != "csv" && a.format != "json") {
-    std::cerr << "triax: --format: " << a.format << " is not csv or json\n";
+    std::cerr << "triax: --format: " << a.format << " is not csv, json or vtk\n";
     return 2;
   }
   auto stub = MakeStub(o);

@@ -69,6 +69,10 @@ int main(int argc, char** argv) {
   run->add_option("--seed", run_args.seed, "seed of the cloud and the material draws");
   run->add_option("--threads", run_args.threads, "engine threads");
   run->add_option("--stop-strain", run_args.stop_strain, "axial strain at which shear stops");
+  run->add_option("--snapshots", run_args.snapshots_dir,
+                  "write particle snapshots to this folder (.vtp + snapshots.pvd for ParaView)");
+  run->add_option("--snapshot-interval", run_args.snapshot_strain_interval,
+                  "d(eps_ax) between snapshots (default with --snapshots: stop strain / 10)");
   triax::client::RemoteOptions remote;
   if (const char* t = std::getenv("TRIAX_TOKEN")) remote.token = t;
   if (const char* s = std::getenv("TRIAX_SERVER")) remote.server = s;
@@ -118,10 +122,10 @@ int main(int argc, char** argv) {
   triax::client::ExportArgs ea;
   auto* exp = app.add_subcommand("export", "export a job's samples");
   exp->add_option("id", ea.id, "job id")->required();
-  exp->add_option("--format", ea.format, "csv or json")
-      ->check(CLI::IsMember({"csv", "json"}))
+  exp->add_option("--format", ea.format, "csv, json or vtk (the particle snapshots; -o DIR)")
+      ->check(CLI::IsMember({"csv", "json", "vtk"}))
       ->capture_default_str();
-  exp->add_option("-o,--output", ea.output, "output file (default stdout)");
+  exp->add_option("-o,--output", ea.output, "output file (default stdout); a folder for vtk");
 
   triax::client::PlotArgs pa;
   auto* plot =

@@ -84,7 +84,7 @@ int RunCancel(const RemoteOptions& o, const std::string& id);
 
 struct ExportArgs {
   std::string id;
-  std::string format = "csv";  // csv | json
+  std::string format = "csv";  // csv | json | vtk (output: a folder)
   std::string output;          // empty: stdout
 };
 int RunExport(const RemoteOptions& o, const ExportArgs& a);

@@ -9,9 +9,11 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <stop_token>
 
+#include "client/report/vtk.h"
 #include "triaxial/report.h"
 #include "triaxial/runner.h"
 
@@ -49,7 +51,11 @@ int RunLocal(const RunLocalArgs& a) {
   if (a.stop_strain) spec.mutable_shear()->set_stop_strain(*a.stop_strain);
   if (a.seed) spec.set_seed(*a.seed);
   if (a.threads) spec.mutable_numerics()->set_threads(*a.threads);
+  if (a.snapshot_strain_interval)
+    spec.mutable_sampling()->set_snapshot_strain_interval(*a.snapshot_strain_interval);
   spec = protocol::WithDefaults(spec);
+  if (!a.snapshots_dir.empty() && spec.sampling().snapshot_strain_interval() == 0.0)
+    spec.mutable_sampling()->set_snapshot_strain_interval(spec.shear().stop_strain() / 10.0);
   if (Status s = protocol::ValidateJobSpec(spec); !s.ok()) {
     spdlog::error("{}", s.message());
     return 2;
@@ -69,6 +75,14 @@ int RunLocal(const RunLocalArgs& a) {
   double shear_wall0 = -1.0;
   protocol::RunCallbacks cb;
   cb.checkpoint_interval_s = 0.0;
+  std::optional<VtkSeries> vtk;
+  if (spec.sampling().snapshot_strain_interval() > 0.0)
+    vtk.emplace(a.snapshots_dir.empty() ? a.out_dir + "/snapshots" : a.snapshots_dir);
+  int vtk_errors = 0;
+  cb.on_snapshot = [&](const v1::ParticleSnapshot& p) {
+    if (!vtk) return;
+    if (Status s = vtk->Add(p); !s.ok() && vtk_errors++ == 0) spdlog::error("{}", s.message());
+  };
   cb.on_sample = [&](const v1::Sample& s) {
     csv << protocol::SampleCsvRow(s) << "\n";
     if (a.quiet) return;
@@ -112,6 +126,11 @@ int RunLocal(const RunLocalArgs& a) {
         v1::FailureReason_Name(o.reason), o.message, result);
   }
   if (a.json) fmt::print("{}\n", result);
+  if (vtk && !a.quiet)
+    fmt::print(stderr, "wrote {} snapshot files and {}\n", vtk->files().size(),
+               (a.snapshots_dir.empty() ? a.out_dir + "/snapshots" : a.snapshots_dir) +
+                   "/snapshots.pvd");
+  if (vtk_errors > 0) return 2;
   if (o.state != v1::JOB_STATE_COMPLETED) {
     spdlog::error("{}: {} ({})", state, o.message, v1::FailureReason_Name(o.reason));
     return 1;

@@ -17,6 +17,10 @@ struct RunLocalArgs {
   std::optional<double> pc_pa, phi_comp_deg, target_e0, inertial_number, stop_strain;
   std::optional<unsigned long long> seed;
   std::optional<int> threads;
+  // ParaView snapshots (client/report/vtk.h) to this folder; empty: none unless the spec
+  // sets sampling.snapshot_strain_interval (then they go to out_dir/snapshots).
+  std::string snapshots_dir;
+  std::optional<double> snapshot_strain_interval;
 };
 
 // Exit code: 0 completed, 1 failed or cancelled, 2 bad input.

@@ -5,7 +5,8 @@
 file(GLOB TRIAX_STORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/store/*.cc)
 add_library(triax_store STATIC ${TRIAX_STORE_SOURCES})
 target_include_directories(triax_store PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(triax_store PUBLIC triax_core triax_proto_msgs PRIVATE SQLite::SQLite3 spdlog::spdlog)
+find_package(ZLIB REQUIRED)  # snapshots are stored compressed
+target_link_libraries(triax_store PUBLIC triax_core triax_proto_msgs PRIVATE SQLite::SQLite3 spdlog::spdlog ZLIB::ZLIB)
 
 # triax_jobs: JobQueue, WorkerPool, ProgressHub, WatchCursor, JobService. No gRPC.
 file(GLOB TRIAX_JOBS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/jobs/*.cc)
@@ -18,5 +19,20 @@ file(GLOB TRIAX_RPC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/rpc/*.
 add_library(triax_rpc STATIC ${TRIAX_RPC_SOURCES})
 target_link_libraries(triax_rpc PUBLIC triax_jobs triax_proto PRIVATE spdlog::spdlog)
 
+# triax_http: the browser view (cpp-httplib, SSE), beside rpc, fed by JobService and its hub.
+set(TRIAX_HTTP_ASSETS app.js app.css jobs.html job.html campaign.html login.html
+    vendor/uplot-1.6.30/uPlot.iife.min.js vendor/uplot-1.6.30/uPlot.min.css
+    vendor/uplot-1.6.30/LICENSE)
+list(TRANSFORM TRIAX_HTTP_ASSETS PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/http/assets/)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/http_assets.cc
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/http/assets
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/http_assets.cc -P ${CMAKE_CURRENT_SOURCE_DIR}/http/embed.cmake
+  DEPENDS ${TRIAX_HTTP_ASSETS} ${CMAKE_CURRENT_SOURCE_DIR}/http/embed.cmake
+  COMMENT "Embedding the browser view's files")
+add_library(triax_http STATIC http/http_server.cc ${CMAKE_CURRENT_BINARY_DIR}/http_assets.cc)
+target_compile_definitions(triax_http PRIVATE CPPHTTPLIB_OPENSSL_SUPPORT)
+target_link_libraries(triax_http PUBLIC triax_jobs PRIVATE triax_rpc spdlog::spdlog OpenSSL::SSL OpenSSL::Crypto)
+
 add_executable(triaxd triaxd.cc)
-target_link_libraries(triaxd PRIVATE triax_rpc triax_jobs triax_store CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(triaxd PRIVATE triax_http triax_rpc triax_jobs triax_store CLI11::CLI11 spdlog::spdlog)

@@ -20,6 +20,7 @@
 #include <sstream>
 #include <thread>
 
+#include "server/http/http_server.h"
 #include "server/jobs/job_service.h"
 #include "server/jobs/runner_fns.h"
 #include "server/jobs/slurm_executor.h"
@@ -180,6 +181,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 86400.0))
       ->capture_default_str();
   app.add_option("--port-file", port_file, "write the bound port to this file once listening");
+  std::string http_listen, http_port_file;
+  app.add_option("--http-listen", http_listen,
+                 "address:port of the browser view (jobs, live charts, campaigns; off when "
+                 "empty); same rules as --listen: anything but loopback needs --token-file, "
+                 "TLS with --tls-cert/--tls-key");
+  app.add_option("--http-port-file", http_port_file,
+                 "write the browser view's bound port to this file once listening");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -202,6 +210,12 @@ int main(int argc, char** argv) {
   }
   if (!triax::server::IsLoopbackAddress(listen) && token.empty()) {
     std::cerr << "triaxd: refusing to listen on " << listen
+              << " without --token-file (only loopback addresses may go without a token)\n";
+    return 2;
+  }
+
+  if (!http_listen.empty() && !triax::server::IsLoopbackAddress(http_listen) && token.empty()) {
+    std::cerr << "triaxd: refusing to serve the browser view on " << http_listen
               << " without --token-file (only loopback addresses may go without a token)\n";
     return 2;
   }
@@ -313,6 +327,24 @@ int main(int argc, char** argv) {
     server->Shutdown();
     return 1;
   }
+  std::unique_ptr<triax::server::HttpServer> http;
+  if (!http_listen.empty()) {
+    if (!triax::server::IsLoopbackAddress(http_listen) && tls_cert.empty())
+      spdlog::warn("http: serving {} without TLS: the token travels in clear text", http_listen);
+    http = std::make_unique<triax::server::HttpServer>(
+        &jobs, triax::server::HttpOptions{http_listen, token, tls_cert, tls_key});
+    if (triax::Status st = http->Start(); !st.ok()) {
+      std::cerr << "triaxd: " << st.message() << "\n";
+      jobs.Shutdown();
+      server->Shutdown();
+      return 1;
+    }
+    if (!http_port_file.empty()) {
+      const std::string tmp = http_port_file + ".tmp";
+      { std::ofstream(tmp) << http->port() << "\n"; }
+      std::filesystem::rename(tmp, http_port_file, ec);
+    }
+  }
   std::cout << "listening on " << host << ":" << port << std::endl;
   if (!port_file.empty()) {
     const std::string tmp = port_file + ".tmp";
@@ -335,6 +367,7 @@ int main(int argc, char** argv) {
     sigwait(&sigs, &again);
     std::_Exit(130);  // what is committed stays; the next start resumes from it
   }).detach();
+  if (http) http->Stop();  // its live pages end first
   jobs.Shutdown();
   server->Shutdown(std::chrono::system_clock::now() +
                    std::chrono::milliseconds(500));  // then watchers are cancelled

@@ -13,7 +13,10 @@ triax_test_folder(core_tests core triax_core)
 triax_test_folder(dem_tests dem triax_dem)
 triax_test_folder(triaxial_tests triaxial triax_protocol)
 triax_test_folder(analysis_tests analysis triax_analysis)
-triax_test_folder(client_tests client triax_report)  # the CLI's report printing and charts
+triax_test_folder(client_tests client triax_report triax_protocol)  # reports, charts, VTK files
+if(TARGET client_tests)
+  target_compile_definitions(client_tests PRIVATE TRIAX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
 
 # The service (server/): store, jobs, rpc over an in-process channel, e2e with real processes.
 triax_test_folder(store_tests store triax_store SQLite::SQLite3)

@@ -416,6 +416,20 @@ Result<v1::GetSamplesResponse> JobService::GetSamples(const v1::GetSamplesReques
   return resp;
 }
 
+Result<v1::ListSnapshotsResponse> JobService::ListSnapshots(const v1::ListSnapshotsRequest& req) {
+  TRIAX_RETURN_IF_ERROR(CheckId(req.id()));
+  auto s = store_->ListSnapshots(req.id());
+  if (!s.ok()) return s.status();
+  v1::ListSnapshotsResponse resp;
+  for (auto& x : *s) *resp.add_snapshots() = std::move(x);
+  return resp;
+}
+
+Result<v1::ParticleSnapshot> JobService::GetSnapshot(const v1::GetSnapshotRequest& req) {
+  TRIAX_RETURN_IF_ERROR(CheckId(req.id()));
+  return store_->GetSnapshot(req.id(), req.seq());
+}
+
 Result<std::unique_ptr<WatchCursor>> JobService::Watch(const v1::WatchJobRequest& req,
                                                        std::function<void()> notify) {
   TRIAX_RETURN_IF_ERROR(CheckId(req.id()));

@@ -74,6 +74,9 @@ class JobService {
   // Waits up to `wait_ms` for a running job to end, then returns the job as stored.
   Result<v1::Job> Cancel(const std::string& id, int wait_ms = 2000);
   Result<v1::GetSamplesResponse> GetSamples(const v1::GetSamplesRequest& req);
+  // The job's stored particle snapshots (without arrays), and one of them. NotFound.
+  Result<v1::ListSnapshotsResponse> ListSnapshots(const v1::ListSnapshotsRequest& req);
+  Result<v1::ParticleSnapshot> GetSnapshot(const v1::GetSnapshotRequest& req);
   Result<std::unique_ptr<WatchCursor>> Watch(const v1::WatchJobRequest& req,
                                              std::function<void()> notify);
   v1::ServerInfo Info();

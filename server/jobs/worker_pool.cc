@@ -285,6 +285,12 @@ void WorkerPool::RunJob(const std::string& id) {
     sink.Checkpoint(bytes, next_seq);
   };
   cb.checkpoint_interval_s = opt_.checkpoint_interval_s;
+  // Snapshots are rare (<= 102 a job) and large: written at once from the runner thread (one
+  // autocommit of ~1 MB at N = 7,500). A failure costs the snapshot, not the job.
+  cb.on_snapshot = [&](const v1::ParticleSnapshot& p) {
+    if (Status st = store_->PutSnapshot(id, p); !st.ok())
+      spdlog::warn("job {}: snapshot at seq {} not stored: {}", id, p.seq(), st.ToString());
+  };
 
   spdlog::info("job {}: {} (attempt {}, {} samples stored{})", id,
                checkpoint ? "resuming" : (rec->num_samples ? "restarting" : "starting"),

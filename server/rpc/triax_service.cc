@@ -301,6 +301,28 @@ grpc::ServerUnaryReactor* TriaxServiceImpl::GetSamples(grpc::CallbackServerConte
   });
 }
 
+grpc::ServerUnaryReactor* TriaxServiceImpl::ListSnapshots(grpc::CallbackServerContext* ctx,
+                                                          const v1::ListSnapshotsRequest* req,
+                                                          v1::ListSnapshotsResponse* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto r = jobs_->ListSnapshots(*req);
+    if (!r.ok()) return r.status();
+    *resp = std::move(*r);
+    return Status::Ok();
+  });
+}
+
+grpc::ServerUnaryReactor* TriaxServiceImpl::GetSnapshot(grpc::CallbackServerContext* ctx,
+                                                        const v1::GetSnapshotRequest* req,
+                                                        v1::ParticleSnapshot* resp) {
+  return Unary(ctx, token_, [&]() -> Status {
+    auto r = jobs_->GetSnapshot(*req);
+    if (!r.ok()) return r.status();
+    *resp = std::move(*r);
+    return Status::Ok();
+  });
+}
+
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetServerInfo(grpc::CallbackServerContext* ctx,
                                                           const v1::GetServerInfoRequest*,
                                                           v1::ServerInfo* resp) {

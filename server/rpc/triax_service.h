@@ -56,6 +56,12 @@ class TriaxServiceImpl final : public v1::Triax::CallbackService {
   grpc::ServerUnaryReactor* GetSamples(grpc::CallbackServerContext* ctx,
                                        const v1::GetSamplesRequest* req,
                                        v1::GetSamplesResponse* resp) override;
+  grpc::ServerUnaryReactor* ListSnapshots(grpc::CallbackServerContext* ctx,
+                                          const v1::ListSnapshotsRequest* req,
+                                          v1::ListSnapshotsResponse* resp) override;
+  grpc::ServerUnaryReactor* GetSnapshot(grpc::CallbackServerContext* ctx,
+                                        const v1::GetSnapshotRequest* req,
+                                        v1::ParticleSnapshot* resp) override;
   grpc::ServerUnaryReactor* SubmitCampaign(grpc::CallbackServerContext* ctx,
                                            const v1::SubmitCampaignRequest* req,
                                            v1::SubmitCampaignResponse* resp) override;

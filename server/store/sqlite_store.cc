@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 #include <sqlite3.h>
 
+#include <zlib.h>
+
 #include <chrono>
 #include <vector>
 
@@ -71,6 +73,22 @@ CREATE TABLE executor_runs(
   credential_hash BLOB NOT NULL,
   resubmits INTEGER NOT NULL DEFAULT 0,
   submitted_unix_ms INTEGER NOT NULL);
+)sql",
+    // 4: particle snapshots (issue 14): zlib-compressed ParticleSnapshot messages, at most
+    // Store::kMaxSnapshotsPerJob per job; a rowid table (large rows).
+    R"sql(
+CREATE TABLE snapshots(
+  job_order INTEGER NOT NULL REFERENCES jobs(job_order),
+  seq INTEGER NOT NULL,
+  kind INTEGER NOT NULL,
+  step INTEGER NOT NULL,
+  time_s REAL NOT NULL,
+  eps_ax REAL NOT NULL,
+  num_spheres INTEGER NOT NULL,
+  num_contacts INTEGER NOT NULL,
+  raw_bytes INTEGER NOT NULL,
+  data BLOB NOT NULL,
+  UNIQUE(job_order, seq));
 )sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
@@ -750,6 +768,108 @@ Status SqliteStore::PutExecutorRecord(const std::string& id, const ExecutorRecor
   sqlite3_bind_int64(s, 6, rec.submitted_unix_ms);
   if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("put executor record"));  // autocommit
   return Status::Ok();
+}
+
+Status SqliteStore::PutSnapshot(const std::string& id, const v1::ParticleSnapshot& p) {
+  const std::string raw = p.SerializeAsString();
+  uLongf packed_len = compressBound(raw.size());
+  std::string packed(packed_len, '\0');
+  if (compress2(reinterpret_cast<Bytef*>(packed.data()), &packed_len,
+                reinterpret_cast<const Bytef*>(raw.data()), raw.size(), 6) != Z_OK)
+    return Status::Internal("snapshot: zlib compress failed");
+  packed.resize(packed_len);
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  auto order = OrderOf(id, nullptr);
+  if (!order.ok()) return order.status();
+  {
+    sqlite3_stmt* c = Prepare("SELECT COUNT(*) FROM snapshots WHERE job_order = ? AND seq != ?");
+    if (!c) return Error("prepare");
+    Reset r{c};
+    sqlite3_bind_int64(c, 1, *order);
+    sqlite3_bind_int64(c, 2, p.seq());
+    if (sqlite3_step(c) != SQLITE_ROW) return Error("count snapshots");
+    if (sqlite3_column_int64(c, 0) >= kMaxSnapshotsPerJob)
+      return Status(StatusCode::kResourceExhausted,
+                    "job " + id + " already holds " + std::to_string(kMaxSnapshotsPerJob) +
+                        " snapshots");
+  }
+  sqlite3_stmt* s = Prepare(
+      "INSERT OR REPLACE INTO snapshots(job_order, seq, kind, step, time_s, eps_ax, "
+      "num_spheres, num_contacts, raw_bytes, data) VALUES(?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  if (!s) return Fail(Error("prepare"));
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, *order);
+  sqlite3_bind_int64(s, 2, p.seq());
+  sqlite3_bind_int(s, 3, p.kind());
+  sqlite3_bind_int64(s, 4, p.step());
+  sqlite3_bind_double(s, 5, p.time_s());
+  sqlite3_bind_double(s, 6, p.eps_ax());
+  sqlite3_bind_int(s, 7, p.sphere_radius_m_size());
+  sqlite3_bind_int(s, 8, p.contact_a_size());
+  sqlite3_bind_int64(s, 9, static_cast<int64_t>(raw.size()));
+  BindBlob(s, 10, packed);
+  if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("put snapshot"));  // autocommit
+  return Status::Ok();
+}
+
+Result<std::vector<v1::SnapshotInfo>> SqliteStore::ListSnapshots(const std::string& id) {
+  std::lock_guard lock(mu_);
+  auto order = OrderOf(id, nullptr);
+  if (!order.ok()) return order.status();
+  sqlite3_stmt* s = Prepare(
+      "SELECT seq, kind, step, time_s, eps_ax, num_spheres, num_contacts, length(data) "
+      "FROM snapshots WHERE job_order = ? ORDER BY seq");
+  if (!s) return Error("prepare");
+  Reset r{s};
+  sqlite3_bind_int64(s, 1, *order);
+  std::vector<v1::SnapshotInfo> out;
+  int rc;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    v1::SnapshotInfo& i = out.emplace_back();
+    i.set_seq(sqlite3_column_int64(s, 0));
+    i.set_kind(static_cast<v1::SnapshotKind>(sqlite3_column_int(s, 1)));
+    i.set_step(sqlite3_column_int64(s, 2));
+    i.set_time_s(sqlite3_column_double(s, 3));
+    i.set_eps_ax(sqlite3_column_double(s, 4));
+    i.set_num_spheres(sqlite3_column_int(s, 5));
+    i.set_num_contacts(sqlite3_column_int(s, 6));
+    i.set_stored_bytes(sqlite3_column_int64(s, 7));
+  }
+  if (rc != SQLITE_DONE) return Error("list snapshots");
+  return out;
+}
+
+Result<v1::ParticleSnapshot> SqliteStore::GetSnapshot(const std::string& id, int64_t seq) {
+  std::string packed;
+  int64_t raw_len = 0;
+  {
+    std::lock_guard lock(mu_);
+    auto order = OrderOf(id, nullptr);
+    if (!order.ok()) return order.status();
+    sqlite3_stmt* s =
+        Prepare("SELECT raw_bytes, data FROM snapshots WHERE job_order = ? AND seq = ?");
+    if (!s) return Error("prepare");
+    Reset r{s};
+    sqlite3_bind_int64(s, 1, *order);
+    sqlite3_bind_int64(s, 2, seq);
+    const int rc = sqlite3_step(s);
+    if (rc == SQLITE_DONE)
+      return Status::NotFound("job " + id + " has no snapshot at seq " + std::to_string(seq));
+    if (rc != SQLITE_ROW) return Error("get snapshot");
+    raw_len = sqlite3_column_int64(s, 0);
+    packed = Blob(s, 1);
+  }
+  std::string raw(static_cast<size_t>(raw_len), '\0');
+  uLongf len = raw.size();
+  if (uncompress(reinterpret_cast<Bytef*>(raw.data()), &len,
+                 reinterpret_cast<const Bytef*>(packed.data()), packed.size()) != Z_OK ||
+      len != raw.size())
+    return Status::DataLoss("snapshot " + std::to_string(seq) + " of job " + id + " is corrupt");
+  v1::ParticleSnapshot p;
+  if (!p.ParseFromString(raw))
+    return Status::DataLoss("snapshot " + std::to_string(seq) + " of job " + id + " is corrupt");
+  return p;
 }
 
 }  // namespace triax::server

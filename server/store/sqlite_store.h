@@ -26,7 +26,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 3;
+  static constexpr int kSchemaVersion = 4;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -49,6 +49,9 @@ class SqliteStore final : public Store {
   Status MarkCampaignCancelled(const std::string& id) override;
   Result<std::optional<ExecutorRecord>> GetExecutorRecord(const std::string& id) override;
   Status PutExecutorRecord(const std::string& id, const ExecutorRecord& rec) override;
+  Status PutSnapshot(const std::string& id, const v1::ParticleSnapshot& p) override;
+  Result<std::vector<v1::SnapshotInfo>> ListSnapshots(const std::string& id) override;
+  Result<v1::ParticleSnapshot> GetSnapshot(const std::string& id, int64_t seq) override;
 
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}

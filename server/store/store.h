@@ -134,6 +134,27 @@ class Store {
   virtual Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
                                                      int32_t limit) = 0;
 
+  // Particle snapshots (sampling.snapshot_strain_interval; stored compressed). Put inserts or
+  // replaces the snapshot of seq p.seq() (a resumed run repeats them with the same values);
+  // ResourceExhausted once the job holds kMaxSnapshotsPerJob other snapshots. NotFound for an
+  // unknown job (or, in GetSnapshot, seq). List gives them in seq order, without arrays.
+  // (Defaults: Unimplemented.)
+  static constexpr int kMaxSnapshotsPerJob = 128;
+  virtual Status PutSnapshot(const std::string& id, const v1::ParticleSnapshot& p) {
+    (void)id;
+    (void)p;
+    return Status(StatusCode::kUnimplemented, "this store keeps no snapshots");
+  }
+  virtual Result<std::vector<v1::SnapshotInfo>> ListSnapshots(const std::string& id) {
+    (void)id;
+    return Status(StatusCode::kUnimplemented, "this store keeps no snapshots");
+  }
+  virtual Result<v1::ParticleSnapshot> GetSnapshot(const std::string& id, int64_t seq) {
+    (void)id;
+    (void)seq;
+    return Status(StatusCode::kUnimplemented, "this store keeps no snapshots");
+  }
+
   // The executor record of a job, or nullopt where none was written. NotFound for an unknown
   // job. (Defaults: Unimplemented, for stores used only with the local executor.)
   virtual Result<std::optional<ExecutorRecord>> GetExecutorRecord(const std::string& id) {

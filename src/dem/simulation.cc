@@ -745,6 +745,23 @@ ContactStats Simulation::Contacts() const {
   return st;
 }
 
+std::vector<TouchingContact> Simulation::TouchingContacts() const {
+  std::vector<TouchingContact> out;
+  for (const SpherePair& p : pairs_) {
+    const SphereWorld& a = sph_[p.a];
+    const SphereWorld& b = sph_[p.b];
+    const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z, rs = a.r + b.r;
+    if (dx * dx + dy * dy + dz * dz >= rs * rs) continue;
+    out.push_back({p.a, p.b, false, std::abs(p.f_n)});
+  }
+  for (const WallPair& p : wpairs_) {
+    const SphereWorld& s = sph_[p.sphere];
+    if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) continue;
+    out.push_back({p.sphere, p.wall, true, std::abs(p.f_n)});
+  }
+  return out;
+}
+
 double Simulation::UnbalancedForce() const {
   double contact_sum = 0.0;
   int64_t contacts = 0;

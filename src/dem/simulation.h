@@ -92,6 +92,16 @@ struct ContactStats {
   std::vector<int> contacts_per_body;  // contacts of each body (tag order), walls included
 };
 
+// One touching contact, counted as Contacts() counts them (centres closer than the radii
+// sum, or a sphere centre closer to a wall than its radius): sphere `a` and either sphere
+// `b` (of another clump) or wall `b` (with_wall). For snapshots (force chains).
+struct TouchingContact {
+  int32_t a = 0;
+  int32_t b = 0;
+  bool with_wall = false;
+  double normal_force_n = 0.0;  // normal force magnitude at the last force evaluation [N]
+};
+
 struct EnergyBalance {
   double kinetic_j = 0.0;    // translational + rotational
   double elastic_j = 0.0;    // stored in the contact springs
@@ -183,6 +193,8 @@ class Simulation {
 
   // ---- Diagnostics (any step; O(contacts)) ----
   ContactStats Contacts() const;
+  // Every touching contact: sphere pairs in (a, b) order, then sphere-wall pairs.
+  std::vector<TouchingContact> TouchingContacts() const;
   EnergyBalance Energy() const;
   double KineticEnergy() const;
   // SPEC §3: mean over particles of |net force| / mean |force| over touching sphere pairs.

@@ -141,6 +141,10 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
       s.sampling().compaction_interval_steps() > 100'000'000)
     c.Add(fmt::format("sampling.compaction_interval_steps: {} is outside [10, 100000000]",
                       s.sampling().compaction_interval_steps()));
+  // Snapshots are ~1 MB each at N = 7,500 (particles.h): at most 100 in shear, + 2 ends.
+  if (s.sampling().snapshot_strain_interval() != 0.0)
+    c.Range("sampling.snapshot_strain_interval", s.sampling().snapshot_strain_interval(),
+            h.stop_strain() / 100.0, 1.5, false, false);
   if (s.limits().has_wall_time_s())
     c.Range("limits.wall_time_s", s.limits().wall_time_s(), 0.0, 1e9, true, false);
   if (s.limits().max_steps() < 100 || s.limits().max_steps() > 10'000'000'000LL)

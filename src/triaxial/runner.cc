@@ -15,6 +15,7 @@
 #include "dem/simulation.h"
 #include "dem/snapshot.h"
 #include "triaxial/measure.h"
+#include "triaxial/particles.h"
 #include "triaxial/sample.h"
 
 namespace triax::protocol {
@@ -190,17 +191,33 @@ class TestRun {
 
   // Emits a sample; then, if due, a checkpoint. REQUIRES: the protocol state is that of the
   // start of the next step (so a resumed run continues exactly), or checkpoint == false.
-  void Emit(v1::Phase phase, const double* l0, bool checkpoint = true) {
+  // A particle snapshot of kind `snapshot` goes with the sample when snapshots are on.
+  void Emit(v1::Phase phase, const double* l0, bool checkpoint = true,
+            v1::SnapshotKind snapshot = v1::SNAPSHOT_KIND_UNSPECIFIED) {
     v1::Sample s = Measure(*sim_, Vec3(l0[0], l0[1], l0[2]), phase, st_.next_seq, WallTime());
     ++st_.next_seq;
     if (phase == v1::PHASE_SHEAR) Accumulate(s);
     if (cb_.on_sample) cb_.on_sample(s);
+    if (snapshot != v1::SNAPSHOT_KIND_UNSPECIFIED && cb_.on_snapshot &&
+        spec_.sampling().snapshot_strain_interval() > 0.0)
+      cb_.on_snapshot(TakeParticleSnapshot(*sim_, s, snapshot));
     if (checkpoint && cb_.on_checkpoint && cb_.checkpoint_interval_s > 0.0 &&
         std::chrono::duration<double>(Clock::now() - last_checkpoint_).count() >=
             cb_.checkpoint_interval_s) {
       cb_.on_checkpoint(Encode(), st_.next_seq);
       last_checkpoint_ = Clock::now();
     }
+  }
+
+  // Whether the sample thresholds crossed, [from, to) in steps of strain_interval, include a
+  // multiple of snapshot_strain_interval. Derived from next_sample_strain alone (checkpointed),
+  // so a resumed run takes the same snapshots.
+  bool SnapshotDue(double from, double to) const {
+    const double every = spec_.sampling().snapshot_strain_interval();
+    if (every <= 0.0) return false;
+    const double d = spec_.sampling().strain_interval();
+    auto index = [every](double t) { return std::floor(t / every + 1e-6); };
+    return index(to - d) > index(from - d);
   }
 
   void Accumulate(const v1::Sample& s) {
@@ -328,7 +345,7 @@ class TestRun {
       if (step % sample_every == 0) Emit(v1::PHASE_COMPACTION, st_.l0_compaction);
     }
     // Compaction over: its last sample (no checkpoint: the state is mid-transition).
-    Emit(v1::PHASE_COMPACTION, st_.l0_compaction, false);
+    Emit(v1::PHASE_COMPACTION, st_.l0_compaction, false, v1::SNAPSHOT_KIND_COMPACTION_END);
     const dem::ContactStats c = sim_->Contacts();
     if (c.particle_contacts == 0 || sim_->num_bodies() - c.rattlers < 4)
       return Fail(v1::FAILURE_REASON_SAMPLE_TOO_SMALL,
@@ -385,10 +402,14 @@ class TestRun {
       const double eps = std::log(l0z / BoxLengths(*sim_).z());
       const bool last = eps >= h.stop_strain();
       if (eps >= st_.next_sample_strain - 1e-12 || last) {
+        const double crossed_from = st_.next_sample_strain;
         while (st_.next_sample_strain <= eps + 1e-12)
           st_.next_sample_strain += spec_.sampling().strain_interval();
         if (last) st_.phase = PhaseId::kDone;
-        Emit(v1::PHASE_SHEAR, st_.l0_shear, !last);
+        Emit(v1::PHASE_SHEAR, st_.l0_shear, !last,
+             last ? v1::SNAPSHOT_KIND_SHEAR_END
+                  : SnapshotDue(crossed_from, st_.next_sample_strain) ? v1::SNAPSHOT_KIND_SHEAR
+                                                                      : v1::SNAPSHOT_KIND_UNSPECIFIED);
         if (st_.lateral_off_samples > 25)
           return Fail(v1::FAILURE_REASON_SERVO_STALLED,
                       fmt::format("the lateral walls lost P_c = {} Pa (off by more than 20% for 25 "

@@ -40,6 +40,10 @@ struct RunCallbacks {
   // seq >= next_seq already delivered will be delivered again (same values).
   std::function<void(const std::string& bytes, int64_t next_seq)> on_checkpoint;
   double checkpoint_interval_s = 60.0;  // wall time between checkpoints; <= 0: never
+  // A particle snapshot (sampling.snapshot_strain_interval set; particles.h), right after
+  // the sample of the same seq and before any checkpoint taken there: a resumed run
+  // delivers again the snapshots of the samples it repeats (same values). May be empty.
+  std::function<void(const v1::ParticleSnapshot&)> on_snapshot;
 };
 
 // Runs the test. REQUIRES: ValidateJobSpec(WithDefaults(spec)).ok() (else it returns FAILED

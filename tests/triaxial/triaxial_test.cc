@@ -2,6 +2,7 @@
 // resume, cancellation, failures.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <thread>
@@ -198,6 +199,93 @@ TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
   JobOutcome o3 = ResumeTriaxialTest(bad, cb2);
   EXPECT_EQ(o3.state, v1::JOB_STATE_FAILED);
   EXPECT_NE(o3.message.find("checkpoint"), std::string::npos);
+}
+
+// Snapshots read the engine only: same seed with and without them gives identical samples;
+// they come at the end of compaction, at each snapshot_strain_interval in shear and at the
+// end, each with the seq of its sample, and a resumed run repeats those it repeats.
+TEST(SnapshotTest, SnapshotsFollowTheScheduleAndLeaveTheTrajectoryAlone) {
+  v1::JobSpec spec = Small(60, 50e3, 5.0, 0.02);
+  const Recorded plain = RunSpec(spec);
+  ASSERT_EQ(plain.outcome.state, v1::JOB_STATE_COMPLETED) << plain.outcome.message;
+
+  spec.mutable_sampling()->set_snapshot_strain_interval(0.008);
+  std::vector<v1::Sample> samples;
+  std::vector<v1::ParticleSnapshot> snaps;
+  std::vector<std::pair<std::string, int64_t>> ckpts;
+  RunCallbacks cb;
+  cb.on_sample = [&](const v1::Sample& s) { samples.push_back(s); };
+  cb.on_snapshot = [&](const v1::ParticleSnapshot& p) {
+    ASSERT_FALSE(samples.empty());
+    EXPECT_EQ(p.seq(), samples.back().seq());  // right after its sample
+    snaps.push_back(p);
+  };
+  cb.checkpoint_interval_s = 1e-9;  // at every sample: a resume from mid-shear below
+  cb.on_checkpoint = [&](const std::string& b, int64_t seq) { ckpts.emplace_back(b, seq); };
+  const JobOutcome o = RunTriaxialTest(spec, cb);
+  ASSERT_EQ(o.state, v1::JOB_STATE_COMPLETED) << o.message;
+
+  ASSERT_EQ(samples.size(), plain.samples.size());
+  for (size_t i = 0; i < samples.size(); ++i) {
+    v1::Sample a = samples[i], b = plain.samples[i];
+    a.clear_wall_time_s();
+    b.clear_wall_time_s();
+    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << i;
+  }
+  EXPECT_EQ(o.result.q_crit_pa(), plain.outcome.result.q_crit_pa());
+
+  // Compaction end, eps_ax ~0.008 and ~0.016 (the first samples at or past them), the end.
+  ASSERT_EQ(snaps.size(), 4u);
+  EXPECT_EQ(snaps[0].kind(), v1::SNAPSHOT_KIND_COMPACTION_END);
+  EXPECT_EQ(snaps[0].phase(), v1::PHASE_COMPACTION);
+  EXPECT_EQ(snaps[1].kind(), v1::SNAPSHOT_KIND_SHEAR);
+  EXPECT_GE(snaps[1].eps_ax(), 0.008 - 1e-9);
+  EXPECT_LT(snaps[1].eps_ax(), 0.008 + 0.002 + 1e-3);
+  EXPECT_EQ(snaps[2].kind(), v1::SNAPSHOT_KIND_SHEAR);
+  EXPECT_GE(snaps[2].eps_ax(), 0.016 - 1e-9);
+  EXPECT_LT(snaps[2].eps_ax(), 0.016 + 0.002 + 1e-3);
+  EXPECT_EQ(snaps[3].kind(), v1::SNAPSHOT_KIND_SHEAR_END);
+  EXPECT_EQ(snaps[3].seq(), samples.back().seq());
+  for (const v1::ParticleSnapshot& p : snaps) {
+    const v1::Sample& at = samples[p.seq()];
+    EXPECT_EQ(p.step(), at.step());
+    EXPECT_EQ(p.eps_ax(), at.eps_ax());
+    EXPECT_EQ(p.sphere_radius_m_size(), 4 * 60);
+    EXPECT_EQ(p.sphere_xyz_m_size(), 3 * 4 * 60);
+    EXPECT_EQ(p.clump_contacts_size(), 60);
+    EXPECT_EQ(p.contact_b_size(), p.contact_a_size());
+    EXPECT_EQ(p.contact_force_n_size(), p.contact_a_size());
+    int rattlers = 0;
+    for (int c : p.clump_contacts()) rattlers += c <= 1;
+    EXPECT_EQ(rattlers, at.rattlers()) << "seq " << p.seq();
+    double box_z = p.box_hi_m(2) - p.box_lo_m(2);
+    EXPECT_GT(box_z, 0.0);
+    for (float f : p.contact_force_n()) EXPECT_GE(f, 0.0f);
+  }
+
+  // Resume from a checkpoint taken before the second shear snapshot: it is delivered again,
+  // with the same bytes.
+  const auto it = std::find_if(ckpts.begin(), ckpts.end(), [&](const auto& c) {
+    return c.second > snaps[1].seq() && c.second <= snaps[2].seq();
+  });
+  ASSERT_NE(it, ckpts.end());
+  std::vector<v1::ParticleSnapshot> again;
+  RunCallbacks cb2;
+  cb2.on_snapshot = [&](const v1::ParticleSnapshot& p) { again.push_back(p); };
+  ASSERT_EQ(ResumeTriaxialTest(it->first, cb2).state, v1::JOB_STATE_COMPLETED);
+  ASSERT_EQ(again.size(), 2u);
+  EXPECT_EQ(again[0].SerializeAsString(), snaps[2].SerializeAsString());
+  EXPECT_EQ(again[1].SerializeAsString(), snaps[3].SerializeAsString());
+}
+
+TEST(SnapshotTest, TooManySnapshotsAreRefusedBeforeTheRun) {
+  v1::JobSpec spec = WithDefaults(Small(60, 50e3, 5.0, 0.5));
+  spec.mutable_sampling()->set_snapshot_strain_interval(0.001);  // 500 > 100
+  const Status s = ValidateJobSpec(spec);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("sampling.snapshot_strain_interval"), std::string::npos);
+  spec.mutable_sampling()->set_snapshot_strain_interval(0.005);  // 100
+  EXPECT_TRUE(ValidateJobSpec(spec).ok()) << ValidateJobSpec(spec).message();
 }
 
 TEST(CancelTest, StopFromAnotherThreadEndsTheRunPromptly) {
