@@ -62,3 +62,11 @@ if(TRIAX_SLURM_TEST_SOURCES)
   set_tests_properties(slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster LABELS slurm
     ENVIRONMENT "TRIAX_SLURM_DIR=${TRIAX_SLURM_TEST_DIR}")
 endif()
+
+# The browser view in a real browser (label `browser`): headless Chromium + Selenium against
+# a triaxd with --http-listen (tests/browser/browser_test.py; Debian chromium,
+# chromium-driver, python3-selenium).
+add_test(NAME browser_e2e
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser_test.py
+                 --triaxd $<TARGET_FILE:triaxd> --triax $<TARGET_FILE:triax>)
+set_tests_properties(browser_e2e PROPERTIES LABELS browser TIMEOUT 300)

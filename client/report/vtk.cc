@@ -33,6 +33,11 @@ class VtpBuilder {
   std::string blob_;
 };
 
+template <typename T>
+std::span<const T> Span(const google::protobuf::RepeatedField<T>& f) {
+  return std::span<const T>(f.data(), static_cast<size_t>(f.size()));
+}
+
 Status WriteVtp(const std::string& path, const std::string& piece_attrs, const std::string& body,
                 const std::string& blob) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
@@ -97,13 +102,13 @@ Status VtkSeries::Add(const v1::ParticleSnapshot& p) {
       offsets[s] = s + 1;
     }
     std::string body = "<PointData Scalars=\"radius\" Vectors=\"velocity\">\n";
-    body += b.Array<float>("Float32", "radius", 1, p.sphere_radius_m());
-    body += b.Array<int32_t>("Int32", "clump_id", 1, p.sphere_clump());
+    body += b.Array<float>("Float32", "radius", 1, Span(p.sphere_radius_m()));
+    body += b.Array<int32_t>("Int32", "clump_id", 1, Span(p.sphere_clump()));
     body += b.Array<float>("Float32", "velocity", 3, vel);
     body += b.Array<int32_t>("Int32", "contacts", 1, contacts);
     body += b.Array<uint8_t>("UInt8", "rattler", 1, rattler);
     body += "</PointData>\n<Points>\n";
-    body += b.Array<float>("Float32", "", 3, p.sphere_xyz_m());
+    body += b.Array<float>("Float32", "", 3, Span(p.sphere_xyz_m()));
     body += "</Points>\n";
     body += Cells(b, "Verts", conn, offsets);
     TRIAX_RETURN_IF_ERROR(WriteVtp(dir_ + "/" + e.particles,
@@ -137,7 +142,7 @@ Status VtkSeries::Add(const v1::ParticleSnapshot& p) {
       offsets.push_back(2 * (k + 1));
     }
     std::string body = "<CellData Scalars=\"force_n\">\n";
-    body += b.Array<float>("Float32", "force_n", 1, p.contact_force_n());
+    body += b.Array<float>("Float32", "force_n", 1, Span(p.contact_force_n()));
     body += b.Array<int32_t>("Int32", "wall", 1, wall);
     body += "</CellData>\n<Points>\n";
     body += b.Array<float>("Float32", "", 3, pts);

@@ -148,7 +148,8 @@ class JobsFeed {
       auto page = jobs_->List(req);
       if (!page.ok()) return false;
       for (const v1::Job& j : page->jobs()) {
-        rows += (first ? "" : ",") + Json(j);
+        if (!first) rows += ",";
+        rows += Json(j);
         first = false;
         if (j.state() == v1::JOB_STATE_RUNNING) Track(j.id());
       }
@@ -341,7 +342,8 @@ void HttpServer::Routes() {
       auto page = jobs_->List(lr);
       if (!page.ok()) return Error(res, page.status());
       for (const v1::Job& j : page->jobs()) {
-        out += (first ? "" : ",") + Json(j);
+        if (!first) out += ",";
+        out += Json(j);
         first = false;
       }
       page_token = page->next_page_token();
@@ -467,7 +469,8 @@ void HttpServer::Routes() {
             auto page = jobs->List(lr);
             if (!page.ok()) return false;
             for (const v1::Job& j : page->jobs()) {
-              rows += (first ? "" : ",") + Json(j);
+              if (!first) rows += ",";
+              rows += Json(j);
               first = false;
             }
             page_token = page->next_page_token();
