@@ -10,7 +10,7 @@ PKGS=(
   libeigen3-dev libsqlite3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libssl-dev
   gnuplot-nox
-  zlib1g-dev libcpp-httplib-dev
+  zlib1g-dev libcpp-httplib-dev libbrotli-dev
   python3-vtk9 python3-numpy chromium chromium-driver python3-selenium xvfb xauth
   slurmctld slurmd slurm-client munge
 )

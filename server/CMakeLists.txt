@@ -31,8 +31,11 @@ add_custom_command(
   DEPENDS ${TRIAX_HTTP_ASSETS} ${CMAKE_CURRENT_SOURCE_DIR}/http/embed.cmake
   COMMENT "Embedding the browser view's files")
 add_library(triax_http STATIC http/http_server.cc ${CMAKE_CURRENT_BINARY_DIR}/http_assets.cc)
-target_compile_definitions(triax_http PRIVATE CPPHTTPLIB_OPENSSL_SUPPORT)
-target_link_libraries(triax_http PUBLIC triax_jobs PRIVATE triax_rpc spdlog::spdlog OpenSSL::SSL OpenSSL::Crypto)
+# Debian's libcpp-httplib-dev is a compiled library; its .pc file carries the defines it was
+# built with (OpenSSL, zlib, brotli), which the header must see too.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+target_link_libraries(triax_http PUBLIC triax_jobs PRIVATE triax_rpc spdlog::spdlog PkgConfig::HTTPLIB)
 
 add_executable(triaxd triaxd.cc)
 target_link_libraries(triaxd PRIVATE triax_http triax_rpc triax_jobs triax_store CLI11::CLI11 spdlog::spdlog)

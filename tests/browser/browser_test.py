@@ -29,7 +29,7 @@ import urllib.parse
 import urllib.request
 
 from selenium import webdriver
-from selenium.common.exceptions import NoAlertPresentException
+from selenium.common.exceptions import NoAlertPresentException, StaleElementReferenceException
 from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.common.by import By
 
@@ -102,7 +102,7 @@ def http(url, headers=None, data=None):
 
 def check_tokens(args, tmp):
     token = "s3cret-token-for-the-test"
-    tf = os.path.join(tmp, "token")
+    tf = os.path.join(tmp, "token.txt")
     with open(tf, "w") as f:
         f.write(token + "\n")
     # Off loopback without a token: refused at start.
@@ -175,8 +175,8 @@ def no_alert(drv):
 def job_spec(n, name):
     return {"name": name, "num_clumps": n, "confining_pressure_pa": 50000,
             "compaction": {"friction_deg": 5, "max_wall_speed_m_s": 1.0},
-            "shear": {"inertial_number": 5e-4, "stop_strain": 0.06, "critical_strain_min": 0.03},
-            "sampling": {"strain_interval": 0.0005, "compaction_interval_steps": 200},
+            "shear": {"inertial_number": 2e-4, "stop_strain": 0.3, "critical_strain_min": 0.2},
+            "sampling": {"strain_interval": 0.002, "compaction_interval_steps": 200},
             "seed": 3}
 
 
@@ -192,14 +192,21 @@ def check_pages(args, tmp):
         log("submitted " + jid)
         drv = browser()
         drv.get(d.base + "/")
-        row = wait_for(lambda: drv.find_elements(By.CSS_SELECTOR, 'tr[data-id="%s"]' % jid), 20,
-                       "the job's row on the jobs page")[0]
-        name = row.find_element(By.CSS_SELECTOR, "td.name").text
+        wait_for(lambda: drv.find_elements(By.CSS_SELECTOR, 'tr[data-id="%s"]' % jid), 20,
+                 "the job's row on the jobs page")
+        # Rows are replaced as the job progresses: read the name in one script call.
+        name = drv.execute_script(
+            "return document.querySelector('tr[data-id=\"%s\"] td.name').textContent" % jid)
         if name != EVIL:
             fail("the job name shows as %r, not as the text %r" % (name, EVIL))
         no_alert(drv)
         log("jobs page: the row, the name as text: OK")
-        row.find_element(By.LINK_TEXT, jid).click()
+        for _ in range(20):  # the row may be replaced between finding and clicking it
+            try:
+                drv.find_element(By.LINK_TEXT, jid).click()
+                break
+            except StaleElementReferenceException:
+                time.sleep(0.05)
         wait_for(lambda: text(drv, "job-id") == jid, 10, "the job page")
         if text(drv, "job-name") != EVIL:
             fail("job page: the name shows as %r" % text(drv, "job-name"))
@@ -242,8 +249,9 @@ def check_pages(args, tmp):
 
         # A campaign of three small jobs.
         base = job_spec(args.campaign_clumps, "csl")
+        base["shear"]["inertial_number"] = 1e-3
         base["shear"]["stop_strain"] = 0.04
-        base["sampling"]["strain_interval"] = 0.002
+        base["shear"]["critical_strain_min"] = 0.02
         creq = os.path.join(tmp, "campaign.json")
         with open(creq, "w") as f:
             json.dump({"name": "CSL " + EVIL, "base": base,
@@ -281,7 +289,7 @@ def main():
     ap.add_argument("--triaxd", required=True)
     ap.add_argument("--triax", required=True)
     ap.add_argument("--screenshots", default="")
-    ap.add_argument("--clumps", type=int, default=40)
+    ap.add_argument("--clumps", type=int, default=150)  # ~10 s of running: enough to see it grow
     ap.add_argument("--campaign-clumps", type=int, default=30)
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
     args = ap.parse_args()

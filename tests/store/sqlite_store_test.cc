@@ -271,7 +271,8 @@ TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
     for (const char* sql : {"ALTER TABLE campaigns DROP COLUMN description",
                             "ALTER TABLE campaigns DROP COLUMN num_jobs",
                             "ALTER TABLE campaigns DROP COLUMN cancel_requested",
-                            "DROP TABLE executor_runs", "PRAGMA user_version=1"}) {
+                            "DROP TABLE executor_runs", "DROP TABLE snapshots",
+                            "PRAGMA user_version=1"}) {
       ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
     }
     sqlite3_close(db);
