@@ -519,5 +519,84 @@ TEST_F(E2eTest, CampaignSurvivesKillNineAndTheCliFollowsListsAndCancels) {
   EXPECT_NE(out.find("colour"), std::string::npos) << out;
 }
 
+// Particle snapshots end to end: stored by the daemon (ListSnapshots / GetSnapshot), written
+// as VTK by `triax export --format vtk`, and byte for byte the same files from `triax run
+// --local --snapshots` (same spec, seed and thread count: the same trajectory).
+TEST_F(E2eTest, SnapshotsAreStoredExportedAsVtkAndTheSameFromALocalRun) {
+  StartDaemon();
+  v1::JobSpec spec = Tiny(0.05, "snapshots");
+  spec.mutable_sampling()->set_snapshot_strain_interval(0.025);
+  spec.mutable_numerics()->set_threads(1);
+  const std::string id = Submit(spec);
+  ASSERT_EQ(WaitFinal(id).state(), v1::JOB_STATE_COMPLETED) << Log();
+  v1::ListSnapshotsResponse list;
+  {
+    grpc::ClientContext ctx;
+    v1::ListSnapshotsRequest req;
+    req.set_id(id);
+    ASSERT_TRUE(stub_->ListSnapshots(&ctx, req, &list).ok());
+  }
+  ASSERT_EQ(list.snapshots_size(), 3);  // end of compaction, eps_ax 0.025, end of shear
+  EXPECT_EQ(list.snapshots(0).kind(), v1::SNAPSHOT_KIND_COMPACTION_END);
+  EXPECT_EQ(list.snapshots(1).kind(), v1::SNAPSHOT_KIND_SHEAR);
+  EXPECT_EQ(list.snapshots(2).kind(), v1::SNAPSHOT_KIND_SHEAR_END);
+  const std::vector<v1::Sample> samples = Samples(id);
+  for (const v1::SnapshotInfo& i : list.snapshots()) {
+    ASSERT_LT(i.seq(), static_cast<int64_t>(samples.size()));
+    EXPECT_EQ(i.step(), samples[i.seq()].step());
+    EXPECT_EQ(i.num_spheres(), 4 * 30);
+    EXPECT_GT(i.num_contacts(), 0);
+    EXPECT_GT(i.stored_bytes(), 0);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::GetSnapshotRequest req;
+    req.set_id(id);
+    req.set_seq(list.snapshots(2).seq());
+    v1::ParticleSnapshot p;
+    ASSERT_TRUE(stub_->GetSnapshot(&ctx, req, &p).ok());
+    EXPECT_EQ(p.sphere_radius_m_size(), 120);
+    EXPECT_EQ(p.contact_a_size(), list.snapshots(2).num_contacts());
+    grpc::ClientContext ctx2;
+    req.set_seq(list.snapshots(2).seq() + 1);
+    EXPECT_EQ(stub_->GetSnapshot(&ctx2, req, &p).error_code(), grpc::StatusCode::NOT_FOUND);
+  }
+  int rc = 0;
+  std::string out = Cli("export " + id + " --format vtk -o " + dir_ + "/vtk", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string pvd = testutil::ReadFile(dir_ + "/vtk/snapshots.pvd");
+  int sets = 0;
+  for (size_t p = pvd.find("<DataSet"); p != std::string::npos; p = pvd.find("<DataSet", p + 1))
+    ++sets;
+  EXPECT_EQ(sets, 9) << pvd;
+  // A job without snapshots says so.
+  const std::string plain = Submit(Tiny(0.05, "no snapshots"));
+  ASSERT_EQ(WaitFinal(plain).state(), v1::JOB_STATE_COMPLETED);
+  out = Cli("export " + plain + " --format vtk -o " + dir_ + "/none", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("has no snapshots"), std::string::npos) << out;
+
+  // The same test in this process writes the same files.
+  std::string json;
+  google::protobuf::util::JsonPrintOptions jo;
+  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(spec, &json, jo).ok());
+  { std::ofstream(dir_ + "/spec.json") << json; }
+  auto local = RunCommand(std::string(TRIAX_CLI_PATH) + " run --local " + dir_ +
+                          "/spec.json --quiet --out " + dir_ + "/local --snapshots " + dir_ +
+                          "/local_vtk");
+  ASSERT_EQ(local.rc, 0) << local.out;
+  EXPECT_EQ(testutil::ReadFile(dir_ + "/local_vtk/snapshots.pvd"), pvd);
+  for (const v1::SnapshotInfo& i : list.snapshots()) {
+    char tag[16];
+    std::snprintf(tag, sizeof tag, "%06lld", static_cast<long long>(i.seq()));
+    for (const char* kind : {"particles_", "contacts_", "walls_"}) {
+      const std::string name = std::string(kind) + tag + ".vtp";
+      const std::string a = testutil::ReadFile(dir_ + "/vtk/" + name);
+      EXPECT_FALSE(a.empty()) << name;
+      EXPECT_TRUE(a == testutil::ReadFile(dir_ + "/local_vtk/" + name)) << name;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace triax
