@@ -127,9 +127,9 @@ int RunLocal(const RunLocalArgs& a) {
   }
   if (a.json) fmt::print("{}\n", result);
   if (vtk && !a.quiet)
-    fmt::print(stderr, "wrote {} snapshot files and {}\n", vtk->files().size(),
-               (a.snapshots_dir.empty() ? a.out_dir + "/snapshots" : a.snapshots_dir) +
-                   "/snapshots.pvd");
+    fmt::print(
+        stderr, "wrote {} snapshot files and {}\n", vtk->files().size(),
+        (a.snapshots_dir.empty() ? a.out_dir + "/snapshots" : a.snapshots_dir) + "/snapshots.pvd");
   if (vtk_errors > 0) return 2;
   if (o.state != v1::JOB_STATE_COMPLETED) {
     spdlog::error("{}: {} ({})", state, o.message, v1::FailureReason_Name(o.reason));

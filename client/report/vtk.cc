@@ -57,8 +57,7 @@ Status WriteVtp(const std::string& path, const std::string& piece_attrs, const s
 // Cells of one kind (Verts, Lines or Polys): connectivity and offsets.
 std::string Cells(VtpBuilder& b, const char* kind, const std::vector<int64_t>& conn,
                   const std::vector<int64_t>& offsets) {
-  return fmt::format("<{}>\n", kind) +
-         b.Array<int64_t>("Int64", "connectivity", 1, conn) +
+  return fmt::format("<{}>\n", kind) + b.Array<int64_t>("Int64", "connectivity", 1, conn) +
          b.Array<int64_t>("Int64", "offsets", 1, offsets) + fmt::format("</{}>\n", kind);
 }
 
@@ -77,8 +76,7 @@ Status VtkSeries::Add(const v1::ParticleSnapshot& p) {
   if (p.sphere_xyz_m_size() != 3 * ns || p.sphere_clump_size() != ns ||
       p.clump_velocity_m_s_size() != 3 * nb || p.contact_b_size() != nc ||
       p.contact_force_n_size() != nc || p.box_lo_m_size() != 3 || p.box_hi_m_size() != 3)
-    return Status::InvalidArgument(
-        fmt::format("snapshot {}: array lengths disagree", p.seq()));
+    return Status::InvalidArgument(fmt::format("snapshot {}: array lengths disagree", p.seq()));
   for (int64_t s = 0; s < ns; ++s)
     if (p.sphere_clump(s) < 0 || p.sphere_clump(s) >= nb)
       return Status::InvalidArgument(fmt::format("snapshot {}: bad clump id", p.seq()));
@@ -111,9 +109,9 @@ Status VtkSeries::Add(const v1::ParticleSnapshot& p) {
     body += b.Array<float>("Float32", "", 3, Span(p.sphere_xyz_m()));
     body += "</Points>\n";
     body += Cells(b, "Verts", conn, offsets);
-    TRIAX_RETURN_IF_ERROR(WriteVtp(dir_ + "/" + e.particles,
-                                   fmt::format("NumberOfPoints=\"{}\" NumberOfVerts=\"{}\"", ns, ns),
-                                   body, b.blob()));
+    TRIAX_RETURN_IF_ERROR(WriteVtp(
+        dir_ + "/" + e.particles, fmt::format("NumberOfPoints=\"{}\" NumberOfVerts=\"{}\"", ns, ns),
+        body, b.blob()));
   }
   // Contacts: sphere centres, then one wall foot per sphere-wall contact.
   {
@@ -148,10 +146,10 @@ Status VtkSeries::Add(const v1::ParticleSnapshot& p) {
     body += b.Array<float>("Float32", "", 3, pts);
     body += "</Points>\n";
     body += Cells(b, "Lines", conn, offsets);
-    TRIAX_RETURN_IF_ERROR(WriteVtp(
-        dir_ + "/" + e.contacts,
-        fmt::format("NumberOfPoints=\"{}\" NumberOfLines=\"{}\"", pts.size() / 3, nc), body,
-        b.blob()));
+    TRIAX_RETURN_IF_ERROR(
+        WriteVtp(dir_ + "/" + e.contacts,
+                 fmt::format("NumberOfPoints=\"{}\" NumberOfLines=\"{}\"", pts.size() / 3, nc),
+                 body, b.blob()));
   }
   // Walls: the box's 8 corners (bit i of the corner index: high side of axis i), 6 quads.
   {
@@ -166,8 +164,7 @@ Status VtkSeries::Add(const v1::ParticleSnapshot& p) {
       const int axis = w / 2, side = w % 2;
       const int u = (axis + 1) % 3, v = (axis + 2) % 3;
       const int corners[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-      for (const auto& cv : corners)
-        conn.push_back((side << axis) | (cv[0] << u) | (cv[1] << v));
+      for (const auto& cv : corners) conn.push_back((side << axis) | (cv[0] << u) | (cv[1] << v));
       offsets.push_back(4 * (w + 1));
       wall.push_back(w);
     }
@@ -177,8 +174,8 @@ Status VtkSeries::Add(const v1::ParticleSnapshot& p) {
     body += b.Array<float>("Float32", "", 3, pts);
     body += "</Points>\n";
     body += Cells(b, "Polys", conn, offsets);
-    TRIAX_RETURN_IF_ERROR(WriteVtp(dir_ + "/" + e.walls,
-                                   "NumberOfPoints=\"8\" NumberOfPolys=\"6\"", body, b.blob()));
+    TRIAX_RETURN_IF_ERROR(
+        WriteVtp(dir_ + "/" + e.walls, "NumberOfPoints=\"8\" NumberOfPolys=\"6\"", body, b.blob()));
   }
   files_.push_back(dir_ + "/" + e.particles);
   files_.push_back(dir_ + "/" + e.contacts);

@@ -18,8 +18,8 @@ namespace triax::server {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr auto kPoll = std::chrono::milliseconds(500);       // stop-flag check of a stream
-constexpr auto kKeepAlive = std::chrono::seconds(10);        // comment line on a quiet stream
+constexpr auto kPoll = std::chrono::milliseconds(500);          // stop-flag check of a stream
+constexpr auto kKeepAlive = std::chrono::seconds(10);           // comment line on a quiet stream
 constexpr auto kRowInterval = std::chrono::milliseconds(1000);  // a running job's row, at most
 constexpr char kCookie[] = "triax_token";
 
@@ -350,12 +350,12 @@ void HttpServer::Routes() {
     } while (!page_token.empty());
     res.set_content(out + "]", "application/json");
   });
-  s.Get(R"(/api/jobs/([A-Za-z0-9_.-]+))", [this](const httplib::Request& req,
-                                                  httplib::Response& res) {
-    auto j = jobs_->Get(req.matches[1]);
-    if (!j.ok()) return Error(res, j.status());
-    res.set_content(Json(*j), "application/json");
-  });
+  s.Get(R"(/api/jobs/([A-Za-z0-9_.-]+))",
+        [this](const httplib::Request& req, httplib::Response& res) {
+          auto j = jobs_->Get(req.matches[1]);
+          if (!j.ok()) return Error(res, j.status());
+          res.set_content(Json(*j), "application/json");
+        });
   s.Get("/api/campaigns", [this](const httplib::Request&, httplib::Response& res) {
     v1::ListCampaignsRequest lr;
     lr.set_page_size(1000);
@@ -363,17 +363,15 @@ void HttpServer::Routes() {
     if (!c.ok()) return Error(res, c.status());
     res.set_content(Json(*c), "application/json");
   });
-  s.Get(R"(/api/campaigns/([A-Za-z0-9_.-]+))", [this](const httplib::Request& req,
-                                                       httplib::Response& res) {
-    auto c = jobs_->GetCampaign(req.matches[1]);
-    if (!c.ok()) return Error(res, c.status());
-    res.set_content(Json(*c), "application/json");
-  });
+  s.Get(R"(/api/campaigns/([A-Za-z0-9_.-]+))",
+        [this](const httplib::Request& req, httplib::Response& res) {
+          auto c = jobs_->GetCampaign(req.matches[1]);
+          if (!c.ok()) return Error(res, c.status());
+          res.set_content(Json(*c), "application/json");
+        });
 
   // ---- live feeds (Server-Sent Events)
-  auto sse_headers = [](httplib::Response& res) {
-    res.set_header("X-Accel-Buffering", "no");
-  };
+  auto sse_headers = [](httplib::Response& res) { res.set_header("X-Accel-Buffering", "no"); };
   s.Get("/api/events/jobs", [this, sse_headers](const httplib::Request&, httplib::Response& res) {
     sse_headers(res);
     auto stopping = stopping_;
@@ -385,123 +383,125 @@ void HttpServer::Routes() {
                                        return false;  // the feed ends with the connection
                                      });
   });
-  s.Get(R"(/api/jobs/([A-Za-z0-9_.-]+)/events)", [this, sse_headers](const httplib::Request& req,
-                                                                     httplib::Response& res) {
-    // Resume after the last sample the page saw (EventSource's Last-Event-ID), else from_seq.
-    int64_t from = 0;
-    try {
-      const std::string last = req.get_header_value("Last-Event-ID");
-      if (!last.empty())
-        from = std::stoll(last) + 1;
-      else if (req.has_param("from_seq"))
-        from = std::stoll(req.get_param_value("from_seq"));
-    } catch (...) {
-      return Error(res, Status::InvalidArgument("from_seq / Last-Event-ID is not a number"));
-    }
-    auto st = std::make_shared<JobStream>();
-    v1::WatchJobRequest wr;
-    wr.set_id(req.matches[1]);
-    wr.set_from_seq(from);
-    Wake* wake = &st->wake;
-    auto cursor = jobs_->Watch(wr, [wake] { wake->Notify(); });
-    if (!cursor.ok()) return Error(res, cursor.status());
-    st->cursor = std::move(*cursor);
-    sse_headers(res);
-    auto stopping = stopping_;
-    res.set_chunked_content_provider(
-        "text/event-stream", [st, stopping](size_t, httplib::DataSink& sink) {
-          auto last_write = Clock::now();
-          while (!stopping->load()) {
-            v1::WatchEvent ev;
-            auto k = st->cursor->Next(&ev);
-            if (!k.ok()) {
-              spdlog::warn("http: job stream: {}", k.status().ToString());
-              return false;
-            }
-            if (*k == WatchCursor::Kind::kEnd) {
-              Send(sink, Event("end", "{}"));
-              sink.done();
-              return true;
-            }
-            if (*k == WatchCursor::Kind::kEvent) {
-              const bool ok = ev.has_sample()
-                                  ? Send(sink, Event("sample", Json(ev.sample()), ev.sample().seq()))
-                                  : Send(sink, Event("job", Json(ev.job())));
-              if (!ok) return false;
-              last_write = Clock::now();
-              continue;
-            }
-            if (Clock::now() - last_write >= kKeepAlive) {
-              if (!Send(sink, ": keep-alive\n\n")) return false;
-              last_write = Clock::now();
-            }
-            st->wake.WaitFor(kPoll);
+  s.Get(R"(/api/jobs/([A-Za-z0-9_.-]+)/events)",
+        [this, sse_headers](const httplib::Request& req, httplib::Response& res) {
+          // Resume after the last sample the page saw (EventSource's Last-Event-ID), else from_seq.
+          int64_t from = 0;
+          try {
+            const std::string last = req.get_header_value("Last-Event-ID");
+            if (!last.empty())
+              from = std::stoll(last) + 1;
+            else if (req.has_param("from_seq"))
+              from = std::stoll(req.get_param_value("from_seq"));
+          } catch (...) {
+            return Error(res, Status::InvalidArgument("from_seq / Last-Event-ID is not a number"));
           }
-          return false;
-        },
-        [st](bool) { st->cursor->Close(); });
-  });
-  s.Get(R"(/api/campaigns/([A-Za-z0-9_.-]+)/events)", [this, sse_headers](
-                                                          const httplib::Request& req,
-                                                          httplib::Response& res) {
-    auto st = std::make_shared<CampaignStream>();
-    v1::WatchCampaignRequest wr;
-    wr.set_id(req.matches[1]);
-    Wake* wake = &st->wake;
-    auto cursor = jobs_->WatchCampaign(wr, [wake] { wake->Notify(); });
-    if (!cursor.ok()) return Error(res, cursor.status());
-    st->cursor = std::move(*cursor);
-    sse_headers(res);
-    auto stopping = stopping_;
-    JobService* jobs = jobs_;
-    const std::string id = req.matches[1];
-    res.set_chunked_content_provider(
-        "text/event-stream", [st, stopping, jobs, id](size_t, httplib::DataSink& sink) {
-          // The campaign's jobs first (after the cursor subscribed: no change is lost).
-          std::string rows = "[";
-          bool first = true;
-          std::string page_token;
-          do {
-            v1::ListJobsRequest lr;
-            lr.set_campaign_id(id);
-            lr.set_page_size(1000);
-            lr.set_page_token(page_token);
-            auto page = jobs->List(lr);
-            if (!page.ok()) return false;
-            for (const v1::Job& j : page->jobs()) {
-              if (!first) rows += ",";
-              rows += Json(j);
-              first = false;
-            }
-            page_token = page->next_page_token();
-          } while (!page_token.empty());
-          if (!Send(sink, Event("jobs", rows + "]"))) return false;
-          auto last_write = Clock::now();
-          while (!stopping->load()) {
-            v1::CampaignEvent ev;
-            auto k = st->cursor->Next(&ev);
-            if (!k.ok()) return false;
-            if (*k == CampaignCursor::Kind::kEnd) {
-              Send(sink, Event("end", "{}"));
-              sink.done();
-              return true;
-            }
-            if (*k == CampaignCursor::Kind::kEvent) {
-              if (!Send(sink, Event("campaign", Json(ev.campaign())))) return false;
-              if (ev.has_job() && !Send(sink, Event("job", Json(ev.job())))) return false;
-              last_write = Clock::now();
-              continue;
-            }
-            if (Clock::now() - last_write >= kKeepAlive) {
-              if (!Send(sink, ": keep-alive\n\n")) return false;
-              last_write = Clock::now();
-            }
-            st->wake.WaitFor(kPoll);
-          }
-          return false;
-        },
-        [st](bool) { st->cursor->Close(); });
-  });
+          auto st = std::make_shared<JobStream>();
+          v1::WatchJobRequest wr;
+          wr.set_id(req.matches[1]);
+          wr.set_from_seq(from);
+          Wake* wake = &st->wake;
+          auto cursor = jobs_->Watch(wr, [wake] { wake->Notify(); });
+          if (!cursor.ok()) return Error(res, cursor.status());
+          st->cursor = std::move(*cursor);
+          sse_headers(res);
+          auto stopping = stopping_;
+          res.set_chunked_content_provider(
+              "text/event-stream",
+              [st, stopping](size_t, httplib::DataSink& sink) {
+                auto last_write = Clock::now();
+                while (!stopping->load()) {
+                  v1::WatchEvent ev;
+                  auto k = st->cursor->Next(&ev);
+                  if (!k.ok()) {
+                    spdlog::warn("http: job stream: {}", k.status().ToString());
+                    return false;
+                  }
+                  if (*k == WatchCursor::Kind::kEnd) {
+                    Send(sink, Event("end", "{}"));
+                    sink.done();
+                    return true;
+                  }
+                  if (*k == WatchCursor::Kind::kEvent) {
+                    const bool ok =
+                        ev.has_sample()
+                            ? Send(sink, Event("sample", Json(ev.sample()), ev.sample().seq()))
+                            : Send(sink, Event("job", Json(ev.job())));
+                    if (!ok) return false;
+                    last_write = Clock::now();
+                    continue;
+                  }
+                  if (Clock::now() - last_write >= kKeepAlive) {
+                    if (!Send(sink, ": keep-alive\n\n")) return false;
+                    last_write = Clock::now();
+                  }
+                  st->wake.WaitFor(kPoll);
+                }
+                return false;
+              },
+              [st](bool) { st->cursor->Close(); });
+        });
+  s.Get(R"(/api/campaigns/([A-Za-z0-9_.-]+)/events)",
+        [this, sse_headers](const httplib::Request& req, httplib::Response& res) {
+          auto st = std::make_shared<CampaignStream>();
+          v1::WatchCampaignRequest wr;
+          wr.set_id(req.matches[1]);
+          Wake* wake = &st->wake;
+          auto cursor = jobs_->WatchCampaign(wr, [wake] { wake->Notify(); });
+          if (!cursor.ok()) return Error(res, cursor.status());
+          st->cursor = std::move(*cursor);
+          sse_headers(res);
+          auto stopping = stopping_;
+          JobService* jobs = jobs_;
+          const std::string id = req.matches[1];
+          res.set_chunked_content_provider(
+              "text/event-stream",
+              [st, stopping, jobs, id](size_t, httplib::DataSink& sink) {
+                // The campaign's jobs first (after the cursor subscribed: no change is lost).
+                std::string rows = "[";
+                bool first = true;
+                std::string page_token;
+                do {
+                  v1::ListJobsRequest lr;
+                  lr.set_campaign_id(id);
+                  lr.set_page_size(1000);
+                  lr.set_page_token(page_token);
+                  auto page = jobs->List(lr);
+                  if (!page.ok()) return false;
+                  for (const v1::Job& j : page->jobs()) {
+                    if (!first) rows += ",";
+                    rows += Json(j);
+                    first = false;
+                  }
+                  page_token = page->next_page_token();
+                } while (!page_token.empty());
+                if (!Send(sink, Event("jobs", rows + "]"))) return false;
+                auto last_write = Clock::now();
+                while (!stopping->load()) {
+                  v1::CampaignEvent ev;
+                  auto k = st->cursor->Next(&ev);
+                  if (!k.ok()) return false;
+                  if (*k == CampaignCursor::Kind::kEnd) {
+                    Send(sink, Event("end", "{}"));
+                    sink.done();
+                    return true;
+                  }
+                  if (*k == CampaignCursor::Kind::kEvent) {
+                    if (!Send(sink, Event("campaign", Json(ev.campaign())))) return false;
+                    if (ev.has_job() && !Send(sink, Event("job", Json(ev.job())))) return false;
+                    last_write = Clock::now();
+                    continue;
+                  }
+                  if (Clock::now() - last_write >= kKeepAlive) {
+                    if (!Send(sink, ": keep-alive\n\n")) return false;
+                    last_write = Clock::now();
+                  }
+                  st->wake.WaitFor(kPoll);
+                }
+                return false;
+              },
+              [st](bool) { st->cursor->Close(); });
+        });
 }
 
 }  // namespace triax::server

@@ -44,8 +44,8 @@ class Server;
 namespace triax::server {
 
 struct HttpOptions {
-  std::string listen;  // HOST:PORT; port 0 picks a free one
-  std::string token;   // empty: no check (loopback only)
+  std::string listen;             // HOST:PORT; port 0 picks a free one
+  std::string token;              // empty: no check (loopback only)
   std::string tls_cert, tls_key;  // PEM files: serve HTTPS
   int max_connections = 32;       // handler threads (each live page holds one)
 };

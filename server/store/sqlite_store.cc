@@ -2,7 +2,6 @@
 
 #include <spdlog/spdlog.h>
 #include <sqlite3.h>
-
 #include <zlib.h>
 
 #include <chrono>
@@ -790,9 +789,9 @@ Status SqliteStore::PutSnapshot(const std::string& id, const v1::ParticleSnapsho
     sqlite3_bind_int64(c, 2, p.seq());
     if (sqlite3_step(c) != SQLITE_ROW) return Error("count snapshots");
     if (sqlite3_column_int64(c, 0) >= kMaxSnapshotsPerJob)
-      return Status(StatusCode::kResourceExhausted,
-                    "job " + id + " already holds " + std::to_string(kMaxSnapshotsPerJob) +
-                        " snapshots");
+      return Status(
+          StatusCode::kResourceExhausted,
+          "job " + id + " already holds " + std::to_string(kMaxSnapshotsPerJob) + " snapshots");
   }
   sqlite3_stmt* s = Prepare(
       "INSERT OR REPLACE INTO snapshots(job_order, seq, kind, step, time_s, eps_ax, "

@@ -407,9 +407,9 @@ class TestRun {
           st_.next_sample_strain += spec_.sampling().strain_interval();
         if (last) st_.phase = PhaseId::kDone;
         Emit(v1::PHASE_SHEAR, st_.l0_shear, !last,
-             last ? v1::SNAPSHOT_KIND_SHEAR_END
-                  : SnapshotDue(crossed_from, st_.next_sample_strain) ? v1::SNAPSHOT_KIND_SHEAR
-                                                                      : v1::SNAPSHOT_KIND_UNSPECIFIED);
+             last                                                ? v1::SNAPSHOT_KIND_SHEAR_END
+             : SnapshotDue(crossed_from, st_.next_sample_strain) ? v1::SNAPSHOT_KIND_SHEAR
+                                                                 : v1::SNAPSHOT_KIND_UNSPECIFIED);
         if (st_.lateral_off_samples > 25)
           return Fail(v1::FAILURE_REASON_SERVO_STALLED,
                       fmt::format("the lateral walls lost P_c = {} Pa (off by more than 20% for 25 "

@@ -11,9 +11,10 @@ Selenium (Debian chromium, chromium-driver, python3-selenium).
    non-loopback --http-listen without a token.
 2. The jobs page lists a submitted job named <script>alert(1)</script> as text (no alert, no
    script element made of it); its page shows the chart's point count growing while the job
-   runs, then COMPLETED with the result, no duplicate and no gap, as many points as stored.
+   runs, then COMPLETED with the result, no duplicate and no gap, as many points as stored;
+   its feed asked with Last-Event-ID K resumes at K + 1 and ends.
 3. A campaign page lists its jobs and, once they complete, one CSL point per job.
-With --screenshots, saves job.png and campaign.png there (docs/img/browser_*.png).
+With --screenshots, saves browser_job.png, browser_jobs.png and browser_campaign.png there.
 Exit 0 when every check passes; prints the first failure otherwise.
 """
 import argparse
@@ -243,6 +244,18 @@ def check_pages(args, tmp):
             fail("%d chart canvases" % len(canvases))
         log("job page: COMPLETED, %s points, no duplicate, no gap, result shown: OK" %
             text(drv, "points"))
+        # A reconnecting EventSource sends Last-Event-ID (the last sample's seq): the feed
+        # resumes right after it, to the end, with no gap.
+        req = urllib.request.Request(d.base + "/api/jobs/%s/events" % jid,
+                                     headers={"Last-Event-ID": "10"})
+        with urllib.request.urlopen(req, timeout=30) as r:
+            feed = r.read().decode()
+        ids = [int(l[4:]) for l in feed.splitlines() if l.startswith("id: ")]
+        if not ids or ids != list(range(11, int(stored["num_samples"]))):
+            fail("the feed after Last-Event-ID 10 gave seqs %r..." % ids[:5])
+        if "event: end" not in feed:
+            fail("the feed of a finished job did not end")
+        log("resume after Last-Event-ID: seqs 11..%d, then end: OK" % ids[-1])
         if args.screenshots:
             drv.execute_script("window.scrollTo(0, 0)")
             drv.save_screenshot(os.path.join(args.screenshots, "browser_job.png"))
@@ -261,6 +274,11 @@ def check_pages(args, tmp):
                                       timeout=30).decode()
         cid = out.split()[1]
         log("submitted campaign " + cid)
+        if args.screenshots:  # the jobs page while the campaign runs
+            drv.get(d.base + "/")
+            wait_for(lambda: text(drv, "status") == "live", 10, "the jobs page")
+            time.sleep(1.0)
+            drv.save_screenshot(os.path.join(args.screenshots, "browser_jobs.png"))
         drv.get(d.base + "/campaigns/" + cid)
         wait_for(lambda: len(drv.find_elements(By.CSS_SELECTOR, "#jobs tbody tr")) == 3, 20,
                  "the campaign's three jobs")
@@ -274,10 +292,6 @@ def check_pages(args, tmp):
         log("campaign page: 3 jobs, DONE, 3 CSL points: OK")
         if args.screenshots:
             drv.save_screenshot(os.path.join(args.screenshots, "browser_campaign.png"))
-            drv.get(d.base + "/")
-            wait_for(lambda: text(drv, "status") == "live", 10, "the jobs page")
-            time.sleep(0.5)
-            drv.save_screenshot(os.path.join(args.screenshots, "browser_jobs.png"))
     finally:
         if drv:
             drv.quit()

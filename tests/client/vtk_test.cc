@@ -58,8 +58,8 @@ TEST(VtkTest, ReadBackWithVtkGivesTheEngineValues) {
   dem::EngineOptions opt;
   protocol::CloudSpec cloud;
   cloud.n = 60;
-  auto sim = protocol::GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt,
-                                     cloud);
+  auto sim =
+      protocol::GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
   ASSERT_TRUE(sim.ok());
   dem::Simulation& s = **sim;
   ASSERT_TRUE(s.Initialize().ok());
@@ -70,8 +70,7 @@ TEST(VtkTest, ReadBackWithVtkGivesTheEngineValues) {
   ASSERT_TRUE(protocol::CompactIsotropic(s, cs).ok());
   ASSERT_TRUE(s.Step(50).ok());  // moving: velocities are not all zero
   const v1::Sample m = protocol::Measure(s, l0, v1::PHASE_SHEAR, 7, 0.0);
-  const v1::ParticleSnapshot p =
-      protocol::TakeParticleSnapshot(s, m, v1::SNAPSHOT_KIND_SHEAR);
+  const v1::ParticleSnapshot p = protocol::TakeParticleSnapshot(s, m, v1::SNAPSHOT_KIND_SHEAR);
   ASSERT_EQ(p.sphere_radius_m_size(), s.num_spheres());
   ASSERT_GT(p.contact_a_size(), s.num_bodies());  // a dense packing
   int wall_contacts = 0;

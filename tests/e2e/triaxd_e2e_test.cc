@@ -581,9 +581,9 @@ TEST_F(E2eTest, SnapshotsAreStoredExportedAsVtkAndTheSameFromALocalRun) {
   google::protobuf::util::JsonPrintOptions jo;
   ASSERT_TRUE(google::protobuf::util::MessageToJsonString(spec, &json, jo).ok());
   { std::ofstream(dir_ + "/spec.json") << json; }
-  auto local = RunCommand(std::string(TRIAX_CLI_PATH) + " run --local " + dir_ +
-                          "/spec.json --quiet --out " + dir_ + "/local --snapshots " + dir_ +
-                          "/local_vtk");
+  auto local =
+      RunCommand(std::string(TRIAX_CLI_PATH) + " run --local " + dir_ +
+                 "/spec.json --quiet --out " + dir_ + "/local --snapshots " + dir_ + "/local_vtk");
   ASSERT_EQ(local.rc, 0) << local.out;
   EXPECT_EQ(testutil::ReadFile(dir_ + "/local_vtk/snapshots.pvd"), pvd);
   for (const v1::SnapshotInfo& i : list.snapshots()) {

@@ -70,9 +70,8 @@ TEST_F(SnapshotStoreTest, SnapshotsAreStoredCompressedReplacedByRepeatsAndCapped
   EXPECT_EQ(got->SerializeAsString(), snap(5, 400).SerializeAsString());
   EXPECT_EQ(store_->GetSnapshot("a", 3).status().code(), StatusCode::kNotFound);
   // The cap: kMaxSnapshotsPerJob per job; a repeat of a stored one still goes in.
-  for (int64_t i = 0; static_cast<int>(store_->ListSnapshots("a")->size()) <
-                      Store::kMaxSnapshotsPerJob;
-       ++i)
+  for (int64_t i = 0;
+       static_cast<int>(store_->ListSnapshots("a")->size()) < Store::kMaxSnapshotsPerJob; ++i)
     ASSERT_TRUE(store_->PutSnapshot("a", snap(100 + i, 4)).ok());
   EXPECT_EQ(store_->PutSnapshot("a", snap(99999, 4)).code(), StatusCode::kResourceExhausted);
   EXPECT_TRUE(store_->PutSnapshot("a", snap(5, 4)).ok());

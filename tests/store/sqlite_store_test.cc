@@ -268,11 +268,11 @@ TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
   {  // Turn the file back into schema version 1 (no campaign columns), as an old daemon left it.
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-    for (const char* sql : {"ALTER TABLE campaigns DROP COLUMN description",
-                            "ALTER TABLE campaigns DROP COLUMN num_jobs",
-                            "ALTER TABLE campaigns DROP COLUMN cancel_requested",
-                            "DROP TABLE executor_runs", "DROP TABLE snapshots",
-                            "PRAGMA user_version=1"}) {
+    for (const char* sql :
+         {"ALTER TABLE campaigns DROP COLUMN description",
+          "ALTER TABLE campaigns DROP COLUMN num_jobs",
+          "ALTER TABLE campaigns DROP COLUMN cancel_requested", "DROP TABLE executor_runs",
+          "DROP TABLE snapshots", "PRAGMA user_version=1"}) {
       ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
     }
     sqlite3_close(db);

@@ -292,7 +292,7 @@ function campaignPage() {
     setText("c-state", stateName(c.state));
     for (const k of ["completed", "running", "queued", "failed", "cancelled", "total"])
       setText("c-" + k, String(num(c[k]) || 0));
-    setText("c-eta", eta(c.eta_s));
+    setText("c-eta", stateName(c.state) === "ACTIVE" ? eta(c.eta_s) : "");
     $("c-bar").style.width = (100 * num(c.progress || 0)).toFixed(1) + "%";
   }
 
