@@ -371,6 +371,18 @@ int RunRemoteWorker(const RemoteWorkerArgs& a) {
       sender.Checkpoint(bytes, next_seq);
     };
     cb.checkpoint_interval_s = job.checkpoint_interval_s();
+    // Snapshots are rare (<= 102 a job) and ~1 MB at N = 7,500: sent at once from the runner
+    // thread, as the local executor stores them. A failure costs the snapshot, not the job.
+    cb.on_snapshot = [&](const v1::ParticleSnapshot& p) {
+      v1::PutSnapshotRequest req;
+      *req.mutable_auth() = link.auth();
+      *req.mutable_snapshot() = p;
+      v1::PutSnapshotResponse resp;
+      grpc::Status ps = link.Call("PutSnapshot", &v1::TriaxWorker::Stub::PutSnapshot, req, &resp);
+      if (!ps.ok())
+        spdlog::warn("job {}: snapshot at seq {} not stored: {}", a.job_id, p.seq(),
+                     ps.error_message());
+    };
     if (!job.checkpoint().empty()) {
       out = protocol::ResumeTriaxialTest(job.checkpoint(), cb, stop.get_token());
       if (out.state == v1::JOB_STATE_FAILED && out.reason == v1::FAILURE_REASON_INTERNAL &&

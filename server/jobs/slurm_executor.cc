@@ -466,6 +466,12 @@ Result<v1::FetchJobResponse> SlurmExecutor::Fetch(const v1::FetchJobRequest& req
   return r;
 }
 
+Status SlurmExecutor::PutSnapshot(const v1::PutSnapshotRequest& req) {
+  auto a = Authenticate(req.auth());
+  if (!a.ok()) return a.status();
+  return store_->PutSnapshot(req.auth().job_id(), req.snapshot());
+}
+
 Result<v1::PushSamplesResponse> SlurmExecutor::PushSamples(const v1::PushSamplesRequest& req) {
   auto a = Authenticate(req.auth());
   if (!a.ok()) return a.status();

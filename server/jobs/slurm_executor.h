@@ -92,6 +92,7 @@ class SlurmExecutor final : public JobExecutor {
   Result<v1::SaveCheckpointResponse> SaveCheckpoint(const v1::SaveCheckpointRequest& req);
   Status Finish(const v1::FinishRequest& req);
   Status Heartbeat(const v1::HeartbeatRequest& req);
+  Status PutSnapshot(const v1::PutSnapshotRequest& req);
 
   // One monitoring pass (the monitor thread's body; tests call it directly).
   void PollOnce();

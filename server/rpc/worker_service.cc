@@ -45,6 +45,12 @@ grpc::ServerUnaryReactor* TriaxWorkerServiceImpl::Finish(grpc::CallbackServerCon
   return Unary(ctx, [&] { return executor_->Finish(*req); });
 }
 
+grpc::ServerUnaryReactor* TriaxWorkerServiceImpl::PutSnapshot(grpc::CallbackServerContext* ctx,
+                                                              const v1::PutSnapshotRequest* req,
+                                                              v1::PutSnapshotResponse*) {
+  return Unary(ctx, [&] { return executor_->PutSnapshot(*req); });
+}
+
 grpc::ServerUnaryReactor* TriaxWorkerServiceImpl::Heartbeat(grpc::CallbackServerContext* ctx,
                                                             const v1::HeartbeatRequest* req,
                                                             v1::HeartbeatResponse*) {

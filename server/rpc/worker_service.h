@@ -26,6 +26,9 @@ class TriaxWorkerServiceImpl final : public v1::TriaxWorker::CallbackService {
                                            v1::SaveCheckpointResponse* resp) override;
   grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* ctx, const v1::FinishRequest* req,
                                    v1::FinishResponse* resp) override;
+  grpc::ServerUnaryReactor* PutSnapshot(grpc::CallbackServerContext* ctx,
+                                        const v1::PutSnapshotRequest* req,
+                                        v1::PutSnapshotResponse* resp) override;
   grpc::ServerUnaryReactor* Heartbeat(grpc::CallbackServerContext* ctx,
                                       const v1::HeartbeatRequest* req,
                                       v1::HeartbeatResponse* resp) override;

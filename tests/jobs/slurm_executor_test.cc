@@ -278,6 +278,31 @@ TEST_F(SlurmExecutorTest, WorkerRunsTheJobThroughFetchPushCheckpointFinish) {
   EXPECT_EQ(slurm_->submitted.size(), 1u);
 }
 
+// A remote worker's particle snapshots go into the store, with its credential only.
+TEST_F(SlurmExecutorTest, WorkerSnapshotsAreStoredWithItsCredentialOnly) {
+  Start();
+  const std::string id = Submit();
+  Attempt a = WaitSubmitted(1);
+  v1::FetchJobRequest f;
+  *f.mutable_auth() = a.auth;
+  ASSERT_TRUE(ex_->Fetch(f).ok());
+  v1::PutSnapshotRequest p;
+  *p.mutable_auth() = a.auth;
+  p.mutable_snapshot()->set_seq(4);
+  p.mutable_snapshot()->set_kind(v1::SNAPSHOT_KIND_COMPACTION_END);
+  p.mutable_snapshot()->add_sphere_radius_m(0.001f);
+  p.mutable_auth()->set_credential(std::string(64, 'f'));
+  EXPECT_EQ(ex_->PutSnapshot(p).code(), StatusCode::kPermissionDenied);
+  EXPECT_TRUE(store_->ListSnapshots(id)->empty());
+  *p.mutable_auth() = a.auth;
+  ASSERT_TRUE(ex_->PutSnapshot(p).ok());
+  auto list = store_->ListSnapshots(id);
+  ASSERT_TRUE(list.ok());
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].seq(), 4);
+  EXPECT_EQ((*list)[0].num_spheres(), 1);
+}
+
 TEST_F(SlurmExecutorTest, LostWorkerIsResubmittedFromItsCheckpointThenFailsWhenOutOfResubmits) {
   Start();
   const std::string id = Submit();

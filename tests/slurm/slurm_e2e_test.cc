@@ -304,7 +304,9 @@ TEST_F(SlurmE2eTest, CampaignCompletesWithTheLocalExecutorsResults) {
 
 TEST_F(SlurmE2eTest, KilledWorkerResumesFromItsCheckpoint) {
   StartDaemon("slurm");
-  const std::string id = Submit(Medium(5));
+  v1::JobSpec medium = Medium(5);
+  medium.mutable_sampling()->set_snapshot_strain_interval(0.1);
+  const std::string id = Submit(medium);
   // Wait until it has a checkpoint with samples behind it (checkpoints every 0.2 s).
   WaitFor(
       id, [](const v1::Job& j) { return j.num_samples() > 40; }, "40 samples");
@@ -321,6 +323,18 @@ TEST_F(SlurmE2eTest, KilledWorkerResumesFromItsCheckpoint) {
   EXPECT_EQ(SlurmJobsOf(id).size(), 2u);
   auto s = Samples(id);
   ExpectContinuous(s, j.num_samples());
+  {  // Its particle snapshots came through the workers, the resumed attempt's repeats
+     // replacing, not doubling, them: end of compaction, eps_ax 0.1, 0.2, 0.3, end of shear.
+    grpc::ClientContext ctx;
+    v1::ListSnapshotsRequest req;
+    req.set_id(id);
+    v1::ListSnapshotsResponse list;
+    ASSERT_TRUE(stub_->ListSnapshots(&ctx, req, &list).ok());
+    ASSERT_EQ(list.snapshots_size(), 5);
+    EXPECT_EQ(list.snapshots(0).kind(), v1::SNAPSHOT_KIND_COMPACTION_END);
+    EXPECT_EQ(list.snapshots(4).kind(), v1::SNAPSHOT_KIND_SHEAR_END);
+    EXPECT_EQ(list.snapshots(4).seq(), j.num_samples() - 1);
+  }
 
   // The resumed run is the run that was never interrupted.
   v1::JobSpec spec = j.spec();
