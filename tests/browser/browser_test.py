@@ -12,7 +12,8 @@ Selenium (Debian chromium, chromium-driver, python3-selenium).
 2. The jobs page lists a submitted job named <script>alert(1)</script> as text (no alert, no
    script element made of it); its page shows the chart's point count growing while the job
    runs, then COMPLETED with the result, no duplicate and no gap, as many points as stored;
-   its feed asked with Last-Event-ID K resumes at K + 1 and ends.
+   its feed asked with Last-Event-ID K resumes at K + 1 and ends; the jobs page's progress
+   moves while it runs; three tabs that never read and twenty closed at once change nothing.
 3. A campaign page lists its jobs and, once they complete, one CSL point per job.
 With --screenshots, saves browser_job.png, browser_jobs.png and browser_campaign.png there.
 Exit 0 when every check passes; prints the first failure otherwise.
@@ -21,6 +22,7 @@ import argparse
 import json
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
@@ -173,10 +175,11 @@ def no_alert(drv):
         fail("the job name became a script element")
 
 
-def job_spec(n, name):
+def job_spec(n, name, stop_strain=0.3):
     return {"name": name, "num_clumps": n, "confining_pressure_pa": 50000,
             "compaction": {"friction_deg": 5, "max_wall_speed_m_s": 1.0},
-            "shear": {"inertial_number": 2e-4, "stop_strain": 0.3, "critical_strain_min": 0.2},
+            "shear": {"inertial_number": 2e-4, "stop_strain": stop_strain,
+                      "critical_strain_min": 0.5 * stop_strain},
             "sampling": {"strain_interval": 0.002, "compaction_interval_steps": 200},
             "seed": 3}
 
@@ -187,10 +190,21 @@ def check_pages(args, tmp):
     try:
         spec = os.path.join(tmp, "job.json")
         with open(spec, "w") as f:
-            json.dump(job_spec(args.clumps, EVIL), f)
+            json.dump(job_spec(args.clumps, EVIL, args.stop_strain), f)
         jid = subprocess.check_output([args.triax, "--server", d.grpc, "submit", spec],
                                       timeout=30).decode().strip()
         log("submitted " + jid)
+        # Tabs that never read their feed, and tabs closed at once, cost the daemon nothing
+        # the others notice: the job runs and the pages below stay live.
+        stalled = []
+        for _ in range(3):
+            c = socket.create_connection(("127.0.0.1", int(d.base.rsplit(":", 1)[1])))
+            c.sendall(("GET /api/jobs/%s/events HTTP/1.1\r\nHost: x\r\n\r\n" % jid).encode())
+            stalled.append(c)
+        for _ in range(20):
+            c = socket.create_connection(("127.0.0.1", int(d.base.rsplit(":", 1)[1])))
+            c.sendall(b"GET /api/events/jobs HTTP/1.1\r\nHost: x\r\n\r\n")
+            c.close()
         drv = browser()
         drv.get(d.base + "/")
         wait_for(lambda: drv.find_elements(By.CSS_SELECTOR, 'tr[data-id="%s"]' % jid), 20,
@@ -202,6 +216,18 @@ def check_pages(args, tmp):
             fail("the job name shows as %r, not as the text %r" % (name, EVIL))
         no_alert(drv)
         log("jobs page: the row, the name as text: OK")
+        # The row follows the job live: its progress changes while it runs.
+        cells = "return [...document.querySelectorAll('tr[data-id=\"%s\"] td')].map(c => c.textContent)" % jid
+        progress = set()
+        end = time.time() + 30
+        while time.time() < end and len(progress) < 3:
+            row = drv.execute_script(cells)
+            if row and row[3] == "RUNNING":
+                progress.add(row[6])
+            time.sleep(0.1)
+        if len(progress) < 3:
+            fail("the jobs page's progress did not move while running: %r" % sorted(progress))
+        log("jobs page: progress seen moving: %s" % sorted(progress))
         for _ in range(20):  # the row may be replaced between finding and clicking it
             try:
                 drv.find_element(By.LINK_TEXT, jid).click()
@@ -292,6 +318,11 @@ def check_pages(args, tmp):
         log("campaign page: 3 jobs, DONE, 3 CSL points: OK")
         if args.screenshots:
             drv.save_screenshot(os.path.join(args.screenshots, "browser_campaign.png"))
+        st, _, _ = http(d.base + "/api/jobs")
+        if st != 200:
+            fail("/api/jobs after the stalled tabs: %d" % st)
+        for c in stalled:
+            c.close()
     finally:
         if drv:
             drv.quit()
@@ -304,6 +335,7 @@ def main():
     ap.add_argument("--triax", required=True)
     ap.add_argument("--screenshots", default="")
     ap.add_argument("--clumps", type=int, default=150)  # ~10 s of running: enough to see it grow
+    ap.add_argument("--stop-strain", type=float, default=0.5)  # ~15 s here, a margin elsewhere
     ap.add_argument("--campaign-clumps", type=int, default=30)
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
     args = ap.parse_args()
