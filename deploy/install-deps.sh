@@ -11,7 +11,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libssl-dev
   gnuplot-nox
   zlib1g-dev libcpp-httplib-dev libbrotli-dev
-  python3-vtk9 python3-numpy chromium chromium-driver python3-selenium xvfb xauth
+  python3-vtk9 python3-numpy chromium chromium-driver python3-selenium xvfb xauth openssl
   slurmctld slurmd slurm-client munge
 )
 

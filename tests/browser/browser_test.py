@@ -8,7 +8,8 @@ Selenium (Debian chromium, chromium-driver, python3-selenium).
 1. Token rules: a daemon with --token-file on loopback answers 401 to /api without the
    token, sends pages to /login, refuses a wrong token, sets an HttpOnly cookie for the right
    one (then pages and feeds open), and takes "Authorization: Bearer"; triaxd refuses a
-   non-loopback --http-listen without a token.
+   non-loopback --http-listen without a token; the same over HTTPS (--tls-cert/--tls-key),
+   whose cookie is also Secure.
 2. The jobs page lists a submitted job named <script>alert(1)</script> as text (no alert, no
    script element made of it); its page shows the chart's point count growing while the job
    runs, then COMPLETED with the result, no duplicate and no gap, as many points as stored;
@@ -23,6 +24,7 @@ import json
 import os
 import shutil
 import socket
+import ssl
 import subprocess
 import sys
 import tempfile
@@ -146,6 +148,36 @@ def check_tokens(args, tmp):
         if st != 401:
             fail("a token in the URL was accepted: %d" % st)
         log("token rules: OK")
+    finally:
+        d.stop()
+    # HTTPS with the daemon's --tls-cert/--tls-key: the same rules, and a Secure cookie.
+    key, cert = os.path.join(tmp, "key.pem"), os.path.join(tmp, "cert.pem")
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+                    "-subj", "/CN=localhost", "-addext", "subjectAltName=IP:127.0.0.1",
+                    "-keyout", key, "-out", cert], check=True, capture_output=True, timeout=60)
+    d = Daemon(args.triaxd, tmp, "tls", ["--token-file", tf, "--tls-cert", cert, "--tls-key", key])
+    try:
+        base = d.base.replace("http://", "https://")
+        ctx = ssl.create_default_context(cafile=cert)
+        opener = urllib.request.build_opener(NoRedirect, urllib.request.HTTPSHandler(context=ctx))
+        def get(url, headers=None, data=None):
+            try:
+                with opener.open(urllib.request.Request(url, data=data, headers=headers or {}),
+                                 timeout=10) as r:
+                    return r.status, r.headers
+            except urllib.error.HTTPError as e:
+                return e.code, e.headers
+        st, _ = get(base + "/api/jobs")
+        if st != 401:
+            fail("https /api/jobs without a token: %d" % st)
+        st, h = get(base + "/login", data=urllib.parse.urlencode({"token": token}).encode())
+        cookie = h.get("Set-Cookie") or ""
+        if st != 303 or "Secure" not in cookie or "HttpOnly" not in cookie:
+            fail("https login: %d, cookie %r" % (st, cookie))
+        st, _ = get(base + "/api/jobs", {"Cookie": cookie.split(";")[0]})
+        if st != 200:
+            fail("https /api/jobs with the cookie: %d" % st)
+        log("HTTPS (--tls-cert/--tls-key): token rules and a Secure cookie: OK")
     finally:
         d.stop()
 
