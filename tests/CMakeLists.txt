@@ -13,7 +13,10 @@ triax_test_folder(core_tests core triax_core)
 triax_test_folder(dem_tests dem triax_dem)
 triax_test_folder(triaxial_tests triaxial triax_protocol)
 triax_test_folder(analysis_tests analysis triax_analysis)
-triax_test_folder(client_tests client triax_report)  # the CLI's report printing and charts
+triax_test_folder(client_tests client triax_report triax_protocol)  # reports, charts, VTK files
+if(TARGET client_tests)
+  target_compile_definitions(client_tests PRIVATE TRIAX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()
 
 # The service (server/): store, jobs, rpc over an in-process channel, e2e with real processes.
 triax_test_folder(store_tests store triax_store SQLite::SQLite3)
@@ -69,3 +72,10 @@ if(TRIAX_FUZZ)
   target_link_libraries(spec_campaign_fuzz PRIVATE triax_core triax_proto_msgs fmt::fmt)
   target_link_options(spec_campaign_fuzz PRIVATE -fsanitize=fuzzer)
 endif()
+# The browser view in a real browser (label `browser`): headless Chromium + Selenium against
+# a triaxd with --http-listen (tests/browser/browser_test.py; Debian chromium,
+# chromium-driver, python3-selenium).
+add_test(NAME browser_e2e
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser_test.py
+                 --triaxd $<TARGET_FILE:triaxd> --triax $<TARGET_FILE:triax>)
+set_tests_properties(browser_e2e PROPERTIES LABELS browser TIMEOUT 300)

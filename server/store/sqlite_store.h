@@ -30,7 +30,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 4;
+  static constexpr int kSchemaVersion = 5;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -53,6 +53,9 @@ class SqliteStore final : public Store {
   Status MarkCampaignCancelled(const std::string& id) override;
   Result<std::optional<ExecutorRecord>> GetExecutorRecord(const std::string& id) override;
   Status PutExecutorRecord(const std::string& id, const ExecutorRecord& rec) override;
+  Status PutSnapshot(const std::string& id, const v1::ParticleSnapshot& p) override;
+  Result<std::vector<v1::SnapshotInfo>> ListSnapshots(const std::string& id) override;
+  Result<v1::ParticleSnapshot> GetSnapshot(const std::string& id, int64_t seq) override;
 
   // True from a write that found the disk full until a write commits again (health).
   bool DiskIsFull() const { return disk_full_.load(); }

@@ -231,7 +231,7 @@ TEST_F(SqliteStoreTest, MigrationFourDropsFinishedJobsCheckpointsAndBindsTheRest
   store_.reset();
   // Back to schema 3, with the leftover checkpoint an old daemon kept for the finished job.
   Sql("ALTER TABLE checkpoints DROP COLUMN job_id; ALTER TABLE checkpoints DROP COLUMN binding;"
-      "DROP TABLE write_probe;"
+      "DROP TABLE write_probe; DROP TABLE snapshots;"
       "INSERT INTO checkpoints(job_order, next_seq, data, saved_unix_ms) "
       "SELECT job_order, 0, zeroblob(100000), 1 FROM jobs WHERE id = 'done';"
       "PRAGMA user_version=3;");
@@ -431,7 +431,7 @@ TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
           "ALTER TABLE campaigns DROP COLUMN cancel_requested", "DROP TABLE executor_runs",
           "ALTER TABLE checkpoints DROP COLUMN job_id",
           "ALTER TABLE checkpoints DROP COLUMN binding", "DROP TABLE write_probe",
-          "PRAGMA user_version=1"}) {
+          "DROP TABLE snapshots", "PRAGMA user_version=1"}) {
       ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
     }
     sqlite3_close(db);
