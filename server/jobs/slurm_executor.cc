@@ -542,6 +542,7 @@ Status SlurmExecutor::Finish(const v1::FinishRequest& req) {
       fin.result = req.result();
       break;
     case v1::JOB_STATE_FAILED:
+      if (req.result().ByteSizeLong() > 0) fin.result = req.result();  // partial, as locally
       fin.reason = req.reason() == v1::FAILURE_REASON_UNSPECIFIED ? v1::FAILURE_REASON_INTERNAL
                                                                   : req.reason();
       fin.error = req.message().empty() ? "failed" : req.message().substr(0, 2000);

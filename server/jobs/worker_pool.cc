@@ -407,6 +407,9 @@ void WorkerPool::RunJob(const std::string& id) {
       fin.error = "cancelled";
       break;
     case v1::JOB_STATE_FAILED:
+      // The partial result (time step, steps and phases reached) is kept: the stability
+      // analysis reads a failed run's time step against its bounds.
+      if (out.result.ByteSizeLong() > 0) fin.result = out.result;
       fin.reason =
           out.reason == v1::FAILURE_REASON_UNSPECIFIED ? v1::FAILURE_REASON_INTERNAL : out.reason;
       fin.error = out.message.empty() ? "failed" : out.message;

@@ -1,8 +1,9 @@
-// Checkpoint file format (version 1), written and read by Simulation::SaveCheckpoint /
+// Checkpoint file format (version 2), written and read by Simulation::SaveCheckpoint /
 // LoadCheckpoint through SnapshotCodec (snapshot.cc).
 //
 //   offset 0   8 bytes   magic "TRIAXCKP"
-//          8   u32       format version (1)
+//          8   u32       format version (2; 1 lacked TimeStepInfo::dt_crit_packing_s and is
+//                        refused: a job whose checkpoint is refused restarts from the start)
 //         12   u32       byte-order mark 0x01020304 as written by the host (little-endian here)
 //         16   u64       payload length L
 //         24   L bytes   payload: the fields of Simulation in a fixed order (snapshot.cc),
@@ -24,7 +25,7 @@
 namespace triax::dem {
 
 inline constexpr char kCheckpointMagic[8] = {'T', 'R', 'I', 'A', 'X', 'C', 'K', 'P'};
-inline constexpr uint32_t kCheckpointVersion = 1;
+inline constexpr uint32_t kCheckpointVersion = 2;
 
 // FNV-1a 64 of a byte string.
 uint64_t Fnv1a64(const std::string& bytes, size_t begin, size_t end);
