@@ -89,7 +89,10 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   if (m->effective_mass() == v1::EFFECTIVE_MASS_UNSPECIFIED)
     m->set_effective_mass(v1::EFFECTIVE_MASS_WHOLE_CLUMP);
   auto* n = s.mutable_numerics();
-  if (!n->has_time_step_factor()) n->set_time_step_factor(0.1);
+  // 0.3: the largest factor whose seed means stay within the reference's (factor 0.05) seed
+  // scatter and with margin below the dense-packing bound (0.50 at the study's material);
+  // docs/results.md "time step: the seeded study", ARCHITECTURE.md decisions.
+  if (!n->has_time_step_factor()) n->set_time_step_factor(0.3);
   if (!n->has_skin_factor()) n->set_skin_factor(0.3);
   if (!n->has_threads()) n->set_threads(1);
   if (!n->has_allow_supercritical_dt()) n->set_allow_supercritical_dt(false);

@@ -375,7 +375,9 @@ TEST_F(FaultE2eTest, ChaosKillNineAtRandomMomentsLosesNothingAndChangesNoResult)
     v1::GetJobRequest req;
     req.set_id(id);
     v1::Job j;
-    ASSERT_TRUE(stub_->GetJob(&ctx, req, &j).ok()) << "acknowledged job lost: " << id;
+    const grpc::Status got = stub_->GetJob(&ctx, req, &j);
+    ASSERT_TRUE(got.ok()) << "acknowledged job lost: " << id << " (GetJob: code "
+                          << got.error_code() << ", " << got.error_message() << ")";
     j = WaitFinal(id, 90s);
     ASSERT_GE(j.state(), v1::JOB_STATE_COMPLETED) << id;
     const auto samples = Samples(id);

@@ -25,7 +25,7 @@ TEST(JobSpecTest, DefaultsAreTheStudysAndValid) {
   EXPECT_EQ(s.material().particle_particle().friction_deg_max(), 44.0);
   EXPECT_EQ(s.material().particle_wall().restitution_min(), 0.70);
   EXPECT_EQ(s.material().restitution_law(), v1::RESTITUTION_LAW_FORCE_END);
-  EXPECT_EQ(s.numerics().time_step_factor(), 0.1);
+  EXPECT_EQ(s.numerics().time_step_factor(), 0.3);
   EXPECT_EQ(s.sampling().strain_interval(), 0.002);
   EXPECT_TRUE(ValidateJobSpec(s).ok()) << ValidateJobSpec(s).message();
   // A set field is kept.

@@ -53,7 +53,12 @@ double LastCompactionPressure(const Recorded& r) {
 
 TEST(ServoTest, ReachesAndHoldsConfiningPressureAt1And100kPa) {
   for (double pc : {1e3, 100e3}) {
-    Recorded r = RunSpec(Small(300, pc, 5.0, 0.03));
+    // At the study's I_n and the default time step (factor 0.3). The lateral error grows
+    // with dt x the strain rate: at 1 kPa, RMS 0.75 % / 0.70 % here (0.34 / 0.39 % at factor
+    // 0.1); at I_n 5e-4 and factor 0.3 it reaches 1.0 / 1.7 % (docs/results.md).
+    v1::JobSpec spec = Small(300, pc, 5.0, 0.03);
+    spec.mutable_shear()->set_inertial_number(2e-4);
+    Recorded r = RunSpec(spec);
     ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
     // The last compaction sample is the state at the stop rule: 0.995 P_c < P_w < 1.005 P_c.
     EXPECT_NEAR(LastCompactionPressure(r) / pc, 1.0, 0.005) << pc;
@@ -355,6 +360,9 @@ TEST(FailureTest, ACompactionServoCaughtInALimitCycleEndsStalled) {
   s.mutable_shear()->set_stop_strain(0.02);
   s.mutable_shear()->set_inertial_number(5e-3);
   s.mutable_limits()->set_wall_time_s(60);
+  // Factor 0.1: at e_n = 0.1 the dense-packing bound is factor 0.16 (time_step.h), and the
+  // default 0.3 blows up (ENERGY_GROWTH) before any limit cycle can form.
+  s.mutable_numerics()->set_time_step_factor(0.1);
   Recorded r = RunSpec(s);
   ASSERT_EQ(r.outcome.state, v1::JOB_STATE_FAILED) << r.outcome.message;
   EXPECT_EQ(r.outcome.reason, v1::FAILURE_REASON_SERVO_STALLED) << r.outcome.message;
