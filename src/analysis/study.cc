@@ -765,7 +765,7 @@ int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJ
   auto* c = AddChart(r, "shifts", "shift of the seed mean against wall time (error bar: 1 SE)",
                      "shifts", "wall_time", {"shift_sd"}, v1::CHART_STYLE_POINTS);
   c->set_x_log(true);
-  c->set_series_column("knob");
+  c->set_series_column("setting");  // one colour per setting (e.g. per dt factor)
   c->set_panel_column("quantity");
   c->set_y_error_column("se_sd");
   c->set_y_label("shift of the mean [reference seed SD]");
@@ -774,7 +774,7 @@ int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJ
   auto* c2 = AddChart(r, "worst_shift", "largest shift over the quantities against wall time",
                       "settings", "wall_time", {"worst_shift_sd"}, v1::CHART_STYLE_POINTS);
   c2->set_x_log(true);
-  c2->set_series_column("knob");
+  c2->set_series_column("setting");
   c2->set_highlight_column("pareto");
   c2->set_highlight_title("Pareto front");
   c2->set_y_label("largest |shift| [reference seed SD]");
