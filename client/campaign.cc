@@ -1,8 +1,10 @@
 // `triax campaign submit|list|show|cancel|watch` (campaigns are stored objects in the daemon).
+#include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -12,65 +14,86 @@
 #include <sstream>
 
 #include "client/remote.h"
+#include "client/spec_input.h"
+#include "triaxial/spec_fields.h"
 
 namespace triax::client {
 namespace {
 
-// "FIELD=VALUE" -> a JobSpec with that one field set (protobuf JSON mapping; FIELD is a
-// dotted snake_case path like shear.inertial_number). False with *err naming the problem.
-bool ParseSet(const std::string& kv, v1::JobSpec* out, std::string* err) {
+// "FIELD=VALUE" -> that field of *spec set (spec_fields.h: FIELD is a path like
+// shear.inertial_number, its flag spelling or an alias). The value is set on the message by
+// reflection, never pasted into JSON. False with *err naming the problem.
+bool ParseSet(const std::string& kv, v1::JobSpec* spec, std::string* err) {
   const auto eq = kv.find('=');
   if (eq == std::string::npos || eq == 0) {
     *err = "--set " + kv + ": expected FIELD=VALUE";
     return false;
   }
-  const std::string path = kv.substr(0, eq), value = kv.substr(eq + 1);
-  std::string json, close;
-  size_t b = 0;
-  for (;;) {
-    const size_t dot = path.find('.', b);
-    json += "{\"" + path.substr(b, dot == std::string::npos ? std::string::npos : dot - b) + "\":";
-    close += "}";
-    if (dot == std::string::npos) break;
-    b = dot + 1;
-  }
-  char* end = nullptr;
-  (void)std::strtod(value.c_str(), &end);
-  const bool number = !value.empty() && end && *end == '\0';
-  const bool boolean = value == "true" || value == "false";
-  json += (number || boolean) ? value : "\"" + value + "\"";
-  json += close;
-  google::protobuf::util::JsonParseOptions opt;
-  opt.ignore_unknown_fields = false;
-  auto st = google::protobuf::util::JsonStringToMessage(json, out, opt);
+  Status st = protocol::SetSpecField(spec, kv.substr(0, eq), kv.substr(eq + 1));
   if (!st.ok()) {
-    *err = "--set " + kv + ": " + std::string(st.message());
+    *err = "--set " + kv + ": " + st.message();
     return false;
   }
   return true;
 }
 
-// "FIELD=v1,v2,..." -> a sweep axis.
+// "FIELD=v1,v2,..." -> a sweep axis (FIELD one of protocol::SweepableFields(), or its flag
+// spelling; pressures take units: confining_pressure_pa=40kPa,100kPa).
 bool ParseAxis(const std::string& kv, v1::SweepAxis* out, std::string* err) {
   const auto eq = kv.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == kv.size()) {
     *err = "--axis " + kv + ": expected FIELD=V1,V2,...";
     return false;
   }
-  out->set_field(kv.substr(0, eq));
+  const std::string field = protocol::SweepFieldName(kv.substr(0, eq));
+  if (field.empty()) {
+    std::string known;
+    for (const auto& k : protocol::SweepableFields()) known += (known.empty() ? "" : ", ") + k;
+    *err = "--axis " + kv + ": '" + kv.substr(0, eq) + "' is not sweepable (one of: " + known + ")";
+    return false;
+  }
+  const auto targets = protocol::SweepTargets(field);
+  const bool pressure = targets.size() == 1 && targets[0]->pressure;
+  out->set_field(field);
   std::stringstream ss(kv.substr(eq + 1));
   std::string v;
   while (std::getline(ss, v, ',')) {
-    char* end = nullptr;
-    const double x = std::strtod(v.c_str(), &end);
-    if (v.empty() || !end || *end != '\0') {
-      *err = "--axis " + kv + ": '" + v + "' is not a number";
-      return false;
+    double x = 0;
+    if (pressure) {
+      auto p = protocol::ParsePressure(v, field);
+      if (!p.ok()) {
+        *err = "--axis " + kv + ": " + p.status().message();
+        return false;
+      }
+      x = *p;
+    } else {
+      char* end = nullptr;
+      x = std::strtod(v.c_str(), &end);
+      if (v.empty() || !end || *end != '\0') {
+        *err = "--axis " + kv + ": '" + v + "' is not a number";
+        return false;
+      }
     }
     out->add_values(x);
   }
   return true;
 }
+
+// The CLI's spelling of a sweep mode (cross, one-at-a-time) or its proto name.
+bool ParseMode(const std::string& m, v1::SweepMode* out) {
+  std::string u = m;
+  for (char& c : u) c = c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (u == "CROSS" || u == "CROSS_PRODUCT" || u == "SWEEP_MODE_CROSS_PRODUCT") {
+    *out = v1::SWEEP_MODE_CROSS_PRODUCT;
+    return true;
+  }
+  if (u == "ONE_AT_A_TIME" || u == "SWEEP_MODE_ONE_AT_A_TIME") {
+    *out = v1::SWEEP_MODE_ONE_AT_A_TIME;
+    return true;
+  }
+  return false;
+}
+constexpr const char* kModes = "cross, one-at-a-time (or SWEEP_MODE_CROSS_PRODUCT, SWEEP_MODE_ONE_AT_A_TIME)";
 
 std::string CampaignStateName(v1::CampaignState s) {
   const std::string n = v1::CampaignState_Name(s);
@@ -120,17 +143,40 @@ std::string Clock(int64_t unix_ms) {
 int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
   v1::SubmitCampaignRequest req;
   std::error_code ec;
-  if (std::filesystem::is_regular_file(a.preset, ec)) {
-    std::ifstream f(a.preset);
-    std::stringstream ss;
-    ss << f.rdbuf();
+  const bool looks_like_file = a.preset.find('/') != std::string::npos ||
+                               (a.preset.size() > 5 && a.preset.ends_with(".json"));
+  if (std::filesystem::is_regular_file(a.preset, ec) || looks_like_file) {
+    auto text = ReadTextFile(a.preset);
+    if (!text.ok()) {
+      std::cerr << "triax: " << text.status().message() << "\n";
+      return 2;
+    }
+    // The CLI's spelling of the mode is accepted in a file too ("mode": "cross"): it is
+    // read first, then the rest as a SubmitCampaignRequest.
+    google::protobuf::Struct raw;
+    if (google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
+        raw.fields().contains("mode") && raw.fields().at("mode").has_string_value()) {
+      v1::SweepMode mode;
+      if (!ParseMode(raw.fields().at("mode").string_value(), &mode)) {
+        std::cerr << "triax: " << a.preset << ": mode: '" << raw.fields().at("mode").string_value()
+                  << "' is not one of " << kModes << "\n";
+        return 2;
+      }
+      raw.mutable_fields()->erase("mode");
+      std::string rest;
+      (void)google::protobuf::util::MessageToJsonString(raw, &rest);
+      *text = rest;
+      req.set_mode(mode);
+    }
     google::protobuf::util::JsonParseOptions opt;
     opt.ignore_unknown_fields = false;
-    auto st = google::protobuf::util::JsonStringToMessage(ss.str(), &req, opt);
+    const v1::SweepMode mode = req.mode();
+    auto st = google::protobuf::util::JsonStringToMessage(*text, &req, opt);
     if (!st.ok()) {
       std::cerr << "triax: " << a.preset << " is not a valid campaign: " << st.message() << "\n";
       return 2;
     }
+    if (mode != v1::SWEEP_MODE_UNSPECIFIED) req.set_mode(mode);
   } else {
     req.set_preset(a.preset);
   }
@@ -138,13 +184,11 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
   if (!a.name.empty()) req.set_name(a.name);
   if (req.name().empty()) req.set_name(req.preset().empty() ? "campaign" : req.preset());
   for (const std::string& kv : a.sets) {
-    v1::JobSpec one;
     std::string err;
-    if (!ParseSet(kv, &one, &err)) {
+    if (!ParseSet(kv, req.mutable_base(), &err)) {
       std::cerr << "triax: " << err << "\n";
       return 2;
     }
-    req.mutable_base()->MergeFrom(one);
   }
   for (const std::string& kv : a.axes) {
     std::string err;
@@ -153,13 +197,13 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       return 2;
     }
   }
-  if (a.mode == "one-at-a-time")
-    req.set_mode(v1::SWEEP_MODE_ONE_AT_A_TIME);
-  else if (a.mode == "cross")
-    req.set_mode(v1::SWEEP_MODE_CROSS_PRODUCT);
-  else if (!a.mode.empty()) {
-    std::cerr << "triax: --mode " << a.mode << ": expected cross or one-at-a-time\n";
-    return 2;
+  if (!a.mode.empty()) {
+    v1::SweepMode mode;
+    if (!ParseMode(a.mode, &mode)) {
+      std::cerr << "triax: --mode: '" << a.mode << "' is not one of " << kModes << "\n";
+      return 2;
+    }
+    req.set_mode(mode);
   }
   auto stub = MakeStub(o);
   grpc::ClientContext ctx;

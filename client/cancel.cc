@@ -1,4 +1,5 @@
 // `triax cancel ID`: cancels a queued or running job; prints its state afterwards.
+// `triax info [--json]`: the daemon's version, workers and queue.
 #include <grpcpp/grpcpp.h>
 
 #include <cstdio>
@@ -20,14 +21,20 @@ int RunCancel(const RemoteOptions& o, const std::string& id) {
   return 0;
 }
 
-int RunInfo(const RemoteOptions& o) {
+int RunInfo(const RemoteOptions& o, bool json) {
   auto stub = MakeStub(o);
   grpc::ClientContext ctx;
   PrepareContext(&ctx, o);
   v1::ServerInfo info;
   grpc::Status st = stub->GetServerInfo(&ctx, v1::GetServerInfoRequest(), &info);
   if (!st.ok()) return PrintError(st);
-  std::printf("%s\n", MessageToJson(info).c_str());
+  if (json) {
+    std::printf("%s\n", MessageToJson(info).c_str());
+    return 0;
+  }
+  std::printf("triaxd %s: %d workers x %d threads, %d running, %d queued, database %s\n",
+              info.version().c_str(), info.workers(), info.threads_per_job(), info.running(),
+              info.queued(), info.database().c_str());
   return 0;
 }
 

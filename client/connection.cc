@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "client/remote.h"
+#include "triax/v1/json.h"
 
 namespace triax::client {
 
@@ -71,63 +72,9 @@ std::string PhaseName(v1::Phase p) {
   return n.rfind("PHASE_", 0) == 0 ? n.substr(6) : n;
 }
 
-std::string MessageToJson(const google::protobuf::Message& m) {
-  google::protobuf::util::JsonPrintOptions opt;
-  opt.preserve_proto_field_names = true;
-  opt.always_print_primitive_fields = true;
-  std::string out;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, opt);
-  return out;
-}
+std::string MessageToJson(const google::protobuf::Message& m) { return v1::ToJson(m); }
 
-namespace {
-std::string Quote(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      case '\r':
-        o += "\\r";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          o += buf;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o + "\"";
-}
-}  // namespace
-
-std::string JobToJson(const v1::Job& j) {
-  std::ostringstream os;
-  os.precision(17);
-  os << "{\"id\":" << Quote(j.id()) << ",\"state\":" << Quote(StateName(j.state()))
-     << ",\"failure_reason\":" << Quote(ReasonName(j.failure_reason()))
-     << ",\"error\":" << Quote(j.error()) << ",\"spec\":" << MessageToJson(j.spec())
-     << ",\"result\":"
-     << (j.state() == v1::JOB_STATE_COMPLETED ? MessageToJson(j.result()) : std::string("null"))
-     << ",\"created_unix_ms\":" << j.created_unix_ms()
-     << ",\"started_unix_ms\":" << j.started_unix_ms()
-     << ",\"finished_unix_ms\":" << j.finished_unix_ms() << ",\"num_samples\":" << j.num_samples()
-     << ",\"progress\":" << j.progress() << ",\"eta_s\":" << j.eta_s() << "}";
-  return os.str();
-}
+std::string JobToJson(const v1::Job& j) { return v1::ToJson(j); }
 
 grpc::Status FetchSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
                           v1::GetSamplesResponse* out) {

@@ -1,6 +1,7 @@
 // `triax list [--state S] [--campaign C] [--json]`: the daemon's jobs, oldest first.
 #include <grpcpp/grpcpp.h>
 
+#include <cctype>
 #include <cstdio>
 #include <iostream>
 
@@ -10,7 +11,11 @@ namespace triax::client {
 
 int RunList(const RemoteOptions& o, const ListArgs& a) {
   v1::JobState state = v1::JOB_STATE_UNSPECIFIED;
-  if (!a.state.empty() && !v1::JobState_Parse("JOB_STATE_" + a.state, &state)) {
+  std::string upper = a.state;  // case-insensitive; the JOB_STATE_ prefix is optional
+  for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (upper.rfind("JOB_STATE_", 0) != 0) upper = "JOB_STATE_" + upper;
+  if (!a.state.empty() && (!v1::JobState_Parse(upper, &state) ||
+                           state == v1::JOB_STATE_UNSPECIFIED)) {
     std::cerr << "triax: --state: " << a.state
               << " is not one of QUEUED, RUNNING, COMPLETED, FAILED, CANCELLED\n";
     return 2;

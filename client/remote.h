@@ -31,10 +31,10 @@ int PrintError(const grpc::Status& s);
 std::string StateName(v1::JobState s);
 std::string ReasonName(v1::FailureReason r);
 std::string PhaseName(v1::Phase p);
-// The job as one JSON object: id, state, failure_reason, error, spec, result (null unless
-// COMPLETED), times, num_samples, progress, eta_s; snake_case keys.
+// The job as one JSON object, by the one convention (triax/v1/json.h): the Job message's
+// fields by their proto names; `result` only when COMPLETED.
 std::string JobToJson(const v1::Job& job);
-std::string MessageToJson(const google::protobuf::Message& m);
+std::string MessageToJson(const google::protobuf::Message& m);  // v1::ToJson
 // Fetches every stored sample of a job. Returns the status of the first failed call.
 grpc::Status FetchSamples(v1::Triax::Stub* stub, const RemoteOptions& o, const std::string& id,
                           v1::GetSamplesResponse* out);
@@ -46,14 +46,8 @@ grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o,
 // ---- the commands
 struct SubmitArgs {
   std::string spec_file;  // JSON (protobuf JSON mapping of JobSpec); empty: defaults + flags
-  std::string name;
-  std::optional<int> clumps;
-  std::optional<double> pressure_pa;
-  std::optional<double> inertial_number;
-  std::optional<double> stop_strain;
-  std::optional<int> threads;
-  std::optional<uint64_t> seed;
-  std::optional<int> priority;
+  // The spec flags given (spec_fields.h), in order: (field path, value).
+  std::vector<std::pair<std::string, std::string>> sets;
   bool watch = false;
   bool quiet = false;
 };
@@ -95,7 +89,7 @@ struct PlotArgs {
 };
 int RunPlot(const RemoteOptions& o, const PlotArgs& a);
 
-int RunInfo(const RemoteOptions& o);
+int RunInfo(const RemoteOptions& o, bool json);
 
 struct CampaignSubmitArgs {
   std::string preset;  // s1, s2, speed-accuracy, stability, or a JSON SubmitCampaignRequest file

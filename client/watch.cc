@@ -1,31 +1,18 @@
-// `triax watch ID`: the job's samples as they come, with a progress bar (phase, eps_ax, q,
-// eps_V, rattlers, ETA) on a terminal, or one line per sample otherwise. Exit 0 when the
-// job completes, 1 when it fails or is cancelled (the reason is printed).
+// `triax watch ID`: the job's stored samples after --from-seq, then live ones, with a
+// progress bar fitted to the terminal (phase, its own progress and ETA, eps_ax, q, eps_V,
+// rattlers) on a terminal, or one line per sample otherwise; then the final state. On an
+// ended job it prints the history and the final state and returns. Exit 0 when the job
+// completed, 1 when it failed or was cancelled (the reason is printed).
 #include <grpcpp/grpcpp.h>
 #include <unistd.h>
 
-#include <cmath>
 #include <cstdio>
-#include <iostream>
+#include <optional>
 
 #include "client/remote.h"
+#include "client/report/progress.h"
 
 namespace triax::client {
-namespace {
-
-std::string Eta(double s) {
-  if (s < 0) return "--";
-  char buf[32];
-  if (s < 60)
-    std::snprintf(buf, sizeof buf, "%.0fs", s);
-  else if (s < 3600)
-    std::snprintf(buf, sizeof buf, "%.0fm%02.0fs", std::floor(s / 60), std::fmod(s, 60));
-  else
-    std::snprintf(buf, sizeof buf, "%.0fh%02.0fm", std::floor(s / 3600), std::fmod(s / 60, 60));
-  return buf;
-}
-
-}  // namespace
 
 int RunWatch(const RemoteOptions& o, const WatchArgs& a) {
   auto stub = MakeStub(o);
@@ -38,42 +25,29 @@ int RunWatch(const RemoteOptions& o, const WatchArgs& a) {
   const bool tty = !a.lines && isatty(STDOUT_FILENO);
   v1::WatchEvent ev;
   v1::Job job;
-  int n = 1;
-  double stop_strain = 0.8;
+  std::optional<ProgressTracker> progress;
+  bool drawn = false;
   while (reader->Read(&ev)) {
     if (ev.has_job()) {
       job = ev.job();
-      n = std::max(1, job.spec().num_clumps());
-      stop_strain = job.spec().shear().stop_strain() > 0 ? job.spec().shear().stop_strain() : 0.8;
+      if (!progress) progress.emplace(job.spec());
       if (!tty) std::printf("job %s %s\n", job.id().c_str(), StateName(job.state()).c_str());
+      std::fflush(stdout);
       continue;
     }
-    const v1::Sample& s = ev.sample();
-    const bool shear = s.phase() == v1::PHASE_SHEAR;
-    const double progress = shear ? std::min(1.0, s.eps_ax() / stop_strain) : 0.0;
-    const double eta = progress > 0.01 ? s.wall_time_s() * (1 - progress) / progress : -1;
-    const double rat = 100.0 * static_cast<double>(s.rattlers()) / n;
+    if (!progress) progress.emplace(v1::JobSpec());
+    progress->Add(ev.sample());
     if (tty) {
-      constexpr int kWidth = 30;
-      const int fill = static_cast<int>(progress * kWidth);
-      std::string bar(fill, '#');
-      bar += std::string(kWidth - fill, '.');
-      std::printf(
-          "\r[%s] %3.0f%% %-10s eps_ax=%.4f q=%.4g kPa eps_V=%+.4f rattlers=%lld (%.1f%%) ETA %s  "
-          " ",
-          bar.c_str(), 100 * progress, PhaseName(s.phase()).c_str(), s.eps_ax(), s.q_pa() / 1e3,
-          s.eps_v(), static_cast<long long>(s.rattlers()), rat, Eta(eta).c_str());
-      std::fflush(stdout);
+      // Redrawn in place; never as wide as the terminal, so it never wraps.
+      std::printf("\r%s\033[K", progress->Line(TerminalWidth(STDOUT_FILENO)).c_str());
+      drawn = true;
     } else {
-      std::printf(
-          "seq=%lld phase=%s eps_ax=%.6f q_kpa=%.6g eps_v=%.6f rattlers=%lld progress=%.3f "
-          "eta_s=%.1f\n",
-          static_cast<long long>(s.seq()), PhaseName(s.phase()).c_str(), s.eps_ax(), s.q_pa() / 1e3,
-          s.eps_v(), static_cast<long long>(s.rattlers()), progress, eta);
+      std::printf("%s\n", progress->Record().c_str());
     }
+    std::fflush(stdout);
   }
   grpc::Status st = reader->Finish();
-  if (tty) std::printf("\n");
+  if (drawn) std::printf("\n");
   if (!st.ok()) return PrintError(st);
   std::printf("%s %s", job.id().c_str(), StateName(job.state()).c_str());
   if (job.state() == v1::JOB_STATE_FAILED)

@@ -2,9 +2,11 @@
 # triax_proto_msgs: the messages only (libprotobuf): what the engine-side protocol library and
 # the local runner use. triax_proto: adds the gRPC service stubs (only server/rpc and the
 # client's remote commands link it).
-add_library(triax_proto_msgs STATIC triax/v1/triax.proto triax/v1/worker.proto triax/v1/analysis.proto)
+# triax/v1/json.cc: the one JSON convention (protobuf's printer, one set of options).
+add_library(triax_proto_msgs STATIC triax/v1/triax.proto triax/v1/worker.proto triax/v1/analysis.proto
+            triax/v1/json.cc)
 target_link_libraries(triax_proto_msgs PUBLIC protobuf::libprotobuf)
-target_include_directories(triax_proto_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_include_directories(triax_proto_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
 protobuf_generate(TARGET triax_proto_msgs LANGUAGE cpp)
 # Generated code is not ours to fix: no -Werror there.
 target_compile_options(triax_proto_msgs PRIVATE -Wno-error)

@@ -142,9 +142,13 @@ class WatchReactor final : public grpc::ServerWriteReactor<Event> {
     switch (*k) {
       case Cursor::Kind::kEvent: {
         writing_ = true;
-        // More already waiting: let gRPC coalesce them into fewer frames and syscalls.
+        // More already waiting: let gRPC coalesce them into fewer frames and syscalls. Never
+        // on the first write: a hinted first write (it carries the initial metadata) is held
+        // back by the transport, OnWriteDone never comes, and a watcher of an ended job,
+        // whose every event is already waiting, got nothing and hung.
         grpc::WriteOptions opts;
-        if (cursor_->HasBuffered()) opts.set_buffer_hint();
+        if (wrote_any_ && cursor_->HasBuffered()) opts.set_buffer_hint();
+        wrote_any_ = true;
         this->StartWrite(&ev_, opts);
         break;
       }
@@ -164,6 +168,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<Event> {
   std::unique_ptr<Cursor> cursor_;  // GUARDED_BY(mu_)
   Event ev_;                        // GUARDED_BY(mu_); alive until OnWriteDone
   bool writing_ = false;            // GUARDED_BY(mu_)
+  bool wrote_any_ = false;          // GUARDED_BY(mu_)
   bool finished_ = false;           // GUARDED_BY(mu_)
   bool cancelled_ = false;          // GUARDED_BY(mu_)
 };

@@ -130,10 +130,10 @@ v1::Sample ReadSample(sqlite3_stmt* s, int c) {
   x.set_p_pa(sqlite3_column_double(s, c + 6));
   x.set_eps_v(sqlite3_column_double(s, c + 7));
   x.set_e(sqlite3_column_double(s, c + 8));
-  x.set_e_wor(sqlite3_column_double(s, c + 9));
+  if (sqlite3_column_type(s, c + 9) != SQLITE_NULL) x.set_e_wor(sqlite3_column_double(s, c + 9));
   x.set_rattlers(sqlite3_column_int64(s, c + 10));
   x.set_z(sqlite3_column_double(s, c + 11));
-  x.set_z_m(sqlite3_column_double(s, c + 12));
+  if (sqlite3_column_type(s, c + 12) != SQLITE_NULL) x.set_z_m(sqlite3_column_double(s, c + 12));
   x.set_unbalanced(sqlite3_column_double(s, c + 13));
   x.set_sigma_x_pa(sqlite3_column_double(s, c + 14));
   x.set_sigma_y_pa(sqlite3_column_double(s, c + 15));
@@ -562,10 +562,17 @@ Status SqliteStore::InsertSamples(int64_t order, std::span<const v1::Sample> sam
     sqlite3_bind_double(s, 8, x.p_pa());
     sqlite3_bind_double(s, 9, x.eps_v());
     sqlite3_bind_double(s, 10, x.e());
-    sqlite3_bind_double(s, 11, x.e_wor());
+    // Undefined values (unset optional fields) are NULL.
+    if (x.has_e_wor())
+      sqlite3_bind_double(s, 11, x.e_wor());
+    else
+      sqlite3_bind_null(s, 11);
     sqlite3_bind_int64(s, 12, x.rattlers());
     sqlite3_bind_double(s, 13, x.z());
-    sqlite3_bind_double(s, 14, x.z_m());
+    if (x.has_z_m())
+      sqlite3_bind_double(s, 14, x.z_m());
+    else
+      sqlite3_bind_null(s, 14);
     sqlite3_bind_double(s, 15, x.unbalanced());
     sqlite3_bind_double(s, 16, x.sigma_x_pa());
     sqlite3_bind_double(s, 17, x.sigma_y_pa());

@@ -6,62 +6,19 @@
 #include <cmath>
 
 #include "triaxial/runner.h"
+#include "triaxial/spec_fields.h"
 
 namespace triax::protocol {
 
-const std::vector<std::string>& SweepableFields() {
-  static const std::vector<std::string> kFields = {"confining_pressure_pa",
-                                                   "num_clumps",
-                                                   "seed",
-                                                   "compaction.friction_deg",
-                                                   "compaction.target_e0",
-                                                   "compaction.max_wall_speed_m_s",
-                                                   "shear.inertial_number",
-                                                   "numerics.time_step_factor",
-                                                   "numerics.skin_factor",
-                                                   "material.restitution",
-                                                   "servo_gain"};
-  return kFields;
-}
-
 Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
-  if (f == "confining_pressure_pa") {
-    s.set_confining_pressure_pa(v);
-  } else if (f == "num_clumps") {
-    if (v != std::floor(v) || v < 0 || v > 1e9)
-      return Status::InvalidArgument(fmt::format("num_clumps: {} is not a whole count", v));
-    s.set_num_clumps(static_cast<int32_t>(v));
-  } else if (f == "seed") {
-    if (v != std::floor(v) || v < 0)
-      return Status::InvalidArgument(fmt::format("seed: {} is not a whole number >= 0", v));
-    s.set_seed(static_cast<uint64_t>(v));
-  } else if (f == "compaction.friction_deg") {
-    s.mutable_compaction()->set_friction_deg(v);
-  } else if (f == "compaction.target_e0") {
-    s.mutable_compaction()->set_target_e0(v);
-  } else if (f == "compaction.max_wall_speed_m_s") {
-    s.mutable_compaction()->set_max_wall_speed_m_s(v);
-  } else if (f == "shear.inertial_number") {
-    s.mutable_shear()->set_inertial_number(v);
-  } else if (f == "numerics.time_step_factor") {
-    s.mutable_numerics()->set_time_step_factor(v);
-  } else if (f == "numerics.skin_factor") {
-    s.mutable_numerics()->set_skin_factor(v);
-  } else if (f == "material.restitution") {
-    for (v1::ContactSpec* c : {s.mutable_material()->mutable_particle_particle(),
-                               s.mutable_material()->mutable_particle_wall()}) {
-      c->set_restitution_min(v);
-      c->set_restitution_max(v);
-    }
-  } else if (f == "servo_gain") {
-    s.mutable_compaction()->set_servo_gain(v);
-    s.mutable_shear()->set_servo_gain(v);
-  } else {
+  const std::vector<const SpecField*> targets = SweepTargets(f);
+  if (targets.empty()) {
     std::string known;
     for (const auto& k : SweepableFields()) known += (known.empty() ? "" : ", ") + k;
     return Status::InvalidArgument(
         fmt::format("field: '{}' is not sweepable (one of: {})", f, known));
   }
+  for (const SpecField* t : targets) TRIAX_RETURN_IF_ERROR(SetSpecNumber(&s, *t, v));
   return Status::Ok();
 }
 

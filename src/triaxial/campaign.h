@@ -9,6 +9,7 @@
 
 #include "core/status.h"
 #include "triax/v1/triax.pb.h"
+#include "triaxial/spec_fields.h"
 
 namespace triax::protocol {
 
@@ -27,10 +28,10 @@ enum class SweepMode {
   kOneAtATime = 1,    // the base job, then each axis varied alone (speed-accuracy)
 };
 
-// Sets one sweepable field. InvalidArgument naming the field if it is not sweepable.
+// Sets one sweepable field (spec_fields.h: SweepableFields, the allow-list; the field's
+// flag spelling is accepted too). InvalidArgument naming the field if it is not sweepable,
+// or the value if it does not fit the field (a fraction for num_clumps or seed).
 Status SetSweepField(v1::JobSpec& spec, const std::string& field, double value);
-// The names accepted by SetSweepField.
-const std::vector<std::string>& SweepableFields();
 
 // The jobs of a campaign, in a fixed order (the last axis varies fastest). Each job is the
 // base with its axis values set, then WithDefaults, then ValidateJobSpec: the first invalid

@@ -40,10 +40,13 @@ v1::Sample Measure(const dem::Simulation& sim, const Vec3& l0, v1::Phase phase, 
   const double n_r = static_cast<double>(c.rattlers);
   s.set_e(v_box / v_part - 1.0);
   const double denom = v_part - n_r * v_clp;
-  s.set_e_wor(denom > 0.0 ? (v_box - v_part + n_r * v_clp) / denom : 0.0);
+  // e_WOR and Z_m are undefined (left unset) when every particle is a rattler.
+  if (denom > 0.0 && c.rattlers < static_cast<int64_t>(sim.num_bodies())) {
+    s.set_e_wor((v_box - v_part + n_r * v_clp) / denom);
+    s.set_z_m(c.z_m);
+  }
   s.set_rattlers(c.rattlers);
   s.set_z(c.z);
-  s.set_z_m(c.z_m);
   s.set_unbalanced(sim.UnbalancedForce());
   s.set_wall_time_s(wall_time_s);
   return s;

@@ -1,0 +1,377 @@
+#include "triaxial/spec_fields.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <map>
+
+namespace triax::protocol {
+namespace {
+
+using google::protobuf::Descriptor;
+using google::protobuf::FieldDescriptor;
+using google::protobuf::Message;
+using google::protobuf::Reflection;
+
+// Short names of the study's knobs, the same in every command (and the flags of the CLI
+// before one vocabulary: `--clumps`/`--n`, `--pressure`/`--pc`).
+const std::map<std::string, std::vector<std::string>>& Aliases() {
+  static const auto* kAliases = new std::map<std::string, std::vector<std::string>>{
+      {"num_clumps", {"clumps", "n"}},
+      {"confining_pressure_pa", {"pressure", "pc"}},
+      {"compaction.friction_deg", {"phi-comp"}},
+      {"compaction.target_e0", {"target-e0"}},
+      {"shear.inertial_number", {"inertial-number"}},
+      {"shear.stop_strain", {"stop-strain"}},
+      {"numerics.threads", {"threads"}},
+  };
+  return *kAliases;
+}
+
+std::string Lower(std::string_view s) {
+  std::string o(s);
+  for (char& c : o) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return o;
+}
+
+std::string Kebab(std::string_view path) {
+  std::string o(path);
+  std::replace(o.begin(), o.end(), '.', '-');
+  std::replace(o.begin(), o.end(), '_', '-');
+  return o;
+}
+
+void Collect(const Descriptor* d, const std::string& prefix,
+             std::vector<const FieldDescriptor*>& parents, std::vector<SpecField>& out) {
+  for (int i = 0; i < d->field_count(); ++i) {
+    const FieldDescriptor* f = d->field(i);
+    if (f->is_repeated()) continue;
+    const std::string path = prefix + f->name();
+    if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
+      parents.push_back(f);
+      Collect(f->message_type(), path + ".", parents, out);
+      parents.pop_back();
+      continue;
+    }
+    if (path == "campaign_id") continue;  // set by the daemon
+    SpecField s;
+    s.path = path;
+    s.flag = Kebab(path);
+    if (auto it = Aliases().find(path); it != Aliases().end()) s.aliases = it->second;
+    s.parents = parents;
+    s.field = f;
+    s.pressure = f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE &&
+                 path.size() > 3 && path.compare(path.size() - 3, 3, "_pa") == 0;
+    std::string type = f->cpp_type() == FieldDescriptor::CPPTYPE_ENUM
+                           ? std::string(f->enum_type()->name())
+                           : std::string(f->type_name());
+    s.help = fmt::format("JobSpec.{} ({}{})", path, type, s.pressure ? " [Pa]; 100kPa, 0.4MPa" : "");
+    out.push_back(std::move(s));
+  }
+}
+
+Message* Leaf(v1::JobSpec* spec, const SpecField& f) {
+  Message* m = spec;
+  for (const FieldDescriptor* p : f.parents) m = m->GetReflection()->MutableMessage(m, p);
+  return m;
+}
+
+bool ParseDouble(std::string_view t, double* out) {
+  const std::string s(t);
+  if (s.empty() || std::isspace(static_cast<unsigned char>(s.front()))) return false;
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size() || !std::isfinite(v)) return false;
+  *out = v;
+  return true;
+}
+
+template <typename T>
+bool ParseInt(std::string_view t, T* out) {
+  const char* b = t.data();
+  const char* e = t.data() + t.size();
+  if (b != e && *b == '+') ++b;
+  auto [p, ec] = std::from_chars(b, e, *out);
+  return b != e && ec == std::errc() && p == e;
+}
+
+size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<size_t> d(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) d[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t prev = d[0];
+    d[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t cur = d[j];
+      d[j] = std::min({d[j] + 1, d[j - 1] + 1, prev + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      prev = cur;
+    }
+  }
+  return d[b.size()];
+}
+
+std::vector<std::string> AllNames() {
+  std::vector<std::string> names;
+  for (const SpecField& f : SpecFields()) {
+    names.push_back(f.path);
+    for (const auto& a : f.aliases) names.push_back(a);
+  }
+  return names;
+}
+
+}  // namespace
+
+const std::vector<SpecField>& SpecFields() {
+  static const auto* kFields = [] {
+    auto* out = new std::vector<SpecField>;
+    std::vector<const FieldDescriptor*> parents;
+    Collect(v1::JobSpec::descriptor(), "", parents, *out);
+    return out;
+  }();
+  return *kFields;
+}
+
+const SpecField* FindSpecField(std::string_view name) {
+  while (!name.empty() && name.front() == '-') name.remove_prefix(1);
+  const std::string k = Kebab(name);
+  for (const SpecField& f : SpecFields()) {
+    if (f.path == name || f.flag == k) return &f;
+    for (const auto& a : f.aliases)
+      if (a == k) return &f;
+  }
+  return nullptr;
+}
+
+Result<double> ParsePressure(std::string_view text, std::string_view what) {
+  std::string_view t = text;
+  while (!t.empty() && std::isspace(static_cast<unsigned char>(t.back()))) t.remove_suffix(1);
+  double scale = 1.0;
+  const std::string low = Lower(t);
+  size_t unit = low.size();
+  if (low.size() >= 3 && low.compare(low.size() - 3, 3, "mpa") == 0) {
+    scale = 1e6;
+    unit = low.size() - 3;
+  } else if (low.size() >= 3 && low.compare(low.size() - 3, 3, "kpa") == 0) {
+    scale = 1e3;
+    unit = low.size() - 3;
+  } else if (low.size() >= 2 && low.compare(low.size() - 2, 2, "pa") == 0) {
+    unit = low.size() - 2;
+  }
+  std::string_view num = t.substr(0, unit);
+  while (!num.empty() && std::isspace(static_cast<unsigned char>(num.back()))) num.remove_suffix(1);
+  double v = 0;
+  if (!ParseDouble(num, &v))
+    return Status::InvalidArgument(fmt::format(
+        "{}: '{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)",
+        what, text));
+  return v * scale;
+}
+
+Status SetSpecNumber(v1::JobSpec* spec, const SpecField& f, double v) {
+  Message* m = Leaf(spec, f);
+  const Reflection* r = m->GetReflection();
+  const FieldDescriptor* fd = f.field;
+  auto whole = [&](double lo, double hi) -> Status {
+    if (!std::isfinite(v) || v != std::floor(v) || v < lo || v > hi)
+      return Status::InvalidArgument(
+          fmt::format("{}: {} is not a whole number in [{}, {}]", f.path, v, lo, hi));
+    return Status::Ok();
+  };
+  switch (fd->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      if (!std::isfinite(v))
+        return Status::InvalidArgument(fmt::format("{}: {} is not finite", f.path, v));
+      r->SetDouble(m, fd, v);
+      return Status::Ok();
+    case FieldDescriptor::CPPTYPE_FLOAT:
+      r->SetFloat(m, fd, static_cast<float>(v));
+      return Status::Ok();
+    case FieldDescriptor::CPPTYPE_INT32:
+      TRIAX_RETURN_IF_ERROR(whole(std::numeric_limits<int32_t>::min(),
+                                  std::numeric_limits<int32_t>::max()));
+      r->SetInt32(m, fd, static_cast<int32_t>(v));
+      return Status::Ok();
+    case FieldDescriptor::CPPTYPE_INT64:
+      TRIAX_RETURN_IF_ERROR(whole(-9.007199254740992e15, 9.007199254740992e15));
+      r->SetInt64(m, fd, static_cast<int64_t>(v));
+      return Status::Ok();
+    case FieldDescriptor::CPPTYPE_UINT32:
+      TRIAX_RETURN_IF_ERROR(whole(0, std::numeric_limits<uint32_t>::max()));
+      r->SetUInt32(m, fd, static_cast<uint32_t>(v));
+      return Status::Ok();
+    case FieldDescriptor::CPPTYPE_UINT64:
+      TRIAX_RETURN_IF_ERROR(whole(0, 9.007199254740992e15));
+      r->SetUInt64(m, fd, static_cast<uint64_t>(v));
+      return Status::Ok();
+    default:
+      return Status::InvalidArgument(fmt::format("{}: not a numeric field", f.path));
+  }
+}
+
+Status SetSpecField(v1::JobSpec* spec, std::string_view name, std::string_view value) {
+  const SpecField* f = FindSpecField(name);
+  if (!f) {
+    std::string hint;
+    const auto close = Closest(name, AllNames());
+    if (!close.empty()) {
+      hint = "; did you mean ";
+      for (size_t i = 0; i < close.size(); ++i) hint += (i ? ", " : "") + close[i];
+      hint += "?";
+    }
+    return Status::InvalidArgument(
+        fmt::format("{}: not a field of JobSpec{}", std::string(name), hint));
+  }
+  Message* m = Leaf(spec, *f);
+  const Reflection* r = m->GetReflection();
+  const FieldDescriptor* fd = f->field;
+  auto bad = [&](std::string_view expected) {
+    return Status::InvalidArgument(
+        fmt::format("{}: '{}' is not {}", f->path, std::string(value), expected));
+  };
+  switch (fd->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_STRING:
+      r->SetString(m, fd, std::string(value));
+      return Status::Ok();
+    case FieldDescriptor::CPPTYPE_BOOL: {
+      const std::string v = Lower(value);
+      if (v != "true" && v != "false" && v != "1" && v != "0") return bad("true or false");
+      r->SetBool(m, fd, v == "true" || v == "1");
+      return Status::Ok();
+    }
+    case FieldDescriptor::CPPTYPE_ENUM: {
+      const auto* e = fd->enum_type();
+      std::string want = Lower(value);
+      std::replace(want.begin(), want.end(), '-', '_');
+      std::string names;
+      for (int i = 0; i < e->value_count(); ++i) {
+        const std::string full = Lower(e->value(i)->name());
+        // The type prefix: RESTITUTION_LAW_ of RESTITUTION_LAW_FORCE_END.
+        const std::string prefix = Lower(e->value(0)->name().substr(
+            0, e->value(0)->name().size() - std::string_view("UNSPECIFIED").size()));
+        const std::string shortname =
+            full.rfind(prefix, 0) == 0 ? full.substr(prefix.size()) : full;
+        if (want == full || want == shortname) {
+          r->SetEnumValue(m, fd, e->value(i)->number());
+          return Status::Ok();
+        }
+        if (i > 0) names += (names.empty() ? "" : ", ") + shortname;
+      }
+      return bad("one of " + names);
+    }
+    case FieldDescriptor::CPPTYPE_INT32: {
+      int32_t v;
+      if (!ParseInt(value, &v)) return bad("a whole number (32 bits)");
+      r->SetInt32(m, fd, v);
+      return Status::Ok();
+    }
+    case FieldDescriptor::CPPTYPE_INT64: {
+      int64_t v;
+      if (!ParseInt(value, &v)) return bad("a whole number");
+      r->SetInt64(m, fd, v);
+      return Status::Ok();
+    }
+    case FieldDescriptor::CPPTYPE_UINT32: {
+      uint32_t v;
+      if (!ParseInt(value, &v)) return bad("a whole number >= 0");
+      r->SetUInt32(m, fd, v);
+      return Status::Ok();
+    }
+    case FieldDescriptor::CPPTYPE_UINT64: {
+      uint64_t v;
+      if (!ParseInt(value, &v)) return bad("a whole number >= 0");
+      r->SetUInt64(m, fd, v);
+      return Status::Ok();
+    }
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+    case FieldDescriptor::CPPTYPE_FLOAT: {
+      double v = 0;
+      if (f->pressure) {
+        auto p = ParsePressure(value, f->path);
+        if (!p.ok()) return p.status();
+        v = *p;
+      } else if (!ParseDouble(value, &v)) {
+        return bad("a number");
+      }
+      if (fd->cpp_type() == FieldDescriptor::CPPTYPE_FLOAT)
+        r->SetFloat(m, fd, static_cast<float>(v));
+      else
+        r->SetDouble(m, fd, v);
+      return Status::Ok();
+    }
+    default:
+      return bad("settable");
+  }
+}
+
+const std::vector<std::string>& SweepableFields() {
+  static const std::vector<std::string> kFields = {"confining_pressure_pa",
+                                                   "num_clumps",
+                                                   "seed",
+                                                   "compaction.friction_deg",
+                                                   "compaction.target_e0",
+                                                   "compaction.max_wall_speed_m_s",
+                                                   "shear.inertial_number",
+                                                   "numerics.time_step_factor",
+                                                   "numerics.skin_factor",
+                                                   "material.restitution",
+                                                   "servo_gain"};
+  return kFields;
+}
+
+std::vector<const SpecField*> SweepTargets(std::string_view name) {
+  std::vector<std::string> paths;
+  if (name == "material.restitution" || name == "material-restitution") {
+    paths = {"material.particle_particle.restitution_min",
+             "material.particle_particle.restitution_max", "material.particle_wall.restitution_min",
+             "material.particle_wall.restitution_max"};
+  } else if (name == "servo_gain" || name == "servo-gain") {
+    paths = {"compaction.servo_gain", "shear.servo_gain"};
+  } else {
+    const SpecField* f = FindSpecField(name);
+    if (!f) return {};
+    if (std::find(SweepableFields().begin(), SweepableFields().end(), f->path) ==
+        SweepableFields().end())
+      return {};
+    paths = {f->path};
+  }
+  std::vector<const SpecField*> out;
+  for (const auto& p : paths) out.push_back(FindSpecField(p));
+  return out;
+}
+
+std::string SweepFieldName(std::string_view name) {
+  if (name == "material.restitution" || name == "material-restitution")
+    return "material.restitution";
+  if (name == "servo_gain" || name == "servo-gain") return "servo_gain";
+  auto t = SweepTargets(name);
+  return t.size() == 1 ? t[0]->path : "";
+}
+
+std::vector<std::string> Closest(std::string_view word, const std::vector<std::string>& candidates,
+                                 size_t max) {
+  while (!word.empty() && word.front() == '-') word.remove_prefix(1);
+  const std::string w = Kebab(Lower(word));
+  std::vector<std::pair<size_t, std::string>> scored;
+  for (const auto& c : candidates) {
+    std::string_view cv = c;
+    while (!cv.empty() && cv.front() == '-') cv.remove_prefix(1);
+    const size_t d = EditDistance(w, Kebab(Lower(cv)));
+    const bool prefix = w.size() >= 3 && Kebab(Lower(cv)).rfind(w, 0) == 0;
+    if (d <= std::max<size_t>(2, w.size() / 3) || prefix) scored.emplace_back(prefix ? 0 : d, c);
+  }
+  std::stable_sort(scored.begin(), scored.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::string> out;
+  for (const auto& [d, c] : scored) {
+    if (out.size() >= max) break;
+    if (std::find(out.begin(), out.end(), c) == out.end()) out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace triax::protocol
