@@ -5,11 +5,99 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdlib>
+#include <iostream>
+#include <sstream>
 
 #include "client/analyze.h"
 #include "client/lab.h"
 #include "client/remote.h"
 #include "client/run_local.h"
+#include "triaxial/spec_fields.h"
+
+namespace {
+
+// One option per settable JobSpec field (spec_fields.h: --shear-inertial-number, with the
+// aliases such as --inertial-number), the same in every command that takes a spec.
+void AddSpecFlags(CLI::App* cmd, std::vector<std::pair<std::string, std::string>>* out) {
+  for (const auto& f : triax::protocol::SpecFields()) {
+    std::string names = "--" + f.flag;
+    for (const auto& a : f.aliases) names += ",--" + a;
+    cmd->add_option_function<std::string>(
+           names, [out, path = f.path](const std::string& v) { out->emplace_back(path, v); },
+           f.help)
+        ->group("Job spec fields");
+  }
+}
+
+// A pressure option: a number in Pa or with a unit (100kPa, 0.4MPa, 1e5Pa).
+CLI::Option* AddPressure(CLI::App* cmd, const std::string& name, double* out,
+                         const std::string& help) {
+  return cmd->add_option_function<std::string>(
+      name,
+      [out, name](const std::string& v) {
+        auto p = triax::protocol::ParsePressure(v, name);
+        if (!p.ok()) throw CLI::ValidationError(p.status().message());
+        *out = *p;
+      },
+      help + " [Pa; or 100kPa, 0.4MPa]");
+}
+
+// A usage error: the message, "did you mean" for an unknown flag or command, exit 2.
+int UsageError(CLI::App& app, const CLI::ParseError& e, int argc, char** argv) {
+  std::string msg = e.what();
+  std::string hint;
+  if (msg.find("subcommand is required") != std::string::npos) {
+    // An unknown command word is not reported by CLI11: suggest the closest command.
+    CLI::App* cur = &app;
+    for (int i = 1; i < argc && argv[i][0] != '-'; ++i) {
+      CLI::App* next = nullptr;
+      for (CLI::App* sub : cur->get_subcommands({}))
+        if (sub->get_name() == argv[i]) next = sub;
+      if (next) {
+        cur = next;
+        continue;
+      }
+      std::vector<std::string> names;
+      for (const CLI::App* sub : cur->get_subcommands({})) names.push_back(sub->get_name());
+      const auto close = triax::protocol::Closest(argv[i], names);
+      hint += "\n  " + std::string(argv[i]) + ": not a command";
+      for (size_t k = 0; k < close.size(); ++k) hint += (k ? ", " : "; did you mean ") + close[k];
+      if (!close.empty()) hint += "?";
+      break;
+    }
+  }
+  if (dynamic_cast<const CLI::ExtrasError*>(&e) != nullptr) {
+    CLI::App* cur = &app;  // the deepest command that was parsed
+    for (bool deeper = true; deeper;) {
+      deeper = false;
+      for (CLI::App* sub : cur->get_subcommands()) {
+        cur = sub;
+        deeper = true;
+        break;
+      }
+    }
+    std::vector<std::string> names;
+    for (CLI::App* a = cur; a; a = a->get_parent()) {
+      for (const CLI::Option* opt : a->get_options())
+        for (const auto& l : opt->get_lnames()) names.push_back("--" + l);
+      for (const CLI::App* sub : a->get_subcommands({})) names.push_back(sub->get_name());
+    }
+    const auto colon = msg.find(": ");
+    std::stringstream words(colon == std::string::npos ? "" : msg.substr(colon + 2));
+    std::string w;
+    while (words >> w) {
+      const auto close = triax::protocol::Closest(w.substr(0, w.find('=')), names);
+      if (close.empty()) continue;
+      hint += "\n  " + w + ": did you mean";
+      for (size_t i = 0; i < close.size(); ++i) hint += (i ? ", " : " ") + close[i];
+      hint += "?";
+    }
+  }
+  std::cerr << "triax: " << msg << hint << "\nRun with --help for the usage.\n";
+  return 2;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"triax: drained triaxial DEM tests of clumped particles"};
@@ -46,7 +134,7 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--threads", bench.threads, "engine threads");
   bench_cmd->add_option("--steps", bench.steps, "timed steps");
   bench_cmd->add_option("--skin", bench.skin_factor, "neighbour skin / smallest sphere radius");
-  bench_cmd->add_option("--pressure", bench.pressure_pa, "confining pressure of the packing [Pa]");
+  AddPressure(bench_cmd, "--pressure", &bench.pressure_pa, "confining pressure of the packing");
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
   bench_cmd->add_option("--export", bench.export_path,
                         "write the packing's spheres and box as text");
@@ -61,14 +149,7 @@ int main(int argc, char** argv) {
   run->add_option("--out", run_args.out_dir, "folder for samples.csv and result.json");
   run->add_flag("--json", run_args.json, "print result.json's summary on stdout");
   run->add_flag("--quiet", run_args.quiet, "no progress line");
-  run->add_option("--n", run_args.n, "number of clumps N");
-  run->add_option("--pc", run_args.pc_pa, "confining pressure P_c [Pa]");
-  run->add_option("--phi-comp", run_args.phi_comp_deg, "friction during compaction [deg]");
-  run->add_option("--target-e0", run_args.target_e0, "compact to this void ratio instead");
-  run->add_option("--inertial-number", run_args.inertial_number, "I_n of the shear strain rate");
-  run->add_option("--seed", run_args.seed, "seed of the cloud and the material draws");
-  run->add_option("--threads", run_args.threads, "engine threads");
-  run->add_option("--stop-strain", run_args.stop_strain, "axial strain at which shear stops");
+  AddSpecFlags(run, &run_args.sets);
   triax::client::RemoteOptions remote;
   if (const char* t = std::getenv("TRIAX_TOKEN")) remote.token = t;
   if (const char* s = std::getenv("TRIAX_SERVER")) remote.server = s;
@@ -82,14 +163,7 @@ int main(int argc, char** argv) {
       app.add_subcommand("submit", "submit a job (JSON spec file and/or flags); prints its id");
   submit->add_option("spec", sub.spec_file,
                      "JobSpec as JSON (protobuf JSON mapping, snake_case keys)");
-  submit->add_option("--name", sub.name, "job name");
-  submit->add_option("--clumps", sub.clumps, "number of clumps N");
-  submit->add_option("--pressure", sub.pressure_pa, "confining pressure P_c [Pa]");
-  submit->add_option("--inertial-number", sub.inertial_number, "shear inertial number I_n");
-  submit->add_option("--stop-strain", sub.stop_strain, "axial strain at which shear stops");
-  submit->add_option("--threads", sub.threads, "engine threads for this job");
-  submit->add_option("--seed", sub.seed, "random seed");
-  submit->add_option("--priority", sub.priority, "larger runs first, in [-1000, 1000]");
+  AddSpecFlags(submit, &sub.sets);
   submit->add_flag("--watch", sub.watch, "watch the job after submitting it");
 
   triax::client::WatchArgs wa;
@@ -101,7 +175,8 @@ int main(int argc, char** argv) {
 
   triax::client::ListArgs la;
   auto* list = app.add_subcommand("list", "list jobs, oldest first");
-  list->add_option("--state", la.state, "QUEUED, RUNNING, COMPLETED, FAILED or CANCELLED");
+  list->add_option("--state", la.state,
+                   "QUEUED, RUNNING, COMPLETED, FAILED or CANCELLED (any case)");
   list->add_option("--campaign", la.campaign, "campaign id");
   list->add_option("--limit", la.limit, "print at most this many");
   list->add_flag("--json", la.json, "print a JSON array of jobs");
@@ -129,7 +204,9 @@ int main(int argc, char** argv) {
   plot->add_option("id", pa.id, "job id")->required();
   plot->add_option("-o,--output", pa.output, "FILE.png or FILE.svg")->required();
 
+  bool info_json = false;
   auto* info = app.add_subcommand("info", "the daemon's version, workers and queue");
+  info->add_flag("--json", info_json, "print one JSON object");
 
   triax::client::CampaignSubmitArgs ca;
   auto* campaign = app.add_subcommand("campaign", "parameter sweeps run by the daemon");
@@ -181,13 +258,18 @@ int main(int argc, char** argv) {
       c->add_option("--grid-eps-max", an.grid_eps_max, "Eq. 4 grid end (default: stop strain)");
     }
     if (name == "csl" || name == "rattlers")
-      c->add_option("--split-pressure", an.split_pressure_pa, "P_c split of the fits [Pa]");
+      AddPressure(c, "--split-pressure", &an.split_pressure_pa, "P_c split of the fits");
     if (name == "rattlers")
       c->add_option("--max-curve-points", an.max_curve_points, "curve points per job");
     analyses.push_back(c);
   }
 
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    return UsageError(app, e, argc, argv);
+  }
   spdlog::set_level(spdlog::level::warn);
   if (clump->parsed()) return triax::client::RunLabClump(clump_args);
   if (collide->parsed()) return triax::client::RunLabCollide(col);
@@ -200,7 +282,7 @@ int main(int argc, char** argv) {
   if (cancel->parsed()) return triax::client::RunCancel(remote, cancel_id);
   if (exp->parsed()) return triax::client::RunExport(remote, ea);
   if (plot->parsed()) return triax::client::RunPlot(remote, pa);
-  if (info->parsed()) return triax::client::RunInfo(remote);
+  if (info->parsed()) return triax::client::RunInfo(remote, info_json);
   if (campaign_submit->parsed()) return triax::client::RunCampaignSubmit(remote, ca);
   if (campaign_list->parsed()) return triax::client::RunCampaignList(remote, campaign_json);
   if (campaign_show->parsed())

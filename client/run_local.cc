@@ -1,17 +1,20 @@
 #include "client/run_local.h"
 
 #include <fmt/format.h>
-#include <google/protobuf/util/json_util.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <stop_token>
 
+#include "client/report/progress.h"
+#include "client/spec_input.h"
+#include "triax/v1/json.h"
 #include "triaxial/report.h"
 #include "triaxial/runner.h"
 
@@ -26,29 +29,12 @@ extern "C" void OnSignal(int) {
 }  // namespace
 
 int RunLocal(const RunLocalArgs& a) {
-  v1::JobSpec spec;
-  if (!a.spec_path.empty()) {
-    std::ifstream f(a.spec_path);
-    if (!f) {
-      spdlog::error("spec: cannot open {}", a.spec_path);
-      return 2;
-    }
-    std::stringstream ss;
-    ss << f.rdbuf();
-    auto st = google::protobuf::util::JsonStringToMessage(ss.str(), &spec);
-    if (!st.ok()) {
-      spdlog::error("spec: {} is not a valid JobSpec: {}", a.spec_path, st.ToString());
-      return 2;
-    }
+  auto loaded = LoadJobSpec(a.spec_path, a.sets);
+  if (!loaded.ok()) {
+    spdlog::error("{}", loaded.status().message());
+    return 2;
   }
-  if (a.n) spec.set_num_clumps(*a.n);
-  if (a.pc_pa) spec.set_confining_pressure_pa(*a.pc_pa);
-  if (a.phi_comp_deg) spec.mutable_compaction()->set_friction_deg(*a.phi_comp_deg);
-  if (a.target_e0) spec.mutable_compaction()->set_target_e0(*a.target_e0);
-  if (a.inertial_number) spec.mutable_shear()->set_inertial_number(*a.inertial_number);
-  if (a.stop_strain) spec.mutable_shear()->set_stop_strain(*a.stop_strain);
-  if (a.seed) spec.set_seed(*a.seed);
-  if (a.threads) spec.mutable_numerics()->set_threads(*a.threads);
+  v1::JobSpec spec = std::move(*loaded);
   spec = protocol::WithDefaults(spec);
   if (Status s = protocol::ValidateJobSpec(spec); !s.ok()) {
     spdlog::error("{}", s.message());
@@ -58,39 +44,23 @@ int RunLocal(const RunLocalArgs& a) {
   std::filesystem::create_directories(a.out_dir, ec);
   std::ofstream csv(a.out_dir + "/samples.csv");
   if (!csv) {
-    spdlog::error("out: cannot write {}/samples.csv", a.out_dir);
+    spdlog::error("out: cannot write {}/samples.csv: {}", a.out_dir, std::strerror(errno));
     return 2;
   }
   csv << protocol::SampleCsvHeader() << "\n";
 
   const bool tty = isatty(STDERR_FILENO) != 0;
-  const double stop_strain = spec.shear().stop_strain();
-  const double pc = spec.confining_pressure_pa();
-  double shear_wall0 = -1.0;
+  ProgressTracker progress(spec);
   protocol::RunCallbacks cb;
   cb.checkpoint_interval_s = 0.0;
   cb.on_sample = [&](const v1::Sample& s) {
     csv << protocol::SampleCsvRow(s) << "\n";
     if (a.quiet) return;
-    std::string line;
-    if (s.phase() == v1::PHASE_COMPACTION) {
-      line = fmt::format("compaction  step {:>9}  P_w/P_c {:7.4f}  e {:.4f}  u_F {:.2e}  Z {:.2f}",
-                         s.step(), s.p_pa() / pc, s.e(), s.unbalanced(), s.z());
-    } else {
-      if (shear_wall0 < 0) shear_wall0 = s.wall_time_s();
-      const double frac = std::min(1.0, s.eps_ax() / stop_strain);
-      const double el = s.wall_time_s() - shear_wall0;
-      const std::string eta = frac > 0.002 ? fmt::format("{:.0f} s", el * (1 - frac) / frac) : "?";
-      const int bar = static_cast<int>(frac * 20);
-      line = fmt::format(
-          "shear [{:<20}] eps_ax {:.4f}  q {:9.1f} Pa  eps_v {:+.4f}  rattlers {:5}  ETA {}",
-          std::string(bar, '#'), s.eps_ax(), s.q_pa(), s.eps_v(), s.rattlers(), eta);
-    }
-    if (tty) {
-      fmt::print(stderr, "\r{:<110}", line);
-    } else {
-      fmt::print(stderr, "{}\n", line);
-    }
+    progress.Add(s);
+    if (tty)
+      fmt::print(stderr, "\r{}\033[K", progress.Line(TerminalWidth(STDERR_FILENO)));
+    else
+      fmt::print(stderr, "{}\n", progress.Record());
   };
 
   std::stop_source stop;
@@ -101,17 +71,26 @@ int RunLocal(const RunLocalArgs& a) {
   g_stop = nullptr;
   if (tty && !a.quiet) fmt::print(stderr, "\n");
   csv.close();
-  const std::string result = protocol::ResultToJson(o.result);
+  // result.json: the Job message, as `triax show --json` prints a stored one.
+  v1::Job job;
+  job.set_state(o.state);
+  *job.mutable_spec() = spec;
+  if (o.state == v1::JOB_STATE_COMPLETED) *job.mutable_result() = o.result;
+  job.set_failure_reason(o.reason);
+  job.set_error(o.message);
+  job.set_progress(o.state == v1::JOB_STATE_COMPLETED ? 1.0 : progress.progress());
   const char* state = o.state == v1::JOB_STATE_COMPLETED   ? "COMPLETED"
                       : o.state == v1::JOB_STATE_CANCELLED ? "CANCELLED"
                                                            : "FAILED";
   {
     std::ofstream rj(a.out_dir + "/result.json");
-    rj << fmt::format(
-        "{{\"state\":\"{}\",\"failure_reason\":\"{}\",\"error\":\"{}\",\"result\":{}}}\n", state,
-        v1::FailureReason_Name(o.reason), o.message, result);
+    rj << v1::ToJson(job) << "\n";
+    if (!rj) {
+      spdlog::error("out: cannot write {}/result.json: {}", a.out_dir, std::strerror(errno));
+      return 2;
+    }
   }
-  if (a.json) fmt::print("{}\n", result);
+  if (a.json) fmt::print("{}\n", protocol::ResultToJson(o.result));
   if (o.state != v1::JOB_STATE_COMPLETED) {
     spdlog::error("{}: {} ({})", state, o.message, v1::FailureReason_Name(o.reason));
     return 1;

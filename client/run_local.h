@@ -1,10 +1,13 @@
 // `triax run --local [SPEC.json]`: one triaxial test in this process (no daemon), with live
-// progress on stderr, samples.csv and result.json written to --out. The same code path is
+// progress on stderr, samples.csv (the CSV of `triax export`) and result.json (the Job as
+// `triax show --json` prints it) written to --out. The same code path is
 // the standalone worker a cluster scheduler runs.
 #pragma once
 
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace triax::client {
 
@@ -13,10 +16,8 @@ struct RunLocalArgs {
   std::string out_dir = ".";
   bool json = false;   // print result.json to stdout as well
   bool quiet = false;  // no progress line
-  std::optional<int> n;
-  std::optional<double> pc_pa, phi_comp_deg, target_e0, inertial_number, stop_strain;
-  std::optional<unsigned long long> seed;
-  std::optional<int> threads;
+  // The spec flags given (spec_fields.h, the same as `triax submit`), in order: (path, value).
+  std::vector<std::pair<std::string, std::string>> sets;
 };
 
 // Exit code: 0 completed, 1 failed or cancelled, 2 bad input.

@@ -21,8 +21,7 @@ Result<std::string> ReadTextFile(const std::string& path) {
   }
   std::stringstream ss;
   ss << f.rdbuf();
-  if (f.bad())
-    return Status::InvalidArgument("cannot read " + path + ": " + std::strerror(errno));
+  if (f.bad()) return Status::InvalidArgument("cannot read " + path + ": " + std::strerror(errno));
   return ss.str();
 }
 
@@ -35,8 +34,8 @@ Result<v1::JobSpec> LoadJobSpec(const std::string& file, const SpecSettings& set
     opt.ignore_unknown_fields = false;
     auto st = google::protobuf::util::JsonStringToMessage(*text, &spec, opt);
     if (!st.ok())
-      return Status::InvalidArgument(file + " is not a valid job spec: " +
-                                     std::string(st.message()));
+      return Status::InvalidArgument(file +
+                                     " is not a valid job spec: " + std::string(st.message()));
   }
   for (const auto& [field, value] : sets)
     TRIAX_RETURN_IF_ERROR(protocol::SetSpecField(&spec, field, value));

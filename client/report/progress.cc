@@ -61,7 +61,8 @@ std::string ProgressTracker::Line(int width) const {
   const std::string phase = any_ ? std::string(phase_ == v1::PHASE_SHEAR ? "shear" : "compaction")
                                  : std::string("waiting");
   // Fields by importance; the tail ones are dropped first when the line does not fit.
-  std::vector<std::string> fields = {pct + " " + phase, "ETA " + FormatEta(eta_s())};
+  std::vector<std::string> fields = {fmt::format("{} {}", pct, phase),
+                                     fmt::format("ETA {}", FormatEta(eta_s()))};
   if (any_) {
     fields.insert(fields.begin() + 1, fmt::format("eps_ax={:.4f}", last_.eps_ax()));
     fields.push_back(fmt::format("q={:.4g}kPa", last_.q_pa() / 1e3));
@@ -72,12 +73,19 @@ std::string ProgressTracker::Line(int width) const {
   constexpr int kMinBar = 10, kMaxBar = 40;
   for (;;) {
     std::string stats;
-    for (const auto& f : fields) stats += " " + f;
+    for (const auto& f : fields) {
+      stats += ' ';
+      stats += f;
+    }
     const int room = limit - static_cast<int>(stats.size()) - 2;  // the brackets
     if (room >= kMinBar || fields.size() <= 1) {
       const int bar = std::clamp(room, 0, kMaxBar);
       const int fill = static_cast<int>(progress_ * bar);
-      std::string line = "[" + std::string(fill, '#') + std::string(bar - fill, '.') + "]" + stats;
+      std::string line(1, '[');
+      line.append(fill, '#');
+      line.append(bar - fill, '.');
+      line += ']';
+      line += stats;
       if (static_cast<int>(line.size()) > limit) line.resize(limit);
       return line;
     }

@@ -43,8 +43,8 @@ class ProgressTracker {
   v1::Sample last_;
   bool any_ = false;
   v1::Phase phase_ = v1::PHASE_UNSPECIFIED;
-  double phase_wall0_ = 0;   // wall time at which the current phase started [s]
-  double u_max_seen_ = 0;    // largest u_F of compaction after P_c was first reached
+  double phase_wall0_ = 0;  // wall time at which the current phase started [s]
+  double u_max_seen_ = 0;   // largest u_F of compaction after P_c was first reached
   double progress_ = 0;
 };
 

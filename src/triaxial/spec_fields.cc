@@ -65,12 +65,13 @@ void Collect(const Descriptor* d, const std::string& prefix,
     if (auto it = Aliases().find(path); it != Aliases().end()) s.aliases = it->second;
     s.parents = parents;
     s.field = f;
-    s.pressure = f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE &&
-                 path.size() > 3 && path.compare(path.size() - 3, 3, "_pa") == 0;
+    s.pressure = f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE && path.size() > 3 &&
+                 path.compare(path.size() - 3, 3, "_pa") == 0;
     std::string type = f->cpp_type() == FieldDescriptor::CPPTYPE_ENUM
                            ? std::string(f->enum_type()->name())
                            : std::string(f->type_name());
-    s.help = fmt::format("JobSpec.{} ({}{})", path, type, s.pressure ? " [Pa]; 100kPa, 0.4MPa" : "");
+    s.help =
+        fmt::format("JobSpec.{} ({}{})", path, type, s.pressure ? " [Pa]; 100kPa, 0.4MPa" : "");
     out.push_back(std::move(s));
   }
 }
@@ -124,6 +125,9 @@ std::vector<std::string> AllNames() {
   return names;
 }
 
+Status SetNumberOn(v1::JobSpec* spec, const SpecField& f, double v);
+Status SetFieldOn(v1::JobSpec* spec, std::string_view name, std::string_view value);
+
 }  // namespace
 
 const std::vector<SpecField>& SpecFields() {
@@ -167,12 +171,29 @@ Result<double> ParsePressure(std::string_view text, std::string_view what) {
   double v = 0;
   if (!ParseDouble(num, &v))
     return Status::InvalidArgument(fmt::format(
-        "{}: '{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)",
-        what, text));
+        "{}: '{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)", what,
+        text));
   return v * scale;
 }
 
-Status SetSpecNumber(v1::JobSpec* spec, const SpecField& f, double v) {
+Status SetSpecNumber(v1::JobSpec* out, const SpecField& f, double v) {
+  // On a copy: a refused value must not even leave an empty sub-message behind.
+  v1::JobSpec copy = *out;
+  Status st = SetNumberOn(&copy, f, v);
+  if (st.ok()) *out = std::move(copy);
+  return st;
+}
+
+Status SetSpecField(v1::JobSpec* out, std::string_view name, std::string_view value) {
+  v1::JobSpec copy = *out;
+  Status st = SetFieldOn(&copy, name, value);
+  if (st.ok()) *out = std::move(copy);
+  return st;
+}
+
+namespace {
+
+Status SetNumberOn(v1::JobSpec* spec, const SpecField& f, double v) {
   Message* m = Leaf(spec, f);
   const Reflection* r = m->GetReflection();
   const FieldDescriptor* fd = f.field;
@@ -192,8 +213,8 @@ Status SetSpecNumber(v1::JobSpec* spec, const SpecField& f, double v) {
       r->SetFloat(m, fd, static_cast<float>(v));
       return Status::Ok();
     case FieldDescriptor::CPPTYPE_INT32:
-      TRIAX_RETURN_IF_ERROR(whole(std::numeric_limits<int32_t>::min(),
-                                  std::numeric_limits<int32_t>::max()));
+      TRIAX_RETURN_IF_ERROR(
+          whole(std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()));
       r->SetInt32(m, fd, static_cast<int32_t>(v));
       return Status::Ok();
     case FieldDescriptor::CPPTYPE_INT64:
@@ -213,7 +234,7 @@ Status SetSpecNumber(v1::JobSpec* spec, const SpecField& f, double v) {
   }
 }
 
-Status SetSpecField(v1::JobSpec* spec, std::string_view name, std::string_view value) {
+Status SetFieldOn(v1::JobSpec* spec, std::string_view name, std::string_view value) {
   const SpecField* f = FindSpecField(name);
   if (!f) {
     std::string hint;
@@ -307,6 +328,8 @@ Status SetSpecField(v1::JobSpec* spec, std::string_view name, std::string_view v
       return bad("settable");
   }
 }
+
+}  // namespace
 
 const std::vector<std::string>& SweepableFields() {
   static const std::vector<std::string> kFields = {"confining_pressure_pa",

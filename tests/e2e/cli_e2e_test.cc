@@ -38,7 +38,8 @@ class CliTest : public ::testing::Test {
                                    {"--listen", "127.0.0.1:0", "--db", db_, "--workers", "1",
                                     "--checkpoint-interval", "0.2", "--flush-interval", "0.05"},
                                    dir_ + "/triaxd.log");
-    ASSERT_TRUE(daemon_) << "triaxd did not start; log: " << testutil::ReadFile(dir_ + "/triaxd.log");
+    ASSERT_TRUE(daemon_) << "triaxd did not start; log: "
+                         << testutil::ReadFile(dir_ + "/triaxd.log");
     stub_ = v1::Triax::NewStub(
         grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials()));
   }

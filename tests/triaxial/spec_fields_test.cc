@@ -1,0 +1,144 @@
+// spec_fields.h: the JobSpec's settable fields by reflection, their one flag rule, values
+// parsed by type, pressures with units, the sweep allow-list; and report.h's one CSV writer.
+#include "triaxial/spec_fields.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "triax/v1/json.h"
+#include "triaxial/campaign.h"
+#include "triaxial/report.h"
+
+namespace triax::protocol {
+namespace {
+
+TEST(SpecFields, EveryScalarFieldHasOneFlagByTheRuleAndFlagsAreUnique) {
+  std::set<std::string> names;
+  bool saw_phi = false, saw_threads = false, saw_law = false;
+  for (const SpecField& f : SpecFields()) {
+    std::string want = f.path;
+    for (char& c : want)
+      if (c == '.' || c == '_') c = '-';
+    EXPECT_EQ(f.flag, want);
+    EXPECT_TRUE(names.insert(f.flag).second) << "duplicate flag " << f.flag;
+    for (const auto& a : f.aliases) EXPECT_TRUE(names.insert(a).second) << "duplicate " << a;
+    EXPECT_EQ(FindSpecField(f.path), &f);
+    EXPECT_EQ(FindSpecField("--" + f.flag), &f);
+    saw_phi |= f.path == "compaction.friction_deg";
+    saw_threads |= f.path == "numerics.threads";
+    saw_law |= f.path == "material.restitution_law";
+    EXPECT_NE(f.path, "campaign_id");  // the daemon's
+  }
+  EXPECT_TRUE(saw_phi && saw_threads && saw_law);
+  EXPECT_GT(SpecFields().size(), 30u);
+  EXPECT_EQ(FindSpecField("clumps")->path, "num_clumps");
+  EXPECT_EQ(FindSpecField("--pc")->path, "confining_pressure_pa");
+  EXPECT_EQ(FindSpecField("inertial-number")->path, "shear.inertial_number");
+  EXPECT_EQ(FindSpecField("no-such"), nullptr);
+}
+
+TEST(SpecFields, ValuesAreParsedByTypeAndSetOnTheMessage) {
+  v1::JobSpec s;
+  ASSERT_TRUE(SetSpecField(&s, "num-clumps", "30").ok());
+  ASSERT_TRUE(SetSpecField(&s, "pressure", "0.25kPa").ok());
+  ASSERT_TRUE(SetSpecField(&s, "phi-comp", "27").ok());
+  ASSERT_TRUE(SetSpecField(&s, "seed", "18446744073709551615").ok());
+  ASSERT_TRUE(SetSpecField(&s, "numerics.allow_supercritical_dt", "true").ok());
+  ASSERT_TRUE(SetSpecField(&s, "material.restitution_law", "overlap-end").ok());
+  ASSERT_TRUE(SetSpecField(&s, "material-effective-mass", "EFFECTIVE_MASS_MEMBER_SPHERE").ok());
+  ASSERT_TRUE(SetSpecField(&s, "limits.max_steps", "1000").ok());
+  EXPECT_EQ(s.num_clumps(), 30);
+  EXPECT_DOUBLE_EQ(s.confining_pressure_pa(), 250.0);
+  EXPECT_DOUBLE_EQ(s.compaction().friction_deg(), 27.0);
+  EXPECT_EQ(s.seed(), 18446744073709551615ull);
+  EXPECT_TRUE(s.numerics().allow_supercritical_dt());
+  EXPECT_EQ(s.material().restitution_law(), v1::RESTITUTION_LAW_OVERLAP_END);
+  EXPECT_EQ(s.material().effective_mass(), v1::EFFECTIVE_MASS_MEMBER_SPHERE);
+  EXPECT_EQ(s.limits().max_steps(), 1000);
+
+  // Bad values name the field and change nothing.
+  const std::string before = s.SerializeAsString();
+  for (auto [name, value] :
+       std::vector<std::pair<std::string, std::string>>{{"num_clumps", "3.5"},
+                                                        {"num_clumps", "3000000000"},
+                                                        {"seed", "-1"},
+                                                        {"shear.stop_strain", "abc"},
+                                                        {"confining_pressure_pa", "100kpsi"},
+                                                        {"numerics.allow_supercritical_dt", "yes"},
+                                                        {"material.restitution_law", "bouncy"}}) {
+    Status st = SetSpecField(&s, name, value);
+    EXPECT_FALSE(st.ok()) << name << "=" << value;
+    EXPECT_NE(st.message().find(FindSpecField(name)->path), std::string::npos) << st.message();
+  }
+  EXPECT_EQ(s.SerializeAsString(), before);
+  Status st = SetSpecField(&s, "shear.inertial_numbr", "1");
+  EXPECT_NE(st.message().find("did you mean shear.inertial_number"), std::string::npos)
+      << st.message();
+}
+
+// Issue 10's sub-item: --set built JSON by pasting the value, so a quote in a name set other
+// fields. The value is now a string on the message, whatever it holds.
+TEST(SpecFields, AStringValueIsNeverJson) {
+  v1::JobSpec s;
+  const std::string evil = "a\",\"campaign_id\":\"c-1";
+  ASSERT_TRUE(SetSpecField(&s, "name", evil).ok());
+  EXPECT_EQ(s.name(), evil);
+  EXPECT_EQ(s.campaign_id(), "");
+  EXPECT_FALSE(SetSpecField(&s, "campaign_id", "c-1").ok());
+}
+
+TEST(SpecFields, PressuresTakeUnitsAndABareNumberIsPa) {
+  EXPECT_DOUBLE_EQ(*ParsePressure("100kPa"), 1e5);
+  EXPECT_DOUBLE_EQ(*ParsePressure("0.25kPa"), 250);
+  EXPECT_DOUBLE_EQ(*ParsePressure("1e5Pa"), 1e5);
+  EXPECT_DOUBLE_EQ(*ParsePressure("0.4MPa"), 4e5);
+  EXPECT_DOUBLE_EQ(*ParsePressure("100 kpa"), 1e5);
+  EXPECT_DOUBLE_EQ(*ParsePressure("100"), 100);
+  for (const char* bad : {"", "kPa", "100 psi", "1e5 Pa Pa", "nan", "100kPa5"})
+    EXPECT_FALSE(ParsePressure(bad, "--pressure").ok()) << bad;
+  EXPECT_NE(ParsePressure("x", "--pressure").status().message().find("--pressure"),
+            std::string::npos);
+}
+
+TEST(SpecFields, SweepsAreAnAllowListWithTwoCompositeFields) {
+  v1::JobSpec s;
+  ASSERT_TRUE(SetSweepField(s, "material.restitution", 0.5).ok());
+  EXPECT_EQ(s.material().particle_particle().restitution_min(), 0.5);
+  EXPECT_EQ(s.material().particle_wall().restitution_max(), 0.5);
+  ASSERT_TRUE(SetSweepField(s, "servo_gain", 0.25).ok());
+  EXPECT_EQ(s.compaction().servo_gain(), 0.25);
+  EXPECT_EQ(s.shear().servo_gain(), 0.25);
+  ASSERT_TRUE(SetSweepField(s, "shear-inertial-number", 1e-3).ok());  // the flag spelling
+  EXPECT_EQ(s.shear().inertial_number(), 1e-3);
+  EXPECT_FALSE(SetSweepField(s, "num_clumps", 10.5).ok());
+  Status st = SetSweepField(s, "shear.stop_strain", 0.1);  // a field, but not sweepable
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("not sweepable"), std::string::npos);
+  for (const auto& f : SweepableFields()) EXPECT_FALSE(SweepTargets(f).empty()) << f;
+}
+
+TEST(SampleCsv, ColumnsFromTheDescriptorSeventeenDigitsAndUndefinedEmpty) {
+  EXPECT_EQ(SampleCsvHeader(),
+            "seq,phase,step,time_s,eps_ax,q_pa,p_pa,eps_v,e,e_wor,rattlers,z,z_m,unbalanced,"
+            "sigma_x_pa,sigma_y_pa,sigma_z_pa,wall_time_s");
+  v1::Sample s;
+  s.set_seq(7);
+  s.set_phase(v1::PHASE_COMPACTION);
+  s.set_e(0.1);
+  s.set_rattlers(30);
+  const std::string row = SampleCsvRow(s);
+  EXPECT_EQ(row, "7,PHASE_COMPACTION,0,0,0,0,0,0,0.10000000000000001,,30,0,,0,0,0,0,0");
+  s.set_e_wor(0.0);  // defined and zero: printed
+  EXPECT_NE(SampleCsvRow(s).find(",0.10000000000000001,0,30,"), std::string::npos);
+  // JSON: the same names; the undefined value left out, 64-bit integers as strings.
+  s.clear_e_wor();
+  const std::string json = v1::ToJson(s);
+  EXPECT_EQ(json.find("e_wor"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"seq\":\"7\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"phase\":\"PHASE_COMPACTION\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"q_pa\":0"), std::string::npos) << json;
+}
+
+}  // namespace
+}  // namespace triax::protocol
