@@ -6,6 +6,8 @@
 #include <chrono>
 #include <vector>
 
+#include "triax/v1/json.h"
+
 namespace triax::server {
 namespace {
 
@@ -72,6 +74,35 @@ CREATE TABLE executor_runs(
   resubmits INTEGER NOT NULL DEFAULT 0,
   submitted_unix_ms INTEGER NOT NULL);
 )sql",
+    // 4: the resolved spec also as JSON text (json_extract reaches every field), filled for
+    // the existing rows by triax_spec_json (registered on the connection, see Open), and the
+    // documented view job_summary (schema.md).
+    R"sql(
+ALTER TABLE jobs ADD COLUMN spec_json TEXT NOT NULL DEFAULT '{}';
+UPDATE jobs SET spec_json = triax_spec_json(spec);
+CREATE VIEW job_summary AS
+SELECT j.id AS id,
+       CASE j.state WHEN 1 THEN 'JOB_STATE_QUEUED' WHEN 2 THEN 'JOB_STATE_RUNNING'
+                    WHEN 3 THEN 'JOB_STATE_COMPLETED' WHEN 4 THEN 'JOB_STATE_FAILED'
+                    WHEN 5 THEN 'JOB_STATE_CANCELLED' ELSE 'JOB_STATE_UNSPECIFIED' END AS state,
+       j.campaign_id AS campaign_id,
+       j.name AS name,
+       json_extract(j.spec_json, '$.num_clumps') AS num_clumps,
+       json_extract(j.spec_json, '$.confining_pressure_pa') AS confining_pressure_pa,
+       json_extract(j.spec_json, '$.compaction.friction_deg') AS compaction_friction_deg,
+       json_extract(j.spec_json, '$.shear.inertial_number') AS shear_inertial_number,
+       CAST(json_extract(j.spec_json, '$.seed') AS INTEGER) AS seed,
+       r.e0 AS e0,
+       r.q_peak_pa AS q_peak_pa,
+       r.q_crit_pa AS q_crit_pa,
+       r.p_crit_pa AS p_crit_pa,
+       r.e_crit AS e_crit,
+       r.e_wor_crit AS e_wor_crit,
+       r.rattler_fraction_crit AS rattler_fraction_crit,
+       r.steps AS steps,
+       r.wall_time_s AS wall_time_s
+FROM jobs j LEFT JOIN results r USING (job_order);
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
 
@@ -119,6 +150,18 @@ void BindText(sqlite3_stmt* s, int i, const std::string& t) {
   sqlite3_bind_text(s, i, t.data(), static_cast<int>(t.size()), SQLITE_TRANSIENT);
 }
 
+void SpecJsonFunction(sqlite3_context* ctx, int, sqlite3_value** argv) {
+  v1::JobSpec spec;
+  const void* data = sqlite3_value_blob(argv[0]);
+  const int n = sqlite3_value_bytes(argv[0]);
+  if (n > 0 && !spec.ParseFromArray(data, n)) {
+    sqlite3_result_error(ctx, "triax_spec_json: not a serialized triax.v1.JobSpec", -1);
+    return;
+  }
+  const std::string json = v1::ToJson(spec);
+  sqlite3_result_text(ctx, json.c_str(), static_cast<int>(json.size()), SQLITE_TRANSIENT);
+}
+
 v1::Sample ReadSample(sqlite3_stmt* s, int c) {
   v1::Sample x;
   x.set_seq(sqlite3_column_int64(s, c + 0));
@@ -160,6 +203,11 @@ Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) 
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA synchronous=FULL"));
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA foreign_keys=ON"));
+  // triax_spec_json(BLOB): a serialized JobSpec as JSON text (migration 4 fills spec_json).
+  if (sqlite3_create_function_v2(db, "triax_spec_json", 1, SQLITE_UTF8 | SQLITE_DETERMINISTIC,
+                                 nullptr, SpecJsonFunction, nullptr, nullptr,
+                                 nullptr) != SQLITE_OK)
+    return Status::Internal("cannot register triax_spec_json");
   TRIAX_RETURN_IF_ERROR(store->Migrate());
   return store;
 }
@@ -261,8 +309,8 @@ Status SqliteStore::CreateJob(JobRecord* rec) {
 
 Status SqliteStore::InsertJob(JobRecord* rec) {
   sqlite3_stmt* s = Prepare(
-      "INSERT INTO jobs(id, state, priority, campaign_id, name, spec, created_unix_ms) "
-      "VALUES(?, ?, ?, ?, ?, ?, ?)");
+      "INSERT INTO jobs(id, state, priority, campaign_id, name, spec, created_unix_ms, spec_json) "
+      "VALUES(?, ?, ?, ?, ?, ?, ?, ?)");
   if (!s) return Fail(Error("prepare"));
   Reset r{s};
   BindText(s, 1, rec->id);
@@ -272,6 +320,7 @@ Status SqliteStore::InsertJob(JobRecord* rec) {
   BindText(s, 5, rec->spec.name());
   BindBlob(s, 6, rec->spec.SerializeAsString());
   sqlite3_bind_int64(s, 7, rec->created_unix_ms);
+  BindText(s, 8, v1::ToJson(rec->spec));
   const int rc = sqlite3_step(s);
   if (rc == SQLITE_CONSTRAINT) return Status(StatusCode::kAlreadyExists, "job id exists");
   if (rc != SQLITE_DONE) return Fail(Error("insert job"));

@@ -268,7 +268,8 @@ TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
   {  // Turn the file back into schema version 1 (no campaign columns), as an old daemon left it.
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-    for (const char* sql : {"ALTER TABLE campaigns DROP COLUMN description",
+    for (const char* sql : {"DROP VIEW job_summary", "ALTER TABLE jobs DROP COLUMN spec_json",
+                            "ALTER TABLE campaigns DROP COLUMN description",
                             "ALTER TABLE campaigns DROP COLUMN num_jobs",
                             "ALTER TABLE campaigns DROP COLUMN cancel_requested",
                             "DROP TABLE executor_runs", "PRAGMA user_version=1"}) {
@@ -292,6 +293,59 @@ TEST_F(SqliteStoreTest, MigratesAVersionOneDatabaseKeepingItsJobs) {
     sqlite3_finalize(s);
     sqlite3_close(db);
   }
+}
+
+// Schema 4: the resolved spec as JSON text and the job_summary view, filled by the migration
+// for the rows an older daemon stored, and written with every new job.
+TEST_F(SqliteStoreTest, SpecJsonAndJobSummaryAlsoForRowsMigratedFromVersionThree) {
+  NewJob("old");
+  FinalState fin;
+  fin.state = v1::JOB_STATE_COMPLETED;
+  fin.result = v1::JobResult();
+  fin.result->set_e0(0.61);
+  fin.result->set_e_crit(0.7);
+  fin.result->set_steps(1234);
+  fin.finished_unix_ms = 5;
+  ASSERT_TRUE(store_->MarkRunning("old", 2).ok());
+  ASSERT_TRUE(store_->FinishJob("old", {}, fin).ok());
+  store_.reset();
+  auto query = [&](const char* sql) {
+    sqlite3* db = nullptr;
+    EXPECT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* s = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, sql, -1, &s, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+    std::vector<std::string> rows;
+    while (s && sqlite3_step(s) == SQLITE_ROW) {
+      std::string row;
+      for (int i = 0; i < sqlite3_column_count(s); ++i) {
+        const unsigned char* t = sqlite3_column_text(s, i);
+        if (i) row += '|';
+        row += t ? reinterpret_cast<const char*>(t) : "NULL";
+      }
+      rows.push_back(row);
+    }
+    sqlite3_finalize(s);
+    sqlite3_close(db);
+    return rows;
+  };
+  {  // Back to version 3, as a daemon before spec_json left it.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+    for (const char* sql : {"DROP VIEW job_summary", "ALTER TABLE jobs DROP COLUMN spec_json",
+                            "PRAGMA user_version=3"})
+      ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
+    sqlite3_close(db);
+  }
+  Reopen();
+  NewJob("new");
+  store_.reset();
+  EXPECT_EQ(query("SELECT id, json_extract(spec_json, '$.num_clumps'), "
+                  "json_extract(spec_json, '$.name') FROM jobs ORDER BY job_order"),
+            (std::vector<std::string>{"old|20|job old", "new|20|job new"}));
+  EXPECT_EQ(query("SELECT id, state, num_clumps, e0, e_crit, steps FROM job_summary "
+                  "ORDER BY id"),
+            (std::vector<std::string>{"new|JOB_STATE_QUEUED|20|NULL|NULL|NULL",
+                                      "old|JOB_STATE_COMPLETED|20|0.61|0.7|1234"}));
 }
 
 TEST_F(SqliteStoreTest, RefusesAFileThatIsNotADatabase) {
