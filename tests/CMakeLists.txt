@@ -22,7 +22,8 @@ triax_test_folder(rpc_tests rpc triax_rpc)
 triax_test_folder(e2e_tests e2e triax_proto)
 if(TARGET e2e_tests)
   target_compile_definitions(e2e_tests PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>"
-                                               TRIAX_CLI_PATH="$<TARGET_FILE:triax>")
+                                               TRIAX_CLI_PATH="$<TARGET_FILE:triax>"
+                                               TRIAX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(e2e_tests triaxd triax)
 endif()
 

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -134,6 +135,198 @@ TEST_F(CliTest, WatchOfAnEndedJobPrintsTheHistoryTheFinalStateAndExits) {
   EXPECT_EQ(rc, 1) << out;
   EXPECT_NE(out.find(fid + " FAILED"), std::string::npos) << out;
   EXPECT_NE(out.find("TIME_STEP_TOO_LARGE"), std::string::npos) << out;
+}
+
+TEST_F(CliTest, UsageErrorsExitTwoWithDidYouMean) {
+  int rc;
+  std::string out = Cli("campaign submit s1 --scael 0.1", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("did you mean --scale?"), std::string::npos) << out;
+  out = Cli("sumbit", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("did you mean submit?"), std::string::npos) << out;
+  out = Cli("submit --num-clumps", &rc);  // a flag without its value
+  EXPECT_EQ(rc, 2) << out;
+  out = Cli("submit " + dir_ + "/nosuch.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("cannot read " + dir_ + "/nosuch.json: No such file or directory"),
+            std::string::npos)
+      << out;
+  out = Cli("submit --pressure 100psi", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("confining_pressure_pa: '100psi' is not a pressure"), std::string::npos)
+      << out;
+  out = Cli("list --state finished", &rc);
+  EXPECT_EQ(rc, 2) << out;
+}
+
+// One vocabulary: the same flags in submit and run --local (a rule from the proto's field
+// paths, plus the aliases), pressures with units, --set built as a message.
+TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
+  StartDaemon();
+  int rc;
+  const std::string flags =
+      "--num-clumps 30 --pressure 0.25kPa --compaction-friction-deg 27 --inertial-number 5e-3 "
+      "--shear-stop-strain 0.05 --seed 7";
+  std::string out = Cli("submit " + flags, &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string id = out.substr(0, out.find('\n'));
+  const v1::Job j = WaitFinal(id);
+  EXPECT_EQ(j.spec().num_clumps(), 30);
+  EXPECT_DOUBLE_EQ(j.spec().confining_pressure_pa(), 250.0);
+  EXPECT_DOUBLE_EQ(j.spec().compaction().friction_deg(), 27.0);
+  EXPECT_EQ(j.spec().seed(), 7u);
+  for (const char* p : {"100kPa", "1e5Pa", "0.4MPa", "100"}) {
+    out = Cli(std::string("submit --clumps 30 --stop-strain 0.05 --priority -5 --pc ") + p, &rc);
+    ASSERT_EQ(rc, 0) << out;
+  }
+  grpc::ClientContext ctx;
+  v1::ListJobsResponse list;
+  ASSERT_TRUE(stub_->ListJobs(&ctx, v1::ListJobsRequest(), &list).ok());
+  ASSERT_EQ(list.jobs_size(), 5);
+  EXPECT_DOUBLE_EQ(list.jobs(1).spec().confining_pressure_pa(), 1e5);
+  EXPECT_DOUBLE_EQ(list.jobs(2).spec().confining_pressure_pa(), 1e5);
+  EXPECT_DOUBLE_EQ(list.jobs(3).spec().confining_pressure_pa(), 4e5);
+  EXPECT_DOUBLE_EQ(list.jobs(4).spec().confining_pressure_pa(), 100);  // a bare number is Pa
+  Cli("cancel " + list.jobs(4).id(), &rc);
+  Cli("cancel " + list.jobs(3).id(), &rc);
+
+  // run --local takes the very same flags; its CSV is export's CSV (same columns, 17
+  // digits, same phase names, e_wor empty while undefined).
+  out = Cli("run --local --quiet " + flags + " --out " + dir_ + "/local", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string local = testutil::ReadFile(dir_ + "/local/samples.csv");
+  out = Cli("export " + id + " --format csv", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  auto first_line = [](const std::string& t) { return t.substr(0, t.find('\n')); };
+  EXPECT_EQ(first_line(local), first_line(out));
+  EXPECT_EQ(first_line(local).rfind("seq,phase,step,", 0), 0u);
+  auto column = [](const std::string& csv, int col) {  // one column, wall time left out
+    std::vector<std::string> v;
+    std::stringstream ss(csv);
+    std::string line;
+    while (std::getline(ss, line)) {
+      std::stringstream ls(line);
+      std::string cell;
+      for (int i = 0; i <= col; ++i) std::getline(ls, cell, ',');
+      v.push_back(cell);
+    }
+    return v;
+  };
+  for (int col : {0, 1, 2, 4, 5, 9})  // seq, phase, step, eps_ax, q_pa, e_wor
+    EXPECT_EQ(column(local, col), column(out, col)) << "column " << col;
+  EXPECT_NE(out.find("\n1,PHASE_COMPACTION,2000,"), std::string::npos) << out.substr(0, 400);
+  EXPECT_NE(out.find(",PHASE_SHEAR,"), std::string::npos);
+  const auto e_wor = column(out, 9);
+  EXPECT_EQ(e_wor[1], "");  // the cloud: every particle a rattler
+  EXPECT_NE(e_wor.back(), "");
+
+  // --set: the value is a field of the message, whatever it holds (issue 10).
+  {
+    std::ofstream(dir_ + "/camp.json")
+        << R"({"name":"c","base":{"num_clumps":30,"shear":{"inertial_number":0.005,)"
+        << R"("stop_strain":0.05}},"axes":[{"field":"seed","values":[1,2]}],"mode":"cross"})";
+  }
+  out = Cli("campaign submit " + dir_ +
+                "/camp.json -q --set 'name=a\",\"campaign_id\":\"c-1' "
+                "--set 'name=x\",\"priority\":\"7' "
+                "--set phi-comp=13 --axis confining_pressure_pa=40kPa,0.1MPa",
+            &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string cid = out.substr(out.find("c-"), 14);
+  grpc::ClientContext ctx2;
+  v1::ListJobsRequest lr;
+  lr.set_campaign_id(cid);
+  v1::ListJobsResponse cj;
+  ASSERT_TRUE(stub_->ListJobs(&ctx2, lr, &cj).ok());
+  ASSERT_EQ(cj.jobs_size(), 4);
+  for (const v1::Job& cjob : cj.jobs()) {
+    EXPECT_EQ(cjob.spec().campaign_id(), cid);
+    // Pasted into JSON, the second --set would have set priority 7 (protobuf's JSON reads
+    // "7" as an int32); as a message field, it is only a (replaced) name.
+    EXPECT_EQ(cjob.spec().priority(), 0) << cjob.spec().name();
+    EXPECT_DOUBLE_EQ(cjob.spec().compaction().friction_deg(), 13.0);
+  }
+  EXPECT_DOUBLE_EQ(cj.jobs(0).spec().confining_pressure_pa(), 40e3);
+  EXPECT_DOUBLE_EQ(cj.jobs(3).spec().confining_pressure_pa(), 1e5);
+  out = Cli("campaign cancel " + cid, &rc);
+  {
+    std::ofstream(dir_ + "/badmode.json")
+        << R"({"base":{"num_clumps":30},"axes":[{"field":"seed","values":[1]}],"mode":"zigzag"})";
+  }
+  out = Cli("campaign submit " + dir_ + "/badmode.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("cross, one-at-a-time"), std::string::npos) << out;
+  out = Cli("campaign submit " + dir_ + "/camp.json --axis shear.stop_strain=0.1", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("not sweepable"), std::string::npos) << out;
+}
+
+// Every --json output by the one convention, read by pandas as numbers; and the SQL view
+// job_summary with the three queries of server/store/schema.md, by sqlite3 and by pandas.
+TEST_F(CliTest, JsonOutputsAndTheSqlViewReadByPandasAndSqlite) {
+  if (RunCommand("/usr/bin/python3 -c 'import pandas'").rc != 0)
+    GTEST_SKIP() << "python3-pandas is not installed (deploy/install-deps.sh installs it)";
+  StartDaemon();
+  const std::string id = Submit(Tiny());
+  ASSERT_EQ(WaitFinal(id).state(), v1::JOB_STATE_COMPLETED);
+  int rc;
+  for (const std::string& cmd :
+       std::vector<std::string>{"show " + id + " --json", "list --json", "info --json",
+                                "export " + id + " --format json", "campaign list --json",
+                                "list --state completed --json"}) {
+    const std::string out = Cli(cmd, &rc);
+    ASSERT_EQ(rc, 0) << cmd << ": " << out;
+    std::ofstream(dir_ + "/out.json") << out;
+    const std::string py = R"(
+import json, sys, pandas as pd
+d = json.load(open(sys.argv[1]))
+if isinstance(d, dict) and 'samples' in d:
+    df = pd.read_json(json.dumps(d['samples']), orient='records')
+    assert str(df['seq'].dtype) == 'int64', df.dtypes
+    assert str(df['q_pa'].dtype) == 'float64', df.dtypes
+    assert df['phase'].iloc[-1] == 'PHASE_SHEAR'
+    assert df['e_wor'].isna().iloc[0] and not df['e_wor'].isna().iloc[-1]
+    d = d['job']
+rows = d if isinstance(d, list) else [d]
+df = pd.json_normalize(rows)
+if 'state' in df:
+    assert all(s.startswith('JOB_STATE_') for s in df['state']), df['state']
+    assert pd.to_numeric(df['created_unix_ms']).dtype == 'int64'
+    assert df['spec.num_clumps'].dtype == 'int64'
+    done = df[df['state'] == 'JOB_STATE_COMPLETED']
+    assert len(done) >= 1 and (pd.to_numeric(done['result.steps']) > 0).all()
+    assert (done['result.q_crit_pa'] > 0).all()
+print('ok', len(df))
+)";
+    std::ofstream(dir_ + "/check.py") << py;
+    auto r = RunCommand("/usr/bin/python3 " + dir_ + "/check.py " + dir_ + "/out.json");
+    EXPECT_EQ(r.rc, 0) << cmd << ":\n" << r.out << "\n" << out.substr(0, 600);
+  }
+
+  // The three queries of schema.md, as written there (this test extracts them).
+  const std::string doc = testutil::ReadFile(TRIAX_SOURCE_DIR "/server/store/schema.md");
+  std::vector<std::string> queries;
+  for (size_t at = doc.find("```sql"); at != std::string::npos; at = doc.find("```sql", at)) {
+    at += 6;
+    queries.push_back(doc.substr(at, doc.find("```", at) - at));
+  }
+  ASSERT_EQ(queries.size(), 3u);
+  for (const std::string& q : queries) {
+    std::ofstream(dir_ + "/q.sql") << q;
+    auto r = RunCommand("sqlite3 -readonly -csv " + db_ + " < " + dir_ + "/q.sql");
+    EXPECT_EQ(r.rc, 0) << q << r.out;
+    EXPECT_NE(r.out.find(id), std::string::npos) << q << "\n" << r.out;
+    std::ofstream(dir_ + "/q.py") << "import sqlite3, sys, pandas as pd\n"
+                                     "con = sqlite3.connect('file:' + sys.argv[1] + '?mode=ro', "
+                                     "uri=True)\n"
+                                     "df = pd.read_sql_query(open(sys.argv[2]).read(), con)\n"
+                                     "assert len(df) >= 1, df\n"
+                                     "print(df.to_csv(index=False))\n";
+    r = RunCommand("/usr/bin/python3 " + dir_ + "/q.py " + db_ + " " + dir_ + "/q.sql");
+    EXPECT_EQ(r.rc, 0) << q << r.out;
+    EXPECT_NE(r.out.find(id), std::string::npos) << q << "\n" << r.out;
+  }
 }
 
 }  // namespace

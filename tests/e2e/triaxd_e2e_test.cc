@@ -177,7 +177,7 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   std::string out = Cli("show " + id + " --json", &rc);
   ASSERT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("\"id\":\"" + id + "\""), std::string::npos);
-  EXPECT_NE(out.find("\"state\":\"COMPLETED\""), std::string::npos);
+  EXPECT_NE(out.find("\"state\":\"JOB_STATE_COMPLETED\""), std::string::npos);
   EXPECT_NE(out.find("\"result\":{"), std::string::npos);
   EXPECT_NE(out.find("\"num_clumps\":30"), std::string::npos);
   EXPECT_NE(out.find("\"q_crit_pa\""), std::string::npos);
