@@ -82,7 +82,8 @@ bool ParseAxis(const std::string& kv, v1::SweepAxis* out, std::string* err) {
 // The CLI's spelling of a sweep mode (cross, one-at-a-time) or its proto name.
 bool ParseMode(const std::string& m, v1::SweepMode* out) {
   std::string u = m;
-  for (char& c : u) c = c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  for (char& c : u)
+    c = c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   if (u == "CROSS" || u == "CROSS_PRODUCT" || u == "SWEEP_MODE_CROSS_PRODUCT") {
     *out = v1::SWEEP_MODE_CROSS_PRODUCT;
     return true;
@@ -93,7 +94,8 @@ bool ParseMode(const std::string& m, v1::SweepMode* out) {
   }
   return false;
 }
-constexpr const char* kModes = "cross, one-at-a-time (or SWEEP_MODE_CROSS_PRODUCT, SWEEP_MODE_ONE_AT_A_TIME)";
+constexpr const char* kModes =
+    "cross, one-at-a-time (or SWEEP_MODE_CROSS_PRODUCT, SWEEP_MODE_ONE_AT_A_TIME)";
 
 std::string CampaignStateName(v1::CampaignState s) {
   const std::string n = v1::CampaignState_Name(s);
@@ -354,20 +356,55 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
   std::printf("  created %s, first start %s, finished %s\n", Clock(c.created_unix_ms()).c_str(),
               Clock(c.started_unix_ms()).c_str(), Clock(c.finished_unix_ms()).c_str());
   std::printf("  %s\n\n", CampaignLine(c).c_str());
-  std::printf("%-16s %-10s %6s %9s %7s %8s %7s %9s %7s %8s  %s\n", "JOB", "STATE", "N", "P_c/kPa",
-              "phi/deg", "I_n", "e0", "q_c/kPa", "e_c", "wall/s", "ERROR");
+  // Columns from the descriptors: the campaign's swept fields (else the study's four knobs)
+  // and the JobResult fields, headed by their proto names (SI units, as in JSON and SQL).
+  std::vector<std::string> knobs;
+  for (const auto& ax : c.request().axes()) knobs.push_back(ax.field());
+  if (knobs.empty())
+    knobs = {"num_clumps", "confining_pressure_pa", "compaction.friction_deg",
+             "shear.inertial_number"};
+  const std::vector<std::string> results = {"e0", "q_crit_pa", "e_crit", "wall_time_s"};
+  std::vector<std::string> header = {"id", "state"};
+  header.insert(header.end(), knobs.begin(), knobs.end());
+  header.insert(header.end(), results.begin(), results.end());
+  header.push_back("error");
+  std::vector<std::vector<std::string>> rows;
   for (const v1::Job& j : jobs) {
-    const bool done = j.state() == v1::JOB_STATE_COMPLETED;
-    const v1::JobResult& r = j.result();
-    std::printf("%-16s %-10s %6d %9.4g %7.3g %8.2g %7s %9s %7s %8.1f  %s\n", j.id().c_str(),
-                StateName(j.state()).c_str(), j.spec().num_clumps(),
-                j.spec().confining_pressure_pa() / 1e3, j.spec().compaction().friction_deg(),
-                j.spec().shear().inertial_number(), done ? Fmt("%.4f", r.e0()).c_str() : "--",
-                done ? Fmt("%.2f", r.q_crit_pa() / 1e3).c_str() : "--",
-                done ? Fmt("%.4f", r.e_crit()).c_str() : "--",
-                done ? r.wall_time_s() : (j.last_sample().wall_time_s()),
-                j.error() == "cancelled" ? "" : j.error().c_str());
+    std::vector<std::string> row = {j.id(), StateName(j.state())};
+    for (const std::string& k : knobs) {
+      const auto targets = protocol::SweepTargets(k);
+      row.push_back(targets.empty() ? "--"
+                                    : Fmt("%.6g", protocol::GetSpecNumber(j.spec(), *targets[0])));
+    }
+    const auto* rd = v1::JobResult::descriptor();
+    for (const std::string& name : results) {
+      const auto* f = rd->FindFieldByName(name);
+      const bool done = j.state() == v1::JOB_STATE_COMPLETED;
+      if (name == "wall_time_s" && !done)
+        row.push_back(Fmt("%.1f", j.last_sample().wall_time_s()));
+      else if (!done || !f)
+        row.push_back("--");
+      else
+        row.push_back(Fmt("%.6g", j.result().GetReflection()->GetDouble(j.result(), f)));
+    }
+    row.push_back(j.error() == "cancelled" ? "" : j.error());
+    rows.push_back(std::move(row));
   }
+  std::vector<size_t> w(header.size());
+  for (size_t i = 0; i < header.size(); ++i) w[i] = header[i].size();
+  for (const auto& r : rows)
+    for (size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i].size());
+  auto print = [&](const std::vector<std::string>& r) {
+    std::string line;
+    for (size_t i = 0; i < r.size(); ++i) {
+      const std::string pad(w[i] - r[i].size(), ' ');
+      if (i) line += "  ";
+      line += (i >= 2 && i + 1 < r.size()) ? pad + r[i] : r[i] + (i + 1 < r.size() ? pad : "");
+    }
+    std::printf("%s\n", line.c_str());
+  };
+  print(header);
+  for (const auto& r : rows) print(r);
   return 0;
 }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "analysis/study.h"
+#include "triax/v1/json.h"
 
 namespace triax::client {
 namespace {
@@ -180,7 +181,7 @@ std::string ReportJson(const v1::AnalysisReport& r) {
   auto* notes = f["notes"].mutable_list_value();
   for (const auto& n : r.notes()) *notes->add_values() = Str(n);
   std::string out;
-  (void)google::protobuf::util::MessageToJsonString(root, &out);
+  (void)google::protobuf::util::MessageToJsonString(root, &out, v1::JsonOptions());
   return out;
 }
 

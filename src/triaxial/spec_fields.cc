@@ -176,6 +176,28 @@ Result<double> ParsePressure(std::string_view text, std::string_view what) {
   return v * scale;
 }
 
+double GetSpecNumber(const v1::JobSpec& spec, const SpecField& f) {
+  const Message* m = &spec;
+  for (const FieldDescriptor* p : f.parents) m = &m->GetReflection()->GetMessage(*m, p);
+  const Reflection* r = m->GetReflection();
+  switch (f.field->cpp_type()) {
+    case FieldDescriptor::CPPTYPE_DOUBLE:
+      return r->GetDouble(*m, f.field);
+    case FieldDescriptor::CPPTYPE_FLOAT:
+      return r->GetFloat(*m, f.field);
+    case FieldDescriptor::CPPTYPE_INT32:
+      return r->GetInt32(*m, f.field);
+    case FieldDescriptor::CPPTYPE_INT64:
+      return static_cast<double>(r->GetInt64(*m, f.field));
+    case FieldDescriptor::CPPTYPE_UINT32:
+      return r->GetUInt32(*m, f.field);
+    case FieldDescriptor::CPPTYPE_UINT64:
+      return static_cast<double>(r->GetUInt64(*m, f.field));
+    default:
+      return 0;
+  }
+}
+
 Status SetSpecNumber(v1::JobSpec* out, const SpecField& f, double v) {
   // On a copy: a refused value must not even leave an empty sub-message behind.
   v1::JobSpec copy = *out;

@@ -54,6 +54,9 @@ Status SetSpecField(v1::JobSpec* spec, std::string_view name, std::string_view v
 // fraction or out-of-range value for an integer field.
 Status SetSpecNumber(v1::JobSpec* spec, const SpecField& f, double value);
 
+// The value of a numeric field (0 for a non-numeric one; an unset field reads its default).
+double GetSpecNumber(const v1::JobSpec& spec, const SpecField& f);
+
 // A pressure in Pa: a number with an optional unit, `Pa`, `kPa` or `MPa` (case-insensitive,
 // spaces allowed before it): "100kPa" = 1e5, "0.4MPa" = 4e5, "1e5Pa" = "1e5" = 1e5. A bare
 // number is Pa. InvalidArgument naming `what` otherwise.

@@ -249,6 +249,12 @@ TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
   }
   EXPECT_DOUBLE_EQ(cj.jobs(0).spec().confining_pressure_pa(), 40e3);
   EXPECT_DOUBLE_EQ(cj.jobs(3).spec().confining_pressure_pa(), 1e5);
+  // campaign show: the swept fields are columns, headed by their proto paths.
+  out = Cli("campaign show " + cid, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("id  "), std::string::npos) << out;
+  for (const char* h : {"confining_pressure_pa", "seed", "e0", "q_crit_pa", "e_crit", "40000"})
+    EXPECT_NE(out.find(h), std::string::npos) << h << " in\n" << out;
   out = Cli("campaign cancel " + cid, &rc);
   {
     std::ofstream(dir_ + "/badmode.json")
@@ -270,39 +276,90 @@ TEST_F(CliTest, JsonOutputsAndTheSqlViewReadByPandasAndSqlite) {
   StartDaemon();
   const std::string id = Submit(Tiny());
   ASSERT_EQ(WaitFinal(id).state(), v1::JOB_STATE_COMPLETED);
-  int rc;
-  for (const std::string& cmd :
-       std::vector<std::string>{"show " + id + " --json", "list --json", "info --json",
-                                "export " + id + " --format json", "campaign list --json",
-                                "list --state completed --json"}) {
-    const std::string out = Cli(cmd, &rc);
-    ASSERT_EQ(rc, 0) << cmd << ": " << out;
-    std::ofstream(dir_ + "/out.json") << out;
-    const std::string py = R"(
-import json, sys, pandas as pd
-d = json.load(open(sys.argv[1]))
-if isinstance(d, dict) and 'samples' in d:
-    df = pd.read_json(json.dumps(d['samples']), orient='records')
-    assert str(df['seq'].dtype) == 'int64', df.dtypes
-    assert str(df['q_pa'].dtype) == 'float64', df.dtypes
-    assert df['phase'].iloc[-1] == 'PHASE_SHEAR'
-    assert df['e_wor'].isna().iloc[0] and not df['e_wor'].isna().iloc[-1]
-    d = d['job']
-rows = d if isinstance(d, list) else [d]
-df = pd.json_normalize(rows)
-if 'state' in df:
-    assert all(s.startswith('JOB_STATE_') for s in df['state']), df['state']
-    assert pd.to_numeric(df['created_unix_ms']).dtype == 'int64'
-    assert df['spec.num_clumps'].dtype == 'int64'
-    done = df[df['state'] == 'JOB_STATE_COMPLETED']
-    assert len(done) >= 1 and (pd.to_numeric(done['result.steps']) > 0).all()
-    assert (done['result.q_crit_pa'] > 0).all()
-print('ok', len(df))
-)";
-    std::ofstream(dir_ + "/check.py") << py;
-    auto r = RunCommand("/usr/bin/python3 " + dir_ + "/check.py " + dir_ + "/out.json");
-    EXPECT_EQ(r.rc, 0) << cmd << ":\n" << r.out << "\n" << out.substr(0, 600);
+  v1::SubmitCampaignRequest creq;
+  creq.set_name("two");
+  *creq.mutable_base() = Tiny();
+  creq.add_axes()->set_field("confining_pressure_pa");
+  creq.mutable_axes(0)->add_values(50e3);
+  creq.mutable_axes(0)->add_values(100e3);
+  v1::SubmitCampaignResponse cresp;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->SubmitCampaign(&ctx, creq, &cresp).ok());
   }
+  for (const std::string& j : cresp.job_ids()) WaitFinal(j);
+  int rc;
+  std::string out =
+      Cli("run --local --quiet --clumps 30 --inertial-number 5e-3 --stop-strain 0.05 "
+          "--out " +
+              dir_ + "/local",
+          &rc);
+  ASSERT_EQ(rc, 0) << out;
+  // Each output to a file, then one python run over all of them (pandas loads in ~1 s).
+  std::string args;
+  int n = 0;
+  for (const std::string& cmd : std::vector<std::string>{
+           "show " + id + " --json", "list --json", "info --json",
+           "export " + id + " --format json", "campaign list --json",
+           "list --state completed --json", "campaign show " + cresp.id() + " --json",
+           "analyze compaction --campaign " + cresp.id() + " --json", "LOCAL"}) {
+    // LOCAL: run --local's result.json (a Job, as show --json prints one).
+    out = cmd == "LOCAL" ? testutil::ReadFile(dir_ + "/local/result.json") : Cli(cmd, &rc);
+    ASSERT_EQ(rc, 0) << cmd << ": " << out;
+    const std::string f = dir_ + "/out" + std::to_string(n++) + ".json";
+    std::ofstream(f) << out;
+    args += " " + f + " '" + cmd + "'";
+  }
+  const std::string py = R"(
+import json, sys, traceback, pandas as pd
+
+def check(path):
+    d = json.load(open(path))
+    if isinstance(d, dict) and 'samples' in d:
+        df = pd.read_json(json.dumps(d['samples']), orient='records')
+        assert str(df['seq'].dtype) == 'int64', df.dtypes
+        assert str(df['q_pa'].dtype) == 'float64', df.dtypes
+        assert df['phase'].iloc[-1] == 'PHASE_SHEAR'
+        assert df['e_wor'].isna().iloc[0] and not df['e_wor'].isna().iloc[-1]
+        d = d['job']
+    if isinstance(d, dict) and 'tables' in d:
+        for t in d['tables']:
+            if t['bulk'] or not t['rows']:
+                continue
+            df = pd.DataFrame(t['rows'])
+            nums = [c['name'] for c in t['columns'] if c['unit'] != '' and c['name'] in df]
+            assert nums and all(pd.api.types.is_numeric_dtype(df[c]) for c in nums), df.dtypes
+        return
+    if isinstance(d, dict) and 'campaign' in d:
+        assert d['campaign']['state'].startswith('CAMPAIGN_STATE_'), d['campaign']
+        assert pd.to_numeric(pd.Series([d['campaign']['created_unix_ms']])).dtype == 'int64'
+        d = d['jobs']
+    rows = d if isinstance(d, list) else [d]
+    df = pd.json_normalize(rows)
+    if 'state' in df and 'num_samples' not in df:  # campaigns
+        assert all(s.startswith('CAMPAIGN_STATE_') for s in df['state']), df['state']
+        assert pd.to_numeric(df['created_unix_ms']).dtype == 'int64'
+        assert df['total'].dtype == 'int64'
+    elif 'state' in df:
+        assert all(s.startswith('JOB_STATE_') for s in df['state']), df['state']
+        assert pd.to_numeric(df['created_unix_ms']).dtype == 'int64'
+        assert df['spec.num_clumps'].dtype == 'int64'
+        done = df[df['state'] == 'JOB_STATE_COMPLETED']
+        assert len(done) >= 1 and (pd.to_numeric(done['result.steps']) > 0).all()
+        assert (done['result.q_crit_pa'] > 0).all()
+
+failed = 0
+for path, cmd in zip(sys.argv[1::2], sys.argv[2::2]):
+    try:
+        check(path)
+    except Exception:
+        failed += 1
+        print("FAILED:", cmd); traceback.print_exc()
+sys.exit(1 if failed else 0)
+)";
+  std::ofstream(dir_ + "/check.py") << py;
+  auto r = RunCommand("/usr/bin/python3 " + dir_ + "/check.py" + args);
+  EXPECT_EQ(r.rc, 0) << r.out;
 
   // The three queries of schema.md, as written there (this test extracts them).
   const std::string doc = testutil::ReadFile(TRIAX_SOURCE_DIR "/server/store/schema.md");
@@ -312,21 +369,27 @@ print('ok', len(df))
     queries.push_back(doc.substr(at, doc.find("```", at) - at));
   }
   ASSERT_EQ(queries.size(), 3u);
-  for (const std::string& q : queries) {
-    std::ofstream(dir_ + "/q.sql") << q;
-    auto r = RunCommand("sqlite3 -readonly -csv " + db_ + " < " + dir_ + "/q.sql");
-    EXPECT_EQ(r.rc, 0) << q << r.out;
-    EXPECT_NE(r.out.find(id), std::string::npos) << q << "\n" << r.out;
-    std::ofstream(dir_ + "/q.py") << "import sqlite3, sys, pandas as pd\n"
-                                     "con = sqlite3.connect('file:' + sys.argv[1] + '?mode=ro', "
-                                     "uri=True)\n"
-                                     "df = pd.read_sql_query(open(sys.argv[2]).read(), con)\n"
-                                     "assert len(df) >= 1, df\n"
-                                     "print(df.to_csv(index=False))\n";
-    r = RunCommand("/usr/bin/python3 " + dir_ + "/q.py " + db_ + " " + dir_ + "/q.sql");
-    EXPECT_EQ(r.rc, 0) << q << r.out;
-    EXPECT_NE(r.out.find(id), std::string::npos) << q << "\n" << r.out;
+  std::string qfiles;
+  for (size_t i = 0; i < queries.size(); ++i) {
+    const std::string f = dir_ + "/q" + std::to_string(i) + ".sql";
+    std::ofstream(f) << queries[i];
+    qfiles += " " + f;
+    auto q = RunCommand("sqlite3 -readonly -csv " + db_ + " < " + f);
+    EXPECT_EQ(q.rc, 0) << queries[i] << q.out;
+    EXPECT_NE(q.out.find(id), std::string::npos) << queries[i] << "\n" << q.out;
   }
+  std::ofstream(dir_ + "/q.py") << "import sqlite3, sys, pandas as pd\n"
+                                   "con = sqlite3.connect('file:' + sys.argv[1] + '?mode=ro', "
+                                   "uri=True)\n"
+                                   "for f in sys.argv[2:]:\n"
+                                   "    df = pd.read_sql_query(open(f).read(), con)\n"
+                                   "    assert len(df) >= 1, (f, df)\n"
+                                   "    print(df.to_csv(index=False))\n";
+  r = RunCommand("/usr/bin/python3 " + dir_ + "/q.py " + db_ + qfiles);
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), 'j') > 0 && r.out.find(id) != std::string::npos,
+            true)
+      << r.out;
 }
 
 }  // namespace

@@ -372,7 +372,7 @@ TEST_F(E2eTest, NonLoopbackNeedsATokenFile) {
   out = Cli("--token wrong list", &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("UNAUTHENTICATED"), std::string::npos) << out;
-  out = Cli("--token tok-123456 info", &rc);
+  out = Cli("--token tok-123456 info --json", &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("\"workers\":1"), std::string::npos) << out;
   auto r = RunCommand("TRIAX_TOKEN=tok-123456 " + std::string(TRIAX_CLI_PATH) + " --server " +
@@ -392,7 +392,7 @@ TEST_F(E2eTest, TlsWithTokenOffTheDefaults) {
                dir_ + "/token"});
   const std::string cli = std::string(TRIAX_CLI_PATH) + " --server " + daemon_->address() +
                           " --ca-file " + dir_ + "/cert.pem";
-  r = RunCommand(cli + " --token tls-token info");
+  r = RunCommand(cli + " --token tls-token info --json");
   EXPECT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("\"version\""), std::string::npos) << r.out;
   r = RunCommand(cli + " info");
