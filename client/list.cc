@@ -14,8 +14,8 @@ int RunList(const RemoteOptions& o, const ListArgs& a) {
   std::string upper = a.state;  // case-insensitive; the JOB_STATE_ prefix is optional
   for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   if (upper.rfind("JOB_STATE_", 0) != 0) upper = "JOB_STATE_" + upper;
-  if (!a.state.empty() && (!v1::JobState_Parse(upper, &state) ||
-                           state == v1::JOB_STATE_UNSPECIFIED)) {
+  if (!a.state.empty() &&
+      (!v1::JobState_Parse(upper, &state) || state == v1::JOB_STATE_UNSPECIFIED)) {
     std::cerr << "triax: --state: " << a.state
               << " is not one of QUEUED, RUNNING, COMPLETED, FAILED, CANCELLED\n";
     return 2;

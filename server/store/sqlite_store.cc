@@ -205,8 +205,7 @@ Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) 
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA foreign_keys=ON"));
   // triax_spec_json(BLOB): a serialized JobSpec as JSON text (migration 4 fills spec_json).
   if (sqlite3_create_function_v2(db, "triax_spec_json", 1, SQLITE_UTF8 | SQLITE_DETERMINISTIC,
-                                 nullptr, SpecJsonFunction, nullptr, nullptr,
-                                 nullptr) != SQLITE_OK)
+                                 nullptr, SpecJsonFunction, nullptr, nullptr, nullptr) != SQLITE_OK)
     return Status::Internal("cannot register triax_spec_json");
   TRIAX_RETURN_IF_ERROR(store->Migrate());
   return store;
