@@ -153,10 +153,14 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       std::cerr << "triax: " << text.status().message() << "\n";
       return 2;
     }
-    // The CLI's spelling of the mode is accepted in a file too ("mode": "cross"): it is
-    // read first, then the rest as a SubmitCampaignRequest.
+    google::protobuf::util::JsonParseOptions opt;
+    opt.ignore_unknown_fields = false;
+    auto st = google::protobuf::util::JsonStringToMessage(*text, &req, opt);
+    // The CLI's spelling of the mode ("mode": "cross", "one-at-a-time") is accepted in a file
+    // too: when the file does not parse as it is and its mode is such a string, the mode is
+    // taken out (through a Struct, which keeps every other value) and the rest parsed again.
     google::protobuf::Struct raw;
-    if (google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
+    if (!st.ok() && google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
         raw.fields().contains("mode") && raw.fields().at("mode").has_string_value()) {
       v1::SweepMode mode;
       if (!ParseMode(raw.fields().at("mode").string_value(), &mode)) {
@@ -167,18 +171,14 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       raw.mutable_fields()->erase("mode");
       std::string rest;
       (void)google::protobuf::util::MessageToJsonString(raw, &rest);
-      *text = rest;
+      req.Clear();
+      st = google::protobuf::util::JsonStringToMessage(rest, &req, opt);
       req.set_mode(mode);
     }
-    google::protobuf::util::JsonParseOptions opt;
-    opt.ignore_unknown_fields = false;
-    const v1::SweepMode mode = req.mode();
-    auto st = google::protobuf::util::JsonStringToMessage(*text, &req, opt);
     if (!st.ok()) {
       std::cerr << "triax: " << a.preset << " is not a valid campaign: " << st.message() << "\n";
       return 2;
     }
-    if (mode != v1::SWEEP_MODE_UNSPECIFIED) req.set_mode(mode);
   } else {
     req.set_preset(a.preset);
   }
