@@ -101,6 +101,7 @@ int UsageError(CLI::App& app, const CLI::ParseError& e, int argc, char** argv) {
 
 int main(int argc, char** argv) {
   CLI::App app{"triax: drained triaxial DEM tests of clumped particles"};
+  // A seed (a uint64 spec field) is parsed by spec_fields.h: "-1" is refused, never wrapped.
   app.require_subcommand(1);
   app.fallthrough();  // --server, --token, --ca-file also after the command
   auto* lab = app.add_subcommand("lab", "calibration and benchmarks, run locally (no daemon)");
@@ -150,6 +151,8 @@ int main(int argc, char** argv) {
   run->add_flag("--json", run_args.json, "print result.json's summary on stdout");
   run->add_flag("--quiet", run_args.quiet, "no progress line");
   AddSpecFlags(run, &run_args.sets);
+  run->add_option("--snapshots", run_args.snapshots_dir,
+                  "write particle snapshots to this folder (.vtp + snapshots.pvd for ParaView)");
   triax::client::RemoteOptions remote;
   if (const char* t = std::getenv("TRIAX_TOKEN")) remote.token = t;
   if (const char* s = std::getenv("TRIAX_SERVER")) remote.server = s;
@@ -193,10 +196,10 @@ int main(int argc, char** argv) {
   triax::client::ExportArgs ea;
   auto* exp = app.add_subcommand("export", "export a job's samples");
   exp->add_option("id", ea.id, "job id")->required();
-  exp->add_option("--format", ea.format, "csv or json")
-      ->check(CLI::IsMember({"csv", "json"}))
+  exp->add_option("--format", ea.format, "csv, json or vtk (the particle snapshots; -o DIR)")
+      ->check(CLI::IsMember({"csv", "json", "vtk"}))
       ->capture_default_str();
-  exp->add_option("-o,--output", ea.output, "output file (default stdout)");
+  exp->add_option("-o,--output", ea.output, "output file (default stdout); a folder for vtk");
 
   triax::client::PlotArgs pa;
   auto* plot =

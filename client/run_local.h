@@ -18,6 +18,9 @@ struct RunLocalArgs {
   bool quiet = false;  // no progress line
   // The spec flags given (spec_fields.h, the same as `triax submit`), in order: (path, value).
   std::vector<std::pair<std::string, std::string>> sets;
+  // ParaView snapshots (client/report/vtk.h) to this folder; empty: none unless the spec
+  // sets sampling.snapshot_strain_interval (then they go to out_dir/snapshots).
+  std::string snapshots_dir;
 };
 
 // Exit code: 0 completed, 1 failed or cancelled, 2 bad input.

@@ -9,7 +9,10 @@ PKGS=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libsqlite3-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libssl-dev
-  gnuplot-nox sqlite3 python3-pandas
+  gnuplot-nox sqlite3 python3-pandas  # pandas: the CLI e2e test reads every --json and SQL view
+  clang  # the spec/campaign fuzz target (libFuzzer): deploy/fuzz.sh
+  zlib1g-dev libcpp-httplib-dev libbrotli-dev
+  python3-vtk9 python3-numpy chromium chromium-driver python3-selenium xvfb xauth openssl
   slurmctld slurmd slurm-client munge
 )
 

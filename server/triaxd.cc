@@ -9,17 +9,21 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <sstream>
 #include <thread>
 
+#include "server/http/http_server.h"
 #include "server/jobs/job_service.h"
 #include "server/jobs/runner_fns.h"
 #include "server/jobs/slurm_executor.h"
@@ -180,6 +184,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 86400.0))
       ->capture_default_str();
   app.add_option("--port-file", port_file, "write the bound port to this file once listening");
+  std::string http_listen, http_port_file;
+  app.add_option("--http-listen", http_listen,
+                 "address:port of the browser view (jobs, live charts, campaigns; off when "
+                 "empty); same rules as --listen: anything but loopback needs --token-file, "
+                 "TLS with --tls-cert/--tls-key");
+  app.add_option("--http-port-file", http_port_file,
+                 "write the browser view's bound port to this file once listening");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -199,9 +210,19 @@ int main(int argc, char** argv) {
       return 2;
     }
     token = Trim(token);
+    struct stat st {};
+    if (stat(token_file.c_str(), &st) == 0 && (st.st_mode & 077) != 0)
+      spdlog::warn("token file {} is readable by group or others (mode {:04o}): chmod 600 it",
+                   token_file, st.st_mode & 07777);
   }
   if (!triax::server::IsLoopbackAddress(listen) && token.empty()) {
     std::cerr << "triaxd: refusing to listen on " << listen
+              << " without --token-file (only loopback addresses may go without a token)\n";
+    return 2;
+  }
+
+  if (!http_listen.empty() && !triax::server::IsLoopbackAddress(http_listen) && token.empty()) {
+    std::cerr << "triaxd: refusing to serve the browser view on " << http_listen
               << " without --token-file (only loopback addresses may go without a token)\n";
     return 2;
   }
@@ -218,7 +239,7 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(dir, ec);
   // One daemon per database: two would run the same jobs.
   const std::string lock_path = db + ".lock";
-  const int lock_fd = open(lock_path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  const int lock_fd = open(lock_path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0600);
   if (lock_fd < 0 || flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
     std::cerr << "triaxd: " << db << " is in use by another triaxd (cannot lock " << lock_path
               << ")\n";
@@ -313,6 +334,43 @@ int main(int argc, char** argv) {
     server->Shutdown();
     return 1;
   }
+  // Health: NOT_SERVING while the database's disk is full; a probe write each interval
+  // notices when it has room again (the store then takes writes by itself).
+  std::jthread health([&server, sqlite = store->get()](std::stop_token stop) {
+    std::mutex mu;
+    std::condition_variable_any cv;
+    bool serving = true;
+    while (!stop.stop_requested()) {
+      if (sqlite->DiskIsFull()) (void)sqlite->ProbeWrite();
+      const bool ok = !sqlite->DiskIsFull();
+      if (ok != serving) {
+        serving = ok;
+        server->GetHealthCheckService()->SetServingStatus(ok);
+        spdlog::warn("health: {}", ok ? "SERVING (the database's disk has room again)"
+                                      : "NOT_SERVING (the database's disk is full)");
+      }
+      std::unique_lock lock(mu);
+      cv.wait_for(lock, stop, std::chrono::milliseconds(500), [] { return false; });
+    }
+  });
+  std::unique_ptr<triax::server::HttpServer> http;
+  if (!http_listen.empty()) {
+    if (!triax::server::IsLoopbackAddress(http_listen) && tls_cert.empty())
+      spdlog::warn("http: serving {} without TLS: the token travels in clear text", http_listen);
+    http = std::make_unique<triax::server::HttpServer>(
+        &jobs, triax::server::HttpOptions{http_listen, token, tls_cert, tls_key});
+    if (triax::Status st = http->Start(); !st.ok()) {
+      std::cerr << "triaxd: " << st.message() << "\n";
+      jobs.Shutdown();
+      server->Shutdown();
+      return 1;
+    }
+    if (!http_port_file.empty()) {
+      const std::string tmp = http_port_file + ".tmp";
+      { std::ofstream(tmp) << http->port() << "\n"; }
+      std::filesystem::rename(tmp, http_port_file, ec);
+    }
+  }
   std::cout << "listening on " << host << ":" << port << std::endl;
   if (!port_file.empty()) {
     const std::string tmp = port_file + ".tmp";
@@ -335,6 +393,9 @@ int main(int argc, char** argv) {
     sigwait(&sigs, &again);
     std::_Exit(130);  // what is committed stays; the next start resumes from it
   }).detach();
+  health.request_stop();
+  health.join();
+  if (http) http->Stop();  // its live pages end first
   jobs.Shutdown();
   server->Shutdown(std::chrono::system_clock::now() +
                    std::chrono::milliseconds(500));  // then watchers are cancelled

@@ -1,7 +1,6 @@
 #include "client/report/chart.h"
 
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +12,8 @@
 #include <sstream>
 #include <vector>
 
+#include "client/report/gnuplot.h"
+
 namespace triax::client {
 namespace {
 
@@ -20,19 +21,7 @@ constexpr int kPanelWidthPx = 640;
 constexpr int kPanelHeightPx = 480;
 const int kPointTypes[] = {7, 5, 9, 11, 13, 15, 1, 2, 3, 4, 6, 8};
 
-// A gnuplot single-quoted string: '' is a literal quote, nothing else is special.
-std::string Quote(const std::string& s) {
-  std::string o = "'";
-  for (char c : s) {
-    if (c == '\'')
-      o += "''";
-    else if (c == '\n' || c == '\r')
-      o += ' ';
-    else
-      o += c;
-  }
-  return o + "'";
-}
+std::string Quote(const std::string& s) { return GnuplotQuote(s); }
 
 std::optional<double> Number(const v1::AnalysisRow& row, int col) {
   if (col < 0 || col >= row.cells_size()) return std::nullopt;
@@ -120,18 +109,24 @@ struct Builder {
 
   // Writes points (x, y) grouped in curves (a blank line between curves) as a datablock;
   // returns its name, or "" when it has no valid point.
-  std::string Block(const std::vector<std::vector<std::pair<double, double>>>& curves) {
+  std::string Block(const std::vector<std::vector<std::pair<double, double>>>& curves,
+                    const std::vector<std::vector<double>>* errors = nullptr) {
     size_t n = 0;
     for (const auto& c : curves) n += c.size();
     if (n == 0) return "";
     const std::string name = fmt::format("$d{}", ++blocks);
     data << name << " << EOD\n";
     bool first = true;
-    for (const auto& c : curves) {
+    for (size_t ci = 0; ci < curves.size(); ++ci) {
+      const auto& c = curves[ci];
       if (c.empty()) continue;
       if (!first) data << "\n";
       first = false;
-      for (const auto& [x, y] : c) data << fmt::format("{:.10g} {:.10g}\n", x, y);
+      for (size_t i = 0; i < c.size(); ++i) {
+        data << fmt::format("{:.10g} {:.10g}", c[i].first, c[i].second);
+        if (errors) data << fmt::format(" {:.10g}", (*errors)[ci][i]);
+        data << "\n";
+      }
     }
     data << "EOD\n";
     return name;
@@ -170,6 +165,8 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   if (!cc.ok()) return cc.status();
   auto hc = Column(v, c, c.highlight_column(), "highlight_column", true, true);
   if (!hc.ok()) return hc.status();
+  auto ec = Column(v, c, c.y_error_column(), "y_error_column", true, true);
+  if (!ec.ok()) return ec.status();
   const bool lines =
       c.style() == v1::CHART_STYLE_LINES || c.style() == v1::CHART_STYLE_LINES_POINTS;
   auto valid = [&](std::optional<double> x, std::optional<double> y) {
@@ -188,6 +185,7 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
     for (const std::string& s : series) {
       std::vector<std::string> curve_keys;
       std::map<std::string, std::vector<std::pair<double, double>>> curves;
+      std::map<std::string, std::vector<double>> bars;  // error half-widths, 0 when missing
       for (int i : rows) {
         const auto& row = t.rows(i);
         if (*sc >= 0 && Key(row, *sc) != s) continue;
@@ -196,14 +194,17 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
         const std::string ck = *cc >= 0 ? Key(row, *cc) : "";
         if (!curves.count(ck)) curve_keys.push_back(ck);
         curves[ck].emplace_back(*x, *y);
+        if (*ec >= 0) bars[ck].push_back(Number(row, *ec).value_or(0.0));
       }
       std::vector<std::vector<std::pair<double, double>>> ordered;
+      std::vector<std::vector<double>> ordered_bars;
       for (const auto& k : curve_keys) {
         auto pts = curves[k];
-        if (lines && *cc < 0) std::stable_sort(pts.begin(), pts.end());
+        if (lines && *cc < 0 && *ec < 0) std::stable_sort(pts.begin(), pts.end());
         ordered.push_back(std::move(pts));
+        ordered_bars.push_back(bars[k]);
       }
-      const std::string block = b->Block(ordered);
+      const std::string block = b->Block(ordered, *ec >= 0 ? &ordered_bars : nullptr);
       const int colour = index + 1;
       const int pt = kPointTypes[index % (sizeof kPointTypes / sizeof kPointTypes[0])];
       ++index;
@@ -216,8 +217,12 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
       } else {
         title = yname;
       }
-      clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} title {}", block,
-                                    StyleText(c.style()), colour, pt, Quote(title)));
+      if (*ec >= 0)
+        clauses.push_back(fmt::format("{} using 1:2:3 with yerrorbars lc {} pt {} title {}", block,
+                                      colour, pt, Quote(title)));
+      else
+        clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} title {}", block,
+                                      StyleText(c.style()), colour, pt, Quote(title)));
     }
   }
   if (*hc >= 0) {
@@ -258,6 +263,9 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
         fit->x_min(), fit->x_max(), fit->slope(), fit->intercept(), colour, dash,
         Quote(fmt::format("fit {}: slope {:+.4g}", fit->name(), fit->slope()))));
   }
+
+  for (double yr : c.y_reference_lines())
+    clauses.push_back(fmt::format("{:.10g} with lines lw 1 dt 3 lc rgb 'gray40' notitle", yr));
 
   auto& p = b->plots;
   ++b->panels;
@@ -369,29 +377,7 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
 Status RenderCharts(const v1::AnalysisReport& report, const ChartOptions& opt) {
   auto script = GnuplotScript(report, opt);
   if (!script.ok()) return script.status();
-  char tmpl[] = "/tmp/triax-chart-XXXXXX";
-  if (!mkdtemp(tmpl)) return Status::Internal("cannot make a temporary directory");
-  const std::filesystem::path dir = tmpl;
-  {
-    std::ofstream f(dir / "chart.gp");
-    f << *script;
-    if (!f) return Status::Internal("cannot write the gnuplot script in " + dir.string());
-  }
-  const std::string cmd =
-      "gnuplot '" + (dir / "chart.gp").string() + "' 2>'" + (dir / "gnuplot.err").string() + "'";
-  const int rc = std::system(cmd.c_str());
-  std::string err;
-  if (rc != 0) {
-    std::ifstream e(dir / "gnuplot.err");
-    std::stringstream ss;
-    ss << e.rdbuf();
-    err = ss.str();
-    if (err.size() > 2000) err = err.substr(0, 2000) + "...";
-  }
-  std::error_code ec;
-  std::filesystem::remove_all(dir, ec);
-  if (rc != 0) return Status::Internal("gnuplot failed (is gnuplot-nox installed?): " + err);
-  return Status::Ok();
+  return RunGnuplot(*script, opt.output, "--plot");
 }
 
 }  // namespace triax::client

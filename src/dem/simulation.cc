@@ -223,6 +223,11 @@ Status Simulation::Initialize() {
                            options_.time_step_factor, ts_.dt_s, ts_.dt_crit_s));
     return Status::FailedPrecondition(failure_message_);
   }
+  if (ts_.dt_s > ts_.dt_crit_packing_s)
+    spdlog::warn(
+        "time step {:.4g} s (factor {}) is past the dense-packing bound {:.4g} s (factor "
+        "{:.2g}, time_step.h): a dense damped packing may blow up (ENERGY_GROWTH)",
+        ts_.dt_s, ts_.factor, ts_.dt_crit_packing_s, ts_.dt_crit_packing_s / ts_.dt_crit_s);
 
   SetUpThreads();
   for (int b = 0; b < n; ++b) UpdateOmega(b);
@@ -681,8 +686,10 @@ Status Simulation::CheckHealth() {
   if (err > 0.2 * scale + 1e-12)
     return Fail(EngineFailure::kEnergyGrowth,
                 fmt::format("energy grew by {:.4g} J beyond the {:.4g} J put in: the time step "
-                            "({:.4g} s, factor {}) is unstable for this packing",
-                            err, scale, ts_.dt_s, ts_.factor));
+                            "({:.4g} s, factor {}) is unstable for this packing (the dense-"
+                            "packing bound is {:.4g} s, factor {:.2g})",
+                            err, scale, ts_.dt_s, ts_.factor, ts_.dt_crit_packing_s,
+                            ts_.dt_crit_packing_s / ts_.dt_crit_s));
   return Status::Ok();
 }
 
@@ -743,6 +750,23 @@ ContactStats Simulation::Contacts() const {
   st.z_m = n - st.rattlers > 0 ? 2.0 * cm / (n - st.rattlers) : 0.0;
   st.mean_contact_force_n = st.sphere_contacts > 0 ? force_sum / st.sphere_contacts : 0.0;
   return st;
+}
+
+std::vector<TouchingContact> Simulation::TouchingContacts() const {
+  std::vector<TouchingContact> out;
+  for (const SpherePair& p : pairs_) {
+    const SphereWorld& a = sph_[p.a];
+    const SphereWorld& b = sph_[p.b];
+    const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z, rs = a.r + b.r;
+    if (dx * dx + dy * dy + dz * dz >= rs * rs) continue;
+    out.push_back({p.a, p.b, false, std::abs(p.f_n)});
+  }
+  for (const WallPair& p : wpairs_) {
+    const SphereWorld& s = sph_[p.sphere];
+    if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) continue;
+    out.push_back({p.sphere, p.wall, true, std::abs(p.f_n)});
+  }
+  return out;
 }
 
 double Simulation::UnbalancedForce() const {

@@ -16,7 +16,7 @@ namespace triax::protocol {
 // One swept parameter. `field` is one of:
 //   confining_pressure_pa, num_clumps, seed, compaction.friction_deg, compaction.target_e0,
 //   compaction.max_wall_speed_m_s, shear.inertial_number, numerics.time_step_factor,
-//   numerics.skin_factor, material.restitution (sets both contact types' e_n to one value),
+//   numerics.skin_factor, sampling.strain_interval, material.restitution (sets both contact types' e_n to one value),
 //   servo_gain (compaction and shear).
 struct SweepAxis {
   std::string field;
@@ -25,7 +25,9 @@ struct SweepAxis {
 
 enum class SweepMode {
   kCrossProduct = 0,  // every combination (the study's S1, S2)
-  kOneAtATime = 1,    // the base job, then each axis varied alone (speed-accuracy)
+  // The base job, then each axis varied alone (speed-accuracy); an axis on "seed" is not a
+  // knob but the replicate dimension: every one of those settings is run at each seed.
+  kOneAtATime = 1,
 };
 
 // Sets one sweepable field (spec_fields.h: SweepableFields, the allow-list; the field's
@@ -36,8 +38,9 @@ Status SetSweepField(v1::JobSpec& spec, const std::string& field, double value);
 // The jobs of a campaign, in a fixed order (the last axis varies fastest). Each job is the
 // base with its axis values set, then WithDefaults, then ValidateJobSpec: the first invalid
 // job fails the whole expansion with InvalidArgument naming "axes[i].values[j]" and the
-// spec's own message. ResourceExhausted when more than max_jobs would result; nothing
-// partial is returned.
+// spec's own message; an axis whose field repeats an earlier axis, or a value repeated
+// within an axis, is refused too (it would only repeat jobs). ResourceExhausted when more
+// than max_jobs would result; nothing partial is returned.
 Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
                                                 const std::vector<SweepAxis>& axes,
                                                 SweepMode mode = SweepMode::kCrossProduct,

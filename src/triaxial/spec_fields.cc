@@ -29,6 +29,7 @@ const std::map<std::string, std::vector<std::string>>& Aliases() {
       {"shear.inertial_number", {"inertial-number"}},
       {"shear.stop_strain", {"stop-strain"}},
       {"numerics.threads", {"threads"}},
+      {"sampling.snapshot_strain_interval", {"snapshot-interval"}},
   };
   return *kAliases;
 }
@@ -363,6 +364,7 @@ const std::vector<std::string>& SweepableFields() {
                                                    "shear.inertial_number",
                                                    "numerics.time_step_factor",
                                                    "numerics.skin_factor",
+                                                   "sampling.strain_interval",
                                                    "material.restitution",
                                                    "servo_gain"};
   return kFields;

@@ -37,6 +37,26 @@ TEST(CampaignTest, OneAtATimeStartsWithTheBase) {
   EXPECT_EQ((*jobs)[3].shear().inertial_number(), 2e-4);
 }
 
+TEST(CampaignTest, OneAtATimeRunsEverySettingAtEverySeed) {
+  v1::JobSpec base;
+  auto jobs = ExpandCampaign(base, {{"numerics.time_step_factor", {0.2, 0.3}}, {"seed", {7, 8, 9}}},
+                             SweepMode::kOneAtATime);
+  ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
+  ASSERT_EQ(jobs->size(), 9u);  // (base + 2 knob values) x 3 seeds, seed fastest
+  const double factors[] = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2, 0.3, 0.3, 0.3};
+  for (size_t i = 0; i < 9; ++i) {
+    EXPECT_EQ((*jobs)[i].numerics().time_step_factor(), factors[i]) << i;
+    EXPECT_EQ((*jobs)[i].seed(), 7 + i % 3) << i;
+  }
+  // The count limit counts the replicates, and a second seed axis is refused by name.
+  auto r = ExpandCampaign(base, {{"numerics.time_step_factor", {0.2, 0.3}}, {"seed", {1, 2, 3}}},
+                          SweepMode::kOneAtATime, 8);
+  EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted);
+  r = ExpandCampaign(base, {{"seed", {1}}, {"seed", {2}}}, SweepMode::kOneAtATime);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("axes[1].field"), std::string::npos) << r.status().message();
+}
+
 TEST(CampaignTest, BadAxesAreRefusedNamingTheFieldAndNothingIsReturned) {
   v1::JobSpec base;
   auto r = ExpandCampaign(base, {{"colour", {1}}});
@@ -52,10 +72,33 @@ TEST(CampaignTest, BadAxesAreRefusedNamingTheFieldAndNothingIsReturned) {
   EXPECT_FALSE(r.ok());
   r = ExpandCampaign(base, {{"num_clumps", {10.5}}});
   EXPECT_FALSE(r.ok());
-  std::vector<double> many(100, 1000.0);
+  std::vector<double> many(100);
+  for (int i = 0; i < 100; ++i) many[i] = 1000.0 + i;
   r = ExpandCampaign(base, {{"num_clumps", many}, {"seed", many}}, SweepMode::kCrossProduct, 5000);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted);
+}
+
+TEST(CampaignTest, RepeatedAxesValuesAndHugeSeedsAreRefused) {
+  v1::JobSpec base;
+  base.set_num_clumps(20);
+  auto r = ExpandCampaign(base, {{"seed", {1, 2}}, {"seed", {3}}});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("axes[1].field: seed is already axes[0]"), std::string::npos)
+      << r.status().message();
+  r = ExpandCampaign(base, {{"seed", {1, 2, 1}}});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("axes[0].values[2]: seed = 1 repeats values[0]"),
+            std::string::npos)
+      << r.status().message();
+  for (double bad : {1e30, 1.8446744073709552e19, -1.0, 0.5}) {
+    r = ExpandCampaign(base, {{"seed", {bad}}});
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_NE(r.status().message().find("seed:"), std::string::npos) << r.status().message();
+  }
+  r = ExpandCampaign(base, {{"seed", {0, 9007199254740992.0}}});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ((*r)[1].seed(), 9007199254740992ull);
 }
 
 TEST(PresetTest, StudyPresetsAtFullScale) {
