@@ -37,8 +37,18 @@ Result<v1::JobSpec> LoadJobSpec(const std::string& file, const SpecSettings& set
       return Status::InvalidArgument(file +
                                      " is not a valid job spec: " + std::string(st.message()));
   }
-  for (const auto& [field, value] : sets)
-    TRIAX_RETURN_IF_ERROR(protocol::SetSpecField(&spec, field, value));
+  for (const auto& [field, value] : sets) {
+    Status st = protocol::SetSpecField(&spec, field, value);
+    if (st.ok()) continue;
+    // Name the flag as the command line spells it: "--seed: '-1' is not ...".
+    const protocol::SpecField* f = protocol::FindSpecField(field);
+    std::string msg = st.message();
+    if (f && msg.rfind(f->path + ": ", 0) == 0) {
+      const std::string& flag = f->aliases.empty() ? f->flag : f->aliases.front();
+      msg = "--" + flag + msg.substr(f->path.size());
+    }
+    return Status::InvalidArgument(msg);
+  }
   return spec;
 }
 

@@ -19,7 +19,8 @@ using SpecSettings = std::vector<std::pair<std::string, std::string>>;
 Result<std::string> ReadTextFile(const std::string& path);
 
 // `file` (empty: none) parsed as JSON (unknown keys refused), then `sets` applied.
-// InvalidArgument naming the file or the field.
+// InvalidArgument naming the file, or the flag (its first alias if it has one: `--seed`,
+// `--pressure`).
 Result<v1::JobSpec> LoadJobSpec(const std::string& file, const SpecSettings& sets);
 
 }  // namespace triax::client

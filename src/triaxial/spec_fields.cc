@@ -309,25 +309,26 @@ Status SetFieldOn(v1::JobSpec* spec, std::string_view name, std::string_view val
     }
     case FieldDescriptor::CPPTYPE_INT32: {
       int32_t v;
-      if (!ParseInt(value, &v)) return bad("a whole number (32 bits)");
+      if (!ParseInt(value, &v)) return bad("a whole number in [-2147483648, 2147483647]");
       r->SetInt32(m, fd, v);
       return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_INT64: {
       int64_t v;
-      if (!ParseInt(value, &v)) return bad("a whole number");
+      if (!ParseInt(value, &v))
+        return bad("a whole number in [-9223372036854775808, 9223372036854775807]");
       r->SetInt64(m, fd, v);
       return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_UINT32: {
       uint32_t v;
-      if (!ParseInt(value, &v)) return bad("a whole number >= 0");
+      if (!ParseInt(value, &v)) return bad("a whole number in [0, 4294967295]");
       r->SetUInt32(m, fd, v);
       return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_UINT64: {
       uint64_t v;
-      if (!ParseInt(value, &v)) return bad("a whole number >= 0");
+      if (!ParseInt(value, &v)) return bad("a whole number in [0, 18446744073709551615]");
       r->SetUInt64(m, fd, v);
       return Status::Ok();
     }

@@ -154,8 +154,7 @@ TEST_F(CliTest, UsageErrorsExitTwoWithDidYouMean) {
       << out;
   out = Cli("submit --pressure 100psi", &rc);
   EXPECT_EQ(rc, 2) << out;
-  EXPECT_NE(out.find("confining_pressure_pa: '100psi' is not a pressure"), std::string::npos)
-      << out;
+  EXPECT_NE(out.find("--pressure: '100psi' is not a pressure"), std::string::npos) << out;
   out = Cli("list --state finished", &rc);
   EXPECT_EQ(rc, 2) << out;
 }

@@ -230,7 +230,8 @@ TEST_F(SqliteStoreTest, MigrationFourDropsFinishedJobsCheckpointsAndBindsTheRest
       store_->FinishJob("done", {}, {v1::JOB_STATE_COMPLETED, {}, "", v1::JobResult(), 9}).ok());
   store_.reset();
   // Back to schema 3, with the leftover checkpoint an old daemon kept for the finished job.
-  Sql("ALTER TABLE checkpoints DROP COLUMN job_id; ALTER TABLE checkpoints DROP COLUMN binding;"
+  Sql("DROP VIEW job_summary; ALTER TABLE jobs DROP COLUMN spec_json;"
+      "ALTER TABLE checkpoints DROP COLUMN job_id; ALTER TABLE checkpoints DROP COLUMN binding;"
       "DROP TABLE write_probe; DROP TABLE snapshots;"
       "INSERT INTO checkpoints(job_order, next_seq, data, saved_unix_ms) "
       "SELECT job_order, 0, zeroblob(100000), 1 FROM jobs WHERE id = 'done';"
