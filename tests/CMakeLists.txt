@@ -68,7 +68,8 @@ endif()
 # clang in build-fuzz/): the two parsers' sources, without the engine.
 if(TRIAX_FUZZ)
   add_executable(spec_campaign_fuzz fuzz/spec_campaign_fuzz.cc
-                 ${CMAKE_SOURCE_DIR}/src/triaxial/job_spec.cc ${CMAKE_SOURCE_DIR}/src/triaxial/campaign.cc)
+                 ${CMAKE_SOURCE_DIR}/src/triaxial/job_spec.cc ${CMAKE_SOURCE_DIR}/src/triaxial/campaign.cc
+                 ${CMAKE_SOURCE_DIR}/src/triaxial/spec_fields.cc)
   target_include_directories(spec_campaign_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(spec_campaign_fuzz PRIVATE triax_core triax_proto_msgs fmt::fmt)
   target_link_options(spec_campaign_fuzz PRIVATE -fsanitize=fuzzer)
