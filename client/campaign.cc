@@ -1,8 +1,10 @@
 // `triax campaign submit|list|show|cancel|watch` (campaigns are stored objects in the daemon).
+#include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -13,65 +15,88 @@
 
 #include "client/remote.h"
 #include "client/report/print.h"
+#include "client/spec_input.h"
+#include "triaxial/spec_fields.h"
 
 namespace triax::client {
 namespace {
 
-// "FIELD=VALUE" -> a JobSpec with that one field set (protobuf JSON mapping; FIELD is a
-// dotted snake_case path like shear.inertial_number). False with *err naming the problem.
-bool ParseSet(const std::string& kv, v1::JobSpec* out, std::string* err) {
+// "FIELD=VALUE" -> that field of *spec set (spec_fields.h: FIELD is a path like
+// shear.inertial_number, its flag spelling or an alias). The value is set on the message by
+// reflection, never pasted into JSON. False with *err naming the problem.
+bool ParseSet(const std::string& kv, v1::JobSpec* spec, std::string* err) {
   const auto eq = kv.find('=');
   if (eq == std::string::npos || eq == 0) {
     *err = "--set " + kv + ": expected FIELD=VALUE";
     return false;
   }
-  const std::string path = kv.substr(0, eq), value = kv.substr(eq + 1);
-  std::string json, close;
-  size_t b = 0;
-  for (;;) {
-    const size_t dot = path.find('.', b);
-    json += "{\"" + path.substr(b, dot == std::string::npos ? std::string::npos : dot - b) + "\":";
-    close += "}";
-    if (dot == std::string::npos) break;
-    b = dot + 1;
-  }
-  char* end = nullptr;
-  (void)std::strtod(value.c_str(), &end);
-  const bool number = !value.empty() && end && *end == '\0';
-  const bool boolean = value == "true" || value == "false";
-  json += (number || boolean) ? value : "\"" + value + "\"";
-  json += close;
-  google::protobuf::util::JsonParseOptions opt;
-  opt.ignore_unknown_fields = false;
-  auto st = google::protobuf::util::JsonStringToMessage(json, out, opt);
+  Status st = protocol::SetSpecField(spec, kv.substr(0, eq), kv.substr(eq + 1));
   if (!st.ok()) {
-    *err = "--set " + kv + ": " + std::string(st.message());
+    *err = "--set " + kv + ": " + st.message();
     return false;
   }
   return true;
 }
 
-// "FIELD=v1,v2,..." -> a sweep axis.
+// "FIELD=v1,v2,..." -> a sweep axis (FIELD one of protocol::SweepableFields(), or its flag
+// spelling; pressures take units: confining_pressure_pa=40kPa,100kPa).
 bool ParseAxis(const std::string& kv, v1::SweepAxis* out, std::string* err) {
   const auto eq = kv.find('=');
   if (eq == std::string::npos || eq == 0 || eq + 1 == kv.size()) {
     *err = "--axis " + kv + ": expected FIELD=V1,V2,...";
     return false;
   }
-  out->set_field(kv.substr(0, eq));
+  const std::string field = protocol::SweepFieldName(kv.substr(0, eq));
+  if (field.empty()) {
+    std::string known;
+    for (const auto& k : protocol::SweepableFields()) known += (known.empty() ? "" : ", ") + k;
+    *err = "--axis " + kv + ": '" + kv.substr(0, eq) + "' is not sweepable (one of: " + known + ")";
+    return false;
+  }
+  const auto targets = protocol::SweepTargets(field);
+  const bool pressure = targets.size() == 1 && targets[0]->pressure;
+  out->set_field(field);
   std::stringstream ss(kv.substr(eq + 1));
   std::string v;
   while (std::getline(ss, v, ',')) {
-    char* end = nullptr;
-    const double x = std::strtod(v.c_str(), &end);
-    if (v.empty() || !end || *end != '\0') {
-      *err = "--axis " + kv + ": '" + v + "' is not a number";
-      return false;
+    double x = 0;
+    if (pressure) {
+      auto p = protocol::ParsePressure(v, field);
+      if (!p.ok()) {
+        *err = "--axis " + kv + ": " + p.status().message();
+        return false;
+      }
+      x = *p;
+    } else {
+      char* end = nullptr;
+      x = std::strtod(v.c_str(), &end);
+      if (v.empty() || !end || *end != '\0') {
+        *err = "--axis " + kv + ": '" + v + "' is not a number";
+        return false;
+      }
     }
     out->add_values(x);
   }
   return true;
 }
+
+// The CLI's spelling of a sweep mode (cross, one-at-a-time) or its proto name.
+bool ParseMode(const std::string& m, v1::SweepMode* out) {
+  std::string u = m;
+  for (char& c : u)
+    c = c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (u == "CROSS" || u == "CROSS_PRODUCT" || u == "SWEEP_MODE_CROSS_PRODUCT") {
+    *out = v1::SWEEP_MODE_CROSS_PRODUCT;
+    return true;
+  }
+  if (u == "ONE_AT_A_TIME" || u == "SWEEP_MODE_ONE_AT_A_TIME") {
+    *out = v1::SWEEP_MODE_ONE_AT_A_TIME;
+    return true;
+  }
+  return false;
+}
+constexpr const char* kModes =
+    "cross, one-at-a-time (or SWEEP_MODE_CROSS_PRODUCT, SWEEP_MODE_ONE_AT_A_TIME)";
 
 std::string CampaignStateName(v1::CampaignState s) {
   const std::string n = v1::CampaignState_Name(s);
@@ -121,13 +146,36 @@ std::string Clock(int64_t unix_ms) {
 int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
   v1::SubmitCampaignRequest req;
   std::error_code ec;
-  if (std::filesystem::is_regular_file(a.preset, ec)) {
-    std::ifstream f(a.preset);
-    std::stringstream ss;
-    ss << f.rdbuf();
+  const bool looks_like_file = a.preset.find('/') != std::string::npos ||
+                               (a.preset.size() > 5 && a.preset.ends_with(".json"));
+  if (std::filesystem::is_regular_file(a.preset, ec) || looks_like_file) {
+    auto text = ReadTextFile(a.preset);
+    if (!text.ok()) {
+      std::cerr << "triax: " << text.status().message() << "\n";
+      return 2;
+    }
     google::protobuf::util::JsonParseOptions opt;
     opt.ignore_unknown_fields = false;
-    auto st = google::protobuf::util::JsonStringToMessage(ss.str(), &req, opt);
+    auto st = google::protobuf::util::JsonStringToMessage(*text, &req, opt);
+    // The CLI's spelling of the mode ("mode": "cross", "one-at-a-time") is accepted in a file
+    // too: when the file does not parse as it is and its mode is such a string, the mode is
+    // taken out (through a Struct, which keeps every other value) and the rest parsed again.
+    google::protobuf::Struct raw;
+    if (!st.ok() && google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
+        raw.fields().contains("mode") && raw.fields().at("mode").has_string_value()) {
+      v1::SweepMode mode;
+      if (!ParseMode(raw.fields().at("mode").string_value(), &mode)) {
+        std::cerr << "triax: " << a.preset << ": mode: '" << raw.fields().at("mode").string_value()
+                  << "' is not one of " << kModes << "\n";
+        return 2;
+      }
+      raw.mutable_fields()->erase("mode");
+      std::string rest;
+      (void)google::protobuf::util::MessageToJsonString(raw, &rest);
+      req.Clear();
+      st = google::protobuf::util::JsonStringToMessage(rest, &req, opt);
+      req.set_mode(mode);
+    }
     if (!st.ok()) {
       std::cerr << "triax: " << a.preset << " is not a valid campaign: " << st.message() << "\n";
       return 2;
@@ -139,13 +187,11 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
   if (!a.name.empty()) req.set_name(a.name);
   if (req.name().empty()) req.set_name(req.preset().empty() ? "campaign" : req.preset());
   for (const std::string& kv : a.sets) {
-    v1::JobSpec one;
     std::string err;
-    if (!ParseSet(kv, &one, &err)) {
+    if (!ParseSet(kv, req.mutable_base(), &err)) {
       std::cerr << "triax: " << err << "\n";
       return 2;
     }
-    req.mutable_base()->MergeFrom(one);
   }
   for (const std::string& kv : a.axes) {
     std::string err;
@@ -154,13 +200,13 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       return 2;
     }
   }
-  if (a.mode == "one-at-a-time")
-    req.set_mode(v1::SWEEP_MODE_ONE_AT_A_TIME);
-  else if (a.mode == "cross")
-    req.set_mode(v1::SWEEP_MODE_CROSS_PRODUCT);
-  else if (!a.mode.empty()) {
-    std::cerr << "triax: --mode " << a.mode << ": expected cross or one-at-a-time\n";
-    return 2;
+  if (!a.mode.empty()) {
+    v1::SweepMode mode;
+    if (!ParseMode(a.mode, &mode)) {
+      std::cerr << "triax: --mode: '" << a.mode << "' is not one of " << kModes << "\n";
+      return 2;
+    }
+    req.set_mode(mode);
   }
   auto stub = MakeStub(o);
   grpc::ClientContext ctx;
@@ -311,20 +357,55 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
   std::printf("  created %s, first start %s, finished %s\n", Clock(c.created_unix_ms()).c_str(),
               Clock(c.started_unix_ms()).c_str(), Clock(c.finished_unix_ms()).c_str());
   std::printf("  %s\n\n", CampaignLine(c).c_str());
-  std::printf("%-16s %-10s %6s %9s %7s %8s %7s %9s %7s %8s  %s\n", "JOB", "STATE", "N", "P_c/kPa",
-              "phi/deg", "I_n", "e0", "q_c/kPa", "e_c", "wall/s", "ERROR");
+  // Columns from the descriptors: the campaign's swept fields (else the study's four knobs)
+  // and the JobResult fields, headed by their proto names (SI units, as in JSON and SQL).
+  std::vector<std::string> knobs;
+  for (const auto& ax : c.request().axes()) knobs.push_back(ax.field());
+  if (knobs.empty())
+    knobs = {"num_clumps", "confining_pressure_pa", "compaction.friction_deg",
+             "shear.inertial_number"};
+  const std::vector<std::string> results = {"e0", "q_crit_pa", "e_crit", "wall_time_s"};
+  std::vector<std::string> header = {"id", "state"};
+  header.insert(header.end(), knobs.begin(), knobs.end());
+  header.insert(header.end(), results.begin(), results.end());
+  header.push_back("error");
+  std::vector<std::vector<std::string>> rows;
   for (const v1::Job& j : jobs) {
-    const bool done = j.state() == v1::JOB_STATE_COMPLETED;
-    const v1::JobResult& r = j.result();
-    std::printf("%-16s %-10s %6d %9.4g %7.3g %8.2g %7s %9s %7s %8.1f  %s\n", j.id().c_str(),
-                StateName(j.state()).c_str(), j.spec().num_clumps(),
-                j.spec().confining_pressure_pa() / 1e3, j.spec().compaction().friction_deg(),
-                j.spec().shear().inertial_number(), done ? Fmt("%.4f", r.e0()).c_str() : "--",
-                done ? Fmt("%.2f", r.q_crit_pa() / 1e3).c_str() : "--",
-                done ? Fmt("%.4f", r.e_crit()).c_str() : "--",
-                done ? r.wall_time_s() : (j.last_sample().wall_time_s()),
-                j.error() == "cancelled" ? "" : Printable(j.error()).c_str());
+    std::vector<std::string> row = {j.id(), StateName(j.state())};
+    for (const std::string& k : knobs) {
+      const auto targets = protocol::SweepTargets(k);
+      row.push_back(targets.empty() ? "--"
+                                    : Fmt("%.6g", protocol::GetSpecNumber(j.spec(), *targets[0])));
+    }
+    const auto* rd = v1::JobResult::descriptor();
+    for (const std::string& name : results) {
+      const auto* f = rd->FindFieldByName(name);
+      const bool done = j.state() == v1::JOB_STATE_COMPLETED;
+      if (name == "wall_time_s" && !done)
+        row.push_back(Fmt("%.1f", j.last_sample().wall_time_s()));
+      else if (!done || !f)
+        row.push_back("--");
+      else
+        row.push_back(Fmt("%.6g", j.result().GetReflection()->GetDouble(j.result(), f)));
+    }
+    row.push_back(j.error() == "cancelled" ? "" : Printable(j.error()));
+    rows.push_back(std::move(row));
   }
+  std::vector<size_t> w(header.size());
+  for (size_t i = 0; i < header.size(); ++i) w[i] = header[i].size();
+  for (const auto& r : rows)
+    for (size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i].size());
+  auto print = [&](const std::vector<std::string>& r) {
+    std::string line;
+    for (size_t i = 0; i < r.size(); ++i) {
+      const std::string pad(w[i] - r[i].size(), ' ');
+      if (i) line += "  ";
+      line += (i >= 2 && i + 1 < r.size()) ? pad + r[i] : r[i] + (i + 1 < r.size() ? pad : "");
+    }
+    std::printf("%s\n", line.c_str());
+  };
+  print(header);
+  for (const auto& r : rows) print(r);
   return 0;
 }
 

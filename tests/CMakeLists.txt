@@ -25,7 +25,8 @@ triax_test_folder(rpc_tests rpc triax_rpc)
 triax_test_folder(e2e_tests e2e triax_proto SQLite::SQLite3)  # sqlite3: integrity checks
 if(TARGET e2e_tests)
   target_compile_definitions(e2e_tests PRIVATE TRIAXD_PATH="$<TARGET_FILE:triaxd>"
-                                               TRIAX_CLI_PATH="$<TARGET_FILE:triax>")
+                                               TRIAX_CLI_PATH="$<TARGET_FILE:triax>"
+                                               TRIAX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(e2e_tests triaxd triax)
 endif()
 
@@ -67,7 +68,8 @@ endif()
 # clang in build-fuzz/): the two parsers' sources, without the engine.
 if(TRIAX_FUZZ)
   add_executable(spec_campaign_fuzz fuzz/spec_campaign_fuzz.cc
-                 ${CMAKE_SOURCE_DIR}/src/triaxial/job_spec.cc ${CMAKE_SOURCE_DIR}/src/triaxial/campaign.cc)
+                 ${CMAKE_SOURCE_DIR}/src/triaxial/job_spec.cc ${CMAKE_SOURCE_DIR}/src/triaxial/campaign.cc
+                 ${CMAKE_SOURCE_DIR}/src/triaxial/spec_fields.cc)
   target_include_directories(spec_campaign_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(spec_campaign_fuzz PRIVATE triax_core triax_proto_msgs fmt::fmt)
   target_link_options(spec_campaign_fuzz PRIVATE -fsanitize=fuzzer)

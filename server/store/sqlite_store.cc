@@ -13,6 +13,8 @@
 #include <tuple>
 #include <vector>
 
+#include "triax/v1/json.h"
+
 namespace triax::server {
 namespace {
 
@@ -104,6 +106,35 @@ CREATE TABLE snapshots(
   data BLOB NOT NULL,
   UNIQUE(job_order, seq));
 )sql",
+    // 6: the resolved spec also as JSON text (json_extract reaches every field), filled for
+    // the existing rows by triax_spec_json (registered on the connection, see Open), and the
+    // documented view job_summary (schema.md).
+    R"sql(
+ALTER TABLE jobs ADD COLUMN spec_json TEXT NOT NULL DEFAULT '{}';
+UPDATE jobs SET spec_json = triax_spec_json(spec);
+CREATE VIEW job_summary AS
+SELECT j.id AS id,
+       CASE j.state WHEN 1 THEN 'JOB_STATE_QUEUED' WHEN 2 THEN 'JOB_STATE_RUNNING'
+                    WHEN 3 THEN 'JOB_STATE_COMPLETED' WHEN 4 THEN 'JOB_STATE_FAILED'
+                    WHEN 5 THEN 'JOB_STATE_CANCELLED' ELSE 'JOB_STATE_UNSPECIFIED' END AS state,
+       j.campaign_id AS campaign_id,
+       j.name AS name,
+       json_extract(j.spec_json, '$.num_clumps') AS num_clumps,
+       json_extract(j.spec_json, '$.confining_pressure_pa') AS confining_pressure_pa,
+       json_extract(j.spec_json, '$.compaction.friction_deg') AS compaction_friction_deg,
+       json_extract(j.spec_json, '$.shear.inertial_number') AS shear_inertial_number,
+       CAST(json_extract(j.spec_json, '$.seed') AS INTEGER) AS seed,
+       r.e0 AS e0,
+       r.q_peak_pa AS q_peak_pa,
+       r.q_crit_pa AS q_crit_pa,
+       r.p_crit_pa AS p_crit_pa,
+       r.e_crit AS e_crit,
+       r.e_wor_crit AS e_wor_crit,
+       r.rattler_fraction_crit AS rattler_fraction_crit,
+       r.steps AS steps,
+       r.wall_time_s AS wall_time_s
+FROM jobs j LEFT JOIN results r USING (job_order);
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
 
@@ -177,6 +208,18 @@ std::string CheckpointBinding(const std::string& job_id, const std::string& spec
   return std::string(reinterpret_cast<const char*>(md), n);
 }
 
+void SpecJsonFunction(sqlite3_context* ctx, int, sqlite3_value** argv) {
+  v1::JobSpec spec;
+  const void* data = sqlite3_value_blob(argv[0]);
+  const int n = sqlite3_value_bytes(argv[0]);
+  if (n > 0 && !spec.ParseFromArray(data, n)) {
+    sqlite3_result_error(ctx, "triax_spec_json: not a serialized triax.v1.JobSpec", -1);
+    return;
+  }
+  const std::string json = v1::ToJson(spec);
+  sqlite3_result_text(ctx, json.c_str(), static_cast<int>(json.size()), SQLITE_TRANSIENT);
+}
+
 v1::Sample ReadSample(sqlite3_stmt* s, int c) {
   v1::Sample x;
   x.set_seq(sqlite3_column_int64(s, c + 0));
@@ -188,10 +231,10 @@ v1::Sample ReadSample(sqlite3_stmt* s, int c) {
   x.set_p_pa(sqlite3_column_double(s, c + 6));
   x.set_eps_v(sqlite3_column_double(s, c + 7));
   x.set_e(sqlite3_column_double(s, c + 8));
-  x.set_e_wor(sqlite3_column_double(s, c + 9));
+  if (sqlite3_column_type(s, c + 9) != SQLITE_NULL) x.set_e_wor(sqlite3_column_double(s, c + 9));
   x.set_rattlers(sqlite3_column_int64(s, c + 10));
   x.set_z(sqlite3_column_double(s, c + 11));
-  x.set_z_m(sqlite3_column_double(s, c + 12));
+  if (sqlite3_column_type(s, c + 12) != SQLITE_NULL) x.set_z_m(sqlite3_column_double(s, c + 12));
   x.set_unbalanced(sqlite3_column_double(s, c + 13));
   x.set_sigma_x_pa(sqlite3_column_double(s, c + 14));
   x.set_sigma_y_pa(sqlite3_column_double(s, c + 15));
@@ -225,6 +268,10 @@ Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) 
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA synchronous=FULL"));
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA foreign_keys=ON"));
+  // triax_spec_json(BLOB): a serialized JobSpec as JSON text (migration 6 fills spec_json).
+  if (sqlite3_create_function_v2(db, "triax_spec_json", 1, SQLITE_UTF8 | SQLITE_DETERMINISTIC,
+                                 nullptr, SpecJsonFunction, nullptr, nullptr, nullptr) != SQLITE_OK)
+    return Status::Internal("cannot register triax_spec_json");
   TRIAX_RETURN_IF_ERROR(store->Migrate());
   return store;
 }
@@ -416,8 +463,8 @@ Status SqliteStore::CreateJob(JobRecord* rec) {
 
 Status SqliteStore::InsertJob(JobRecord* rec) {
   sqlite3_stmt* s = Prepare(
-      "INSERT INTO jobs(id, state, priority, campaign_id, name, spec, created_unix_ms) "
-      "VALUES(?, ?, ?, ?, ?, ?, ?)");
+      "INSERT INTO jobs(id, state, priority, campaign_id, name, spec, created_unix_ms, spec_json) "
+      "VALUES(?, ?, ?, ?, ?, ?, ?, ?)");
   if (!s) return Fail(Error("prepare"));
   Reset r{s};
   BindText(s, 1, rec->id);
@@ -427,6 +474,7 @@ Status SqliteStore::InsertJob(JobRecord* rec) {
   BindText(s, 5, rec->spec.name());
   BindBlob(s, 6, rec->spec.SerializeAsString());
   sqlite3_bind_int64(s, 7, rec->created_unix_ms);
+  BindText(s, 8, v1::ToJson(rec->spec));
   const int rc = sqlite3_step(s);
   if (rc == SQLITE_CONSTRAINT) return Status(StatusCode::kAlreadyExists, "job id exists");
   if (rc != SQLITE_DONE) return Fail(Error("insert job"));
@@ -719,10 +767,17 @@ Status SqliteStore::InsertSamples(int64_t order, std::span<const v1::Sample> sam
     sqlite3_bind_double(s, 8, x.p_pa());
     sqlite3_bind_double(s, 9, x.eps_v());
     sqlite3_bind_double(s, 10, x.e());
-    sqlite3_bind_double(s, 11, x.e_wor());
+    // Undefined values (unset optional fields) are NULL.
+    if (x.has_e_wor())
+      sqlite3_bind_double(s, 11, x.e_wor());
+    else
+      sqlite3_bind_null(s, 11);
     sqlite3_bind_int64(s, 12, x.rattlers());
     sqlite3_bind_double(s, 13, x.z());
-    sqlite3_bind_double(s, 14, x.z_m());
+    if (x.has_z_m())
+      sqlite3_bind_double(s, 14, x.z_m());
+    else
+      sqlite3_bind_null(s, 14);
     sqlite3_bind_double(s, 15, x.unbalanced());
     sqlite3_bind_double(s, 16, x.sigma_x_pa());
     sqlite3_bind_double(s, 17, x.sigma_y_pa());

@@ -30,7 +30,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 5;
+  static constexpr int kSchemaVersion = 6;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;

@@ -1,0 +1,55 @@
+#include "client/spec_input.h"
+
+#include <google/protobuf/util/json_util.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "triaxial/spec_fields.h"
+
+namespace triax::client {
+
+Result<std::string> ReadTextFile(const std::string& path) {
+  errno = 0;
+  std::ifstream f(path);
+  if (!f) {
+    const int err = errno;
+    return Status::InvalidArgument("cannot read " + path + ": " +
+                                   (err ? std::strerror(err) : "cannot open"));
+  }
+  std::stringstream ss;
+  ss << f.rdbuf();
+  if (f.bad()) return Status::InvalidArgument("cannot read " + path + ": " + std::strerror(errno));
+  return ss.str();
+}
+
+Result<v1::JobSpec> LoadJobSpec(const std::string& file, const SpecSettings& sets) {
+  v1::JobSpec spec;
+  if (!file.empty()) {
+    auto text = ReadTextFile(file);
+    if (!text.ok()) return text.status();
+    google::protobuf::util::JsonParseOptions opt;
+    opt.ignore_unknown_fields = false;
+    auto st = google::protobuf::util::JsonStringToMessage(*text, &spec, opt);
+    if (!st.ok())
+      return Status::InvalidArgument(file +
+                                     " is not a valid job spec: " + std::string(st.message()));
+  }
+  for (const auto& [field, value] : sets) {
+    Status st = protocol::SetSpecField(&spec, field, value);
+    if (st.ok()) continue;
+    // Name the flag as the command line spells it: "--seed: '-1' is not ...".
+    const protocol::SpecField* f = protocol::FindSpecField(field);
+    std::string msg = st.message();
+    if (f && msg.rfind(f->path + ": ", 0) == 0) {
+      const std::string& flag = f->aliases.empty() ? f->flag : f->aliases.front();
+      msg = "--" + flag + msg.substr(f->path.size());
+    }
+    return Status::InvalidArgument(msg);
+  }
+  return spec;
+}
+
+}  // namespace triax::client
