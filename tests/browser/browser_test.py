@@ -213,6 +213,8 @@ def job_spec(n, name, stop_strain=0.3):
             "shear": {"inertial_number": 2e-4, "stop_strain": stop_strain,
                       "critical_strain_min": 0.5 * stop_strain},
             "sampling": {"strain_interval": 0.002, "compaction_interval_steps": 200},
+            # factor 0.1, not the default 0.3: ~10 s of running, long enough to watch it grow
+            "numerics": {"time_step_factor": 0.1},
             "seed": 3}
 
 
