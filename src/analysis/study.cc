@@ -576,6 +576,13 @@ struct Setting {
   SeedStats wall, steps, compaction_steps, shear_steps, q_rms, eps_v_rms;
 };
 
+// The identity columns of a setting's row: setting (field=value), knob, knob_value.
+void AddSettingColumns(v1::AnalysisTable* t) {
+  AddColumn(t, "setting", "", "what differs from the reference setting (field=value)");
+  AddColumn(t, "knob", "", "the differing field(s)");
+  AddColumn(t, "knob_value", "", "its value (when one numeric field differs)");
+}
+
 // Adds the tables "settings" and "shifts" and their charts; returns the number of
 // settings with at least two seeds.
 int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJob*>& use,
@@ -651,9 +658,7 @@ int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJ
   }
 
   auto* sh = AddTable(r, "shifts", "seed mean of each quantity per setting, against the reference");
-  AddColumn(sh, "setting", "", "what differs from the reference setting (field=value)");
-  AddColumn(sh, "knob", "", "the differing field(s)");
-  AddColumn(sh, "knob_value", "", "its value (when one numeric field differs)");
+  AddSettingColumns(sh);
   AddColumn(sh, "quantity", "", "the measured quantity");
   AddColumn(sh, "unit", "", "its unit");
   AddColumn(sh, "seeds", "-", "seeds (completed jobs) of the setting");
@@ -668,9 +673,7 @@ int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJ
   AddColumn(sh, "shift_se", "-", "shift / its standard error (|.| > 2: beyond chance)");
   AddColumn(sh, "wall_time", "s", "the setting's mean wall time per job");
   auto* st = AddTable(r, "settings", "cost and verdict per setting (seed means)");
-  AddColumn(st, "setting", "", "what differs from the reference setting (field=value)");
-  AddColumn(st, "knob", "", "the differing field(s)");
-  AddColumn(st, "knob_value", "", "its value (when one numeric field differs)");
+  AddSettingColumns(st);
   AddColumn(st, "seeds", "-", "seeds (completed jobs)");
   AddColumn(st, "wall_time", "s", "mean wall time per job");
   AddColumn(st, "wall_time_sd", "s", "its seed standard deviation");
