@@ -296,19 +296,28 @@ function campaignPage() {
     $("c-bar").style.width = (100 * num(c.progress || 0)).toFixed(1) + "%";
   }
 
-  fetch("/api/campaigns/" + encodeURIComponent(id)).then((r) => r.json()).then((c) => {
-    if (c.error) setText("c-description", c.error);
-    else showCampaign(c);
-  });
+  // The campaign as stored now, at load and again when the feed ends. A load-time answer
+  // that arrives after the feed has already shown a newer state is stale and dropped (seen:
+  // a campaign ending within the page's load showed ACTIVE for good); the answer asked for
+  // after the feed's end is final and always shown.
+  let fed = 0;  // campaign events shown from the feed
+  const refresh = (final) => {
+    const asked = fed;
+    fetch("/api/campaigns/" + encodeURIComponent(id)).then((r) => r.json()).then((c) => {
+      if (c.error) setText("c-description", c.error);
+      else if (final || fed === asked) showCampaign(c);
+    });
+  };
+  refresh(false);
   const es = new EventSource("/api/campaigns/" + encodeURIComponent(id) + "/events");
   es.addEventListener("jobs", (ev) => {
     for (const j of JSON.parse(ev.data)) table.put(j);
     redrawCsl();
     status("live");
   });
-  es.addEventListener("campaign", (ev) => showCampaign(JSON.parse(ev.data)));
+  es.addEventListener("campaign", (ev) => { ++fed; showCampaign(JSON.parse(ev.data)); });
   es.addEventListener("job", (ev) => { table.put(JSON.parse(ev.data)); redrawCsl(); });
-  es.addEventListener("end", () => { es.close(); status("ended"); });
+  es.addEventListener("end", () => { es.close(); status("ended"); refresh(true); });
   es.onerror = () => status(es.readyState === EventSource.CLOSED ? "closed" : "reconnecting");
 }
 
