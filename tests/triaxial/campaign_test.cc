@@ -39,8 +39,9 @@ TEST(CampaignTest, OneAtATimeStartsWithTheBase) {
 
 TEST(CampaignTest, OneAtATimeRunsEverySettingAtEverySeed) {
   v1::JobSpec base;
-  auto jobs = ExpandCampaign(base, {{"numerics.time_step_factor", {0.15, 0.2}}, {"seed", {7, 8, 9}}},
-                             SweepMode::kOneAtATime);
+  auto jobs =
+      ExpandCampaign(base, {{"numerics.time_step_factor", {0.15, 0.2}}, {"seed", {7, 8, 9}}},
+                     SweepMode::kOneAtATime);
   ASSERT_TRUE(jobs.ok()) << jobs.status().ToString();
   ASSERT_EQ(jobs->size(), 9u);  // (base + 2 knob values) x 3 seeds, seed fastest
   const double factors[] = {0.3, 0.3, 0.3, 0.15, 0.15, 0.15, 0.2, 0.2, 0.2};  // base: default
