@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "testutil/job_wait.h"
 #include "testutil/triaxd_process.h"
 #include "triax/v1/triax.grpc.pb.h"
 
@@ -71,20 +72,7 @@ class CliTest : public ::testing::Test {
     return resp.id();
   }
 
-  v1::Job WaitFinal(const std::string& id) {
-    const auto end = std::chrono::steady_clock::now() + 60s;
-    v1::Job j;
-    while (std::chrono::steady_clock::now() < end) {
-      grpc::ClientContext ctx;
-      v1::GetJobRequest req;
-      req.set_id(id);
-      (void)stub_->GetJob(&ctx, req, &j);
-      if (j.state() >= v1::JOB_STATE_COMPLETED) return j;
-      std::this_thread::sleep_for(20ms);
-    }
-    ADD_FAILURE() << "job " << id << " did not finish";
-    return j;
-  }
+  v1::Job WaitFinal(const std::string& id) { return testutil::WaitFinalJob(*stub_, id, 60s); }
 
   // The seq= values of `watch --lines` output, in order.
   static std::vector<int> Seqs(const std::string& out) {

@@ -23,6 +23,7 @@
 #include <random>
 #include <thread>
 
+#include "testutil/job_wait.h"
 #include "testutil/triaxd_process.h"
 #include "triax/v1/triax.grpc.pb.h"
 
@@ -84,23 +85,13 @@ class FaultE2eTest : public ::testing::Test {
     return st;
   }
   v1::Job Get(const std::string& id) {
-    grpc::ClientContext ctx;
-    v1::GetJobRequest req;
-    req.set_id(id);
-    v1::Job j;
-    EXPECT_TRUE(stub_->GetJob(&ctx, req, &j).ok());
+    grpc::Status st;
+    v1::Job j = testutil::GetJob(*stub_, id, &st);
+    EXPECT_TRUE(st.ok());
     return j;
   }
   v1::Job WaitFinal(const std::string& id, std::chrono::seconds limit = 60s) {
-    const auto end = std::chrono::steady_clock::now() + limit;
-    v1::Job j;
-    while (std::chrono::steady_clock::now() < end) {
-      j = Get(id);
-      if (j.state() >= v1::JOB_STATE_COMPLETED) return j;
-      std::this_thread::sleep_for(20ms);
-    }
-    ADD_FAILURE() << "job " << id << " did not finish: " << v1::JobState_Name(j.state());
-    return j;
+    return testutil::WaitFinalJob(*stub_, id, limit, /*expect_ok=*/true);
   }
   v1::ServerInfo Info() {
     grpc::ClientContext ctx;

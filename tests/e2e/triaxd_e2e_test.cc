@@ -10,6 +10,7 @@
 #include <set>
 #include <thread>
 
+#include "testutil/job_wait.h"
 #include "testutil/triaxd_process.h"
 #include "triax/v1/triax.grpc.pb.h"
 
@@ -80,25 +81,11 @@ class E2eTest : public ::testing::Test {
   }
 
   v1::Job Get(const std::string& id, grpc::Status* out = nullptr) {
-    grpc::ClientContext ctx;
-    v1::GetJobRequest req;
-    req.set_id(id);
-    v1::Job j;
-    grpc::Status st = stub_->GetJob(&ctx, req, &j);
-    if (out) *out = st;
-    return j;
+    return testutil::GetJob(*stub_, id, out);
   }
 
   v1::Job WaitFinal(const std::string& id) {
-    const auto end = std::chrono::steady_clock::now() + kJobTimeout;
-    v1::Job j;
-    while (std::chrono::steady_clock::now() < end) {
-      j = Get(id);
-      if (j.state() >= v1::JOB_STATE_COMPLETED) return j;
-      std::this_thread::sleep_for(20ms);
-    }
-    ADD_FAILURE() << "job " << id << " did not finish: " << v1::JobState_Name(j.state());
-    return j;
+    return testutil::WaitFinalJob(*stub_, id, kJobTimeout);
   }
 
   std::vector<v1::Sample> Samples(const std::string& id) {
