@@ -87,8 +87,8 @@ int RunLabBench(const LabBenchArgs& a) {
                  sim.body_template(0).principal_moments_kgm2().x());
     std::fprintf(f, "# box lo hi per axis [m]\n");
     for (int ax = 0; ax < 3; ++ax)
-      std::fprintf(f, "%.12g %.12g\n", sim.wall(2 * ax).point_m[ax],
-                   sim.wall(2 * ax + 1).point_m[ax]);
+      std::fprintf(f, "%.12g %.12g\n", sim.box().Position(ax, dem::Side::kLo),
+                   sim.box().Position(ax, dem::Side::kHi));
     std::fprintf(f, "# clump_id x y z r [m]\n");
     for (int s = 0; s < sim.num_spheres(); ++s) {
       const Vec3 x = sim.sphere_position(s);

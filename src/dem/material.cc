@@ -28,6 +28,10 @@ void CheckContact(const ContactMaterial& c, const std::string& p, std::string& o
   }
   if (c.restitution.lo > c.restitution.hi)
     add(fmt::format("{}.restitution: lo {} > hi {}", p, c.restitution.lo, c.restitution.hi));
+  if (!(c.youngs_modulus_pa > 0.0) || !std::isfinite(c.youngs_modulus_pa))
+    add(fmt::format("{}.youngs_modulus_pa: {} must be > 0", p, c.youngs_modulus_pa));
+  if (!(c.poisson_ratio >= 0.0 && c.poisson_ratio < 0.5))
+    add(fmt::format("{}.poisson_ratio: {} is outside [0, 0.5)", p, c.poisson_ratio));
 }
 
 }  // namespace
@@ -36,6 +40,17 @@ Status Material::Validate(const std::string& prefix) const {
   std::string errors;
   CheckContact(particle_particle, prefix + ".particle_particle", errors);
   CheckContact(particle_wall, prefix + ".particle_wall", errors);
+  if (!(hertz_reference_overlap > 0.0 && hertz_reference_overlap <= 0.5)) {
+    if (!errors.empty()) errors += "; ";
+    errors += fmt::format("{}.hertz_reference_overlap: {} is outside (0, 0.5]", prefix,
+                          hertz_reference_overlap);
+  }
+  if (contact_model != ContactModelKind::kLinear &&
+      contact_model != ContactModelKind::kHertzMindlin) {
+    if (!errors.empty()) errors += "; ";
+    errors += fmt::format("{}.contact_model: {} is not a known model", prefix,
+                          static_cast<int>(contact_model));
+  }
   if (errors.empty()) return Status::Ok();
   return Status::InvalidArgument(errors);
 }

@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "core/units.h"
+#include "dem/integrator.h"
 
 namespace triax::dem {
 namespace {
@@ -15,20 +16,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
-}
-
-// exp of a rotation vector theta [rad] as a unit quaternion.
-Quat RotationQuat(const Vec3& theta) {
-  const double angle = theta.norm();
-  if (angle < 1e-14)
-    return Quat(1.0, 0.5 * theta.x(), 0.5 * theta.y(), 0.5 * theta.z()).normalized();
-  const double s = std::sin(0.5 * angle) / angle;
-  return Quat(std::cos(0.5 * angle), s * theta.x(), s * theta.y(), s * theta.z());
-}
-
-Vec3 OmegaFromL(const Quat& q, const Vec3& inv_i, const Vec3& l) {
-  const Mat3 r = q.toRotationMatrix();
-  return r * inv_i.cwiseProduct(r.transpose() * l);
 }
 
 // Leapfrog applies the force evaluated at t_{n+1} over [t_{n+1/2}, t_{n+3/2}]. A contact
@@ -44,15 +31,6 @@ inline double OnsetDampingScale(double f_n_prev, const Vec3& ft_prev, double del
   if (ft_prev.x() != 0.0 || ft_prev.y() != 0.0 || ft_prev.z() != 0.0) return 1.0;
   const double tau = delta / -vn_now;
   return tau < dt ? 0.5 + tau / dt : 1.0;
-}
-
-// Damping ratio with a one-entry memo: fixed e_n (or a repeated mean) costs one solve.
-double DampingRatioCached(RestitutionLaw law, double e, double& last_e, double& last_xi) {
-  if (e == last_e) return last_xi;
-  Result<double> xi = DampingRatio(law, e);
-  last_e = e;
-  last_xi = xi.ok() ? *xi : 0.0;  // e was validated in (0, 1]: the solver cannot fail
-  return last_xi;
 }
 
 }  // namespace
@@ -82,74 +60,62 @@ Simulation::Simulation(Material material, EngineOptions options)
 Simulation::~Simulation() = default;
 
 int Simulation::AddTemplate(ClumpTemplate t) {
-  templates_.push_back(std::move(t));
-  return static_cast<int>(templates_.size()) - 1;
+  pd_.templates.push_back(std::move(t));
+  return static_cast<int>(pd_.templates.size()) - 1;
 }
 
 int Simulation::AddBody(int template_id, const Vec3& position_m, const Quat& orientation,
                         const Vec3& velocity_m_s, const Vec3& angular_velocity_rad_s) {
-  const ClumpTemplate& t = templates_.at(template_id);
-  const int b = num_bodies();
-  if (sph_begin_.empty()) sph_begin_.push_back(0);
-  tmpl_.push_back(template_id);
-  pos_.push_back(position_m);
-  const Quat q = orientation.normalized();
-  ori_.push_back(q);
-  vel_.push_back(velocity_m_s);
-  const Vec3 moments = t.principal_moments_kgm2();
-  const Mat3 r = q.toRotationMatrix();
-  angmom_.push_back(r * moments.cwiseProduct(r.transpose() * angular_velocity_rad_s));
-  angvel_.push_back(angular_velocity_rad_s);
-  vel_now_.push_back(velocity_m_s);
-  angvel_now_.push_back(angular_velocity_rad_s);
-  force_.push_back(Vec3::Zero());
-  torque_.push_back(Vec3::Zero());
-  mass_.push_back(t.mass_kg());
-  inv_mass_.push_back(1.0 / t.mass_kg());
-  inv_inertia_.push_back(moments.cwiseInverse());
-  const double spread = (moments.maxCoeff() - moments.minCoeff()) / moments.maxCoeff();
-  isotropic_.push_back(spread < 1e-9 ? 1 : 0);
-  for (const SphereSpec& s : t.spheres()) {
-    sph_body_.push_back(b);
-    sph_local_.push_back(s.center_m);
-    const Vec3 x = position_m + r * s.center_m;
-    sph_.push_back({x.x(), x.y(), x.z(), s.radius_m});
-    sph_ref_.push_back(x);
-  }
-  sph_begin_.push_back(static_cast<int32_t>(sph_body_.size()));
-  return b;
+  return pd_.AddBody(template_id, position_m, orientation, velocity_m_s, angular_velocity_rad_s);
 }
 
 int Simulation::AddWall(const Wall& wall) {
   Wall w = wall;
   w.normal.normalize();
   walls_.push_back(w);
-  wall_ref_.push_back(w.point_m.dot(w.normal));
+  if (box_first_wall_ >= 0) box_ = BoxBoundary(&walls_, box_first_wall_);  // storage moved
   return static_cast<int>(walls_.size()) - 1;
 }
 
+int Simulation::AddBox(const Vec3& lo_m, const Vec3& hi_m) {
+  const int first = num_walls();
+  for (int axis = 0; axis < 3; ++axis) {
+    Wall lo, hi;
+    lo.point_m = lo_m;
+    lo.normal = Vec3::Unit(axis);
+    hi.point_m = hi_m;
+    hi.normal = -Vec3::Unit(axis);
+    AddWall(lo);
+    AddWall(hi);
+  }
+  box_first_wall_ = first;
+  box_ = BoxBoundary(&walls_, first);
+  return first;
+}
+
 void Simulation::SetVelocity(int b, const Vec3& v) {
-  energy_.initial_j += 0.5 * mass_[b] * (v.squaredNorm() - vel_[b].squaredNorm());
-  vel_[b] = v;
+  energy_.initial_j += 0.5 * pd_.mass[b] * (v.squaredNorm() - pd_.vel[b].squaredNorm());
+  pd_.vel[b] = v;
 }
 
 void Simulation::SetAngularVelocity(int b, const Vec3& w) {
-  const double before = 0.5 * angvel_[b].dot(angmom_[b]);
-  const Mat3 r = ori_[b].toRotationMatrix();
-  angmom_[b] = r * inv_inertia_[b].cwiseInverse().cwiseProduct(r.transpose() * w);
-  UpdateOmega(b);
-  energy_.initial_j += 0.5 * angvel_[b].dot(angmom_[b]) - before;
+  const double before = 0.5 * pd_.angvel[b].dot(pd_.angmom[b]);
+  const Mat3 r = pd_.ori[b].toRotationMatrix();
+  pd_.angmom[b] = r * pd_.inv_inertia[b].cwiseInverse().cwiseProduct(r.transpose() * w);
+  pd_.UpdateOmega(b);
+  energy_.initial_j += 0.5 * pd_.angvel[b].dot(pd_.angmom[b]) - before;
 }
 
-double Simulation::particle_friction_deg(int b) const { return phi_pp_drawn_deg_[b]; }
+double Simulation::particle_friction_deg(int b) const { return pd_.phi_pp_drawn_deg[b]; }
 
 void Simulation::SetParticleFriction(double friction_deg) {
   const double t = std::tan(DegToRad(friction_deg));
-  std::fill(tan_phi_pp_.begin(), tan_phi_pp_.end(), t);
+  std::fill(pd_.tan_phi_pp.begin(), pd_.tan_phi_pp.end(), t);
 }
 
 void Simulation::RestoreDrawnFriction() {
-  for (int b = 0; b < num_bodies(); ++b) tan_phi_pp_[b] = std::tan(DegToRad(phi_pp_drawn_deg_[b]));
+  for (int b = 0; b < num_bodies(); ++b)
+    pd_.tan_phi_pp[b] = std::tan(DegToRad(pd_.phi_pp_drawn_deg[b]));
 }
 
 Status Simulation::Fail(EngineFailure f, std::string message) {
@@ -172,48 +138,40 @@ Status Simulation::Initialize() {
   if (!bad.empty()) return Status::InvalidArgument(bad.substr(0, bad.size() - 2));
 
   const int n = num_bodies();
-  // Per-body draws, in tag order, four per body: phi_pp, e_pp, phi_pw, e_pw (SPEC §1).
   rng_.Seed(options_.seed);
-  phi_pp_drawn_deg_.resize(n);
-  tan_phi_pp_.resize(n);
-  tan_phi_pw_.resize(n);
-  en_pp_.resize(n);
-  en_pw_.resize(n);
+  pd_.DrawMaterial(material_, rng_);
   const ContactMaterial& pp = material_.particle_particle;
   const ContactMaterial& pw = material_.particle_wall;
-  for (int b = 0; b < n; ++b) {
-    phi_pp_drawn_deg_[b] = rng_.Uniform(pp.friction_deg.lo, pp.friction_deg.hi);
-    en_pp_[b] = rng_.Uniform(pp.restitution.lo, pp.restitution.hi);
-    tan_phi_pw_[b] = std::tan(DegToRad(rng_.Uniform(pw.friction_deg.lo, pw.friction_deg.hi)));
-    en_pw_[b] = rng_.Uniform(pw.restitution.lo, pw.restitution.hi);
-    tan_phi_pp_[b] = std::tan(DegToRad(phi_pp_drawn_deg_[b]));
-  }
 
   r_min_ = 1e300;
   r_max_ = 0.0;
-  for (const SphereWorld& s : sph_) {
+  for (const SphereWorld& s : pd_.sph) {
     r_min_ = std::min(r_min_, s.r);
     r_max_ = std::max(r_max_, s.r);
   }
-  skin_ = options_.skin_factor * r_min_;
+  nl_.set_skin(options_.skin_factor * r_min_);
+  SetUpModel();
 
   // Time step (time_step.h): lightest body, smallest principal moment, largest arm, and the
-  // largest damping ratio each contact type can have (its smallest e_n).
+  // model's stiffness and largest damping ratio of each contact type (at its smallest e_n).
   double m_min = 1e300, i_min = 1e300, arm = 0.0;
   for (int b = 0; b < n; ++b) {
-    m_min = std::min(m_min, mass_[b]);
-    i_min = std::min(i_min, 1.0 / inv_inertia_[b].maxCoeff());
-    arm = std::max(arm, templates_[tmpl_[b]].bounding_radius_m());
+    m_min = std::min(m_min, pd_.mass[b]);
+    i_min = std::min(i_min, 1.0 / pd_.inv_inertia[b].maxCoeff());
+    arm = std::max(arm, pd_.templates[pd_.tmpl[b]].bounding_radius_m());
   }
-  auto xi_of = [&](double e) {
-    Result<double> xi = DampingRatio(material_.restitution_law, e);
-    return xi.ok() ? *xi : 0.0;
-  };
-  xi_pp_max_ = xi_of(pp.restitution.lo);
-  ContactStiffness cpp{std::max(pp.k_n_n_per_m, pp.k_n_n_per_m * pp.kt_over_kn), 0.5 * m_min,
-                       0.5 * i_min, arm, xi_pp_max_};
-  ContactStiffness cpw{std::max(pw.k_n_n_per_m, pw.k_n_n_per_m * pw.kt_over_kn), m_min, i_min, arm,
-                       xi_of(pw.restitution.lo)};
+  const ModelStiffness kpp = std::visit(
+      [&](const auto& m) {
+        return m.TimeStepStiffness(ContactType::kParticleParticle, r_max_, pp.restitution.lo);
+      },
+      model_);
+  const ModelStiffness kpw = std::visit(
+      [&](const auto& m) {
+        return m.TimeStepStiffness(ContactType::kParticleWall, r_max_, pw.restitution.lo);
+      },
+      model_);
+  ContactStiffness cpp{kpp.k_n_per_m, 0.5 * m_min, 0.5 * i_min, arm, kpp.xi};
+  ContactStiffness cpw{kpw.k_n_per_m, m_min, i_min, arm, kpw.xi};
   ts_ = CriticalTimeStep(cpp, options_.time_step_factor);
   if (!walls_.empty()) ts_ = MinTimeStep(ts_, CriticalTimeStep(cpw, options_.time_step_factor));
   if (options_.time_step_factor > 1.0 && !options_.allow_supercritical_dt) {
@@ -230,11 +188,12 @@ Status Simulation::Initialize() {
         ts_.dt_s, ts_.factor, ts_.dt_crit_packing_s, ts_.dt_crit_packing_s / ts_.dt_crit_s);
 
   SetUpThreads();
-  for (int b = 0; b < n; ++b) UpdateOmega(b);
-  vel_now_ = vel_;
-  angvel_now_ = angvel_;
+  for (int b = 0; b < n; ++b) pd_.UpdateOmega(b);
+  pd_.vel_now = pd_.vel;
+  pd_.angvel_now = pd_.angvel;
+  nl_.Reset(pd_, walls_);
   double max_disp2 = 0.0;
-  UpdateSpheres(0, n, max_disp2);
+  pd_.UpdateSpheres(0, n, nl_.sphere_ref(), max_disp2);
   RebuildNeighbors();
   energy_ = EnergyBalance{};
   ComputeForces(0.0);  // the first forces: no history increment, no work accounted
@@ -244,6 +203,18 @@ Status Simulation::Initialize() {
   spdlog::debug("engine initialised: {} bodies, {} spheres, dt {:.4g} s (crit {:.4g} s)", n,
                 num_spheres(), ts_.dt_s, ts_.dt_crit_s);
   return Status::Ok();
+}
+
+void Simulation::SetUpModel() {
+  switch (material_.contact_model) {
+    case ContactModelKind::kHertzMindlin:
+      model_ = HertzMindlin(material_);
+      break;
+    case ContactModelKind::kLinear:
+    default:
+      model_ = LinearSpringDashpot(material_);
+      break;
+  }
 }
 
 void Simulation::SetUpThreads() {
@@ -261,199 +232,61 @@ void Simulation::SetUpThreads() {
   }
 }
 
-void Simulation::UpdateOmega(int b) {
-  if (isotropic_[b]) {
-    angvel_[b] = angmom_[b] * inv_inertia_[b].x();
+ContactHistory Simulation::NewContact(int32_t sphere, int32_t other, bool wall) {
+  NewContactInfo info;
+  const int body_a = pd_.sph_body[sphere];
+  const double r_a = pd_.sph[sphere].r;
+  if (wall) {
+    info.type = ContactType::kParticleWall;
+    info.e_n = pd_.en_pw[body_a];
+    info.m_eff_kg = pd_.DampingMass(material_, body_a, sphere);
+    info.r_eff_m = r_a;
   } else {
-    angvel_[b] = OmegaFromL(ori_[b], inv_inertia_[b], angmom_[b]);
+    const int body_b = pd_.sph_body[other];
+    const double m_a = pd_.DampingMass(material_, body_a, sphere);
+    const double m_b = pd_.DampingMass(material_, body_b, other);
+    const double r_b = pd_.sph[other].r;
+    info.type = ContactType::kParticleParticle;
+    info.e_n = 0.5 * (pd_.en_pp[body_a] + pd_.en_pp[body_b]);
+    info.m_eff_kg = m_a * m_b / (m_a + m_b);
+    info.r_eff_m = r_a * r_b / (r_a + r_b);
   }
-}
-
-void Simulation::UpdateSpheres(int b_begin, int b_end, double& max_disp2) {
-  for (int b = b_begin; b < b_end; ++b) {
-    const Mat3 r = ori_[b].toRotationMatrix();
-    for (int s = sph_begin_[b]; s < sph_begin_[b + 1]; ++s) {
-      const Vec3 x = pos_[b] + r * sph_local_[s];
-      sph_[s].x = x.x();
-      sph_[s].y = x.y();
-      sph_[s].z = x.z();
-      max_disp2 = std::max(max_disp2, (x - sph_ref_[s]).squaredNorm());
-    }
-  }
-}
-
-bool Simulation::NeedsRebuild(double max_disp2) const {
-  const double d = std::sqrt(max_disp2);
-  if (2.0 * d > skin_) return true;
-  double wall_disp = 0.0;
-  for (size_t w = 0; w < walls_.size(); ++w)
-    wall_disp =
-        std::max(wall_disp, std::abs(walls_[w].point_m.dot(walls_[w].normal) - wall_ref_[w]));
-  return d + wall_disp > skin_;
-}
-
-double Simulation::PairDamping(int body_a, int body_b, int sphere_a, int sphere_b) {
-  double m_a = mass_[body_a], m_b = mass_[body_b];
-  if (material_.effective_mass == EffectiveMass::kMemberSphere) {
-    const double ka = 4.0 / 3.0 * kPi * templates_[tmpl_[body_a]].density_kg_m3();
-    const double kb = 4.0 / 3.0 * kPi * templates_[tmpl_[body_b]].density_kg_m3();
-    m_a = ka * std::pow(sph_[sphere_a].r, 3);
-    m_b = kb * std::pow(sph_[sphere_b].r, 3);
-  }
-  const double m_eff = m_a * m_b / (m_a + m_b);
-  const double xi = DampingRatioCached(
-      material_.restitution_law, 0.5 * (en_pp_[body_a] + en_pp_[body_b]), memo_pp_[0], memo_pp_[1]);
-  return DampingCoefficient(xi, m_eff, material_.particle_particle.k_n_n_per_m);
-}
-
-double Simulation::WallDamping(int body, int sphere) {
-  double m = mass_[body];
-  if (material_.effective_mass == EffectiveMass::kMemberSphere)
-    m = 4.0 / 3.0 * kPi * templates_[tmpl_[body]].density_kg_m3() * std::pow(sph_[sphere].r, 3);
-  const double xi =
-      DampingRatioCached(material_.restitution_law, en_pw_[body], memo_pw_[0], memo_pw_[1]);
-  return DampingCoefficient(xi, m, material_.particle_wall.k_n_n_per_m);
+  return std::visit([&](auto& m) { return m.NewContact(info); }, model_);
 }
 
 void Simulation::RebuildNeighbors() {
-  ++rebuilds_;
-  const int ns = num_spheres();
-  // Cell grid over the spheres' bounding box; cells no smaller than the largest cut-off.
-  Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
-  for (const SphereWorld& s : sph_) {
-    lo = lo.cwiseMin(Vec3(s.x, s.y, s.z));
-    hi = hi.cwiseMax(Vec3(s.x, s.y, s.z));
-  }
-  double h = 2.0 * r_max_ + skin_;
-  const Vec3 ext = (hi - lo).cwiseMax(Vec3::Constant(h));
-  // Cap the number of cells (a loose cloud in a large box) at a few per sphere.
-  const double max_cells = std::max(64.0, 4.0 * ns);
-  while ((std::floor(ext.x() / h) * std::floor(ext.y() / h) * std::floor(ext.z() / h)) > max_cells)
-    h *= 1.25;
-  const int nx = std::max(1, static_cast<int>(ext.x() / h));
-  const int ny = std::max(1, static_cast<int>(ext.y() / h));
-  const int nz = std::max(1, static_cast<int>(ext.z() / h));
-  const Vec3 inv_cell(nx / ext.x(), ny / ext.y(), nz / ext.z());
-  const int ncells = nx * ny * nz;
-  cell_start_.assign(ncells + 1, 0);
-  sph_cell_.resize(ns);
-  auto cell_coord = [&](double v, double l, double inv, int nmax) {
-    return std::clamp(static_cast<int>((v - l) * inv), 0, nmax - 1);
-  };
-  for (int s = 0; s < ns; ++s) {
-    const int cx = cell_coord(sph_[s].x, lo.x(), inv_cell.x(), nx);
-    const int cy = cell_coord(sph_[s].y, lo.y(), inv_cell.y(), ny);
-    const int cz = cell_coord(sph_[s].z, lo.z(), inv_cell.z(), nz);
-    sph_cell_[s] = (cz * ny + cy) * nx + cx;
-    ++cell_start_[sph_cell_[s] + 1];
-  }
-  for (int c = 0; c < ncells; ++c) cell_start_[c + 1] += cell_start_[c];
-  cell_items_.resize(ns);
-  {
-    std::vector<int32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (int s = 0; s < ns; ++s) cell_items_[fill[sph_cell_[s]]++] = s;
-  }
-
-  pairs_old_.swap(pairs_);
-  const double skin = skin_;
-  team_->Run([&](int member) {
-    ThreadAccum& acc = acc_[member];
-    acc.new_pairs.clear();
-    std::vector<int32_t> local;
-    local.reserve(64);
-    int64_t a_begin = 0, a_end = 0;
-    ThreadTeam::Range(ns, member, team_->size(), a_begin, a_end);
-    for (int a = static_cast<int>(a_begin); a < a_end; ++a) {
-      const SphereWorld sa = sph_[a];
-      const int body_a = sph_body_[a];
-      const int c = sph_cell_[a];
-      const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
-      local.clear();
-      for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
-        for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y)
-          for (int x = std::max(0, cx - 1); x <= std::min(nx - 1, cx + 1); ++x) {
-            const int cc = (z * ny + y) * nx + x;
-            for (int k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
-              const int b = cell_items_[k];
-              if (b <= a || sph_body_[b] == body_a) continue;
-              const SphereWorld& sb = sph_[b];
-              const double dx = sa.x - sb.x, dy = sa.y - sb.y, dz = sa.z - sb.z;
-              const double cut = sa.r + sb.r + skin;
-              if (dx * dx + dy * dy + dz * dz < cut * cut) local.push_back(b);
-            }
-          }
-      std::sort(local.begin(), local.end());
-      for (int b : local)
-        acc.new_pairs.push_back({a, b, body_a, sph_body_[b], 0.0, 0.0, Vec3::Zero()});
-    }
-  });
-  size_t total = 0;
-  for (const ThreadAccum& a : acc_) total += a.new_pairs.size();
-  pairs_.clear();
-  pairs_.reserve(total);
-  for (const ThreadAccum& a : acc_)
-    pairs_.insert(pairs_.end(), a.new_pairs.begin(), a.new_pairs.end());
-
-  // Carry the histories over: both lists are sorted by (a, b).
-  size_t j = 0;
-  for (SpherePair& p : pairs_) {
-    while (j < pairs_old_.size() &&
-           (pairs_old_[j].a < p.a || (pairs_old_[j].a == p.a && pairs_old_[j].b < p.b)))
-      ++j;
-    if (j < pairs_old_.size() && pairs_old_[j].a == p.a && pairs_old_[j].b == p.b) {
-      p.c_n = pairs_old_[j].c_n;
-      p.f_n = pairs_old_[j].f_n;
-      p.ft = pairs_old_[j].ft;
-    } else {
-      p.c_n = PairDamping(p.body_a, p.body_b, p.a, p.b);
-    }
-  }
-
-  // Sphere-wall candidates, sorted by (sphere, wall).
-  wpairs_old_.swap(wpairs_);
-  wpairs_.clear();
-  for (int s = 0; s < ns; ++s) {
-    const Vec3 x(sph_[s].x, sph_[s].y, sph_[s].z);
-    for (int w = 0; w < num_walls(); ++w)
-      if (walls_[w].Distance(x) < sph_[s].r + skin)
-        wpairs_.push_back({s, w, sph_body_[s], 0, 0.0, 0.0, Vec3::Zero()});
-  }
-  j = 0;
-  for (WallPair& p : wpairs_) {
-    while (j < wpairs_old_.size() &&
-           (wpairs_old_[j].sphere < p.sphere ||
-            (wpairs_old_[j].sphere == p.sphere && wpairs_old_[j].wall < p.wall)))
-      ++j;
-    if (j < wpairs_old_.size() && wpairs_old_[j].sphere == p.sphere &&
-        wpairs_old_[j].wall == p.wall) {
-      p.c_n = wpairs_old_[j].c_n;
-      p.f_n = wpairs_old_[j].f_n;
-      p.ft = wpairs_old_[j].ft;
-    } else {
-      p.c_n = WallDamping(p.body, p.sphere);
-    }
-  }
-
-  for (int s = 0; s < ns; ++s) sph_ref_[s] = Vec3(sph_[s].x, sph_[s].y, sph_[s].z);
-  for (int w = 0; w < num_walls(); ++w) wall_ref_[w] = walls_[w].point_m.dot(walls_[w].normal);
+  nl_.Build(pd_, walls_, r_max_, *team_,
+            [this](int32_t a, int32_t b, bool wall) { return NewContact(a, b, wall); });
 }
 
 void Simulation::ComputeForces(double dt) {
+  std::visit([&](const auto& m) { ComputeForcesWith(m, dt); }, model_);
+}
+
+// The pair loop, once for every model.
+template <typename M>
+void Simulation::ComputeForcesWith(const M& model, double dt) {
   const int threads = Threads();
   const int n = num_bodies();
   const int nw = num_walls();
-  const LawParams pp_base{
-      material_.particle_particle.k_n_n_per_m,
-      material_.particle_particle.k_n_n_per_m * material_.particle_particle.kt_over_kn, 0.0, 0.0};
-  const LawParams pw_base{material_.particle_wall.k_n_n_per_m,
-                          material_.particle_wall.k_n_n_per_m * material_.particle_wall.kt_over_kn,
-                          0.0, 0.0};
-  const int64_t np = static_cast<int64_t>(pairs_.size());
-  const int64_t nwp = static_cast<int64_t>(wpairs_.size());
+  const int64_t np = static_cast<int64_t>(nl_.pairs.size());
+  const int64_t nwp = static_cast<int64_t>(nl_.wall_pairs.size());
+  const SphereWorld* sph = pd_.sph.data();
+  const Vec3* pos = pd_.pos.data();
+  const Vec3* vel = pd_.vel.data();
+  const Vec3* angvel = pd_.angvel.data();
+  const Vec3* vel_now = pd_.vel_now.data();
+  const Vec3* angvel_now = pd_.angvel_now.data();
+  const double* tan_phi_pp = pd_.tan_phi_pp.data();
+  const double* tan_phi_pw = pd_.tan_phi_pw.data();
+  const SpherePair* pairs = nl_.pairs.data();
+  ContactHistory* hist = nl_.history.data();
+  const WallPair* wpairs = nl_.wall_pairs.data();
+  ContactHistory* whist = nl_.wall_history.data();
   team_->Run([&](int member) {
     ThreadAccum& acc = acc_[member];
-    Vec3* f = threads == 1 ? force_.data() : acc.force.data();
-    Vec3* tq = threads == 1 ? torque_.data() : acc.torque.data();
+    Vec3* f = threads == 1 ? pd_.force.data() : acc.force.data();
+    Vec3* tq = threads == 1 ? pd_.torque.data() : acc.torque.data();
     std::fill(f, f + n, Vec3::Zero());
     std::fill(tq, tq + n, Vec3::Zero());
     std::fill(acc.wall_force.begin(), acc.wall_force.end(), Vec3::Zero());
@@ -464,35 +297,39 @@ void Simulation::ComputeForces(double dt) {
     int64_t p_begin = 0, p_end = 0;
     ThreadTeam::Range(np, member, threads, p_begin, p_end);
     for (int64_t i = p_begin; i < p_end; ++i) {
-      SpherePair& p = pairs_[i];
-      const SphereWorld& sa = sph_[p.a];
-      const SphereWorld& sb = sph_[p.b];
+      const SpherePair& p = pairs[i];
+      const SphereWorld& sa = sph[p.a];
+      const SphereWorld& sb = sph[p.b];
       const Vec3 d(sa.x - sb.x, sa.y - sb.y, sa.z - sb.z);
       const double rsum = sa.r + sb.r;
       const double d2 = d.squaredNorm();
+      ContactHistory& h = hist[i];
       if (d2 >= rsum * rsum) {
-        p.ft.setZero();
-        p.f_n = 0.0;
+        if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
+          h.ft.setZero();
+          h.f_n = 0.0;
+        }
         continue;
       }
       const double dist = std::sqrt(d2);
-      const Vec3 nrm = d / dist;
-      const double delta = rsum - dist;
-      const Vec3 c = Vec3(sb.x, sb.y, sb.z) + nrm * (sb.r - 0.5 * delta);
+      ContactState cs;
+      cs.n = d / dist;
+      cs.delta = rsum - dist;
+      cs.r_eff = sa.r * sb.r / rsum;
+      const Vec3 c = Vec3(sb.x, sb.y, sb.z) + cs.n * (sb.r - 0.5 * cs.delta);
       const int A = p.body_a, B = p.body_b;
-      const Vec3 arm_a = c - pos_[A];
-      const Vec3 arm_b = c - pos_[B];
-      const Vec3 v_rel = vel_[A] + angvel_[A].cross(arm_a) - vel_[B] - angvel_[B].cross(arm_b);
-      const double vn_now =
-          (vel_now_[A] + angvel_now_[A].cross(arm_a) - vel_now_[B] - angvel_now_[B].cross(arm_b))
-              .dot(nrm);
-      const double spin_n = 0.5 * (angvel_[A] + angvel_[B]).dot(nrm);
-      LawParams lp = pp_base;
-      lp.c_n = p.c_n * OnsetDampingScale(p.f_n, p.ft, delta, vn_now, dt);
-      lp.tan_phi = std::min(tan_phi_pp_[A], tan_phi_pp_[B]);
+      const Vec3 arm_a = c - pos[A];
+      const Vec3 arm_b = c - pos[B];
+      cs.v_rel = vel[A] + angvel[A].cross(arm_a) - vel[B] - angvel[B].cross(arm_b);
+      cs.vn_now =
+          (vel_now[A] + angvel_now[A].cross(arm_a) - vel_now[B] - angvel_now[B].cross(arm_b))
+              .dot(cs.n);
+      cs.spin_n = 0.5 * (angvel[A] + angvel[B]).dot(cs.n);
+      cs.tan_phi = std::min(tan_phi_pp[A], tan_phi_pp[B]);
+      const double c_scale =
+          M::kOnsetCorrection ? OnsetDampingScale(h.f_n, h.ft, cs.delta, cs.vn_now, dt) : 1.0;
       const ContactResult r =
-          EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
-      p.f_n = r.f_n;
+          model.Evaluate(ContactType::kParticleParticle, cs, c_scale, dt, h, nullptr);
       f[A] += r.force;
       tq[A] += arm_a.cross(r.force);
       f[B] -= r.force;
@@ -500,48 +337,50 @@ void Simulation::ComputeForces(double dt) {
       e_damp += r.e_damp;
       e_slip += r.e_slip;
       e_el += r.e_elastic;
-      max_ratio = std::max(max_ratio, delta / std::min(sa.r, sb.r));
+      max_ratio = std::max(max_ratio, cs.delta / std::min(sa.r, sb.r));
     }
     ThreadTeam::Range(nwp, member, threads, p_begin, p_end);
     for (int64_t i = p_begin; i < p_end; ++i) {
-      WallPair& p = wpairs_[i];
+      const WallPair& p = wpairs[i];
       const Wall& w = walls_[p.wall];
-      const SphereWorld& s = sph_[p.sphere];
+      const SphereWorld& s = sph[p.sphere];
       const Vec3 x(s.x, s.y, s.z);
       const double dist = w.Distance(x);
-      const double delta = s.r - dist;
-      if (delta <= 0.0) {
-        p.ft.setZero();
-        p.f_n = 0.0;
+      ContactHistory& h = whist[i];
+      ContactState cs;
+      cs.delta = s.r - dist;
+      if (cs.delta <= 0.0) {
+        h.ft.setZero();
+        h.f_n = 0.0;
         continue;
       }
       if (dist < 0.0) through = true;
-      const Vec3& nrm = w.normal;
-      const Vec3 c = x - nrm * (s.r - 0.5 * delta);
+      cs.n = w.normal;
+      cs.r_eff = s.r;
+      const Vec3 c = x - cs.n * (s.r - 0.5 * cs.delta);
       const int A = p.body;
-      const Vec3 arm_a = c - pos_[A];
-      const Vec3 v_rel = vel_[A] + angvel_[A].cross(arm_a) - w.velocity_m_s;
-      const double vn_now = (vel_now_[A] + angvel_now_[A].cross(arm_a) - w.velocity_m_s).dot(nrm);
-      const double spin_n = 0.5 * angvel_[A].dot(nrm);
-      LawParams lp = pw_base;
-      lp.c_n = p.c_n * OnsetDampingScale(p.f_n, p.ft, delta, vn_now, dt);
-      lp.tan_phi = tan_phi_pw_[A];
+      const Vec3 arm_a = c - pos[A];
+      cs.v_rel = vel[A] + angvel[A].cross(arm_a) - w.velocity_m_s;
+      cs.vn_now = (vel_now[A] + angvel_now[A].cross(arm_a) - w.velocity_m_s).dot(cs.n);
+      cs.spin_n = 0.5 * angvel[A].dot(cs.n);
+      cs.tan_phi = tan_phi_pw[A];
+      const double c_scale =
+          M::kOnsetCorrection ? OnsetDampingScale(h.f_n, h.ft, cs.delta, cs.vn_now, dt) : 1.0;
+      double stiffness = 0.0;
       const ContactResult r =
-          EvaluateLinearContact(nrm, delta, v_rel, vn_now, spin_n, lp, dt, p.ft);
-      p.f_n = r.f_n;
+          model.Evaluate(ContactType::kParticleWall, cs, c_scale, dt, h, &stiffness);
       f[A] += r.force;
       tq[A] += arm_a.cross(r.force);
       acc.wall_force[p.wall] -= r.force;
-      // The wall's one-step force response to its own displacement: k_n + c_n / dt (the
-      // dashpot answers a displacement dx made in one step with c_n dx / dt; the onset
-      // correction of the first step is left out).
-      acc.wall_stiffness[p.wall] += dt > 0.0 ? lp.k_n + p.c_n / dt : lp.k_n;
+      // The wall's one-step force response to its own displacement (the model's k + c/dt;
+      // the onset correction of the first step is left out).
+      acc.wall_stiffness[p.wall] += stiffness;
       acc.wall_contacts[p.wall] += 1;
       wall_power += r.force.dot(w.velocity_m_s);
       e_damp += r.e_damp;
       e_slip += r.e_slip;
       e_el += r.e_elastic;
-      max_ratio = std::max(max_ratio, delta / s.r);
+      max_ratio = std::max(max_ratio, cs.delta / s.r);
     }
     acc.e_damp = e_damp;
     acc.e_slip = e_slip;
@@ -561,8 +400,8 @@ void Simulation::ComputeForces(double dt) {
           fs += acc_[t].force[b];
           ts += acc_[t].torque[b];
         }
-        force_[b] = fs;
-        torque_[b] = ts;
+        pd_.force[b] = fs;
+        pd_.torque[b] = ts;
       }
     });
   }
@@ -599,7 +438,6 @@ Status Simulation::Step(int64_t nsteps) {
   const int threads = Threads();
   const int n = num_bodies();
   const double dt = ts_.dt_s;
-  const double half = 0.5 * dt;
   for (int64_t k = 0; k < nsteps; ++k) {
     if (stop_requested_.load(std::memory_order_relaxed)) {
       stop_requested_.store(false);
@@ -610,49 +448,23 @@ Status Simulation::Step(int64_t nsteps) {
       double max_disp2 = 0.0;
       int64_t b_begin = 0, b_end = 0;
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
-      for (int b = static_cast<int>(b_begin); b < b_end; ++b) {
-        vel_[b] += force_[b] * (inv_mass_[b] * half);
-        angmom_[b] += torque_[b] * half;
-        pos_[b] += vel_[b] * dt;
-        if (isotropic_[b]) {
-          angvel_[b] = angmom_[b] * inv_inertia_[b].x();
-          ori_[b] = (RotationQuat(angvel_[b] * dt) * ori_[b]).normalized();
-        } else {
-          const Vec3 w0 = OmegaFromL(ori_[b], inv_inertia_[b], angmom_[b]);
-          const Quat q_mid = (RotationQuat(w0 * half) * ori_[b]).normalized();
-          const Vec3 w_mid = OmegaFromL(q_mid, inv_inertia_[b], angmom_[b]);
-          ori_[b] = (RotationQuat(w_mid * dt) * ori_[b]).normalized();
-          angvel_[b] = OmegaFromL(ori_[b], inv_inertia_[b], angmom_[b]);
-        }
-        // Velocities predicted at t_{n+1} for the dashpots (contact_law.h).
-        vel_now_[b] = vel_[b] + force_[b] * (inv_mass_[b] * half);
-        const Vec3 l_now = angmom_[b] + torque_[b] * half;
-        angvel_now_[b] = isotropic_[b] ? Vec3(l_now * inv_inertia_[b].x())
-                                       : OmegaFromL(ori_[b], inv_inertia_[b], l_now);
-        UpdateSpheres(b, b + 1, max_disp2);
-      }
+      IntegrateFirstHalf(pd_, static_cast<int>(b_begin), static_cast<int>(b_end), dt,
+                         nl_.sphere_ref(), max_disp2);
       acc_[member].max_disp2 = max_disp2;
     });
     double max_disp2 = 0.0;
     for (const ThreadAccum& a : acc_) max_disp2 = std::max(max_disp2, a.max_disp2);
     for (Wall& w : walls_) w.point_m += w.velocity_m_s * dt;
     const auto t1 = Clock::now();
-    if (NeedsRebuild(max_disp2)) RebuildNeighbors();
+    if (nl_.NeedsRebuild(max_disp2, walls_)) RebuildNeighbors();
     const auto t2 = Clock::now();
     ComputeForces(dt);
     const auto t3 = Clock::now();
     team_->Run([&](int member) {
-      bool ok = true;
       int64_t b_begin = 0, b_end = 0;
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
-      for (int b = static_cast<int>(b_begin); b < b_end; ++b) {
-        vel_[b] += force_[b] * (inv_mass_[b] * half);
-        angmom_[b] += torque_[b] * half;
-        UpdateOmega(b);
-        const double probe = pos_[b].sum() + vel_[b].sum() + angmom_[b].sum();
-        ok = ok && std::isfinite(probe);
-      }
-      acc_[member].finite = ok;
+      acc_[member].finite =
+          IntegrateSecondHalf(pd_, static_cast<int>(b_begin), static_cast<int>(b_end), dt);
     });
     bool finite = true;
     for (const ThreadAccum& a : acc_) finite = finite && a.finite;
@@ -693,12 +505,7 @@ Status Simulation::CheckHealth() {
   return Status::Ok();
 }
 
-double Simulation::KineticEnergy() const {
-  double e = 0.0;
-  for (int b = 0; b < num_bodies(); ++b)
-    e += 0.5 * mass_[b] * vel_[b].squaredNorm() + 0.5 * angvel_[b].dot(angmom_[b]);
-  return e;
-}
+double Simulation::KineticEnergy() const { return pd_.KineticEnergy(); }
 
 EnergyBalance Simulation::Energy() const {
   EnergyBalance e = energy_;
@@ -712,13 +519,16 @@ ContactStats Simulation::Contacts() const {
   st.contacts_per_body.assign(n, 0);
   std::vector<uint64_t> keys;
   double force_sum = 0.0;
-  for (const SpherePair& p : pairs_) {
-    const SphereWorld& a = sph_[p.a];
-    const SphereWorld& b = sph_[p.b];
+  const std::vector<SphereWorld>& sph = pd_.sph;
+  for (size_t i = 0; i < nl_.pairs.size(); ++i) {
+    const SpherePair& p = nl_.pairs[i];
+    const ContactHistory& h = nl_.history[i];
+    const SphereWorld& a = sph[p.a];
+    const SphereWorld& b = sph[p.b];
     const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z, rs = a.r + b.r;
     if (dx * dx + dy * dy + dz * dz >= rs * rs) continue;
     ++st.sphere_contacts;
-    force_sum += std::sqrt(p.f_n * p.f_n + p.ft.squaredNorm());
+    force_sum += std::sqrt(h.f_n * h.f_n + h.ft.squaredNorm());
     const uint64_t lo = std::min(p.body_a, p.body_b), hi = std::max(p.body_a, p.body_b);
     keys.push_back(lo << 32 | hi);
   }
@@ -730,11 +540,13 @@ ContactStats Simulation::Contacts() const {
     ++st.contacts_per_body[k & 0xffffffffu];
   }
   std::vector<uint64_t> wkeys;
-  for (const WallPair& p : wpairs_) {
-    const SphereWorld& s = sph_[p.sphere];
+  for (size_t i = 0; i < nl_.wall_pairs.size(); ++i) {
+    const WallPair& p = nl_.wall_pairs[i];
+    const ContactHistory& h = nl_.wall_history[i];
+    const SphereWorld& s = sph[p.sphere];
     if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) continue;
     ++st.sphere_contacts;
-    force_sum += std::sqrt(p.f_n * p.f_n + p.ft.squaredNorm());
+    force_sum += std::sqrt(h.f_n * h.f_n + h.ft.squaredNorm());
     wkeys.push_back(static_cast<uint64_t>(p.body) << 32 | static_cast<uint64_t>(p.wall));
   }
   std::sort(wkeys.begin(), wkeys.end());
@@ -754,17 +566,20 @@ ContactStats Simulation::Contacts() const {
 
 std::vector<TouchingContact> Simulation::TouchingContacts() const {
   std::vector<TouchingContact> out;
-  for (const SpherePair& p : pairs_) {
-    const SphereWorld& a = sph_[p.a];
-    const SphereWorld& b = sph_[p.b];
+  const std::vector<SphereWorld>& sph = pd_.sph;
+  for (size_t i = 0; i < nl_.pairs.size(); ++i) {
+    const SpherePair& p = nl_.pairs[i];
+    const SphereWorld& a = sph[p.a];
+    const SphereWorld& b = sph[p.b];
     const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z, rs = a.r + b.r;
     if (dx * dx + dy * dy + dz * dz >= rs * rs) continue;
-    out.push_back({p.a, p.b, false, std::abs(p.f_n)});
+    out.push_back({p.a, p.b, false, std::abs(nl_.history[i].f_n)});
   }
-  for (const WallPair& p : wpairs_) {
-    const SphereWorld& s = sph_[p.sphere];
+  for (size_t i = 0; i < nl_.wall_pairs.size(); ++i) {
+    const WallPair& p = nl_.wall_pairs[i];
+    const SphereWorld& s = sph[p.sphere];
     if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) continue;
-    out.push_back({p.sphere, p.wall, true, std::abs(p.f_n)});
+    out.push_back({p.sphere, p.wall, true, std::abs(nl_.wall_history[i].f_n)});
   }
   return out;
 }
@@ -772,33 +587,22 @@ std::vector<TouchingContact> Simulation::TouchingContacts() const {
 double Simulation::UnbalancedForce() const {
   double contact_sum = 0.0;
   int64_t contacts = 0;
-  for (const SpherePair& p : pairs_)
-    if (p.f_n > 0.0 || p.ft.squaredNorm() > 0.0) {
-      contact_sum += std::sqrt(p.f_n * p.f_n + p.ft.squaredNorm());
-      ++contacts;
-    }
-  for (const WallPair& p : wpairs_)
-    if (p.f_n > 0.0 || p.ft.squaredNorm() > 0.0) {
-      contact_sum += std::sqrt(p.f_n * p.f_n + p.ft.squaredNorm());
-      ++contacts;
-    }
+  for (const std::vector<ContactHistory>* hs : {&nl_.history, &nl_.wall_history})
+    for (const ContactHistory& h : *hs)
+      if (h.f_n > 0.0 || h.ft.squaredNorm() > 0.0) {
+        contact_sum += std::sqrt(h.f_n * h.f_n + h.ft.squaredNorm());
+        ++contacts;
+      }
   if (contacts == 0 || contact_sum <= 0.0) return 0.0;
   double body_sum = 0.0;
-  for (int b = 0; b < num_bodies(); ++b) body_sum += force_[b].norm();
+  for (int b = 0; b < num_bodies(); ++b) body_sum += pd_.force[b].norm();
   return (body_sum / num_bodies()) / (contact_sum / contacts);
 }
 
 size_t Simulation::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  size_t bytes = cap(tmpl_) + cap(pos_) + cap(vel_) + cap(angmom_) + cap(angvel_) + cap(vel_now_) +
-                 cap(angvel_now_) + cap(force_) + cap(torque_) + cap(ori_) + cap(mass_) +
-                 cap(inv_mass_) + cap(inv_inertia_) + cap(isotropic_) + cap(sph_begin_) +
-                 cap(phi_pp_drawn_deg_) + cap(tan_phi_pp_) + cap(tan_phi_pw_) + cap(en_pp_) +
-                 cap(en_pw_) + cap(sph_body_) + cap(sph_local_) + cap(sph_) + cap(sph_ref_) +
-                 cap(pairs_) + cap(pairs_old_) + cap(wpairs_) + cap(wpairs_old_) +
-                 cap(cell_start_) + cap(cell_items_) + cap(sph_cell_);
-  for (const ThreadAccum& a : acc_)
-    bytes += cap(a.force) + cap(a.torque) + cap(a.new_pairs) + cap(a.wall_force);
+  size_t bytes = pd_.MemoryBytes() + nl_.MemoryBytes() + cap(walls_);
+  for (const ThreadAccum& a : acc_) bytes += cap(a.force) + cap(a.torque) + cap(a.wall_force);
   return bytes;
 }
 

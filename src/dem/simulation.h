@@ -1,21 +1,23 @@
 // Simulation: the DEM engine for rigid clumps between plane walls (SPEC §1, §2, §6).
 //
-// It owns the bodies (a structure of arrays), the walls, the neighbour lists with their
-// contact histories, the per-body material draws and the integrator state, and advances
-// them with Step(). It knows nothing of jobs, storage or networking; a protocol drives it
-// (moves walls, switches friction, samples diagnostics between steps).
+// It is the composition of the engine's pieces, each owning its data (ARCHITECTURE.md):
+//   - ParticleData (particle_data.h): bodies, member spheres, per-body material draws (SoA);
+//   - NeighborList (neighbor_list.h): candidate pairs within the skin, the rebuild rule and
+//     the contact histories carried across rebuilds;
+//   - a contact model (contact_model.h), chosen by Material::contact_model: the pair loop
+//     below (ComputeForcesWith) is written once, as a template over the model;
+//   - the walls, and the BoxBoundary (boundary.h) view the protocol talks to;
+//   - the integrator (integrator.h), velocity Verlet.
+// It advances them with Step(). It knows nothing of jobs, storage or networking; a protocol
+// drives it (moves walls, switches friction, samples diagnostics between steps).
 //
-// Hot loop, per step (velocity Verlet):
-//   1. half kick v += F/m dt/2, L += T dt/2 (L: angular momentum in the world frame);
-//      drift x += v dt; orientation q <- exp(omega_mid dt) q with omega from L at the mid
-//      orientation (exact for the isotropic tetrahedral clump, second order otherwise);
-//      member-sphere positions derived; walls moved by their imposed velocity;
-//   2. neighbour lists rebuilt only if a sphere moved more than half the skin since the last
-//      build (or a sphere and a wall together more than the skin); histories carried over;
-//   3. contact forces: sphere-sphere pairs of different clumps and sphere-wall pairs
-//      (contact_law.h), accumulated per thread into private per-body buffers, then summed
-//      in thread order;
-//   4. half kick with the new forces.
+// Hot loop, per step:
+//   1. first half of velocity Verlet (integrator.h), walls moved by their imposed velocity;
+//   2. neighbour lists rebuilt only when the rebuild rule says so; histories carried over;
+//   3. contact forces: sphere-sphere pairs of different clumps and sphere-wall pairs through
+//      the model, accumulated per thread into private per-body buffers, then summed in
+//      thread order;
+//   4. second half of velocity Verlet with the new forces.
 // No allocation in steps 1, 3, 4; step 2 reuses its buffers.
 //
 // Determinism: for a fixed seed, bodies and thread count, results are bit-identical. The
@@ -28,8 +30,8 @@
 // growing without work input.
 //
 // Thread safety: not thread-safe; one thread drives a Simulation (it forks its own team of
-// team of `threads` members, core/thread_team.h, for its loops). RequestStop() alone may be
-// called from another thread.
+// `threads` members, core/thread_team.h, for its loops). RequestStop() alone may be called
+// from another thread.
 #pragma once
 
 #include <array>
@@ -37,15 +39,19 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "core/math.h"
 #include "core/rng.h"
 #include "core/status.h"
 #include "core/thread_team.h"
+#include "dem/boundary.h"
 #include "dem/clump_template.h"
-#include "dem/contact_law.h"
+#include "dem/contact_model.h"
 #include "dem/material.h"
+#include "dem/neighbor_list.h"
+#include "dem/particle_data.h"
 #include "dem/time_step.h"
 #include "dem/walls.h"
 
@@ -132,6 +138,9 @@ class Simulation {
               const Vec3& velocity_m_s = Vec3::Zero(),
               const Vec3& angular_velocity_rad_s = Vec3::Zero());
   int AddWall(const Wall& wall);
+  // Adds six walls bounding [lo, hi] (normals inwards, faces in the order x-lo, x-hi, y-lo,
+  // ...) and makes them the box the protocol talks to (box()). Returns the first wall index.
+  int AddBox(const Vec3& lo_m, const Vec3& hi_m);
 
   // Draws the per-body material, computes the time step and the first forces.
   // Returns InvalidArgument for a bad material or options (field named), FailedPrecondition
@@ -147,6 +156,9 @@ class Simulation {
   Wall& wall(int i) { return walls_[i]; }
   const Wall& wall(int i) const { return walls_[i]; }
   int num_walls() const { return static_cast<int>(walls_.size()); }
+  // The box added by AddBox (box().valid() is false without one).
+  BoxBoundary& box() { return box_; }
+  const BoxBoundary& box() const { return box_; }
   // Sets every particle's particle-particle friction angle [deg] (compaction under phi_comp);
   // RestoreDrawnFriction() goes back to the per-body draws (shear). Existing tangential forces
   // are capped at the next step.
@@ -163,23 +175,27 @@ class Simulation {
   void RebuildNeighborListsNow() { RebuildNeighbors(); }
 
   // ---- State ----
-  int num_bodies() const { return static_cast<int>(pos_.size()); }
-  int num_spheres() const { return static_cast<int>(sph_body_.size()); }
-  const Vec3& position(int b) const { return pos_[b]; }
-  const Quat& orientation(int b) const { return ori_[b]; }
-  const Vec3& velocity(int b) const { return vel_[b]; }
-  const Vec3& angular_velocity(int b) const { return angvel_[b]; }
-  const Vec3& angular_momentum(int b) const { return angmom_[b]; }
-  const Vec3& force(int b) const { return force_[b]; }
-  const Vec3& torque(int b) const { return torque_[b]; }
-  double mass(int b) const { return mass_[b]; }
-  const ClumpTemplate& body_template(int b) const { return templates_[tmpl_[b]]; }
-  Vec3 sphere_position(int s) const { return Vec3(sph_[s].x, sph_[s].y, sph_[s].z); }
-  double sphere_radius(int s) const { return sph_[s].r; }
-  int sphere_body(int s) const { return sph_body_[s]; }
+  int num_bodies() const { return pd_.num_bodies(); }
+  int num_spheres() const { return pd_.num_spheres(); }
+  const Vec3& position(int b) const { return pd_.pos[b]; }
+  const Quat& orientation(int b) const { return pd_.ori[b]; }
+  const Vec3& velocity(int b) const { return pd_.vel[b]; }
+  const Vec3& angular_velocity(int b) const { return pd_.angvel[b]; }
+  const Vec3& angular_momentum(int b) const { return pd_.angmom[b]; }
+  const Vec3& force(int b) const { return pd_.force[b]; }
+  const Vec3& torque(int b) const { return pd_.torque[b]; }
+  double mass(int b) const { return pd_.mass[b]; }
+  const ClumpTemplate& body_template(int b) const { return pd_.templates[pd_.tmpl[b]]; }
+  Vec3 sphere_position(int s) const { return Vec3(pd_.sph[s].x, pd_.sph[s].y, pd_.sph[s].z); }
+  double sphere_radius(int s) const { return pd_.sph[s].r; }
+  int sphere_body(int s) const { return pd_.sph_body[s]; }
   double particle_friction_deg(int b) const;  // drawn value
-  double particle_restitution(int b) const { return en_pp_[b]; }
-  double wall_restitution(int b) const { return en_pw_[b]; }
+  double particle_restitution(int b) const { return pd_.en_pp[b]; }
+  double wall_restitution(int b) const { return pd_.en_pw[b]; }
+  const ParticleData& particles() const { return pd_; }
+  const NeighborList& neighbors() const { return nl_; }
+  // The Hertz-Mindlin model's parameters (E*, G*), or null under another model.
+  const HertzMindlin* hertz_model() const { return std::get_if<HertzMindlin>(&model_); }
 
   double dt() const { return ts_.dt_s; }
   const TimeStepInfo& time_step() const { return ts_; }
@@ -200,8 +216,8 @@ class Simulation {
   // SPEC §3: mean over particles of |net force| / mean |force| over touching sphere pairs.
   // 0 when there is no contact.
   double UnbalancedForce() const;
-  int64_t neighbor_rebuilds() const { return rebuilds_; }
-  int64_t candidate_pairs() const { return static_cast<int64_t>(pairs_.size()); }
+  int64_t neighbor_rebuilds() const { return nl_.rebuilds(); }
+  int64_t candidate_pairs() const { return static_cast<int64_t>(nl_.pairs.size()); }
   // Seconds spent since Initialize in: neighbour search, forces, integration.
   std::array<double, 3> phase_seconds() const { return phase_s_; }
   // Bytes held by the engine's arrays (capacity), for the bench's bytes-per-sphere figure.
@@ -221,22 +237,6 @@ class Simulation {
                                                               int threads = 0);
 
  private:
-  struct SphereWorld {  // 32 bytes: one cache-line half per gather in the pair loop
-    double x, y, z, r;
-  };
-  struct SpherePair {  // a candidate sphere-sphere pair (a < b) and its history
-    int32_t a, b;      // sphere indices
-    int32_t body_a, body_b;
-    double c_n;  // damping coefficient [N s/m]
-    double f_n;  // normal force at the last evaluation [N] (0: not touching)
-    Vec3 ft;     // tangential force history [N] on a
-  };
-  struct WallPair {  // a candidate sphere-wall pair and its history
-    int32_t sphere, wall, body, pad;
-    double c_n;
-    double f_n;
-    Vec3 ft;
-  };
   struct ThreadAccum {
     std::vector<Vec3> force, torque;
     std::vector<Vec3> wall_force;
@@ -246,68 +246,40 @@ class Simulation {
     double max_disp2 = 0;
     bool through_wall = false;
     bool finite = true;
-    std::vector<SpherePair> new_pairs;  // neighbour-build scratch
   };
+  using Model = std::variant<LinearSpringDashpot, HertzMindlin>;
 
   void SetUpThreads();  // the team and the per-member buffers
-  void UpdateOmega(int b);
-  void UpdateSpheres(int b_begin, int b_end, double& max_disp2);
-  bool NeedsRebuild(double max_disp2) const;
+  void SetUpModel();    // model_ from material_
   void RebuildNeighbors();
   // Forces at the current state; dt [s] is the history increment (0: none, first evaluation).
   void ComputeForces(double dt);
-  // c_n of a new pair; serial (called from the rebuild's merge). The memos hold the last
-  // (e_n, xi) solved, so fixed e_n costs one Newton solve per simulation.
-  double PairDamping(int body_a, int body_b, int sphere_a, int sphere_b);
-  double WallDamping(int body, int sphere);
-  double memo_pp_[2] = {-1.0, 0.0};
-  double memo_pw_[2] = {-1.0, 0.0};
+  template <typename M>
+  void ComputeForcesWith(const M& model, double dt);
+  // The history of a contact entering the neighbour list (serial, from the rebuild's merge).
+  ContactHistory NewContact(int32_t sphere, int32_t other, bool wall);
   Status CheckHealth();
   Status Fail(EngineFailure f, std::string message);
   int Threads() const { return options_.threads; }
 
   Material material_;
   EngineOptions options_;
-  std::vector<ClumpTemplate> templates_;
   Rng rng_;
   bool initialized_ = false;
 
-  // Bodies (SoA; index = tag).
-  std::vector<int32_t> tmpl_;
-  std::vector<Vec3> pos_, vel_, angmom_, angvel_, force_, torque_;
-  // Velocities predicted at the force evaluation time (v + F/m dt/2, omega of L + T dt/2):
-  // derived in each step's drift, used only by the dashpots.
-  std::vector<Vec3> vel_now_, angvel_now_;
-  std::vector<Quat> ori_;
-  std::vector<double> mass_, inv_mass_;
-  std::vector<Vec3> inv_inertia_;   // principal, body frame [1/(kg m^2)]
-  std::vector<uint8_t> isotropic_;  // principal moments equal: omega = L / I
-  std::vector<int32_t> sph_begin_;  // first sphere of each body; size N+1
-  // Per-body material.
-  std::vector<double> phi_pp_drawn_deg_, tan_phi_pp_, tan_phi_pw_, en_pp_, en_pw_;
-
-  // Spheres.
-  std::vector<int32_t> sph_body_;
-  std::vector<Vec3> sph_local_;   // centre in the body frame [m]
-  std::vector<SphereWorld> sph_;  // world centre and radius
-  std::vector<Vec3> sph_ref_;     // world centre at the last neighbour build
-  double r_min_ = 0.0, r_max_ = 0.0, skin_ = 0.0;
-
+  ParticleData pd_;
+  NeighborList nl_;
+  Model model_;
+  double r_min_ = 0.0, r_max_ = 0.0;
   std::vector<Wall> walls_;
-  std::vector<double> wall_ref_;  // wall offset along its normal at the last build
-
-  // Neighbour lists (sorted by (a, b) and (sphere, wall)); scratch for rebuilds.
-  std::vector<SpherePair> pairs_, pairs_old_;
-  std::vector<WallPair> wpairs_, wpairs_old_;
-  std::vector<int32_t> cell_start_, cell_items_, sph_cell_;
+  BoxBoundary box_;
+  int box_first_wall_ = -1;
 
   std::unique_ptr<ThreadTeam> team_;
   std::vector<ThreadAccum> acc_;  // one per team member
   TimeStepInfo ts_;
-  double xi_pp_max_ = 0.0;
   double time_ = 0.0;
   int64_t step_ = 0;
-  int64_t rebuilds_ = 0;
   EnergyBalance energy_;
   double max_overlap_ratio_ = 0.0;
   bool through_wall_ = false;

@@ -86,150 +86,259 @@ class Reader {
 
 }  // namespace
 
-// Friend of Simulation and ClumpTemplate: the one place that knows their fields' order.
+// Sections of the payload, in this order, each "tag (u32), version (u32), length (u64),
+// bytes", one per piece of the engine that owns the data (simulation.h). A section whose tag,
+// version or length does not match is refused by name.
+enum SectionTag : uint32_t {
+  kSecSetup = 0x50545553,      // "SUTP": EngineOptions, Material
+  kSecTemplates = 0x504d4554,  // "TEMP": clump templates with their computed properties
+  kSecBodies = 0x59444f42,     // "BODY": ParticleData (state and per-body draws)
+  kSecWalls = 0x4c4c4157,      // "WALL": the walls and the box
+  kSecNeighbors = 0x5253424e,  // "NBRS": NeighborList (pairs, histories, reference positions)
+  kSecClock = 0x4b4c4343,      // "CCLK": time step, time, step, energy accounts, Rng
+};
+constexpr uint32_t kSetupVersion = 1, kTemplatesVersion = 1, kBodiesVersion = 1, kWallsVersion = 1,
+                   kNeighborsVersion = 1, kClockVersion = 1;
+
+std::string SectionName(uint32_t tag) {
+  std::string s(4, ' ');
+  std::memcpy(s.data(), &tag, 4);
+  return s;
+}
+
+// Friend of Simulation, NeighborList and ClumpTemplate: the one place that knows their
+// fields' order.
 class SnapshotCodec {
  public:
   static std::string Encode(const Simulation& s) {
-    Writer w;
-    w.Pod(s.options_);
-    w.Pod(s.material_);
-    w.Pod<uint64_t>(s.templates_.size());
-    for (const ClumpTemplate& t : s.templates_) {
-      w.Str(t.name_);
-      w.Pod(t.density_);
-      w.Pod(t.volume_);
-      w.Pod(t.com_input_);
-      w.Pod(t.inertia_input_);
-      w.Pod(t.principal_moments_);
-      w.Pod(t.principal_axes_);
-      w.Vec(t.body_spheres_);
-      w.Pod(t.bounding_radius_);
+    Writer out;
+    auto section = [&out](uint32_t tag, uint32_t version, const std::string& bytes) {
+      out.Pod(tag);
+      out.Pod(version);
+      out.Str(bytes);
+    };
+    {
+      Writer w;
+      w.Pod(s.options_);
+      w.Pod(s.material_);
+      section(kSecSetup, kSetupVersion, w.bytes());
     }
-    w.Pod(s.rng_.state());
-    w.Vec(s.tmpl_);
-    w.Vec(s.pos_);
-    w.Vec(s.vel_);
-    w.Vec(s.angmom_);
-    w.Vec(s.force_);
-    w.Vec(s.torque_);
-    w.Vec(s.ori_);
-    w.Vec(s.phi_pp_drawn_deg_);
-    w.Vec(s.tan_phi_pp_);
-    w.Vec(s.tan_phi_pw_);
-    w.Vec(s.en_pp_);
-    w.Vec(s.en_pw_);
-    w.Vec(s.sph_ref_);
-    w.Vec(s.walls_);
-    w.Vec(s.wall_ref_);
-    w.Vec(s.pairs_);
-    w.Vec(s.wpairs_);
-    w.Pod(s.ts_);
-    w.Pod(s.xi_pp_max_);
-    w.Pod(s.time_);
-    w.Pod(s.step_);
-    w.Pod(s.rebuilds_);
-    w.Pod(s.energy_);
-    w.Pod(s.r_min_);
-    w.Pod(s.r_max_);
-    w.Pod(s.skin_);
-    return std::move(w.bytes());
+    {
+      Writer w;
+      w.Pod<uint64_t>(s.pd_.templates.size());
+      for (const ClumpTemplate& t : s.pd_.templates) {
+        w.Str(t.name_);
+        w.Pod(t.density_);
+        w.Pod(t.volume_);
+        w.Pod(t.com_input_);
+        w.Pod(t.inertia_input_);
+        w.Pod(t.principal_moments_);
+        w.Pod(t.principal_axes_);
+        w.Vec(t.body_spheres_);
+        w.Pod(t.bounding_radius_);
+      }
+      section(kSecTemplates, kTemplatesVersion, w.bytes());
+    }
+    {
+      const ParticleData& pd = s.pd_;
+      Writer w;
+      w.Vec(pd.tmpl);
+      w.Vec(pd.pos);
+      w.Vec(pd.vel);
+      w.Vec(pd.angmom);
+      w.Vec(pd.force);
+      w.Vec(pd.torque);
+      w.Vec(pd.ori);
+      w.Vec(pd.phi_pp_drawn_deg);
+      w.Vec(pd.tan_phi_pp);
+      w.Vec(pd.tan_phi_pw);
+      w.Vec(pd.en_pp);
+      w.Vec(pd.en_pw);
+      section(kSecBodies, kBodiesVersion, w.bytes());
+    }
+    {
+      Writer w;
+      w.Vec(s.walls_);
+      w.Pod(s.box_first_wall_);
+      section(kSecWalls, kWallsVersion, w.bytes());
+    }
+    {
+      const NeighborList& nl = s.nl_;
+      Writer w;
+      w.Pod(nl.skin_);
+      w.Pod(nl.rebuilds_);
+      w.Vec(nl.sph_ref_);
+      w.Vec(nl.wall_ref_);
+      w.Vec(nl.pairs);
+      w.Vec(nl.history);
+      w.Vec(nl.wall_pairs);
+      w.Vec(nl.wall_history);
+      section(kSecNeighbors, kNeighborsVersion, w.bytes());
+    }
+    {
+      Writer w;
+      w.Pod(s.ts_);
+      w.Pod(s.time_);
+      w.Pod(s.step_);
+      w.Pod(s.energy_);
+      w.Pod(s.r_min_);
+      w.Pod(s.r_max_);
+      w.Pod(s.rng_.state());
+      section(kSecClock, kClockVersion, w.bytes());
+    }
+    return std::move(out.bytes());
   }
 
   static Result<std::unique_ptr<Simulation>> Decode(const std::string& b, size_t begin, size_t end,
                                                     int threads) {
-    Reader r(b, begin, end);
+    Reader outer(b, begin, end);
+    std::string sec[6];
+    const uint32_t tags[6] = {kSecSetup, kSecTemplates, kSecBodies,
+                              kSecWalls, kSecNeighbors, kSecClock};
+    const uint32_t versions[6] = {kSetupVersion, kTemplatesVersion, kBodiesVersion,
+                                  kWallsVersion, kNeighborsVersion, kClockVersion};
+    for (int i = 0; i < 6; ++i) {
+      uint32_t tag = 0, version = 0;
+      if (!outer.Pod(tag) || !outer.Pod(version) || !outer.Str(sec[i]))
+        return Status::DataLoss(
+            fmt::format("checkpoint: section {} is truncated", SectionName(tags[i])));
+      if (tag != tags[i])
+        return Status::DataLoss(fmt::format("checkpoint: expected section {}, found {}",
+                                            SectionName(tags[i]), SectionName(tag)));
+      if (version != versions[i])
+        return Status::DataLoss(
+            fmt::format("checkpoint: section {} has version {} (this build reads {})",
+                        SectionName(tag), version, versions[i]));
+    }
+    if (!outer.at_end()) return Status::DataLoss("checkpoint: bytes after the last section");
+
     EngineOptions options;
     Material material;
-    r.Pod(options);
-    r.Pod(material);
+    {
+      Reader r(sec[0], 0, sec[0].size());
+      r.Pod(options);
+      r.Pod(material);
+      if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad SUTP section");
+    }
     if (threads > 0) options.threads = threads;
     auto sim = std::make_unique<Simulation>(material, options);
+    Simulation& s = *sim;
     uint64_t nt = 0;
-    r.Pod(nt);
-    if (!r.ok() || nt > 1024) return Status::DataLoss("checkpoint: bad template count");
-    for (uint64_t i = 0; i < nt && r.ok(); ++i) {
-      ClumpTemplate t;
-      r.Str(t.name_);
-      r.Pod(t.density_);
-      r.Pod(t.volume_);
-      r.Pod(t.com_input_);
-      r.Pod(t.inertia_input_);
-      r.Pod(t.principal_moments_);
-      r.Pod(t.principal_axes_);
-      r.Vec(t.body_spheres_);
-      r.Pod(t.bounding_radius_);
-      sim->templates_.push_back(std::move(t));
+    {
+      Reader r(sec[1], 0, sec[1].size());
+      r.Pod(nt);
+      if (!r.ok() || nt > 1024) return Status::DataLoss("checkpoint: bad template count");
+      for (uint64_t i = 0; i < nt && r.ok(); ++i) {
+        ClumpTemplate t;
+        r.Str(t.name_);
+        r.Pod(t.density_);
+        r.Pod(t.volume_);
+        r.Pod(t.com_input_);
+        r.Pod(t.inertia_input_);
+        r.Pod(t.principal_moments_);
+        r.Pod(t.principal_axes_);
+        r.Vec(t.body_spheres_);
+        r.Pod(t.bounding_radius_);
+        s.pd_.templates.push_back(std::move(t));
+      }
+      if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad TEMP section");
+    }
+    size_t n = 0;
+    {
+      Reader r(sec[2], 0, sec[2].size());
+      std::vector<int32_t> tmpl;
+      std::vector<Vec3> pos, vel, angmom, force, torque;
+      std::vector<Quat> ori;
+      r.Vec(tmpl);
+      r.Vec(pos);
+      r.Vec(vel);
+      r.Vec(angmom);
+      r.Vec(force);
+      r.Vec(torque);
+      r.Vec(ori);
+      if (!r.ok()) return Status::DataLoss("checkpoint: truncated body arrays");
+      n = tmpl.size();
+      if (pos.size() != n || vel.size() != n || angmom.size() != n || force.size() != n ||
+          torque.size() != n || ori.size() != n)
+        return Status::DataLoss("checkpoint: body arrays of different lengths");
+      for (size_t i = 0; i < n; ++i) {
+        if (tmpl[i] < 0 || static_cast<uint64_t>(tmpl[i]) >= nt)
+          return Status::DataLoss(
+              fmt::format("checkpoint: body {} has unknown template {}", i, tmpl[i]));
+        s.AddBody(tmpl[i], pos[i], ori[i], vel[i]);
+      }
+      ParticleData& pd = s.pd_;
+      // AddBody normalised the orientation and derived L from omega: restore the exact words.
+      pd.ori = ori;
+      pd.angmom = angmom;
+      pd.force = force;
+      pd.torque = torque;
+      r.Vec(pd.phi_pp_drawn_deg);
+      r.Vec(pd.tan_phi_pp);
+      r.Vec(pd.tan_phi_pw);
+      r.Vec(pd.en_pp);
+      r.Vec(pd.en_pw);
+      if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad BODY section");
+      if (pd.phi_pp_drawn_deg.size() != n || pd.tan_phi_pp.size() != n || pd.en_pp.size() != n ||
+          pd.en_pw.size() != n || pd.tan_phi_pw.size() != n)
+        return Status::DataLoss("checkpoint: inconsistent per-body array lengths");
+    }
+    {
+      Reader r(sec[3], 0, sec[3].size());
+      r.Vec(s.walls_);
+      r.Pod(s.box_first_wall_);
+      if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad WALL section");
+      if (s.box_first_wall_ >= 0) {
+        if (s.box_first_wall_ + 6 > static_cast<int>(s.walls_.size()))
+          return Status::DataLoss("checkpoint: the box refers to unknown walls");
+        s.box_ = BoxBoundary(&s.walls_, s.box_first_wall_);
+      }
+    }
+    const int32_t ns = static_cast<int32_t>(s.pd_.sph_body.size());
+    {
+      NeighborList& nl = s.nl_;
+      Reader r(sec[4], 0, sec[4].size());
+      r.Pod(nl.skin_);
+      r.Pod(nl.rebuilds_);
+      r.Vec(nl.sph_ref_);
+      r.Vec(nl.wall_ref_);
+      r.Vec(nl.pairs);
+      r.Vec(nl.history);
+      r.Vec(nl.wall_pairs);
+      r.Vec(nl.wall_history);
+      if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad NBRS section");
+      if (nl.sph_ref_.size() != static_cast<size_t>(ns) || nl.wall_ref_.size() != s.walls_.size() ||
+          nl.history.size() != nl.pairs.size() || nl.wall_history.size() != nl.wall_pairs.size())
+        return Status::DataLoss("checkpoint: inconsistent neighbour array lengths");
+      for (const auto& p : nl.pairs)
+        if (p.a < 0 || p.a >= ns || p.b < 0 || p.b >= ns || p.body_a != s.pd_.sph_body[p.a] ||
+            p.body_b != s.pd_.sph_body[p.b])
+          return Status::DataLoss("checkpoint: a sphere pair refers to unknown spheres");
+      for (const auto& p : nl.wall_pairs)
+        if (p.sphere < 0 || p.sphere >= ns || p.wall < 0 ||
+            p.wall >= static_cast<int32_t>(s.walls_.size()) || p.body != s.pd_.sph_body[p.sphere])
+          return Status::DataLoss("checkpoint: a wall pair refers to unknown spheres or walls");
     }
     std::array<uint64_t, 4> rng_state{};
-    r.Pod(rng_state);
-    std::vector<int32_t> tmpl;
-    std::vector<Vec3> pos, vel, angmom, force, torque;
-    std::vector<Quat> ori;
-    r.Vec(tmpl);
-    r.Vec(pos);
-    r.Vec(vel);
-    r.Vec(angmom);
-    r.Vec(force);
-    r.Vec(torque);
-    r.Vec(ori);
-    if (!r.ok()) return Status::DataLoss("checkpoint: truncated body arrays");
-    const size_t n = tmpl.size();
-    if (pos.size() != n || vel.size() != n || angmom.size() != n || force.size() != n ||
-        torque.size() != n || ori.size() != n)
-      return Status::DataLoss("checkpoint: body arrays of different lengths");
-    for (size_t i = 0; i < n; ++i) {
-      if (tmpl[i] < 0 || static_cast<uint64_t>(tmpl[i]) >= nt)
-        return Status::DataLoss(
-            fmt::format("checkpoint: body {} has unknown template {}", i, tmpl[i]));
-      sim->AddBody(tmpl[i], pos[i], ori[i], vel[i]);
+    {
+      Reader r(sec[5], 0, sec[5].size());
+      r.Pod(s.ts_);
+      r.Pod(s.time_);
+      r.Pod(s.step_);
+      r.Pod(s.energy_);
+      r.Pod(s.r_min_);
+      r.Pod(s.r_max_);
+      r.Pod(rng_state);
+      if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad CCLK section");
     }
-    Simulation& s = *sim;
-    // AddBody normalised the orientation and derived L from omega: restore the exact words.
-    s.ori_ = ori;
-    s.angmom_ = angmom;
-    s.force_ = force;
-    s.torque_ = torque;
-    r.Vec(s.phi_pp_drawn_deg_);
-    r.Vec(s.tan_phi_pp_);
-    r.Vec(s.tan_phi_pw_);
-    r.Vec(s.en_pp_);
-    r.Vec(s.en_pw_);
-    r.Vec(s.sph_ref_);
-    r.Vec(s.walls_);
-    r.Vec(s.wall_ref_);
-    r.Vec(s.pairs_);
-    r.Vec(s.wpairs_);
-    r.Pod(s.ts_);
-    r.Pod(s.xi_pp_max_);
-    r.Pod(s.time_);
-    r.Pod(s.step_);
-    r.Pod(s.rebuilds_);
-    r.Pod(s.energy_);
-    r.Pod(s.r_min_);
-    r.Pod(s.r_max_);
-    r.Pod(s.skin_);
-    if (!r.ok() || !r.at_end())
-      return Status::DataLoss("checkpoint: truncated or oversized payload");
-    if (s.phi_pp_drawn_deg_.size() != n || s.tan_phi_pp_.size() != n || s.en_pp_.size() != n ||
-        s.en_pw_.size() != n || s.tan_phi_pw_.size() != n ||
-        s.sph_ref_.size() != s.sph_body_.size() || s.wall_ref_.size() != s.walls_.size())
-      return Status::DataLoss("checkpoint: inconsistent array lengths");
-    const int32_t ns = static_cast<int32_t>(s.sph_body_.size());
-    for (const auto& p : s.pairs_)
-      if (p.a < 0 || p.a >= ns || p.b < 0 || p.b >= ns || p.body_a != s.sph_body_[p.a] ||
-          p.body_b != s.sph_body_[p.b])
-        return Status::DataLoss("checkpoint: a sphere pair refers to unknown spheres");
-    for (const auto& p : s.wpairs_)
-      if (p.sphere < 0 || p.sphere >= ns || p.wall < 0 ||
-          p.wall >= static_cast<int32_t>(s.walls_.size()) || p.body != s.sph_body_[p.sphere])
-        return Status::DataLoss("checkpoint: a wall pair refers to unknown spheres or walls");
     s.rng_.set_state(rng_state);
     // Derived state, recomputed by the same code as in a live run.
     const int nb = static_cast<int>(n);
+    s.SetUpModel();
     s.SetUpThreads();
-    for (int i = 0; i < nb; ++i) s.UpdateOmega(i);
+    for (int i = 0; i < nb; ++i) s.pd_.UpdateOmega(i);
     double unused = 0.0;
-    s.UpdateSpheres(0, nb, unused);
+    s.pd_.UpdateSpheres(0, nb, s.nl_.sph_ref_, unused);
     s.initialized_ = true;
     return sim;
   }

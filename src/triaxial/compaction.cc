@@ -11,17 +11,18 @@
 namespace triax::protocol {
 
 void Compactor::Servo(dem::Simulation& sim) const {
-  const Vec3 l = BoxLengths(sim);
+  dem::BoxBoundary& box = sim.box();
+  const Vec3 l = box.Lengths();
   const double dead_band = 0.5 * c_.pressure_tolerance;
-  for (int w = 0; w < 6; ++w) {
-    const int a = w / 2;
-    const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
-    double f_err = 0.0;
-    double speed =
-        ServoSpeed(sim, w, l, c_.pressure_pa, c_.servo_gain, c_.max_wall_speed_m_s, &f_err);
-    if (std::abs(f_err) < dead_band * c_.pressure_pa * area) speed = 0.0;
-    sim.wall(w).velocity_m_s = sim.wall(w).normal * speed;
-  }
+  for (int a = 0; a < 3; ++a)
+    for (dem::Side side : {dem::Side::kLo, dem::Side::kHi}) {
+      const double area = dem::BoxBoundary::FaceArea(l, a);
+      double f_err = 0.0;
+      double speed = box.ServoSpeed(a, side, l, c_.pressure_pa, c_.servo_gain,
+                                    c_.max_wall_speed_m_s, sim.dt(), &f_err);
+      if (std::abs(f_err) < dead_band * c_.pressure_pa * area) speed = 0.0;
+      box.SetInwardSpeed(a, side, speed);
+    }
 }
 
 CompactionVerdict Compactor::Check(dem::Simulation& sim, CompactionProgress& p, std::string* why) {

@@ -11,10 +11,9 @@ v1::ParticleSnapshot TakeParticleSnapshot(const dem::Simulation& sim, const v1::
   p.set_step(at.step());
   p.set_time_s(at.time_s());
   p.set_eps_ax(at.eps_ax());
-  // Walls 2a (low, normal +e_a) and 2a+1 (high, normal -e_a): their planes bound axis a.
   for (int a = 0; a < 3; ++a) {
-    p.add_box_lo_m(sim.wall(2 * a).point_m[a]);
-    p.add_box_hi_m(sim.wall(2 * a + 1).point_m[a]);
+    p.add_box_lo_m(sim.box().Position(a, dem::Side::kLo));
+    p.add_box_hi_m(sim.box().Position(a, dem::Side::kHi));
   }
   const int ns = sim.num_spheres();
   const int nb = sim.num_bodies();

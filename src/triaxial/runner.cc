@@ -252,18 +252,19 @@ class TestRun {
   // (Compaction's servo is Compactor::Servo, compaction.h.)
   void LateralServo(double target_pa, double gain, double cap) {
     constexpr double kIntegral = 0.01;
-    const Vec3 l = BoxLengths(*sim_);
-    for (int w : {0, 1, 2, 3}) {
-      dem::Wall& wall = sim_->wall(w);
-      double f_err = 0.0;
-      double speed = ServoSpeed(*sim_, w, l, target_pa, gain, cap, &f_err);
-      if (wall.stiffness_n_per_m > 0.0) {
-        double& vi = st_.servo_integral[w];
-        vi = std::clamp(vi + kIntegral * speed, -cap, cap);
-        speed = std::clamp(speed + vi, -cap, cap);
+    dem::BoxBoundary& box = sim_->box();
+    const Vec3 l = box.Lengths();
+    for (int a : {0, 1})
+      for (dem::Side side : {dem::Side::kLo, dem::Side::kHi}) {
+        double f_err = 0.0;
+        double speed = box.ServoSpeed(a, side, l, target_pa, gain, cap, sim_->dt(), &f_err);
+        if (box.Stiffness(a, side) > 0.0) {
+          double& vi = st_.servo_integral[2 * a + static_cast<int>(side)];
+          vi = std::clamp(vi + kIntegral * speed, -cap, cap);
+          speed = std::clamp(speed + vi, -cap, cap);
+        }
+        box.SetInwardSpeed(a, side, speed);
       }
-      wall.velocity_m_s = wall.normal * speed;
-    }
   }
 
   std::optional<JobOutcome> Compact() {
@@ -328,7 +329,7 @@ class TestRun {
     st_.shear_start_wall_s = WallTime();
     st_.next_sample_strain = spec_.sampling().strain_interval();
     st_.phase = PhaseId::kShear;
-    for (int w = 0; w < 6; ++w) sim_->wall(w).velocity_m_s.setZero();
+    sim_->box().Stop();
     Emit(v1::PHASE_SHEAR, st_.l0_shear);  // eps_ax = 0
     return std::nullopt;
   }
@@ -355,8 +356,8 @@ class TestRun {
       if (stop_.stop_requested()) return CancelledAtStepBoundary();
       LateralServo(pc, h.servo_gain(), cap);
       const double lz = BoxLengths(*sim_).z();
-      sim_->wall(4).velocity_m_s.setZero();
-      sim_->wall(5).velocity_m_s = sim_->wall(5).normal * (rate * lz);  // true strain rate
+      sim_->box().SetInwardSpeed(2, dem::Side::kLo, 0.0);
+      sim_->box().SetInwardSpeed(2, dem::Side::kHi, rate * lz);  // true strain rate
       Status s = sim_->Step(1);
       if (!s.ok()) return EngineStop(s);
       const double eps = std::log(l0z / BoxLengths(*sim_).z());

@@ -11,33 +11,6 @@
 
 namespace triax::protocol {
 
-Vec3 BoxLengths(const dem::Simulation& sim) {
-  Vec3 l;
-  for (int a = 0; a < 3; ++a) l[a] = sim.wall(2 * a + 1).point_m[a] - sim.wall(2 * a).point_m[a];
-  return l;
-}
-
-Vec3 WallStresses(const dem::Simulation& sim) {
-  const Vec3 l = BoxLengths(sim);
-  Vec3 s;
-  for (int a = 0; a < 3; ++a) {
-    const double area = l[(a + 1) % 3] * l[(a + 2) % 3];
-    s[a] = 0.5 * (sim.wall(2 * a).NormalForce() + sim.wall(2 * a + 1).NormalForce()) / area;
-  }
-  return s;
-}
-
-double ServoSpeed(const dem::Simulation& sim, int w, const Vec3& box, double target_pa, double gain,
-                  double cap, double* f_err) {
-  const int a = w / 2;
-  const double area = box[(a + 1) % 3] * box[(a + 2) % 3];
-  const dem::Wall& wall = sim.wall(w);
-  *f_err = target_pa * area - wall.NormalForce();
-  const double speed =
-      wall.stiffness_n_per_m > 0.0 ? gain * *f_err / (wall.stiffness_n_per_m * sim.dt()) : cap;
-  return std::clamp(speed, -cap, cap);
-}
-
 Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate& t,
                                                        const dem::Material& material,
                                                        const dem::EngineOptions& options,
@@ -85,14 +58,7 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
 
   auto sim = std::make_unique<dem::Simulation>(material, options);
   const int id = sim->AddTemplate(t);
-  for (int a = 0; a < 3; ++a) {
-    dem::Wall lo, hi;
-    lo.normal = Vec3::Unit(a);
-    hi.point_m = Vec3::Constant(side);
-    hi.normal = -Vec3::Unit(a);
-    sim->AddWall(lo);
-    sim->AddWall(hi);
-  }
+  sim->AddBox(Vec3::Zero(), Vec3::Constant(side));
   // Add in cell order (z, y, x of the generation grid), stable within a cell.
   for (const auto& bucket : grid)
     for (int j : bucket) sim->AddBody(id, centres[j], orient[j]);
@@ -131,7 +97,7 @@ Result<CompactionResult> CompactIsotropic(
     if (progress) progress(r);
     if (v == CompactionVerdict::kStalled) return Status(StatusCode::kDeadlineExceeded, why);
     if (v == CompactionVerdict::kDone) {
-      for (int w = 0; w < 6; ++w) sim.wall(w).velocity_m_s.setZero();
+      sim.box().Stop();
       return r;
     }
   }

@@ -23,17 +23,10 @@
 
 namespace triax::protocol {
 
-// Side lengths [m] between opposite walls.
-Vec3 BoxLengths(const dem::Simulation& sim);
-// Mean normal stress [Pa] on the two walls of each axis (force over the current face area).
-Vec3 WallStresses(const dem::Simulation& sim);
-
-// The proportional servo speed [m/s] of wall w (positive: into the sample) for a stress
-// target [Pa] on a box of side lengths `box` [m]: gain (F_target - F) / (K_wall dt), clamped
-// to [-cap, cap]; the cap itself when the wall touches nothing. *f_err [N] receives the
-// force error F_target - F. Shared by CompactIsotropic and the runner's servos.
-double ServoSpeed(const dem::Simulation& sim, int w, const Vec3& box, double target_pa, double gain,
-                  double cap, double* f_err);
+// Side lengths [m] of the sample's box (dem/boundary.h): sim.box().Lengths().
+inline Vec3 BoxLengths(const dem::Simulation& sim) { return sim.box().Lengths(); }
+// Mean normal stress [Pa] on the two faces of each axis: sim.box().Stresses().
+inline Vec3 WallStresses(const dem::Simulation& sim) { return sim.box().Stresses(); }
 
 struct CloudSpec {
   int n = 1000;                     // clumps, >= 1

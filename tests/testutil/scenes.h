@@ -21,15 +21,7 @@ inline dem::Material FixedMaterial(double phi_deg, double e_pp, double e_pw,
 
 // Six walls bounding [0, side]^3, normals pointing inwards.
 inline void AddBox(dem::Simulation& sim, double side) {
-  for (int axis = 0; axis < 3; ++axis) {
-    dem::Wall lo, hi;
-    lo.point_m = Vec3::Zero();
-    lo.normal = Vec3::Unit(axis);
-    hi.point_m = Vec3::Constant(side);
-    hi.normal = -Vec3::Unit(axis);
-    sim.AddWall(lo);
-    sim.AddWall(hi);
-  }
+  sim.AddBox(Vec3::Zero(), Vec3::Constant(side));
 }
 
 inline Quat RandomQuat(Rng& rng) {
