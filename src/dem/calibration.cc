@@ -30,6 +30,12 @@ Result<CollisionResult> RunHeadOnCollision(const CollisionSetup& s) {
   m.particle_wall.restitution = {s.restitution, s.restitution};
   m.restitution_law = s.law;
   m.effective_mass = s.effective_mass;
+  m.contact_model = s.model;
+  m.hertz_reference_overlap = s.hertz_reference_overlap;
+  for (ContactMaterial* c : {&m.particle_particle, &m.particle_wall}) {
+    c->youngs_modulus_pa = s.youngs_modulus_pa;
+    c->poisson_ratio = s.poisson_ratio;
+  }
   EngineOptions opt;
   opt.time_step_factor = s.time_step_factor;
   Simulation sim(m, opt);
@@ -74,22 +80,42 @@ Result<CollisionResult> RunHeadOnCollision(const CollisionSetup& s) {
     m_eff = pair ? 0.5 * mass : mass;
   }
   const double m_dyn = pair ? 0.5 * mass : mass;  // the mass that actually oscillates
-  Result<double> xi_law = DampingRatio(s.law, s.restitution);
-  TRIAX_RETURN_IF_ERROR(xi_law.status());
-  const double c_n = DampingCoefficient(*xi_law, m_eff, k_n);
-  const double omega0 = std::sqrt(k_n / m_dyn);
-  const double xi = c_n / (2.0 * std::sqrt(m_dyn * k_n));
-
   CollisionResult out;
+  if (s.model == ContactModelKind::kHertzMindlin) {
+    const HertzMindlin* hm = sim.hertz_model();
+    if (!hm) return Status::Internal("collision: the engine did not set up Hertz-Mindlin");
+    const ContactType type = pair ? ContactType::kParticleParticle : ContactType::kParticleWall;
+    const double r_eff = pair ? 0.5 * r : r;
+    const double k_h = 4.0 / 3.0 * hm->e_star(type) * std::sqrt(r_eff);
+    Result<double> g_law = HertzDamping(s.law, s.restitution);
+    TRIAX_RETURN_IF_ERROR(g_law.status());
+    const double c_h = *g_law * std::sqrt(m_eff * k_h);
+    const double gamma = c_h / std::sqrt(m_dyn * k_h);
+    const HertzCollision th = HertzCollisionScaled(gamma, 20000);
+    const double delta0 = std::pow(m_dyn * v * v / k_h, 0.4);
+    out.xi = gamma;
+    out.en_theory = th.restitution;
+    out.contact_time_theory_s = th.contact_time * delta0 / v;
+    out.max_overlap_theory_m = th.max_overlap * delta0;
+    k_n = k_h;
+  }
+  const double omega0 = std::sqrt(k_n / m_dyn);
+  double xi = 0.0;
+  if (s.model == ContactModelKind::kLinear) {
+    Result<double> xi_law = DampingRatio(s.law, s.restitution);
+    TRIAX_RETURN_IF_ERROR(xi_law.status());
+    const double c_n = DampingCoefficient(*xi_law, m_eff, k_n);
+    xi = c_n / (2.0 * std::sqrt(m_dyn * k_n));
+    out.xi = xi;
+    out.en_theory = RestitutionForceEnd(xi);
+    out.contact_time_theory_s = ContactPhaseForceEnd(xi) / omega0;
+  }
   out.en_target = s.restitution;
-  out.xi = xi;
-  out.en_theory = RestitutionForceEnd(xi);
-  out.contact_time_theory_s = ContactPhaseForceEnd(xi) / omega0;
   out.dt_s = sim.dt();
   out.m_eff_kg = m_dyn;
   out.k_n_n_per_m = k_n;
   // Largest overlap of the damped oscillator: at the first zero of d(delta)/dt.
-  {
+  if (s.model == ContactModelKind::kLinear) {
     const double t_peak = [&] {
       if (xi < 1.0) {
         const double wd = omega0 * std::sqrt(1.0 - xi * xi);
@@ -124,7 +150,7 @@ Result<CollisionResult> RunHeadOnCollision(const CollisionSetup& s) {
   // The first step's forces: contact begins part-way through a step, the duration is counted
   // between the last force-free step before and the last step with force, and each end is
   // refined by linear interpolation of F_n.
-  double f_prev = 0.0;
+  double f_prev = 0.0, f_prev2 = 0.0;
   for (int64_t k = 0; k < max_steps; ++k) {
     TRIAX_RETURN_IF_ERROR(sim.Step(1));
     const double f = std::abs(sim.force(a).x());
@@ -143,10 +169,14 @@ Result<CollisionResult> RunHeadOnCollision(const CollisionSetup& s) {
       t_start = sim.time_s() - std::max(0.0, overlap) / v;
     }
     if (touched && f == 0.0 && f_prev > 0.0) {
-      // Ended within the last step: interpolate where F_n would cross 0.
-      out.contact_time_s = sim.time_s() - sim.dt() - t_start;
+      // Ended within the last step: extrapolate F_n linearly from the last two steps with
+      // force to where it crosses 0 (at most one step on).
+      double tail = 0.0;
+      if (f_prev2 > f_prev) tail = std::min(1.0, f_prev / (f_prev2 - f_prev)) * sim.dt();
+      out.contact_time_s = sim.time_s() - sim.dt() + tail - t_start;
       break;
     }
+    f_prev2 = f_prev;
     f_prev = f;
   }
   if (!touched) return Status::Internal("collision: the bodies never touched");

@@ -37,6 +37,15 @@ const Table& GetTable() {
 double HertzRestitutionForceEndDirect(double gamma, int steps_per_unit) {
   if (!(gamma >= 0.0) || !std::isfinite(gamma)) return std::nan("");
   if (gamma == 0.0) return 1.0;
+  return HertzCollisionScaled(gamma, steps_per_unit).restitution;
+}
+
+HertzCollision HertzCollisionScaled(double gamma, int steps_per_unit) {
+  HertzCollision out;
+  if (!(gamma >= 0.0) || !std::isfinite(gamma)) {
+    out.restitution = out.contact_time = out.max_overlap = std::nan("");
+    return out;
+  }
   // State (x, u = x'); acceleration -x^{3/2} - gamma x^{1/4} u for x > 0.
   auto acc = [gamma](double x, double u) {
     const double xp = std::max(x, 0.0);
@@ -53,16 +62,19 @@ double HertzRestitutionForceEndDirect(double gamma, int steps_per_unit) {
     const double xn = x + h / 6.0 * (k1x + 2 * k2x + 2 * k3x + k4x);
     const double un = u + h / 6.0 * (k1u + 2 * k2u + 2 * k3u + k4u);
     const double f_old = -acc(x, u), f_new = -acc(xn, un);
+    out.max_overlap = std::max(out.max_overlap, xn);
     if (un < 0.0 && (f_new <= 0.0 || xn <= 0.0)) {
       // Interpolate the exit speed where F (or x) crosses 0 within the step.
       const double g_old = xn <= 0.0 ? x : f_old, g_new = xn <= 0.0 ? xn : f_new;
       const double s = g_old > g_new ? g_old / (g_old - g_new) : 1.0;
-      return -(u + s * (un - u));
+      out.restitution = -(u + s * (un - u));
+      out.contact_time = (k + s) * h;
+      return out;
     }
     x = xn;
     u = un;
   }
-  return 0.0;  // never left (not reached for gamma in the table's range)
+  return out;  // never left (not reached for gamma in the table's range): e = 0
 }
 
 double HertzRestitutionForceEnd(double gamma) {

@@ -10,12 +10,12 @@
 // Two mappings e_n -> gamma, chosen by Material::restitution_law as for the linear law:
 //  - force-ended (kForceEnd, default): the contact ends when F_n reaches 0 (the engine's rule,
 //    it never attracts); e(gamma) is that ODE's exit speed, integrated once by RK4 into a table
-//    of 1,200 log-spaced gamma and inverted by interpolation (relative error < 1e-5, checked
+//    of 1,200 log-spaced gamma and inverted by interpolation (relative error < 1e-4, checked
 //    against direct integrations in hertz_test.cc). The engine then measures e_n itself.
 //  - the standard mapping (kOverlapEnd): gamma = 2 sqrt(5/6) sqrt(3/2) |beta| with
 //    beta = ln e / sqrt(ln^2 e + pi^2), the linear oscillator's damping ratio (what LIGGGHTS'
 //    hertz model and EDEM use). It is not the Hertz oscillator's inverse: the engine measures
-//    a restitution that differs from e_n (by +6 % at e_n = 0.5, hertz_test.cc prints it).
+//    a restitution that differs from e_n (0.551 at e_n = 0.5, +10 %; hertz_test.cc).
 //
 // Thread safety: the table is built once, on first use, thread-safely (function-local static).
 #pragma once
@@ -25,10 +25,18 @@
 
 namespace triax::dem {
 
-// Restitution of the force-ended Hertz-Tsuji collision with damping gamma >= 0.
+// Restitution of the force-ended Hertz-Tsuji collision with damping gamma >= 0 (the table).
 double HertzRestitutionForceEnd(double gamma);
-// The same by a direct RK4 integration with `steps_per_unit` steps per unit of scaled time
-// (for tests of the table; the table uses 2,000).
+
+// The scaled collision integrated directly by RK4 with `steps_per_unit` steps per unit of
+// scaled time (the table uses 2,000): exit speed (the restitution), contact duration and
+// largest overlap, in scaled units (delta_0 = (m* v0^2/k_h)^{2/5}, T = delta_0 / v0).
+struct HertzCollision {
+  double restitution = 0.0;
+  double contact_time = 0.0;
+  double max_overlap = 0.0;
+};
+HertzCollision HertzCollisionScaled(double gamma, int steps_per_unit);
 double HertzRestitutionForceEndDirect(double gamma, int steps_per_unit);
 // gamma with HertzRestitutionForceEnd(gamma) == e_n. InvalidArgument unless 0 < e_n <= 1.
 Result<double> HertzDampingForceEnd(double e_n);

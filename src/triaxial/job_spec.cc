@@ -88,6 +88,15 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
     m->set_restitution_law(v1::RESTITUTION_LAW_FORCE_END);
   if (m->effective_mass() == v1::EFFECTIVE_MASS_UNSPECIFIED)
     m->set_effective_mass(v1::EFFECTIVE_MASS_WHOLE_CLUMP);
+  // contact_model stays UNSPECIFIED (= LINEAR) so that the study's resolved specs do not
+  // change; the Hertz parameters are filled only under Hertz-Mindlin.
+  if (m->contact_model() == v1::CONTACT_MODEL_HERTZ_MINDLIN) {
+    for (v1::ContactSpec* c : {m->mutable_particle_particle(), m->mutable_particle_wall()}) {
+      if (!c->has_youngs_modulus_pa()) c->set_youngs_modulus_pa(1e8);
+      if (!c->has_poisson_ratio()) c->set_poisson_ratio(0.25);
+    }
+    if (!m->has_hertz_reference_overlap()) m->set_hertz_reference_overlap(0.05);
+  }
   auto* n = s.mutable_numerics();
   // 0.3: the largest factor whose seed means stay within the reference's (factor 0.05) seed
   // scatter and with margin below the dense-packing bound (0.50 at the study's material);
@@ -134,6 +143,22 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   if (!v1::EffectiveMass_IsValid(s.material().effective_mass()))
     c.Add(fmt::format("material.effective_mass: {} is not known",
                       static_cast<int>(s.material().effective_mass())));
+  if (!v1::ContactModel_IsValid(s.material().contact_model()))
+    c.Add(fmt::format("material.contact_model: {} is not a known model",
+                      static_cast<int>(s.material().contact_model())));
+  for (const auto& [name, cs] :
+       {std::pair<const char*, const v1::ContactSpec*>{"material.particle_particle",
+                                                       &s.material().particle_particle()},
+        {"material.particle_wall", &s.material().particle_wall()}}) {
+    if (cs->has_youngs_modulus_pa())
+      c.Range(fmt::format("{}.youngs_modulus_pa", name), cs->youngs_modulus_pa(), 0.0, 1e13, true,
+              false);
+    if (cs->has_poisson_ratio())
+      c.Range(fmt::format("{}.poisson_ratio", name), cs->poisson_ratio(), 0.0, 0.5, false, true);
+  }
+  if (s.material().has_hertz_reference_overlap())
+    c.Range("material.hertz_reference_overlap", s.material().hertz_reference_overlap(), 0.0, 0.5,
+            true, false);
   const auto& n = s.numerics();
   c.Range("numerics.time_step_factor", n.time_step_factor(), 0.0, 10.0, true, false);
   c.Range("numerics.skin_factor", n.skin_factor(), 0.0, 10.0, true, false);

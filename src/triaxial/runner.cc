@@ -76,6 +76,8 @@ dem::Material MaterialOf(const v1::MaterialSpec& m) {
     d.kt_over_kn = c.kt_over_kn();
     d.friction_deg = {c.friction_deg_min(), c.friction_deg_max()};
     d.restitution = {c.restitution_min(), c.restitution_max()};
+    if (c.has_youngs_modulus_pa()) d.youngs_modulus_pa = c.youngs_modulus_pa();
+    if (c.has_poisson_ratio()) d.poisson_ratio = c.poisson_ratio();
   };
   conv(m.particle_particle(), out.particle_particle);
   conv(m.particle_wall(), out.particle_wall);
@@ -85,6 +87,10 @@ dem::Material MaterialOf(const v1::MaterialSpec& m) {
   out.effective_mass = m.effective_mass() == v1::EFFECTIVE_MASS_MEMBER_SPHERE
                            ? dem::EffectiveMass::kMemberSphere
                            : dem::EffectiveMass::kWholeClump;
+  out.contact_model = m.contact_model() == v1::CONTACT_MODEL_HERTZ_MINDLIN
+                          ? dem::ContactModelKind::kHertzMindlin
+                          : dem::ContactModelKind::kLinear;
+  if (m.has_hertz_reference_overlap()) out.hertz_reference_overlap = m.hertz_reference_overlap();
   return out;
 }
 

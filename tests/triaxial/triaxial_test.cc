@@ -206,6 +206,43 @@ TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
   EXPECT_NE(o3.message.find("checkpoint"), std::string::npos);
 }
 
+// The second contact model through the whole protocol: a Hertz-Mindlin job compacts to P_c,
+// shears with the lateral servo holding P_c, and resumes from a mid-shear checkpoint to the
+// same samples (the model and its histories are in the checkpoint).
+TEST(HertzJobTest, HertzMindlinJobHoldsPressureAndResumesExactly) {
+  v1::JobSpec spec = Small(120, 50e3, 5.0, 0.03);
+  spec.mutable_material()->set_contact_model(v1::CONTACT_MODEL_HERTZ_MINDLIN);
+  std::vector<std::string> ckpts;
+  std::vector<v1::Sample> straight;
+  RunCallbacks cb;
+  cb.checkpoint_interval_s = 1e-9;
+  cb.on_checkpoint = [&](const std::string& b, int64_t) { ckpts.push_back(b); };
+  cb.on_sample = [&](const v1::Sample& s) { straight.push_back(s); };
+  JobOutcome o = RunTriaxialTest(spec, cb);
+  ASSERT_EQ(o.state, v1::JOB_STATE_COMPLETED) << o.message;
+  const v1::Sample& last = straight.back();
+  EXPECT_NEAR(0.5 * (last.sigma_x_pa() + last.sigma_y_pa()) / 50e3, 1.0, 0.05);
+  EXPECT_GT(o.result.q_crit_pa(), 0.0);
+  EXPECT_TRUE(WithDefaults(spec).material().particle_particle().has_youngs_modulus_pa());
+  EXPECT_FALSE(WithDefaults(Small(120, 50e3, 5.0, 0.03))
+                   .material()
+                   .particle_particle()
+                   .has_youngs_modulus_pa());  // the linear default leaves them unset
+  ASSERT_GT(ckpts.size(), 4u);
+  std::vector<v1::Sample> resumed;
+  RunCallbacks cb2;
+  cb2.on_sample = [&](const v1::Sample& s) { resumed.push_back(s); };
+  JobOutcome o2 = ResumeTriaxialTest(ckpts[ckpts.size() / 2], cb2);
+  ASSERT_EQ(o2.state, v1::JOB_STATE_COMPLETED) << o2.message;
+  ASSERT_FALSE(resumed.empty());
+  for (const auto& s : resumed) {
+    v1::Sample a = s, b = straight[s.seq()];
+    a.clear_wall_time_s();
+    b.clear_wall_time_s();
+    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << s.seq();
+  }
+}
+
 // Snapshots read the engine only: same seed with and without them gives identical samples;
 // they come at the end of compaction, at each snapshot_strain_interval in shear and at the
 // end, each with the seq of its sample, and a resumed run repeats those it repeats.
