@@ -8,6 +8,14 @@ target_link_libraries(triax_core PUBLIC Eigen3::Eigen Threads::Threads)
 file(GLOB TRIAX_DEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/*.cc)
 add_library(triax_dem STATIC ${TRIAX_DEM_SOURCES})
 target_link_libraries(triax_dem PUBLIC triax_core PRIVATE spdlog::spdlog)
+# No contraction of a*b+c into FMA and no errno from sqrt (so that sqrt loops vectorize): the
+# pair kernel (pair_kernel.cc) is compiled for AVX2 and for the baseline, picked at run time,
+# and both give bit-identical results.
+target_compile_options(triax_dem PRIVATE -ffp-contract=off -fno-math-errno)
+# The kernels' selects compute both sides; without this GCC will not speculate a division
+# that might raise an FP exception flag, and leaves the loop scalar. Values are unchanged.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/dem/pair_kernel.cc PROPERTIES
+                            COMPILE_OPTIONS -fno-trapping-math)
 
 # triax_protocol: generation, compaction, shear, measurements. Needs: dem, core.
 file(GLOB TRIAX_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/triaxial/*.cc)

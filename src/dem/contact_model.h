@@ -8,6 +8,8 @@
 //     from e_n, the effective mass and radius) — serial, from the rebuild's merge;
 //   - Evaluate(): contact geometry + relative velocity -> force, energies and the one-step
 //     stiffness (k + c/dt, what the wall servos divide by) — pure, called from many threads;
+//   - EvaluateBlock(): the same for a block of sphere-sphere contacts (pair_kernel.h), the
+//     form the pair loop calls; a model may vectorize it (the linear one does) or loop;
 //   - TimeStepStiffness(): its stiffness and damping ratio for the critical step (time_step.h).
 // Adding a model means a class here, an enum value and one line in Simulation's variant: the
 // pair loop, the neighbour list, the integrator and the protocol do not change.
@@ -35,6 +37,7 @@
 #include "dem/contact_law.h"
 #include "dem/hertz.h"
 #include "dem/material.h"
+#include "dem/pair_kernel.h"
 #include "dem/restitution.h"
 
 namespace triax::dem {
@@ -116,6 +119,12 @@ class LinearSpringDashpot {
     h.f_n = r.f_n;
     if (one_step_stiffness) *one_step_stiffness = dt > 0.0 ? k_n_[t] + h.c / dt : k_n_[t];
     return r;
+  }
+
+  // Sphere-sphere contacts of a block (pair_kernel.h): the vectorized form of Evaluate, with
+  // the onset correction, bit-identical to it.
+  void EvaluateBlock(PairBlock& b, int lanes, double dt) const {
+    LinearContactKernel(b, lanes, k_n_[0], k_t_[0], dt);
   }
 
   ModelStiffness TimeStepStiffness(ContactType type, double /*r_max*/, double e_min) const {
@@ -214,6 +223,35 @@ class HertzMindlin {
     r.force = f_n * n + h.ft;
     r.e_elastic = e_el_n + 0.5 * h.ft.squaredNorm() / k_t;
     return r;
+  }
+
+  // Sphere-sphere contacts of a block: Evaluate lane by lane (not vectorized).
+  void EvaluateBlock(PairBlock& b, int lanes, double dt) const {
+    for (int k = 0; k < lanes; ++k) {
+      ContactState s;
+      s.n = Vec3(b.nx[k], b.ny[k], b.nz[k]);
+      s.delta = b.delta[k];
+      s.r_eff = b.ar[k] * b.br[k] / b.rsum[k];
+      s.v_rel = Vec3(b.vrx[k], b.vry[k], b.vrz[k]);
+      s.vn_now = b.vn_now[k];
+      s.spin_n = b.spin_n[k];
+      s.tan_phi = b.tan_phi[k];
+      History h;
+      h.c = b.c[k];
+      h.f_n = b.fn[k];
+      h.ft = Vec3(b.ftx[k], b.fty[k], b.ftz[k]);
+      const ContactResult r = Evaluate(ContactType::kParticleParticle, s, 1.0, dt, h, nullptr);
+      b.fx[k] = r.force.x();
+      b.fy[k] = r.force.y();
+      b.fz[k] = r.force.z();
+      b.e_damp[k] = r.e_damp;
+      b.e_slip[k] = r.e_slip;
+      b.e_el[k] = r.e_elastic;
+      b.fn[k] = h.f_n;
+      b.ftx[k] = h.ft.x();
+      b.fty[k] = h.ft.y();
+      b.ftz[k] = h.ft.z();
+    }
   }
 
   // At delta_ref = ref_overlap * r_max with R* = r_max / 2 (pairs) or r_max (walls); the

@@ -10,7 +10,7 @@
 // sphere and a wall together more than the skin.
 //
 // Storage is split hot/cold: the topology (16 bytes a pair) that every step reads, and the
-// history (ContactHistory, 40 bytes) that only touching pairs need.
+// history (ContactHistory, 40 bytes) that touching pairs need.
 // Its checkpoint section is "neighbors" (snapshot.cc).
 //
 // Thread safety: Build() forks the given team; otherwise plain data owned by Simulation.

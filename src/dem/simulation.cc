@@ -222,6 +222,7 @@ void Simulation::SetUpThreads() {
   team_ = std::make_unique<ThreadTeam>(options_.threads);
   acc_.assign(options_.threads, ThreadAccum{});
   for (ThreadAccum& a : acc_) {
+    a.block = std::make_shared<PairBlock>();
     if (options_.threads > 1) {
       a.force.assign(n, Vec3::Zero());
       a.torque.assign(n, Vec3::Zero());
@@ -296,48 +297,105 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
     bool through = false;
     int64_t p_begin = 0, p_end = 0;
     ThreadTeam::Range(np, member, threads, p_begin, p_end);
-    for (int64_t i = p_begin; i < p_end; ++i) {
-      const SpherePair& p = pairs[i];
-      const SphereWorld& sa = sph[p.a];
-      const SphereWorld& sb = sph[p.b];
-      const Vec3 d(sa.x - sb.x, sa.y - sb.y, sa.z - sb.z);
-      const double rsum = sa.r + sb.r;
-      const double d2 = d.squaredNorm();
-      ContactHistory& h = hist[i];
-      if (d2 >= rsum * rsum) {
-        if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
-          h.ft.setZero();
-          h.f_n = 0.0;
+    // Sphere pairs in blocks (pair_kernel.h): A. gather the touching ones, B. compute,
+    // C. scatter in pair order.
+    PairBlock& blk = *acc.block;
+    int64_t lane_pair[PairBlock::kLanes];
+    for (int64_t i = p_begin; i < p_end;) {
+      // A1. The touching pairs (one that stopped touching has its history cleared). A
+      // branch-free selection and an activity byte per pair (to skip reading the history of
+      // pairs apart) were both measured slower on the bench (docs/results.md).
+      int m = 0;
+      for (; i < p_end && m < PairBlock::kLanes; ++i) {
+        const SpherePair& p = pairs[i];
+        const SphereWorld& sa = sph[p.a];
+        const SphereWorld& sb = sph[p.b];
+        const double dx = sa.x - sb.x, dy = sa.y - sb.y, dz = sa.z - sb.z;
+        const double rsum = sa.r + sb.r;
+        const double d2 = (dx * dx + dy * dy) + dz * dz;
+        if (d2 >= rsum * rsum) {
+          ContactHistory& h = hist[i];
+          if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
+            h.ft.setZero();
+            h.f_n = 0.0;
+          }
+          continue;
         }
-        continue;
+        blk.dx[m] = dx;
+        blk.dy[m] = dy;
+        blk.dz[m] = dz;
+        blk.d2[m] = d2;
+        blk.rsum[m] = rsum;
+        blk.bx[m] = sb.x;
+        blk.by[m] = sb.y;
+        blk.bz[m] = sb.z;
+        blk.br[m] = sb.r;
+        blk.ar[m] = sa.r;
+        lane_pair[m++] = i;
       }
-      const double dist = std::sqrt(d2);
-      ContactState cs;
-      cs.n = d / dist;
-      cs.delta = rsum - dist;
-      cs.r_eff = sa.r * sb.r / rsum;
-      const Vec3 c = Vec3(sb.x, sb.y, sb.z) + cs.n * (sb.r - 0.5 * cs.delta);
-      const int A = p.body_a, B = p.body_b;
-      const Vec3 arm_a = c - pos[A];
-      const Vec3 arm_b = c - pos[B];
-      cs.v_rel = vel[A] + angvel[A].cross(arm_a) - vel[B] - angvel[B].cross(arm_b);
-      cs.vn_now =
-          (vel_now[A] + angvel_now[A].cross(arm_a) - vel_now[B] - angvel_now[B].cross(arm_b))
-              .dot(cs.n);
-      cs.spin_n = 0.5 * (angvel[A] + angvel[B]).dot(cs.n);
-      cs.tan_phi = std::min(tan_phi_pp[A], tan_phi_pp[B]);
-      const double c_scale =
-          M::kOnsetCorrection ? OnsetDampingScale(h.f_n, h.ft, cs.delta, cs.vn_now, dt) : 1.0;
-      const ContactResult r =
-          model.Evaluate(ContactType::kParticleParticle, cs, c_scale, dt, h, nullptr);
-      f[A] += r.force;
-      tq[A] += arm_a.cross(r.force);
-      f[B] -= r.force;
-      tq[B] -= arm_b.cross(r.force);
-      e_damp += r.e_damp;
-      e_slip += r.e_slip;
-      e_el += r.e_elastic;
-      max_ratio = std::max(max_ratio, cs.delta / std::min(sa.r, sb.r));
+      // A2. Gather the bodies' state and the histories of the touching lanes.
+      for (int k = 0; k < m; ++k) {
+        const int64_t pi = lane_pair[k];
+        const SpherePair& p = pairs[pi];
+        const ContactHistory& h = hist[pi];
+        const int A = p.body_a, B = p.body_b;
+        blk.pax[k] = pos[A].x();
+        blk.pay[k] = pos[A].y();
+        blk.paz[k] = pos[A].z();
+        blk.pbx[k] = pos[B].x();
+        blk.pby[k] = pos[B].y();
+        blk.pbz[k] = pos[B].z();
+        blk.vax[k] = vel[A].x();
+        blk.vay[k] = vel[A].y();
+        blk.vaz[k] = vel[A].z();
+        blk.vbx[k] = vel[B].x();
+        blk.vby[k] = vel[B].y();
+        blk.vbz[k] = vel[B].z();
+        blk.wax[k] = angvel[A].x();
+        blk.way[k] = angvel[A].y();
+        blk.waz[k] = angvel[A].z();
+        blk.wbx[k] = angvel[B].x();
+        blk.wby[k] = angvel[B].y();
+        blk.wbz[k] = angvel[B].z();
+        blk.nvax[k] = vel_now[A].x();
+        blk.nvay[k] = vel_now[A].y();
+        blk.nvaz[k] = vel_now[A].z();
+        blk.nvbx[k] = vel_now[B].x();
+        blk.nvby[k] = vel_now[B].y();
+        blk.nvbz[k] = vel_now[B].z();
+        blk.nwax[k] = angvel_now[A].x();
+        blk.nway[k] = angvel_now[A].y();
+        blk.nwaz[k] = angvel_now[A].z();
+        blk.nwbx[k] = angvel_now[B].x();
+        blk.nwby[k] = angvel_now[B].y();
+        blk.nwbz[k] = angvel_now[B].z();
+        blk.tan_phi[k] = std::min(tan_phi_pp[A], tan_phi_pp[B]);
+        blk.c[k] = h.c;
+        blk.fn[k] = h.f_n;
+        blk.ftx[k] = h.ft.x();
+        blk.fty[k] = h.ft.y();
+        blk.ftz[k] = h.ft.z();
+      }
+      if (m == 0) continue;
+      ContactGeometryKernel(blk, m);
+      model.EvaluateBlock(blk, m, dt);
+      TorqueKernel(blk, m);
+      for (int k = 0; k < m; ++k) {
+        const int64_t i = lane_pair[k];
+        ContactHistory& h = hist[i];
+        h.f_n = blk.fn[k];
+        h.ft = Vec3(blk.ftx[k], blk.fty[k], blk.ftz[k]);
+        const int A = pairs[i].body_a, B = pairs[i].body_b;
+        const Vec3 force(blk.fx[k], blk.fy[k], blk.fz[k]);
+        f[A] += force;
+        tq[A] += Vec3(blk.tax[k], blk.tay[k], blk.taz[k]);
+        f[B] -= force;
+        tq[B] -= Vec3(blk.tbx[k], blk.tby[k], blk.tbz[k]);
+        e_damp += blk.e_damp[k];
+        e_slip += blk.e_slip[k];
+        e_el += blk.e_el[k];
+        max_ratio = std::max(max_ratio, blk.delta[k] / std::min(blk.ar[k], blk.br[k]));
+      }
     }
     ThreadTeam::Range(nwp, member, threads, p_begin, p_end);
     for (int64_t i = p_begin; i < p_end; ++i) {

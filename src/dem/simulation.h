@@ -246,6 +246,7 @@ class Simulation {
     double max_disp2 = 0;
     bool through_wall = false;
     bool finite = true;
+    std::shared_ptr<PairBlock> block;  // the pair loop's SoA scratch (pair_kernel.h)
   };
   using Model = std::variant<LinearSpringDashpot, HertzMindlin>;
 

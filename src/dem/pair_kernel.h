@@ -1,0 +1,54 @@
+// The sphere-sphere pair loop's arithmetic, on blocks of touching pairs in SIMD-friendly
+// structure-of-arrays form (Simulation::ComputeForcesWith).
+//
+// The pair loop runs in three stages per block of candidate pairs:
+//   A. gather (scalar): the touching pairs' separations, body velocities and histories into a
+//      PairBlock, one lane per contact;
+//   B. compute (these kernels): contact geometry and kinematics, the model's force, the
+//      torques — loops over lanes without branches, which the compiler vectorizes;
+//   C. scatter (scalar): histories back, forces and torques onto the bodies and the energy
+//      sums in pair order.
+// The kernels perform the same IEEE operations in the same order as the scalar code they
+// replace (contact_law.h, the Eigen expressions of the pair loop), with selects for the
+// branches, so results are bit-identical to it (tests/dem/pair_kernel_test.cc compares them
+// lane by lane). Each kernel is compiled twice, for AVX2 and for the x86-64 baseline
+// (GCC target_clones), and the loader picks the one the CPU runs.
+//
+// Thread safety: pure functions on their block.
+#pragma once
+
+namespace triax::dem {
+
+struct PairBlock {
+  static constexpr int kLanes = 64;
+  // Stage A inputs.
+  double dx[kLanes], dy[kLanes], dz[kLanes];  // centre of A minus centre of B [m]
+  double d2[kLanes], rsum[kLanes];
+  double bx[kLanes], by[kLanes], bz[kLanes], br[kLanes];  // sphere B centre and radius
+  double ar[kLanes];                                      // sphere A radius
+  double pax[kLanes], pay[kLanes], paz[kLanes], pbx[kLanes], pby[kLanes], pbz[kLanes];
+  double vax[kLanes], vay[kLanes], vaz[kLanes], vbx[kLanes], vby[kLanes], vbz[kLanes];
+  double wax[kLanes], way[kLanes], waz[kLanes], wbx[kLanes], wby[kLanes], wbz[kLanes];
+  double nvax[kLanes], nvay[kLanes], nvaz[kLanes], nvbx[kLanes], nvby[kLanes], nvbz[kLanes];
+  double nwax[kLanes], nway[kLanes], nwaz[kLanes], nwbx[kLanes], nwby[kLanes], nwbz[kLanes];
+  double tan_phi[kLanes];
+  // History in, updated in place (stage C writes it back).
+  double c[kLanes], fn[kLanes], ftx[kLanes], fty[kLanes], ftz[kLanes];
+  // Geometry (ContactGeometryKernel).
+  double nx[kLanes], ny[kLanes], nz[kLanes], delta[kLanes];
+  double aax[kLanes], aay[kLanes], aaz[kLanes], abx[kLanes], aby[kLanes], abz[kLanes];  // arms
+  double vrx[kLanes], vry[kLanes], vrz[kLanes], vn_now[kLanes], spin_n[kLanes];
+  // Model outputs.
+  double fx[kLanes], fy[kLanes], fz[kLanes];
+  double e_damp[kLanes], e_slip[kLanes], e_el[kLanes];
+  // Torques (TorqueKernel): arm_a x F and arm_b x F.
+  double tax[kLanes], tay[kLanes], taz[kLanes], tbx[kLanes], tby[kLanes], tbz[kLanes];
+};
+
+// Normal, overlap, contact point arms, relative velocities (half step and predicted), spin.
+void ContactGeometryKernel(PairBlock& b, int lanes);
+// The linear law (contact_law.h) with the onset correction of the dashpot (simulation.cc).
+void LinearContactKernel(PairBlock& b, int lanes, double k_n, double k_t, double dt);
+void TorqueKernel(PairBlock& b, int lanes);
+
+}  // namespace triax::dem
