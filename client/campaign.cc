@@ -12,6 +12,7 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "client/remote.h"
 #include "client/report/print.h"
@@ -265,6 +266,18 @@ int RunCampaignCancel(const RemoteOptions& o, const std::string& id) {
   v1::Campaign c;
   grpc::Status st = stub->CancelCampaign(&ctx, req, &c);
   if (!st.ok()) return PrintError(st);
+  // CancelCampaign returns at once; its running jobs stop within about a second.
+  const auto deadline = std::chrono::steady_clock::now() + kCancelWait;
+  while (c.running() + c.queued() > 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    grpc::ClientContext get_ctx;
+    PrepareContext(&get_ctx, o);
+    v1::GetCampaignRequest get;
+    get.set_id(id);
+    v1::Campaign now;
+    if (grpc::Status g = stub->GetCampaign(&get_ctx, get, &now); !g.ok()) return PrintError(g);
+    c = std::move(now);
+  }
   std::printf("campaign %s: %s: %s\n", c.id().c_str(), CampaignStateName(c.state()).c_str(),
               CampaignLine(c).c_str());
   return 0;

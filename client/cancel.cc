@@ -2,7 +2,9 @@
 // `triax info [--json]`: the daemon's version, workers and queue.
 #include <grpcpp/grpcpp.h>
 
+#include <chrono>
 #include <cstdio>
+#include <thread>
 
 #include "client/remote.h"
 
@@ -10,14 +12,29 @@ namespace triax::client {
 
 int RunCancel(const RemoteOptions& o, const std::string& id) {
   auto stub = MakeStub(o);
-  grpc::ClientContext ctx;
-  PrepareContext(&ctx, o);
-  v1::CancelJobRequest req;
-  req.set_id(id);
   v1::Job j;
-  grpc::Status st = stub->CancelJob(&ctx, req, &j);
-  if (!st.ok()) return PrintError(st);
-  std::printf("%s %s\n", j.id().c_str(), StateName(j.state()).c_str());
+  {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    v1::CancelJobRequest req;
+    req.set_id(id);
+    grpc::Status st = stub->CancelJob(&ctx, req, &j);
+    if (!st.ok()) return PrintError(st);
+  }
+  // CancelJob returns at once; a running job stops within about a second: wait for it here.
+  const auto deadline = std::chrono::steady_clock::now() + kCancelWait;
+  while (!IsFinal(j.state()) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    v1::GetJobRequest req;
+    req.set_id(id);
+    v1::Job now;
+    if (grpc::Status st = stub->GetJob(&ctx, req, &now); !st.ok()) return PrintError(st);
+    j = std::move(now);
+  }
+  std::printf("%s %s%s\n", j.id().c_str(), StateName(j.state()).c_str(),
+              IsFinal(j.state()) ? "" : " (stop requested; it ends CANCELLED)");
   return 0;
 }
 

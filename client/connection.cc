@@ -63,6 +63,9 @@ std::string StateName(v1::JobState s) {
   const std::string n = v1::JobState_Name(s);
   return n.rfind("JOB_STATE_", 0) == 0 ? n.substr(10) : n;
 }
+bool IsFinal(v1::JobState s) {
+  return s == v1::JOB_STATE_COMPLETED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
+}
 std::string ReasonName(v1::FailureReason r) {
   if (r == v1::FAILURE_REASON_UNSPECIFIED) return "";
   const std::string n = v1::FailureReason_Name(r);

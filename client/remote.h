@@ -2,6 +2,7 @@
 // command). Every command prints the server's message and returns non-zero on error.
 #pragma once
 
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
@@ -29,6 +30,11 @@ void PrepareContext(grpc::ClientContext* ctx, const RemoteOptions& o, int timeou
 int PrintError(const grpc::Status& s);
 // "QUEUED", "RUNNING", ... (the enum name without its prefix).
 std::string StateName(v1::JobState s);
+// COMPLETED, FAILED or CANCELLED.
+bool IsFinal(v1::JobState s);
+// How long `cancel` and `campaign cancel` wait for running jobs to stop (the rpcs return
+// at once).
+inline constexpr std::chrono::seconds kCancelWait{10};
 std::string ReasonName(v1::FailureReason r);
 std::string PhaseName(v1::Phase p);
 // The job as one JSON object, by the one convention (triax/v1/json.h): the Job message's

@@ -290,7 +290,7 @@ Result<v1::Campaign> JobService::CancelCampaign(const std::string& id, int wait_
     if (!r.ok()) return r.status();
     queued += *r ? 1 : 0;
   }
-  spdlog::info("campaign {}: cancelled ({} queued job(s) cancelled, {} running stopped)", id,
+  spdlog::info("campaign {}: cancelled ({} queued job(s) cancelled, {} running asked to stop)", id,
                queued, unfinished.size() - queued);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait_ms);
   for (;;) {
@@ -427,7 +427,7 @@ Result<v1::Job> JobService::Cancel(const std::string& id, int wait_ms) {
   }
   auto was_queued = CancelUnfinished(id);
   if (!was_queued.ok()) return was_queued.status();
-  if (!*was_queued) {
+  if (!*was_queued && wait_ms > 0) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(wait_ms);
     while (std::chrono::steady_clock::now() < deadline) {
       auto r = store_->GetJob(id);

@@ -64,15 +64,18 @@ class JobService {
   Result<v1::Campaign> GetCampaign(const std::string& id);
   Result<v1::ListCampaignsResponse> ListCampaigns(const v1::ListCampaignsRequest& req);
   // Marks the campaign cancelled (durably first, so a restart cancels what is left), cancels
-  // its queued jobs and stops its running ones, waiting up to `wait_ms` for them to end.
-  // FailedPrecondition when every job has already ended.
-  Result<v1::Campaign> CancelCampaign(const std::string& id, int wait_ms = 2000);
+  // its queued jobs and requests its running ones' stop, waiting up to `wait_ms` (the rpc:
+  // 0, it returns at once) for them to end. FailedPrecondition when every job has already
+  // ended.
+  Result<v1::Campaign> CancelCampaign(const std::string& id, int wait_ms = 0);
   Result<std::unique_ptr<CampaignCursor>> WatchCampaign(const v1::WatchCampaignRequest& req,
                                                         std::function<void()> notify);
   Result<v1::Job> Get(const std::string& id);
   Result<v1::ListJobsResponse> List(const v1::ListJobsRequest& req);
-  // Waits up to `wait_ms` for a running job to end, then returns the job as stored.
-  Result<v1::Job> Cancel(const std::string& id, int wait_ms = 2000);
+  // Cancels a queued job, or requests a running one's stop and waits up to `wait_ms` (the
+  // rpc: 0, it returns at once) for it to end; then returns the job as stored (a running
+  // job still RUNNING: it ends CANCELLED within about a second).
+  Result<v1::Job> Cancel(const std::string& id, int wait_ms = 0);
   Result<v1::GetSamplesResponse> GetSamples(const v1::GetSamplesRequest& req);
   // The job's stored particle snapshots (without arrays), and one of them. NotFound.
   Result<v1::ListSnapshotsResponse> ListSnapshots(const v1::ListSnapshotsRequest& req);

@@ -333,6 +333,12 @@ void WorkerPool::RunJob(const std::string& id) {
     sink.Checkpoint(bytes, next_seq);
   };
   cb.checkpoint_interval_s = opt_.checkpoint_interval_s;
+  // A cancelled job ends and its checkpoint is deleted: the runner need not encode one (~1 s
+  // and ~60 MB at 200,000 clumps). A shutdown's stop keeps it, to resume on the next start.
+  cb.checkpoint_on_stop = [&] {
+    std::lock_guard lock(mu_);
+    return !run->cancelled;
+  };
   // Snapshots are rare (<= 102 a job) and large: written at once from the runner thread (one
   // autocommit of ~1 MB at N = 7,500). A failure costs the snapshot, not the job.
   cb.on_snapshot = [&](const v1::ParticleSnapshot& p) {

@@ -104,16 +104,24 @@ class TestRun {
     cloud.n = spec_.num_clumps();
     cloud.bounding_fraction = spec_.compaction().bounding_fraction();
     cloud.seed = spec_.seed();
-    auto sim =
-        GenerateCloud(dem::ClumpTemplate::Tetrahedral(), MaterialOf(spec_.material()), opt, cloud);
-    if (!sim.ok()) return Fail(v1::FAILURE_REASON_GENERATION, sim.status().message());
+    // The set-up before the first step polls the stop request too (generation polls it
+    // inside; Initialize, ~0.3 s at 200,000 clumps, is one engine call): a cancel during it
+    // ends the run at once, with no checkpoint (the spec alone gives that state again).
+    auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), MaterialOf(spec_.material()), opt,
+                             cloud, stop_);
+    if (!sim.ok()) {
+      if (sim.status().code() == StatusCode::kCancelled) return Cancelled();
+      return Fail(v1::FAILURE_REASON_GENERATION, sim.status().message());
+    }
     sim_ = std::move(*sim);
+    if (stop_.stop_requested()) return Cancelled();
     Status init = sim_->Initialize();
     if (!init.ok()) {
       if (sim_->failure() != dem::EngineFailure::kNone)
         return Fail(ReasonOf(sim_->failure()), sim_->failure_message());
       return Fail(v1::FAILURE_REASON_INTERNAL, init.message());
     }
+    if (stop_.stop_requested()) return Cancelled();
     st_.friction_deg = spec_.compaction().has_target_e0() ? spec_.compaction().friction_deg_start()
                                                           : spec_.compaction().friction_deg();
     const Vec3 l0 = BoxLengths(*sim_);
@@ -124,6 +132,7 @@ class TestRun {
   JobOutcome Resume(const std::string& bytes) {
     Status s = Decode(bytes);
     if (!s.ok()) return Fail(v1::FAILURE_REASON_INTERNAL, "checkpoint unusable: " + s.message());
+    if (stop_.stop_requested()) return Cancelled();  // the caller's checkpoint is this state
     return Loop();
   }
 
@@ -143,8 +152,13 @@ class TestRun {
 
   // Stops at the top of a step (the protocol state is that of a step boundary), handing the
   // caller a checkpoint first, so a daemon that stops jobs on SIGTERM resumes them exactly.
+  // No checkpoint when no step was taken since the start or the resume (the spec or the
+  // caller's checkpoint gives this state again), nor when the caller says it has no use for
+  // one (a cancel: encoding 200,000 clumps takes ~1 s and the job's checkpoint is deleted).
   JobOutcome CancelledAtStepBoundary() {
-    if (cb_.on_checkpoint) cb_.on_checkpoint(Encode(), st_.next_seq);
+    const bool wanted = !cb_.checkpoint_on_stop || cb_.checkpoint_on_stop();
+    if (cb_.on_checkpoint && wanted && sim_->step_count() > segment_start_step_)
+      cb_.on_checkpoint(Encode(), st_.next_seq);
     return Cancelled();
   }
 
@@ -165,6 +179,7 @@ class TestRun {
   }
 
   JobOutcome Loop() {
+    segment_start_step_ = sim_->step_count();
     segment_start_ = Clock::now();
     last_checkpoint_ = segment_start_;
     if (st_.phase == PhaseId::kCompaction) {
@@ -488,6 +503,7 @@ class TestRun {
   std::unique_ptr<dem::Simulation> sim_;
   RunState st_;
   Clock::time_point segment_start_ = Clock::now();
+  int64_t segment_start_step_ = 0;  // the step this run (or resume) started at
   Clock::time_point last_checkpoint_ = Clock::now();
 };
 

@@ -44,13 +44,20 @@ struct RunCallbacks {
   // the sample of the same seq and before any checkpoint taken there: a resumed run
   // delivers again the snapshots of the samples it repeats (same values). May be empty.
   std::function<void(const v1::ParticleSnapshot&)> on_snapshot;
+  // Asked when a stop is seen: whether to hand over a checkpoint before returning CANCELLED
+  // (a daemon shutdown resumes from it) or not (a cancel: the job ends and its checkpoint
+  // is deleted, so encoding one only delays the end). Empty: always.
+  std::function<bool()> checkpoint_on_stop;
 };
 
 // Runs the test. REQUIRES: ValidateJobSpec(WithDefaults(spec)).ok() (else it returns FAILED
-// with the validation message). Returns CANCELLED when `stop` is requested (polled every
-// step; before returning it calls on_checkpoint with the state at that step boundary, so a
-// resume continues exactly), FAILED with a reason on any engine or protocol
-// failure, COMPLETED with the summary otherwise. Never throws.
+// with the validation message). Returns CANCELLED when `stop` is requested: polled every
+// step and during the set-up (generation polls it every 1,024 clumps; the engine's
+// Initialize is one call, ~0.3 s at 200,000 clumps). Before returning it calls
+// on_checkpoint with the state at that step boundary, so a resume continues exactly,
+// unless no step was taken yet (nothing to save) or checkpoint_on_stop says no. FAILED
+// with a reason on any engine or protocol failure, COMPLETED with the summary otherwise.
+// Never throws.
 JobOutcome RunTriaxialTest(const v1::JobSpec& spec, const RunCallbacks& callbacks,
                            std::stop_token stop = {});
 

@@ -41,7 +41,8 @@ double ServoSpeed(const dem::Simulation& sim, int w, const Vec3& box, double tar
 Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate& t,
                                                        const dem::Material& material,
                                                        const dem::EngineOptions& options,
-                                                       const CloudSpec& spec) {
+                                                       const CloudSpec& spec,
+                                                       std::stop_token stop) {
   if (spec.n < 1) return Status::InvalidArgument(fmt::format("n: {} must be >= 1", spec.n));
   if (!(spec.bounding_fraction > 0.0 && spec.bounding_fraction <= 0.3))
     return Status::InvalidArgument(
@@ -59,7 +60,15 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
   auto cell_of = [&](double v) { return std::clamp(static_cast<int>(v / cell), 0, nc - 1); };
   int64_t attempts = 0;
   const int64_t max_attempts = 200LL * spec.n + 10000;
+  // A stop request is polled every kPollEvery attempts and bodies (~0.1 ms of work at the
+  // largest N): generating 200,000 clumps takes ~1 s.
+  constexpr int64_t kPollEvery = 1024;
+  const auto cancelled = [&] {
+    return Status::Cancelled(
+        fmt::format("generation: stop requested after {} of {} clumps", centres.size(), spec.n));
+  };
   while (static_cast<int>(centres.size()) < spec.n) {
+    if (attempts % kPollEvery == 0 && stop.stop_requested()) return cancelled();
     if (++attempts > max_attempts)
       return Status::ResourceExhausted(fmt::format(
           "generation: placed {} of {} clumps; lower bounding_fraction", centres.size(), spec.n));
@@ -94,8 +103,13 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
     sim->AddWall(hi);
   }
   // Add in cell order (z, y, x of the generation grid), stable within a cell.
+  int64_t added = 0;
   for (const auto& bucket : grid)
-    for (int j : bucket) sim->AddBody(id, centres[j], orient[j]);
+    for (int j : bucket) {
+      if (++added % kPollEvery == 0 && stop.stop_requested()) return cancelled();
+      sim->AddBody(id, centres[j], orient[j]);
+    }
+  if (stop.stop_requested()) return cancelled();
   return sim;
 }
 

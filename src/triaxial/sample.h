@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <stop_token>
 
 #include "core/status.h"
 #include "dem/simulation.h"
@@ -45,11 +46,13 @@ struct CloudSpec {
 // orientations uniformly random, at rest, with six walls on the cube's faces. The bodies
 // are added in cell order of their positions (better memory locality in the force loop).
 // Returns InvalidArgument naming n or bounding_fraction, ResourceExhausted when the
-// rejection sampler cannot place every clump.
+// rejection sampler cannot place every clump, Cancelled when `stop` is requested (polled
+// every 1,024 draws and bodies, so within a millisecond; ~1 s to generate 200,000 clumps).
 Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate& t,
                                                        const dem::Material& material,
                                                        const dem::EngineOptions& options,
-                                                       const CloudSpec& spec);
+                                                       const CloudSpec& spec,
+                                                       std::stop_token stop = {});
 
 // A compaction outside a job (`triax lab bench`'s packings, tests): the job's defaults,
 // run by the same Compactor (compaction.h) as the triaxial runner.

@@ -84,6 +84,18 @@ class E2eTest : public ::testing::Test {
     return testutil::GetJob(*stub_, id, out);
   }
 
+  // Polls the job until it is in `want` or `limit` passes; returns the last state seen.
+  v1::JobState WaitState(const std::string& id, v1::JobState want,
+                         std::chrono::milliseconds limit) {
+    const auto end = std::chrono::steady_clock::now() + limit;
+    v1::JobState now = Get(id).state();
+    while (now != want && std::chrono::steady_clock::now() < end) {
+      std::this_thread::sleep_for(5ms);
+      now = Get(id).state();
+    }
+    return now;
+  }
+
   v1::Job WaitFinal(const std::string& id) {
     return testutil::WaitFinalJob(*stub_, id, kJobTimeout);
   }
@@ -319,15 +331,41 @@ TEST_F(E2eTest, CancelQueuedAndRunning) {
     req.set_id(running);
     v1::Job j;
     ASSERT_TRUE(stub_->CancelJob(&ctx, req, &j).ok());
-    EXPECT_LT(std::chrono::steady_clock::now() - t0, 1000ms);
-    EXPECT_EQ(j.state(), v1::JOB_STATE_CANCELLED);
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 300ms);  // it does not wait for the end
+    EXPECT_TRUE(j.state() == v1::JOB_STATE_RUNNING || j.state() == v1::JOB_STATE_CANCELLED)
+        << v1::JobState_Name(j.state());
+    EXPECT_EQ(WaitState(running, v1::JOB_STATE_CANCELLED, 1000ms), v1::JOB_STATE_CANCELLED);
   }
-  EXPECT_EQ(Get(running).state(), v1::JOB_STATE_CANCELLED);
   out = Cli("cancel " + running, &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("FAILED_PRECONDITION"), std::string::npos) << out;
   // The worker is free: a new job completes.
   EXPECT_EQ(WaitFinal(Submit(Tiny())).state(), v1::JOB_STATE_COMPLETED);
+}
+
+// The largest job (200,000 clumps) cancelled during its set-up (generation ~1.3 s here) and
+// during its first steps: the rpc answers at once and the job is CANCELLED within ~1 s (it
+// took 3.5-6.3 s: generation did not poll the stop, and a 59 MB checkpoint was encoded and
+// stored for a job about to be deleted).
+TEST_F(E2eTest, CancelOfTheLargestJobIsPrompt) {
+  StartDaemon();
+  v1::JobSpec big;
+  big.set_num_clumps(200000);
+  for (auto after : {0ms, 2500ms}) {
+    const std::string id = Submit(big);
+    ASSERT_EQ(WaitState(id, v1::JOB_STATE_RUNNING, 10000ms), v1::JOB_STATE_RUNNING);
+    std::this_thread::sleep_for(after);
+    const auto t0 = std::chrono::steady_clock::now();
+    grpc::ClientContext ctx;
+    v1::CancelJobRequest req;
+    req.set_id(id);
+    v1::Job j;
+    ASSERT_TRUE(stub_->CancelJob(&ctx, req, &j).ok());
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 300ms) << after.count();
+    EXPECT_EQ(WaitState(id, v1::JOB_STATE_CANCELLED, 1500ms), v1::JOB_STATE_CANCELLED)
+        << after.count();
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 1500ms) << after.count();
+  }
 }
 
 TEST_F(E2eTest, OneDaemonPerDatabase) {

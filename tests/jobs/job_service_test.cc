@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <mutex>
 #include <set>
 #include <thread>
 
@@ -217,7 +218,7 @@ TEST_F(JobServiceTest, CancelQueuedAndRunning) {
   ASSERT_TRUE(q.ok());
   EXPECT_EQ(q->state(), v1::JOB_STATE_CANCELLED);
   const auto t0 = std::chrono::steady_clock::now();
-  auto r = svc->Cancel(running);
+  auto r = svc->Cancel(running, 2000);  // waiting for the end (the rpc does not)
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->state(), v1::JOB_STATE_CANCELLED);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
@@ -225,6 +226,37 @@ TEST_F(JobServiceTest, CancelQueuedAndRunning) {
   EXPECT_EQ(svc->Cancel("j-unknown").status().code(), StatusCode::kNotFound);
   // The worker is free again.
   EXPECT_TRUE(WaitIdle(*svc));
+}
+
+// Cancel (as the rpc calls it) returns at once, however long the job takes to stop, and the
+// runner is told that a cancelled job needs no checkpoint (a shutdown's stop does).
+TEST_F(JobServiceTest, CancelReturnsAtOnceAndSkipsTheStopCheckpoint) {
+  std::mutex mu;
+  std::vector<bool> seen;  // checkpoint_on_stop's answers
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 100000;
+  fo.period = 2ms;
+  fo.stop_delay = 800ms;  // a slow set-up step
+  fo.on_stop_seen = [&](bool wanted) {
+    std::lock_guard lock(mu);
+    seen.push_back(wanted);
+  };
+  auto svc = Make(testutil::FakeRunner(fo), 1);
+  const std::string id = *svc->Submit(Tiny());
+  while (svc->Get(id)->state() != v1::JOB_STATE_RUNNING) std::this_thread::sleep_for(2ms);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = svc->Cancel(id);
+  const auto answered = std::chrono::steady_clock::now() - t0;
+  ASSERT_TRUE(r.ok());
+  EXPECT_LT(answered, 300ms);  // it waited for the job (~800 ms) before
+  EXPECT_EQ(r->state(), v1::JOB_STATE_RUNNING);
+  EXPECT_EQ(WaitFinal(*svc, id).state(), v1::JOB_STATE_CANCELLED);
+  // A shutdown's stop: the runner keeps its checkpoint.
+  const std::string other = *svc->Submit(Tiny());
+  while (svc->Get(other)->state() != v1::JOB_STATE_RUNNING) std::this_thread::sleep_for(2ms);
+  svc->Shutdown();
+  std::lock_guard lock(mu);
+  EXPECT_EQ(seen, (std::vector<bool>{false, true}));
 }
 
 TEST_F(JobServiceTest, LateSlowAndManyWatchersGetTheSameSequence) {
@@ -690,7 +722,7 @@ TEST_F(CampaignServiceTest, CancelStopsTheRunningJobAndCancelsTheQueuedOnes) {
   for (int i = 0; i < 500 && svc_->GetCampaign(r->id())->running() == 0; ++i)
     std::this_thread::sleep_for(5ms);
   ASSERT_EQ(svc_->GetCampaign(r->id())->running(), 1);
-  auto c = svc_->CancelCampaign(r->id());
+  auto c = svc_->CancelCampaign(r->id(), 2000);  // waiting for the end (the rpc does not)
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_EQ(c->state(), v1::CAMPAIGN_STATE_CANCELLED);
   EXPECT_EQ(c->cancelled(), 4) << c->DebugString();

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -16,11 +17,15 @@
 namespace triax::testutil {
 
 struct FakeRunnerOptions {
-  int samples = 40;                        // seq 0 .. samples-1
-  std::chrono::microseconds period{1000};  // between samples
-  int checkpoint_every = 10;               // samples between checkpoints; 0: never
-  bool throw_at_half = false;              // the runner throws halfway
-  bool fail_at_half = false;               // the runner returns FAILED (NON_FINITE) halfway
+  int samples = 40;                         // seq 0 .. samples-1
+  std::chrono::microseconds period{1000};   // between samples
+  int checkpoint_every = 10;                // samples between checkpoints; 0: never
+  bool throw_at_half = false;               // the runner throws halfway
+  bool fail_at_half = false;                // the runner returns FAILED (NON_FINITE) halfway
+  std::chrono::milliseconds stop_delay{0};  // how long the runner takes to stop once asked
+  // Called when the runner sees its stop, with what cb.checkpoint_on_stop answers (true when
+  // unset): whether the real runner would encode a checkpoint.
+  std::function<void(bool)> on_stop_seen;
 };
 
 // Sample values are a pure function of (seed, seq), so repeats are identical.
@@ -42,6 +47,8 @@ inline server::RunnerFns FakeRunner(FakeRunnerOptions o = {}) {
     protocol::JobOutcome out;
     for (int64_t seq = from; seq < o.samples; ++seq) {
       if (stop.stop_requested()) {
+        if (o.on_stop_seen) o.on_stop_seen(!cb.checkpoint_on_stop || cb.checkpoint_on_stop());
+        std::this_thread::sleep_for(o.stop_delay);
         out.state = v1::JOB_STATE_CANCELLED;
         return out;
       }

@@ -308,6 +308,60 @@ TEST(CancelTest, StopFromAnotherThreadEndsTheRunPromptly) {
   EXPECT_LT(waited, 1.0);
 }
 
+TEST(CancelTest, ACancelNeedsNoCheckpointButAShutdownGetsOne) {
+  for (bool wanted : {false, true}) {
+    v1::JobSpec spec = Small(400, 100e3, 5.0, 0.8);
+    std::stop_source stop;
+    int checkpoints = 0;
+    RunCallbacks cb;
+    cb.on_checkpoint = [&](const std::string&, int64_t) { ++checkpoints; };
+    cb.checkpoint_interval_s = 0.0;  // none but the one on stop
+    cb.checkpoint_on_stop = [wanted] { return wanted; };
+    bool stepping = false;
+    cb.on_sample = [&](const v1::Sample& s) {
+      if (s.step() > 0) stepping = true;  // past the set-up: the stop lands mid-compaction
+      if (stepping) stop.request_stop();
+    };
+    const JobOutcome o = RunTriaxialTest(spec, cb, stop.get_token());
+    EXPECT_EQ(o.state, v1::JOB_STATE_CANCELLED);
+    EXPECT_TRUE(stepping);
+    EXPECT_EQ(checkpoints, wanted ? 1 : 0) << wanted;
+  }
+}
+
+// A cancel during the set-up of the largest job (200,000 clumps: ~1.3 s of generation, 0.3 s
+// of Initialize here) ends it at once: generation polls the stop request. It took 3.3 s
+// (generation, Initialize, then a 59 MB checkpoint) when only the steps polled it.
+TEST(CancelTest, AStopDuringTheSetUpOfALargeJobEndsItPromptly) {
+  v1::JobSpec spec;
+  spec.set_num_clumps(200000);
+  std::stop_source stop;
+  int checkpoints = 0;
+  RunCallbacks cb;
+  cb.on_checkpoint = [&](const std::string&, int64_t) { ++checkpoints; };
+  JobOutcome o;
+  std::thread t([&] { o = RunTriaxialTest(spec, cb, stop.get_token()); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // inside generation
+  const auto t0 = std::chrono::steady_clock::now();
+  stop.request_stop();
+  t.join();
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(o.state, v1::JOB_STATE_CANCELLED);
+  EXPECT_LT(waited, 0.5);
+  EXPECT_EQ(checkpoints, 0);  // no step taken: nothing to save
+
+  // GenerateCloud itself: a stop already requested returns Cancelled before any work.
+  std::stop_source done;
+  done.request_stop();
+  CloudSpec cloud;
+  cloud.n = 200000;
+  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, dem::EngineOptions{},
+                           cloud, done.get_token());
+  EXPECT_EQ(sim.status().code(), StatusCode::kCancelled);
+  EXPECT_NE(sim.status().message().find("generation"), std::string::npos);
+}
+
 TEST(FailureTest, TooSmallSampleWallTimeAndTimeStepEndWithReasons) {
   Recorded tiny = RunSpec(Small(1, 10e3, 5.0, 0.1));
   EXPECT_EQ(tiny.outcome.state, v1::JOB_STATE_FAILED);
