@@ -17,6 +17,7 @@
 #include "client/remote.h"
 #include "client/report/print.h"
 #include "client/spec_input.h"
+#include "triax/v1/json.h"
 #include "triaxial/spec_fields.h"
 
 namespace triax::client {
@@ -155,14 +156,12 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       std::cerr << "triax: " << text.status().message() << "\n";
       return 2;
     }
-    google::protobuf::util::JsonParseOptions opt;
-    opt.ignore_unknown_fields = false;
-    auto st = google::protobuf::util::JsonStringToMessage(*text, &req, opt);
+    std::string err = v1::FromJson(*text, &req);
     // The CLI's spelling of the mode ("mode": "cross", "one-at-a-time") is accepted in a file
     // too: when the file does not parse as it is and its mode is such a string, the mode is
     // taken out (through a Struct, which keeps every other value) and the rest parsed again.
     google::protobuf::Struct raw;
-    if (!st.ok() && google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
+    if (!err.empty() && google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
         raw.fields().contains("mode") && raw.fields().at("mode").has_string_value()) {
       v1::SweepMode mode;
       if (!ParseMode(raw.fields().at("mode").string_value(), &mode)) {
@@ -173,12 +172,11 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       raw.mutable_fields()->erase("mode");
       std::string rest;
       (void)google::protobuf::util::MessageToJsonString(raw, &rest);
-      req.Clear();
-      st = google::protobuf::util::JsonStringToMessage(rest, &req, opt);
+      err = v1::FromJson(rest, &req);
       req.set_mode(mode);
     }
-    if (!st.ok()) {
-      std::cerr << "triax: " << a.preset << " is not a valid campaign: " << st.message() << "\n";
+    if (!err.empty()) {
+      std::cerr << "triax: " << a.preset << " is not a valid campaign: " << err << "\n";
       return 2;
     }
   } else {

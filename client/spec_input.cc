@@ -1,12 +1,11 @@
 #include "client/spec_input.h"
 
-#include <google/protobuf/util/json_util.h>
-
 #include <cerrno>
 #include <cstring>
 #include <fstream>
 #include <sstream>
 
+#include "triax/v1/json.h"
 #include "triaxial/spec_fields.h"
 
 namespace triax::client {
@@ -30,12 +29,8 @@ Result<v1::JobSpec> LoadJobSpec(const std::string& file, const SpecSettings& set
   if (!file.empty()) {
     auto text = ReadTextFile(file);
     if (!text.ok()) return text.status();
-    google::protobuf::util::JsonParseOptions opt;
-    opt.ignore_unknown_fields = false;
-    auto st = google::protobuf::util::JsonStringToMessage(*text, &spec, opt);
-    if (!st.ok())
-      return Status::InvalidArgument(file +
-                                     " is not a valid job spec: " + std::string(st.message()));
+    if (std::string err = v1::FromJson(*text, &spec); !err.empty())
+      return Status::InvalidArgument(file + " is not a valid job spec: " + err);
   }
   for (const auto& [field, value] : sets) {
     Status st = protocol::SetSpecField(&spec, field, value);

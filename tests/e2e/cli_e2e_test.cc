@@ -140,6 +140,20 @@ TEST_F(CliTest, UsageErrorsExitTwoWithDidYouMean) {
   EXPECT_NE(out.find("cannot read " + dir_ + "/nosuch.json: No such file or directory"),
             std::string::npos)
       << out;
+  {  // a number no double can hold: the field is named (protobuf's tokenizer does not)
+    std::ofstream(dir_ + "/huge.json") << R"({"compaction": {"friction_deg": 1e999}})";
+    std::ofstream(dir_ + "/hugecamp.json")
+        << R"({"base": {"num_clumps": 30}, "axes": [{"field": "seed", "values": [1, 1e999]}]})";
+  }
+  out = Cli("submit " + dir_ + "/huge.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("huge.json is not a valid job spec: compaction.friction_deg: 1e999 is "
+                     "outside the range of a double"),
+            std::string::npos)
+      << out;
+  out = Cli("campaign submit " + dir_ + "/hugecamp.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("axes[0].values[1]: 1e999 is outside"), std::string::npos) << out;
   out = Cli("submit --pressure 100psi", &rc);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("--pressure: '100psi' is not a pressure"), std::string::npos) << out;

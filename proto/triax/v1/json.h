@@ -25,4 +25,17 @@ google::protobuf::util::JsonPrintOptions JsonOptions();
 // One JSON object, no newline.
 std::string ToJson(const google::protobuf::Message& m);
 
+// Reads protobuf JSON into *m (cleared first; unknown keys refused). Returns "" or the
+// error naming the field: protobuf's own message for a value of the wrong type
+// ("(compaction.friction_deg): invalid value ..."), and for a number no double can hold
+// (`1e999`), which protobuf's tokenizer refuses before it knows the field, the key path as
+// written in the text: "confining_pressure_pa: 1e999 is outside the range of a double",
+// "axes[0].values[1]: ...".
+std::string FromJson(const std::string& text, google::protobuf::Message* m);
+
+// The key path ("compaction.friction_deg", "axes[0].values[1]") and the token of the first
+// number in `text` that overflows a double; false when there is none (or the text stops
+// being JSON before one).
+bool FindOverflowingNumber(const std::string& text, std::string* path, std::string* token);
+
 }  // namespace triax::v1
