@@ -5,6 +5,7 @@
 #include <atomic>
 
 #include "server/rpc/auth.h"
+#include "server/rpc/raw_call.h"
 #include "server/rpc/status_conversion.h"
 
 namespace triax::server {
@@ -45,27 +46,18 @@ void Executor::Stop() {
 
 namespace {
 
-template <typename F>
-grpc::ServerUnaryReactor* Unary(grpc::CallbackServerContext* ctx, const std::string& token,
-                                F&& body) {
-  auto* reactor = ctx->DefaultReactor();
-  Status st = CheckToken(*ctx, token);
-  if (st.ok()) st = body();
-  reactor->Finish(ToGrpcStatus(st));
-  return reactor;
-}
-
 // One watcher of a job (WatchCursor, WatchEvent) or of a campaign (CampaignCursor,
-// CampaignEvent). Reference counted: OnDone and every pending executor task hold a reference.
+// CampaignEvent), written as raw bytes. Reference counted: OnDone and every pending executor
+// task hold a reference. `pre` not OK (the token, the request's parse) finishes it at once.
 template <typename Event, typename Cursor>
-class WatchReactor final : public grpc::ServerWriteReactor<Event> {
+class WatchReactor final : public grpc::ServerWriteReactor<grpc::ByteBuffer> {
  public:
   using Open = std::function<Result<std::unique_ptr<Cursor>>(std::function<void()> notify)>;
-  WatchReactor(Executor* ex, const Open& open, Status auth) : ex_(ex) {
+  WatchReactor(Executor* ex, const Open& open, Status pre) : ex_(ex) {
     std::lock_guard lock(mu_);
-    if (!auth.ok()) {
+    if (!pre.ok()) {
       finished_ = true;
-      this->Finish(ToGrpcStatus(auth));
+      this->Finish(ToGrpcStatus(pre));
       return;
     }
     auto cur = open([this] { Notify(); });
@@ -149,7 +141,13 @@ class WatchReactor final : public grpc::ServerWriteReactor<Event> {
         grpc::WriteOptions opts;
         if (wrote_any_ && cursor_->HasBuffered()) opts.set_buffer_hint();
         wrote_any_ = true;
-        this->StartWrite(&ev_, opts);
+        wire_.Clear();
+        if (Status st = SerializeReply(ev_, &wire_); !st.ok()) {
+          writing_ = false;
+          FinishLocked(ToGrpcStatus(st));
+          break;
+        }
+        this->StartWrite(&wire_, opts);
         break;
       }
       case Cursor::Kind::kEnd:
@@ -166,7 +164,8 @@ class WatchReactor final : public grpc::ServerWriteReactor<Event> {
   std::atomic<bool> scheduled_{false};
   std::recursive_mutex mu_;
   std::unique_ptr<Cursor> cursor_;  // GUARDED_BY(mu_)
-  Event ev_;                        // GUARDED_BY(mu_); alive until OnWriteDone
+  Event ev_;                        // GUARDED_BY(mu_)
+  grpc::ByteBuffer wire_;           // GUARDED_BY(mu_): ev_ serialized; alive until OnWriteDone
   bool writing_ = false;            // GUARDED_BY(mu_)
   bool wrote_any_ = false;          // GUARDED_BY(mu_)
   bool finished_ = false;           // GUARDED_BY(mu_)
@@ -181,160 +180,190 @@ TriaxServiceImpl::TriaxServiceImpl(JobService* jobs, std::string token)
 TriaxServiceImpl::~TriaxServiceImpl() { executor_.Stop(); }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::SubmitJob(grpc::CallbackServerContext* ctx,
-                                                      const v1::SubmitJobRequest* req,
-                                                      v1::SubmitJobResponse* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto id = jobs_->Submit(req->spec());
-    if (!id.ok()) return id.status();
-    resp->set_id(*id);
-    return Status::Ok();
-  });
+                                                      const grpc::ByteBuffer* wire_req,
+                                                      grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::SubmitJobRequest, v1::SubmitJobResponse>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::SubmitJobRequest& req, v1::SubmitJobResponse* resp) -> Status {
+        auto id = jobs_->Submit(req.spec());
+        if (!id.ok()) return id.status();
+        resp->set_id(*id);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::SubmitCampaign(grpc::CallbackServerContext* ctx,
-                                                           const v1::SubmitCampaignRequest* req,
-                                                           v1::SubmitCampaignResponse* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto r = jobs_->SubmitCampaign(*req);
-    if (!r.ok()) return r.status();
-    *resp = std::move(*r);
-    return Status::Ok();
-  });
+                                                           const grpc::ByteBuffer* wire_req,
+                                                           grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::SubmitCampaignRequest, v1::SubmitCampaignResponse>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::SubmitCampaignRequest& req, v1::SubmitCampaignResponse* resp) -> Status {
+        auto r = jobs_->SubmitCampaign(req);
+        if (!r.ok()) return r.status();
+        *resp = std::move(*r);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::Analyze(grpc::CallbackServerContext* ctx,
-                                                    const v1::AnalyzeRequest* req,
-                                                    v1::AnalysisReport* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto r = analysis_.Analyze(*req);
-    if (!r.ok()) return r.status();
-    *resp = std::move(*r);
-    return Status::Ok();
-  });
+                                                    const grpc::ByteBuffer* wire_req,
+                                                    grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::AnalyzeRequest, v1::AnalysisReport>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::AnalyzeRequest& req, v1::AnalysisReport* resp) -> Status {
+        auto r = analysis_.Analyze(req);
+        if (!r.ok()) return r.status();
+        *resp = std::move(*r);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
-                                                   const v1::GetJobRequest* req, v1::Job* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto j = jobs_->Get(req->id());
-    if (!j.ok()) return j.status();
-    *resp = std::move(*j);
-    return Status::Ok();
-  });
+                                                   const grpc::ByteBuffer* wire_req,
+                                                   grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::GetJobRequest, v1::Job>(
+      ctx, token_, wire_req, wire_resp, [&](const v1::GetJobRequest& req, v1::Job* resp) -> Status {
+        auto j = jobs_->Get(req.id());
+        if (!j.ok()) return j.status();
+        *resp = std::move(*j);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
-                                                     const v1::ListJobsRequest* req,
-                                                     v1::ListJobsResponse* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto r = jobs_->List(*req);
-    if (!r.ok()) return r.status();
-    *resp = std::move(*r);
-    return Status::Ok();
-  });
+                                                     const grpc::ByteBuffer* wire_req,
+                                                     grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::ListJobsRequest, v1::ListJobsResponse>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::ListJobsRequest& req, v1::ListJobsResponse* resp) -> Status {
+        auto r = jobs_->List(req);
+        if (!r.ok()) return r.status();
+        *resp = std::move(*r);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
-                                                      const v1::CancelJobRequest* req,
-                                                      v1::Job* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto j = jobs_->Cancel(req->id());
-    if (!j.ok()) return j.status();
-    *resp = std::move(*j);
-    return Status::Ok();
-  });
+                                                      const grpc::ByteBuffer* wire_req,
+                                                      grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::CancelJobRequest, v1::Job>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::CancelJobRequest& req, v1::Job* resp) -> Status {
+        auto j = jobs_->Cancel(req.id());
+        if (!j.ok()) return j.status();
+        *resp = std::move(*j);
+        return Status::Ok();
+      });
 }
 
-grpc::ServerWriteReactor<v1::WatchEvent>* TriaxServiceImpl::WatchJob(
-    grpc::CallbackServerContext* ctx, const v1::WatchJobRequest* req) {
-  const v1::WatchJobRequest r = *req;
+grpc::ServerWriteReactor<grpc::ByteBuffer>* TriaxServiceImpl::WatchJob(
+    grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* wire_req) {
+  v1::WatchJobRequest r;
+  Status pre = CheckToken(*ctx, token_);
+  if (pre.ok()) pre = ParseRequest(*wire_req, &r);
   return new WatchReactor<v1::WatchEvent, WatchCursor>(
       &executor_, [&](std::function<void()> notify) { return jobs_->Watch(r, std::move(notify)); },
-      CheckToken(*ctx, token_));
+      pre);
 }
 
-grpc::ServerWriteReactor<v1::CampaignEvent>* TriaxServiceImpl::WatchCampaign(
-    grpc::CallbackServerContext* ctx, const v1::WatchCampaignRequest* req) {
-  const v1::WatchCampaignRequest r = *req;
+grpc::ServerWriteReactor<grpc::ByteBuffer>* TriaxServiceImpl::WatchCampaign(
+    grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* wire_req) {
+  v1::WatchCampaignRequest r;
+  Status pre = CheckToken(*ctx, token_);
+  if (pre.ok()) pre = ParseRequest(*wire_req, &r);
   return new WatchReactor<v1::CampaignEvent, CampaignCursor>(
       &executor_,
       [&](std::function<void()> notify) { return jobs_->WatchCampaign(r, std::move(notify)); },
-      CheckToken(*ctx, token_));
+      pre);
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetCampaign(grpc::CallbackServerContext* ctx,
-                                                        const v1::GetCampaignRequest* req,
-                                                        v1::Campaign* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto c = jobs_->GetCampaign(req->id());
-    if (!c.ok()) return c.status();
-    *resp = std::move(*c);
-    return Status::Ok();
-  });
+                                                        const grpc::ByteBuffer* wire_req,
+                                                        grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::GetCampaignRequest, v1::Campaign>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::GetCampaignRequest& req, v1::Campaign* resp) -> Status {
+        auto c = jobs_->GetCampaign(req.id());
+        if (!c.ok()) return c.status();
+        *resp = std::move(*c);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::ListCampaigns(grpc::CallbackServerContext* ctx,
-                                                          const v1::ListCampaignsRequest* req,
-                                                          v1::ListCampaignsResponse* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto r = jobs_->ListCampaigns(*req);
-    if (!r.ok()) return r.status();
-    *resp = std::move(*r);
-    return Status::Ok();
-  });
+                                                          const grpc::ByteBuffer* wire_req,
+                                                          grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::ListCampaignsRequest, v1::ListCampaignsResponse>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::ListCampaignsRequest& req, v1::ListCampaignsResponse* resp) -> Status {
+        auto r = jobs_->ListCampaigns(req);
+        if (!r.ok()) return r.status();
+        *resp = std::move(*r);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::CancelCampaign(grpc::CallbackServerContext* ctx,
-                                                           const v1::CancelCampaignRequest* req,
-                                                           v1::Campaign* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto c = jobs_->CancelCampaign(req->id());
-    if (!c.ok()) return c.status();
-    *resp = std::move(*c);
-    return Status::Ok();
-  });
+                                                           const grpc::ByteBuffer* wire_req,
+                                                           grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::CancelCampaignRequest, v1::Campaign>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::CancelCampaignRequest& req, v1::Campaign* resp) -> Status {
+        auto c = jobs_->CancelCampaign(req.id());
+        if (!c.ok()) return c.status();
+        *resp = std::move(*c);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetSamples(grpc::CallbackServerContext* ctx,
-                                                       const v1::GetSamplesRequest* req,
-                                                       v1::GetSamplesResponse* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto r = jobs_->GetSamples(*req);
-    if (!r.ok()) return r.status();
-    *resp = std::move(*r);
-    return Status::Ok();
-  });
+                                                       const grpc::ByteBuffer* wire_req,
+                                                       grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::GetSamplesRequest, v1::GetSamplesResponse>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::GetSamplesRequest& req, v1::GetSamplesResponse* resp) -> Status {
+        auto r = jobs_->GetSamples(req);
+        if (!r.ok()) return r.status();
+        *resp = std::move(*r);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::ListSnapshots(grpc::CallbackServerContext* ctx,
-                                                          const v1::ListSnapshotsRequest* req,
-                                                          v1::ListSnapshotsResponse* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto r = jobs_->ListSnapshots(*req);
-    if (!r.ok()) return r.status();
-    *resp = std::move(*r);
-    return Status::Ok();
-  });
+                                                          const grpc::ByteBuffer* wire_req,
+                                                          grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::ListSnapshotsRequest, v1::ListSnapshotsResponse>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::ListSnapshotsRequest& req, v1::ListSnapshotsResponse* resp) -> Status {
+        auto r = jobs_->ListSnapshots(req);
+        if (!r.ok()) return r.status();
+        *resp = std::move(*r);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetSnapshot(grpc::CallbackServerContext* ctx,
-                                                        const v1::GetSnapshotRequest* req,
-                                                        v1::ParticleSnapshot* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    auto r = jobs_->GetSnapshot(*req);
-    if (!r.ok()) return r.status();
-    *resp = std::move(*r);
-    return Status::Ok();
-  });
+                                                        const grpc::ByteBuffer* wire_req,
+                                                        grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::GetSnapshotRequest, v1::ParticleSnapshot>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::GetSnapshotRequest& req, v1::ParticleSnapshot* resp) -> Status {
+        auto r = jobs_->GetSnapshot(req);
+        if (!r.ok()) return r.status();
+        *resp = std::move(*r);
+        return Status::Ok();
+      });
 }
 
 grpc::ServerUnaryReactor* TriaxServiceImpl::GetServerInfo(grpc::CallbackServerContext* ctx,
-                                                          const v1::GetServerInfoRequest*,
-                                                          v1::ServerInfo* resp) {
-  return Unary(ctx, token_, [&]() -> Status {
-    *resp = jobs_->Info();
-    return Status::Ok();
-  });
+                                                          const grpc::ByteBuffer* wire_req,
+                                                          grpc::ByteBuffer* wire_resp) {
+  return RawUnary<v1::GetServerInfoRequest, v1::ServerInfo>(
+      ctx, token_, wire_req, wire_resp,
+      [&](const v1::GetServerInfoRequest&, v1::ServerInfo* resp) -> Status {
+        *resp = jobs_->Info();
+        return Status::Ok();
+      });
 }
 
 }  // namespace triax::server

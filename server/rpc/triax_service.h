@@ -1,5 +1,6 @@
-// TriaxServiceImpl: the gRPC shell over JobService (callback API). Each method checks the
-// token, calls one domain handler and converts its Status (status_conversion.cc).
+// TriaxServiceImpl: the gRPC shell over JobService (callback API, raw methods). Each method
+// checks the token, parses its request (INVALID_ARGUMENT when the bytes are not one), calls
+// one domain handler and converts its Status (status_conversion.cc).
 // WatchJob runs one reactor per call with one write in flight; the ProgressHub wakes it
 // through a small executor thread, so no worker thread ever writes to a network stream.
 //
@@ -35,52 +36,68 @@ class Executor {
   std::thread thread_;
 };
 
-class TriaxServiceImpl final : public v1::Triax::CallbackService {
+// Every method raw (ByteBuffer): the request is parsed by RawUnary / the watch (raw_call.h),
+// so bytes that are not the request are INVALID_ARGUMENT saying so, not gRPC's empty
+// UNIMPLEMENTED.
+using RawTriaxService =
+    v1::Triax::WithRawCallbackMethod_SubmitJob<v1::Triax::WithRawCallbackMethod_GetJob<
+        v1::Triax::WithRawCallbackMethod_ListJobs<v1::Triax::WithRawCallbackMethod_CancelJob<
+            v1::Triax::WithRawCallbackMethod_WatchJob<v1::Triax::WithRawCallbackMethod_GetSamples<
+                v1::Triax::WithRawCallbackMethod_ListSnapshots<
+                    v1::Triax::WithRawCallbackMethod_GetSnapshot<
+                        v1::Triax::WithRawCallbackMethod_GetServerInfo<
+                            v1::Triax::WithRawCallbackMethod_SubmitCampaign<
+                                v1::Triax::WithRawCallbackMethod_GetCampaign<
+                                    v1::Triax::WithRawCallbackMethod_ListCampaigns<
+                                        v1::Triax::WithRawCallbackMethod_CancelCampaign<
+                                            v1::Triax::WithRawCallbackMethod_WatchCampaign<
+                                                v1::Triax::WithRawCallbackMethod_Analyze<
+                                                    v1::Triax::Service>>>>>>>>>>>>>>>;
+
+class TriaxServiceImpl final : public RawTriaxService {
  public:
   // `jobs` is borrowed. An empty `token` accepts every call.
   TriaxServiceImpl(JobService* jobs, std::string token);
   ~TriaxServiceImpl() override;
 
-  grpc::ServerUnaryReactor* SubmitJob(grpc::CallbackServerContext* ctx,
-                                      const v1::SubmitJobRequest* req,
-                                      v1::SubmitJobResponse* resp) override;
-  grpc::ServerUnaryReactor* GetJob(grpc::CallbackServerContext* ctx, const v1::GetJobRequest* req,
-                                   v1::Job* resp) override;
-  grpc::ServerUnaryReactor* ListJobs(grpc::CallbackServerContext* ctx,
-                                     const v1::ListJobsRequest* req,
-                                     v1::ListJobsResponse* resp) override;
-  grpc::ServerUnaryReactor* CancelJob(grpc::CallbackServerContext* ctx,
-                                      const v1::CancelJobRequest* req, v1::Job* resp) override;
-  grpc::ServerWriteReactor<v1::WatchEvent>* WatchJob(grpc::CallbackServerContext* ctx,
-                                                     const v1::WatchJobRequest* req) override;
+  grpc::ServerUnaryReactor* SubmitJob(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                      grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* GetJob(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                   grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* ListJobs(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                     grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* CancelJob(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                      grpc::ByteBuffer* resp) override;
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* WatchJob(grpc::CallbackServerContext* ctx,
+                                                       const grpc::ByteBuffer* req) override;
   grpc::ServerUnaryReactor* GetSamples(grpc::CallbackServerContext* ctx,
-                                       const v1::GetSamplesRequest* req,
-                                       v1::GetSamplesResponse* resp) override;
+                                       const grpc::ByteBuffer* req,
+                                       grpc::ByteBuffer* resp) override;
   grpc::ServerUnaryReactor* ListSnapshots(grpc::CallbackServerContext* ctx,
-                                          const v1::ListSnapshotsRequest* req,
-                                          v1::ListSnapshotsResponse* resp) override;
+                                          const grpc::ByteBuffer* req,
+                                          grpc::ByteBuffer* resp) override;
   grpc::ServerUnaryReactor* GetSnapshot(grpc::CallbackServerContext* ctx,
-                                        const v1::GetSnapshotRequest* req,
-                                        v1::ParticleSnapshot* resp) override;
-  grpc::ServerUnaryReactor* SubmitCampaign(grpc::CallbackServerContext* ctx,
-                                           const v1::SubmitCampaignRequest* req,
-                                           v1::SubmitCampaignResponse* resp) override;
-  grpc::ServerUnaryReactor* GetCampaign(grpc::CallbackServerContext* ctx,
-                                        const v1::GetCampaignRequest* req,
-                                        v1::Campaign* resp) override;
-  grpc::ServerUnaryReactor* ListCampaigns(grpc::CallbackServerContext* ctx,
-                                          const v1::ListCampaignsRequest* req,
-                                          v1::ListCampaignsResponse* resp) override;
-  grpc::ServerUnaryReactor* CancelCampaign(grpc::CallbackServerContext* ctx,
-                                           const v1::CancelCampaignRequest* req,
-                                           v1::Campaign* resp) override;
-  grpc::ServerWriteReactor<v1::CampaignEvent>* WatchCampaign(
-      grpc::CallbackServerContext* ctx, const v1::WatchCampaignRequest* req) override;
+                                        const grpc::ByteBuffer* req,
+                                        grpc::ByteBuffer* resp) override;
   grpc::ServerUnaryReactor* GetServerInfo(grpc::CallbackServerContext* ctx,
-                                          const v1::GetServerInfoRequest* req,
-                                          v1::ServerInfo* resp) override;
-  grpc::ServerUnaryReactor* Analyze(grpc::CallbackServerContext* ctx, const v1::AnalyzeRequest* req,
-                                    v1::AnalysisReport* resp) override;
+                                          const grpc::ByteBuffer* req,
+                                          grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* SubmitCampaign(grpc::CallbackServerContext* ctx,
+                                           const grpc::ByteBuffer* req,
+                                           grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* GetCampaign(grpc::CallbackServerContext* ctx,
+                                        const grpc::ByteBuffer* req,
+                                        grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* ListCampaigns(grpc::CallbackServerContext* ctx,
+                                          const grpc::ByteBuffer* req,
+                                          grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* CancelCampaign(grpc::CallbackServerContext* ctx,
+                                           const grpc::ByteBuffer* req,
+                                           grpc::ByteBuffer* resp) override;
+  grpc::ServerWriteReactor<grpc::ByteBuffer>* WatchCampaign(grpc::CallbackServerContext* ctx,
+                                                            const grpc::ByteBuffer* req) override;
+  grpc::ServerUnaryReactor* Analyze(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                    grpc::ByteBuffer* resp) override;
 
  private:
   JobService* jobs_;

@@ -10,28 +10,34 @@
 
 namespace triax::server {
 
-class TriaxWorkerServiceImpl final : public v1::TriaxWorker::CallbackService {
+// Raw methods (server/rpc/raw_call.h): a request that does not parse is INVALID_ARGUMENT.
+using RawTriaxWorkerService = v1::TriaxWorker::WithRawCallbackMethod_FetchJob<
+    v1::TriaxWorker::WithRawCallbackMethod_PushSamples<
+        v1::TriaxWorker::WithRawCallbackMethod_SaveCheckpoint<
+            v1::TriaxWorker::WithRawCallbackMethod_Finish<
+                v1::TriaxWorker::WithRawCallbackMethod_PutSnapshot<
+                    v1::TriaxWorker::WithRawCallbackMethod_Heartbeat<v1::TriaxWorker::Service>>>>>>;
+
+class TriaxWorkerServiceImpl final : public RawTriaxWorkerService {
  public:
   // `executor` is borrowed.
   explicit TriaxWorkerServiceImpl(SlurmExecutor* executor) : executor_(executor) {}
 
-  grpc::ServerUnaryReactor* FetchJob(grpc::CallbackServerContext* ctx,
-                                     const v1::FetchJobRequest* req,
-                                     v1::FetchJobResponse* resp) override;
+  grpc::ServerUnaryReactor* FetchJob(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                     grpc::ByteBuffer* resp) override;
   grpc::ServerUnaryReactor* PushSamples(grpc::CallbackServerContext* ctx,
-                                        const v1::PushSamplesRequest* req,
-                                        v1::PushSamplesResponse* resp) override;
+                                        const grpc::ByteBuffer* req,
+                                        grpc::ByteBuffer* resp) override;
   grpc::ServerUnaryReactor* SaveCheckpoint(grpc::CallbackServerContext* ctx,
-                                           const v1::SaveCheckpointRequest* req,
-                                           v1::SaveCheckpointResponse* resp) override;
-  grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* ctx, const v1::FinishRequest* req,
-                                   v1::FinishResponse* resp) override;
+                                           const grpc::ByteBuffer* req,
+                                           grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* Finish(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                   grpc::ByteBuffer* resp) override;
   grpc::ServerUnaryReactor* PutSnapshot(grpc::CallbackServerContext* ctx,
-                                        const v1::PutSnapshotRequest* req,
-                                        v1::PutSnapshotResponse* resp) override;
-  grpc::ServerUnaryReactor* Heartbeat(grpc::CallbackServerContext* ctx,
-                                      const v1::HeartbeatRequest* req,
-                                      v1::HeartbeatResponse* resp) override;
+                                        const grpc::ByteBuffer* req,
+                                        grpc::ByteBuffer* resp) override;
+  grpc::ServerUnaryReactor* Heartbeat(grpc::CallbackServerContext* ctx, const grpc::ByteBuffer* req,
+                                      grpc::ByteBuffer* resp) override;
 
  private:
   SlurmExecutor* executor_;

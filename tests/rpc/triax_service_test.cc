@@ -3,6 +3,7 @@
 // token check; 50 concurrent watchers receiving identical sequences.
 #include "server/rpc/triax_service.h"
 
+#include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
@@ -11,6 +12,7 @@
 #include <thread>
 
 #include "server/rpc/auth.h"
+#include "server/rpc/worker_service.h"
 #include "server/store/sqlite_store.h"
 #include "testutil/service_fakes.h"
 
@@ -59,6 +61,7 @@ class InProcServer {
     jobs_.reset();
   }
   v1::Triax::Stub* stub() { return stub_.get(); }
+  std::shared_ptr<grpc::Channel> channel() { return channel_; }
   SqliteStore* store() { return store_.get(); }
 
   // Everything a request could have changed: jobs, their states and sample counts.
@@ -306,6 +309,106 @@ TEST(TriaxServiceRpc, RejectsBadRequestsNamingTheFieldAndChangesNothing) {
     EXPECT_LE(st.error_message().size(), 1024u);
   }
   EXPECT_EQ(srv.Fingerprint(), before);
+}
+
+// Bytes sent raw (grpc::GenericStub) to a method.
+grpc::Status RawCall(std::shared_ptr<grpc::Channel> channel, const std::string& method,
+                     const std::string& bytes, const std::string& token = "",
+                     std::string* reply = nullptr) {
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+  if (!token.empty()) ctx.AddMetadata("authorization", token);
+  grpc::Slice slice(bytes);
+  grpc::ByteBuffer req(&slice, 1), resp;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool done = false;
+  grpc::Status out;
+  stub.UnaryCall(&ctx, method, grpc::StubOptions(), &req, &resp, [&](grpc::Status st) {
+    std::lock_guard lock(mu);
+    out = std::move(st);
+    done = true;
+    cv.notify_one();
+  });
+  std::unique_lock lock(mu);
+  cv.wait(lock, [&] { return done; });
+  if (reply) {
+    std::vector<grpc::Slice> slices;
+    (void)resp.Dump(&slices);
+    reply->clear();
+    for (const auto& sl : slices)
+      reply->append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  }
+  return out;
+}
+
+// Bytes that are not the request: INVALID_ARGUMENT saying the request could not be parsed
+// (gRPC's typed callback handlers answered UNIMPLEMENTED with an empty message), unary and
+// streaming methods alike; the token is checked first; good bytes still work; nothing stored.
+TEST(TriaxServiceRpc, UnparseableRequestsAreInvalidArgumentSayingSo) {
+  InProcServer srv("garbage", {});
+  // A length-delimited field 1 announcing 100 bytes and carrying 2; a string that is not UTF-8.
+  const std::string truncated(
+      "\x0a\x64"
+      "ab",
+      4);
+  const std::string not_utf8("\x0a\x02\xff\xfe", 4);
+  for (const char* method :
+       {"/triax.v1.Triax/SubmitJob", "/triax.v1.Triax/GetJob", "/triax.v1.Triax/CancelJob",
+        "/triax.v1.Triax/WatchJob", "/triax.v1.Triax/SubmitCampaign",
+        "/triax.v1.Triax/WatchCampaign", "/triax.v1.Triax/Analyze"}) {
+    grpc::Status st = RawCall(srv.channel(), method, truncated);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method;
+    EXPECT_NE(st.error_message().find("request: the 4 bytes received could not be parsed as a "
+                                      "triax.v1."),
+              std::string::npos)
+        << method << ": " << st.error_message();
+  }
+  grpc::Status st = RawCall(srv.channel(), "/triax.v1.Triax/GetJob", not_utf8);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("triax.v1.GetJobRequest"), std::string::npos)
+      << st.error_message();
+  EXPECT_EQ(srv.Fingerprint(), "");
+  // Well-formed bytes through the same raw path: parsed and answered.
+  v1::GetJobRequest get;
+  get.set_id("j-000000000000");
+  st = RawCall(srv.channel(), "/triax.v1.Triax/GetJob", get.SerializeAsString());
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
+  std::string reply;
+  ASSERT_TRUE(RawCall(srv.channel(), "/triax.v1.Triax/GetServerInfo", "", "", &reply).ok());
+  v1::ServerInfo info;
+  ASSERT_TRUE(info.ParseFromString(reply));
+  EXPECT_EQ(info.workers(), 1);
+  // An unknown method is still UNIMPLEMENTED.
+  EXPECT_EQ(RawCall(srv.channel(), "/triax.v1.Triax/NoSuch", "").error_code(),
+            grpc::StatusCode::UNIMPLEMENTED);
+
+  {  // the worker service too (the parse fails before the executor is used)
+    TriaxWorkerServiceImpl worker(nullptr);
+    grpc::ServerBuilder b;
+    int port = 0;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    b.RegisterService(&worker);
+    auto server = b.BuildAndStart();
+    auto ch = grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
+                                  grpc::InsecureChannelCredentials());
+    st = RawCall(ch, "/triax.v1.TriaxWorker/FetchJob", truncated);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("triax.v1.FetchJobRequest"), std::string::npos)
+        << st.error_message();
+    server->Shutdown(std::chrono::system_clock::now() + 1s);
+    server->Wait();
+  }
+
+  Options with_token;
+  with_token.token = "s3cret";
+  InProcServer locked("garbage_token", with_token);
+  EXPECT_EQ(RawCall(locked.channel(), "/triax.v1.Triax/SubmitJob", truncated).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(RawCall(locked.channel(), "/triax.v1.Triax/SubmitJob", truncated, "Bearer s3cret")
+                .error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
 }
 
 TEST(TriaxServiceRpc, QueueLimit) {
