@@ -3,7 +3,7 @@
 file(GLOB TRIAX_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/report/*.cc)
 add_library(triax_report STATIC ${TRIAX_REPORT_SOURCES})
 target_include_directories(triax_report PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(triax_report PUBLIC triax_analysis triax_proto_msgs PRIVATE fmt::fmt)
+target_link_libraries(triax_report PUBLIC triax_analysis triax_protocol triax_proto_msgs PRIVATE fmt::fmt)
 
 file(GLOB TRIAX_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 if(TRIAX_CLI_SOURCES)

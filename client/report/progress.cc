@@ -12,63 +12,27 @@
 namespace triax::client {
 
 ProgressTracker::ProgressTracker(const v1::JobSpec& spec)
-    : pc_pa_(spec.has_confining_pressure_pa() ? spec.confining_pressure_pa() : 100e3),
-      unbalanced_max_(spec.compaction().has_unbalanced_max() ? spec.compaction().unbalanced_max()
-                                                             : 1e-2),
-      stop_strain_(spec.shear().has_stop_strain() ? spec.shear().stop_strain() : 0.8),
-      n_(spec.has_num_clumps() ? spec.num_clumps() : 7500) {}
-
-void ProgressTracker::Add(const v1::Sample& s) {
-  if (!any_ || s.phase() != phase_) {
-    // A new phase: its clock starts at the last sample of the previous one (or here).
-    phase_wall0_ = any_ ? last_.wall_time_s() : s.wall_time_s();
-    phase_ = s.phase();
-    progress_ = 0;
-    u_max_seen_ = 0;
-  }
-  any_ = true;
-  last_ = s;
-  double f = 0;
-  if (s.phase() == v1::PHASE_SHEAR) {
-    f = stop_strain_ > 0 ? s.eps_ax() / stop_strain_ : 0;
-  } else if (s.phase() == v1::PHASE_COMPACTION) {
-    const double fp = pc_pa_ > 0 ? std::clamp(s.p_pa() / pc_pa_, 0.0, 1.0) : 0.0;
-    double fu = 0;
-    if (fp > 0.9) {
-      u_max_seen_ = std::max(u_max_seen_, s.unbalanced());
-      if (s.unbalanced() <= unbalanced_max_)
-        fu = 1;
-      else if (u_max_seen_ > unbalanced_max_ && s.unbalanced() > 0)
-        fu = std::log(u_max_seen_ / s.unbalanced()) / std::log(u_max_seen_ / unbalanced_max_);
-    }
-    f = 0.5 * fp + 0.5 * std::clamp(fu, 0.0, 1.0);
-  }
-  progress_ = std::max(progress_, std::clamp(f, 0.0, 1.0));
-}
-
-double ProgressTracker::eta_s() const {
-  if (!any_ || progress_ < 0.02) return -1;
-  if (progress_ >= 1) return 0;
-  const double elapsed = last_.wall_time_s() - phase_wall0_;
-  if (elapsed <= 0) return -1;
-  return elapsed * (1 - progress_) / progress_;
-}
+    : est_(spec), n_(spec.has_num_clumps() ? spec.num_clumps() : 7500) {}
 
 std::string ProgressTracker::Line(int width) const {
   width = std::max(width, 20);
   const int limit = width - 1;
-  const std::string pct = fmt::format("{:3.0f}%", 100 * progress_);
-  const std::string phase = any_ ? std::string(phase_ == v1::PHASE_SHEAR ? "shear" : "compaction")
-                                 : std::string("waiting");
+  const bool any = est_.any();
+  const double done = est_.progress();
+  const v1::Sample& last = est_.last();
+  const std::string pct = fmt::format("{:3.0f}%", 100 * done);
+  const std::string phase =
+      any ? std::string(est_.phase() == v1::PHASE_SHEAR ? "shear" : "compaction")
+          : std::string("waiting");
   // Fields by importance; the tail ones are dropped first when the line does not fit.
   std::vector<std::string> fields = {fmt::format("{} {}", pct, phase),
                                      fmt::format("ETA {}", FormatEta(eta_s()))};
-  if (any_) {
-    fields.insert(fields.begin() + 1, fmt::format("eps_ax={:.4f}", last_.eps_ax()));
-    fields.push_back(fmt::format("q={:.4g}kPa", last_.q_pa() / 1e3));
-    fields.push_back(fmt::format("eps_V={:+.4f}", last_.eps_v()));
-    fields.push_back(fmt::format("rattlers={} ({:.1f}%)", last_.rattlers(),
-                                 100.0 * static_cast<double>(last_.rattlers()) / std::max(1, n_)));
+  if (any) {
+    fields.insert(fields.begin() + 1, fmt::format("eps_ax={:.4f}", last.eps_ax()));
+    fields.push_back(fmt::format("q={:.4g}kPa", last.q_pa() / 1e3));
+    fields.push_back(fmt::format("eps_V={:+.4f}", last.eps_v()));
+    fields.push_back(fmt::format("rattlers={} ({:.1f}%)", last.rattlers(),
+                                 100.0 * static_cast<double>(last.rattlers()) / std::max(1, n_)));
   }
   constexpr int kMinBar = 10, kMaxBar = 40;
   for (;;) {
@@ -80,7 +44,7 @@ std::string ProgressTracker::Line(int width) const {
     const int room = limit - static_cast<int>(stats.size()) - 2;  // the brackets
     if (room >= kMinBar || fields.size() <= 1) {
       const int bar = std::clamp(room, 0, kMaxBar);
-      const int fill = static_cast<int>(progress_ * bar);
+      const int fill = static_cast<int>(done * bar);
       std::string line(1, '[');
       line.append(fill, '#');
       line.append(bar - fill, '.');
@@ -94,11 +58,12 @@ std::string ProgressTracker::Line(int width) const {
 }
 
 std::string ProgressTracker::Record() const {
+  const v1::Sample& last = est_.last();
   return fmt::format(
       "seq={} phase={} eps_ax={:.6f} q_kpa={:.6g} eps_v={:.6f} rattlers={} progress={:.3f} "
       "eta_s={:.1f}",
-      last_.seq(), v1::Phase_Name(last_.phase()).substr(6), last_.eps_ax(), last_.q_pa() / 1e3,
-      last_.eps_v(), last_.rattlers(), progress_, eta_s());
+      last.seq(), v1::Phase_Name(last.phase()).substr(6), last.eps_ax(), last.q_pa() / 1e3,
+      last.eps_v(), last.rattlers(), progress(), eta_s());
 }
 
 std::string FormatEta(double s) {

@@ -1,12 +1,8 @@
 // Progress of one triaxial test from its samples, per phase, for `triax watch` and `triax run
-// --local`: a bar that fits the terminal, the phase's progress and the phase's ETA.
-//
-// Compaction: half for the pressure reached (p / P_c, up to 1), half for the settling that
-// follows (u_F from its largest value down to compaction.unbalanced_max, on a log scale);
-// never shown going backwards. Shear: eps_ax / shear.stop_strain. Each phase's ETA
-// extrapolates its own rate, from the wall time at which the phase started: compaction time
-// is never counted at shear's rate. A watcher joining late (--from-seq) starts the clock at
-// its first sample.
+// --local`: a bar that fits the terminal, the phase's progress and the phase's ETA. The
+// estimate itself is protocol::ProgressEstimator (src/triaxial/progress.h), the same one the
+// daemon reports in Job.progress / Job.eta_s, so `list`, `show` and `watch` agree. A watcher
+// joining late (--from-seq) starts the phase clock at its first sample.
 //
 // Thread safety: none (one tracker per watcher).
 #pragma once
@@ -14,6 +10,7 @@
 #include <string>
 
 #include "triax/v1/triax.pb.h"
+#include "triaxial/progress.h"
 
 namespace triax::client {
 
@@ -23,12 +20,12 @@ class ProgressTracker {
   // the study's defaults.
   explicit ProgressTracker(const v1::JobSpec& spec);
 
-  void Add(const v1::Sample& s);
+  void Add(const v1::Sample& s) { est_.Add(s); }
 
   // The current phase's progress in [0, 1]; 0 before any sample.
-  double progress() const { return progress_; }
+  double progress() const { return est_.progress(); }
   // Seconds left in the current phase; < 0 when unknown (too little progress yet).
-  double eta_s() const;
+  double eta_s() const { return est_.eta_s(); }
   // One line of at most width - 1 characters (a full-width line wraps on some terminals):
   // bar, percent, phase, eps_ax, q, eps_V, rattlers and ETA; the bar shrinks first, then the
   // least important fields are dropped.
@@ -38,14 +35,8 @@ class ProgressTracker {
   std::string Record() const;
 
  private:
-  double pc_pa_, unbalanced_max_, stop_strain_;
+  protocol::ProgressEstimator est_;
   int n_;
-  v1::Sample last_;
-  bool any_ = false;
-  v1::Phase phase_ = v1::PHASE_UNSPECIFIED;
-  double phase_wall0_ = 0;  // wall time at which the current phase started [s]
-  double u_max_seen_ = 0;   // largest u_F of compaction after P_c was first reached
-  double progress_ = 0;
 };
 
 // "12s", "3m05s", "1h02m"; "--" when s < 0.

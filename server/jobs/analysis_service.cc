@@ -21,7 +21,7 @@ Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& re
   f.campaign_id = req.campaign_id();
   f.limit = kJobPage;
   TRIAX_RETURN_IF_ERROR(ForEachJob(store_, f, [&](const JobRecord& rec) {
-    jobs.push_back({ToJobProto(rec), {}});
+    jobs.push_back({ToJobProto(rec, nullptr), {}});  // results, not progress
   }));
   if (jobs.empty())
     return Status::NotFound("campaign_id: no job carries campaign id " + req.campaign_id());

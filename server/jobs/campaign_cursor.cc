@@ -33,8 +33,16 @@ Result<v1::Campaign> LoadCampaign(Store* store, const std::string& id, int64_t n
     JobFilter f;
     f.state = v1::JOB_STATE_RUNNING;
     f.campaign_id = id;
-    TRIAX_RETURN_IF_ERROR(
-        ForEachJob(store, f, [&](const JobRecord& j) { work += ToJobProto(j).progress(); }));
+    // Each running job's whole-test fraction by the one estimate (progress.h).
+    Status fold;
+    TRIAX_RETURN_IF_ERROR(ForEachJob(store, f, [&](const JobRecord& j) {
+      auto est = FoldProgress(store, j);
+      if (est.ok())
+        work += est->JobFraction();
+      else if (fold.ok())
+        fold = est.status();
+    }));
+    TRIAX_RETURN_IF_ERROR(fold);
   }
   const bool all_ended = ended == total;
   c.set_progress(total > 0 ? std::clamp(work / total, 0.0, 1.0) : 1.0);
@@ -95,7 +103,7 @@ Result<CampaignCursor::Kind> CampaignCursor::Next(v1::CampaignEvent* ev) {
     if (!rec.ok() || rec->spec.campaign_id() != id_) continue;  // another campaign's job
     auto c = LoadCampaign(store_, id_, NowUnixMs());
     if (!c.ok()) return c.status();
-    *ev->mutable_job() = ToJobProto(*rec);
+    *ev->mutable_job() = ToJobProto(*rec, store_);
     *ev->mutable_campaign() = std::move(*c);
     done_ = CampaignEnded(ev->campaign());
     if (done_) pending_.clear();

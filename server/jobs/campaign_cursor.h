@@ -3,8 +3,9 @@
 // campaign's event sequence (the campaign first, then one event per state change of any of
 // its jobs, ending after the event in which every job has ended).
 //
-// Progress: ended jobs count 1, running ones their own progress (ToJobProto), queued ones 0,
-// over the number of jobs. ETA: the time since the first job started times
+// Progress: ended jobs count 1, running ones their whole-test fraction by the one estimate
+// (protocol::ProgressEstimator::JobFraction over their stored samples), queued ones 0, over
+// the number of jobs. ETA: the time since the first job started times
 // (1 - progress) / progress; it assumes the remaining work runs at the rate seen so far (so it
 // already counts the workers in parallel), and is unknown (< 0) below 1 % progress.
 //

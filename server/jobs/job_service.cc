@@ -385,7 +385,7 @@ Result<v1::Job> JobService::Get(const std::string& id) {
   TRIAX_RETURN_IF_ERROR(CheckId(id));
   auto rec = store_->GetJob(id);
   if (!rec.ok()) return rec.status();
-  return ToJobProto(*rec);
+  return ToJobProto(*rec, store_);
 }
 
 Result<v1::ListJobsResponse> JobService::List(const v1::ListJobsRequest& req) {
@@ -411,7 +411,7 @@ Result<v1::ListJobsResponse> JobService::List(const v1::ListJobsRequest& req) {
   if (!jobs.ok()) return jobs.status();
   v1::ListJobsResponse resp;
   for (int32_t i = 0; i < static_cast<int32_t>(jobs->size()) && i < page; ++i)
-    *resp.add_jobs() = ToJobProto((*jobs)[i]);
+    *resp.add_jobs() = ToJobProto((*jobs)[i], store_);
   if (static_cast<int32_t>(jobs->size()) > page)
     resp.set_next_page_token(std::to_string((*jobs)[page - 1].order));
   return resp;

@@ -1,18 +1,33 @@
 #include "server/jobs/watch_cursor.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 
 namespace triax::server {
 
 namespace {
 constexpr int32_t kPage = 512;
-}
+constexpr int32_t kFoldPage = 4096;
+}  // namespace
 
 bool IsFinal(v1::JobState s) {
   return s == v1::JOB_STATE_COMPLETED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
 }
 
-v1::Job ToJobProto(const JobRecord& r) {
+Result<protocol::ProgressEstimator> FoldProgress(Store* store, const JobRecord& rec) {
+  protocol::ProgressEstimator est(rec.spec);
+  for (int64_t from = 0; from < rec.num_samples;) {
+    auto page = store->GetSamples(rec.id, from, kFoldPage);
+    if (!page.ok()) return page.status();
+    if (page->empty()) break;
+    est.AddAll(*page);
+    from = page->back().seq() + 1;
+  }
+  return est;
+}
+
+v1::Job ToJobProto(const JobRecord& r, Store* store) {
   v1::Job j;
   j.set_id(r.id);
   j.set_state(r.state);
@@ -30,12 +45,14 @@ v1::Job ToJobProto(const JobRecord& r) {
   if (r.state == v1::JOB_STATE_COMPLETED) {
     progress = 1;
     eta = 0;
-  } else if (r.last_sample && r.last_sample->phase() == v1::PHASE_SHEAR &&
-             r.spec.shear().stop_strain() > 0) {
-    // Shear dominates the cost: the strain fraction is the progress.
-    progress = std::clamp(r.last_sample->eps_ax() / r.spec.shear().stop_strain(), 0.0, 1.0);
-    const double elapsed_s = r.started_unix_ms > 0 ? r.last_sample->wall_time_s() : 0;
-    if (progress > 0.01 && elapsed_s > 0) eta = elapsed_s * (1 - progress) / progress;
+  } else if (store && r.num_samples > 0 && r.state != v1::JOB_STATE_QUEUED) {
+    auto est = FoldProgress(store, r);
+    if (est.ok()) {
+      progress = est->progress();
+      if (r.state == v1::JOB_STATE_RUNNING) eta = est->eta_s();
+    } else {
+      spdlog::warn("job {}: progress not estimated: {}", r.id, est.status().ToString());
+    }
   }
   j.set_progress(progress);
   j.set_eta_s(eta);
@@ -60,7 +77,7 @@ void WatchCursor::Close() {
 Result<v1::Job> WatchCursor::LoadJob() {
   auto rec = store_->GetJob(id_);
   if (!rec.ok()) return rec.status();
-  return ToJobProto(*rec);
+  return ToJobProto(*rec, store_);
 }
 
 Status WatchCursor::CatchUp(bool until_empty) {

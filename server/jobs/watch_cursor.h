@@ -16,6 +16,7 @@
 
 #include "server/jobs/progress_hub.h"
 #include "server/store/store.h"
+#include "triaxial/progress.h"
 
 namespace triax::server {
 
@@ -55,8 +56,14 @@ class WatchCursor {
   bool done_ = false;
 };
 
-// The API view of a stored job, with progress and ETA estimated from its last sample.
-v1::Job ToJobProto(const JobRecord& rec);
+// The API view of a stored job. Progress and ETA are protocol::ProgressEstimator's
+// (src/triaxial/progress.h, what `triax watch` shows) over the job's stored samples: the
+// current phase's progress and ETA while RUNNING; where it stopped, ETA unknown (-1), when
+// FAILED or CANCELLED; 1 and 0 when COMPLETED; 0 and -1 when QUEUED. `store` null: no
+// samples read (progress 0 unless COMPLETED; for callers that only need the rest).
+v1::Job ToJobProto(const JobRecord& rec, Store* store);
+// The estimator over every stored sample of the job, in seq order.
+Result<protocol::ProgressEstimator> FoldProgress(Store* store, const JobRecord& rec);
 bool IsFinal(v1::JobState s);
 
 }  // namespace triax::server

@@ -13,6 +13,7 @@
 #include <set>
 #include <thread>
 
+#include "client/report/progress.h"
 #include "server/store/sqlite_store.h"
 #include "testutil/service_fakes.h"
 
@@ -257,6 +258,109 @@ TEST_F(JobServiceTest, CancelReturnsAtOnceAndSkipsTheStopCheckpoint) {
   svc->Shutdown();
   std::lock_guard lock(mu);
   EXPECT_EQ(seen, (std::vector<bool>{false, true}));
+}
+
+// One progress estimate (src/triaxial/progress.h): a running job at a known state has the
+// same progress and ETA in GetJob / ListJobs (the daemon, folding its stored samples) as in
+// the CLI's watch tracker fed the same samples; and the numbers are the per-phase ones.
+// (The daemon used to report 0 during compaction and the whole job's wall time at shear's
+// rate as the ETA.)
+TEST_F(JobServiceTest, ListShowAndWatchAgreeOnProgressAndEta) {
+  auto sample = [](int64_t seq, v1::Phase phase, double wall, double p, double u, double eps) {
+    v1::Sample s;
+    s.set_seq(seq);
+    s.set_phase(phase);
+    s.set_wall_time_s(wall);
+    s.set_p_pa(p);
+    s.set_unbalanced(u);
+    s.set_eps_ax(eps);
+    return s;
+  };
+  // P_c 100 kPa, u_F to 1e-2, stop strain 0.8 (Tiny() + these).
+  const std::vector<v1::Sample> compaction = {
+      sample(0, v1::PHASE_COMPACTION, 0, 0, 0, 0),
+      sample(1, v1::PHASE_COMPACTION, 2, 50e3, 5, 0),      // 0.25: half of P_c
+      sample(2, v1::PHASE_COMPACTION, 4, 100e3, 1, 0),     // 0.5: P_c, u_F at its largest (1)
+      sample(3, v1::PHASE_COMPACTION, 8, 100e3, 0.1, 0)};  // 0.75: u_F halfway on a log scale
+  std::vector<v1::Sample> both = compaction;
+  both.push_back(sample(4, v1::PHASE_COMPACTION, 10, 100e3, 0.005, 0));  // done at 10 s
+  both.push_back(sample(5, v1::PHASE_SHEAR, 12, 100e3, 0.01, 0.1));
+  both.push_back(sample(6, v1::PHASE_SHEAR, 20, 100e3, 0.01, 0.2));  // 0.25 in 10 s of shear
+  struct Want {
+    double progress, eta_s;
+  };
+  for (const auto& [samples, want] :
+       {std::pair{compaction, Want{0.75, 8.0 * 0.25 / 0.75}}, std::pair{both, Want{0.25, 30.0}}}) {
+    RunnerFns r = testutil::FakeRunner();
+    const std::vector<v1::Sample> emit = samples;
+    r.run = [emit](const v1::JobSpec&, const protocol::RunCallbacks& cb, std::stop_token stop) {
+      for (const v1::Sample& s : emit) cb.on_sample(s);
+      while (!stop.stop_requested()) std::this_thread::sleep_for(2ms);  // RUNNING, held there
+      protocol::JobOutcome o;
+      o.state = v1::JOB_STATE_CANCELLED;
+      return o;
+    };
+    auto svc = Make(r, 1);
+    v1::JobSpec spec = Tiny();
+    spec.set_confining_pressure_pa(100e3);
+    spec.mutable_compaction()->set_unbalanced_max(1e-2);
+    spec.mutable_shear()->set_stop_strain(0.8);
+    const std::string id = *svc->Submit(spec);
+    const auto end = std::chrono::steady_clock::now() + 10s;
+    while (svc->Get(id)->num_samples() < static_cast<int64_t>(emit.size()) &&
+           std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(2ms);
+    const v1::Job shown = *svc->Get(id);
+    ASSERT_EQ(shown.state(), v1::JOB_STATE_RUNNING);
+    ASSERT_EQ(shown.num_samples(), static_cast<int64_t>(emit.size()));
+    client::ProgressTracker watch(shown.spec());  // what `triax watch ID` computes
+    auto stored = svc->GetSamples([&] {
+      v1::GetSamplesRequest q;
+      q.set_id(id);
+      return q;
+    }());
+    ASSERT_TRUE(stored.ok());
+    for (const v1::Sample& s : stored->samples()) watch.Add(s);
+    EXPECT_DOUBLE_EQ(shown.progress(), want.progress);
+    EXPECT_NEAR(shown.eta_s(), want.eta_s, 1e-9);
+    EXPECT_DOUBLE_EQ(watch.progress(), shown.progress());
+    EXPECT_DOUBLE_EQ(watch.eta_s(), shown.eta_s());
+    v1::ListJobsRequest running;
+    running.set_state(v1::JOB_STATE_RUNNING);
+    auto listed = svc->List(running);
+    ASSERT_TRUE(listed.ok());
+    ASSERT_EQ(listed->jobs_size(), 1);
+    EXPECT_DOUBLE_EQ(listed->jobs(0).progress(), shown.progress());
+    EXPECT_DOUBLE_EQ(listed->jobs(0).eta_s(), shown.eta_s());
+    ASSERT_TRUE(svc->Cancel(id, 2000).ok());
+    // Cancelled: the progress where it stopped, no ETA.
+    const v1::Job ended = *svc->Get(id);
+    EXPECT_EQ(ended.state(), v1::JOB_STATE_CANCELLED);
+    EXPECT_DOUBLE_EQ(ended.progress(), want.progress);
+    EXPECT_EQ(ended.eta_s(), -1);
+    if (emit.size() != both.size()) continue;
+    // A campaign of two such jobs (one worker): the running one counts its whole-test
+    // fraction, wall / (wall + shear ETA) = 20 / (20 + 30), the queued one 0.
+    v1::SubmitCampaignRequest camp;
+    camp.set_name("progress");
+    *camp.mutable_base() = spec;
+    camp.mutable_base()->clear_seed();
+    auto* axis = camp.add_axes();
+    axis->set_field("seed");
+    axis->add_values(1);
+    axis->add_values(2);
+    auto c = svc->SubmitCampaign(camp);
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    const std::string first = c->job_ids(0);
+    while (svc->Get(first)->num_samples() < static_cast<int64_t>(emit.size()) &&
+           std::chrono::steady_clock::now() < end + 10s)
+      std::this_thread::sleep_for(2ms);
+    auto loaded = svc->GetCampaign(c->id());
+    ASSERT_TRUE(loaded.ok());
+    EXPECT_EQ(loaded->running(), 1);
+    EXPECT_NEAR(loaded->progress(), 0.5 * 20.0 / (20.0 + 30.0), 1e-12);
+    ASSERT_TRUE(svc->CancelCampaign(c->id(), 2000).ok());
+  }
 }
 
 TEST_F(JobServiceTest, LateSlowAndManyWatchersGetTheSameSequence) {
