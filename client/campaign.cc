@@ -16,6 +16,7 @@
 
 #include "client/remote.h"
 #include "client/report/print.h"
+#include "client/report/table.h"
 #include "client/spec_input.h"
 #include "triax/v1/json.h"
 #include "triaxial/spec_fields.h"
@@ -244,14 +245,24 @@ int RunCampaignList(const RemoteOptions& o, bool json) {
     std::printf("]\n");
     return 0;
   }
-  std::printf("%-16s %-20s %-9s %5s %5s %5s %5s %7s %6s  %s\n", "ID", "NAME", "STATE", "DONE",
-              "FAIL", "RUN", "TOTAL", "PROG", "ETA", "CREATED");
-  for (const v1::Campaign& c : all) {
-    std::printf("%-16s %-20.20s %-9s %5d %5d %5d %5d %6.1f%% %6s  %s\n", c.id().c_str(),
-                Printable(c.name()).c_str(), CampaignStateName(c.state()).c_str(), c.completed(),
-                c.failed(), c.running(), c.total(), 100.0 * c.progress(),
-                Duration(c.eta_s()).c_str(), Clock(c.created_unix_ms()).c_str());
-  }
+  // Headed by the Campaign fields' proto names (client/report/table.h).
+  static const std::vector<Column> kColumns = {
+      {"id"},
+      {"state"},
+      {"completed"},
+      {"failed"},
+      {"cancelled"},
+      {"running"},
+      {"queued"},
+      {"total"},
+      {"progress", Column::Format::kPercent},
+      {"eta_s", Column::Format::kDuration},
+      {"created_unix_ms", Column::Format::kClock},
+      {"name"},
+  };
+  std::vector<const google::protobuf::Message*> rows;
+  for (const v1::Campaign& c : all) rows.push_back(&c);
+  std::fputs(MessageTable(v1::Campaign::descriptor(), kColumns, rows).c_str(), stdout);
   return 0;
 }
 
@@ -376,10 +387,11 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
     knobs = {"num_clumps", "confining_pressure_pa", "compaction.friction_deg",
              "shear.inertial_number"};
   const std::vector<std::string> results = {"e0", "q_crit_pa", "e_crit", "wall_time_s"};
-  std::vector<std::string> header = {"id", "state"};
-  header.insert(header.end(), knobs.begin(), knobs.end());
-  header.insert(header.end(), results.begin(), results.end());
-  header.push_back("error");
+  const auto* jd = v1::Job::descriptor();
+  std::vector<std::string> header = {ColumnHeader(jd, "id"), ColumnHeader(jd, "state")};
+  header.insert(header.end(), knobs.begin(), knobs.end());  // sweep names (campaign.h)
+  for (const std::string& r : results) header.push_back(ColumnHeader(jd, "result." + r));
+  header.push_back(ColumnHeader(jd, "error"));
   std::vector<std::vector<std::string>> rows;
   for (const v1::Job& j : jobs) {
     std::vector<std::string> row = {j.id(), StateName(j.state())};
@@ -402,21 +414,7 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
     row.push_back(j.error() == "cancelled" ? "" : Printable(j.error()));
     rows.push_back(std::move(row));
   }
-  std::vector<size_t> w(header.size());
-  for (size_t i = 0; i < header.size(); ++i) w[i] = header[i].size();
-  for (const auto& r : rows)
-    for (size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i].size());
-  auto print = [&](const std::vector<std::string>& r) {
-    std::string line;
-    for (size_t i = 0; i < r.size(); ++i) {
-      const std::string pad(w[i] - r[i].size(), ' ');
-      if (i) line += "  ";
-      line += (i >= 2 && i + 1 < r.size()) ? pad + r[i] : r[i] + (i + 1 < r.size() ? pad : "");
-    }
-    std::printf("%s\n", line.c_str());
-  };
-  print(header);
-  for (const auto& r : rows) print(r);
+  std::fputs(TableText(header, rows).c_str(), stdout);
   return 0;
 }
 

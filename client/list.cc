@@ -4,11 +4,30 @@
 #include <cctype>
 #include <cstdio>
 #include <iostream>
+#include <vector>
 
 #include "client/remote.h"
 #include "client/report/print.h"
+#include "client/report/table.h"
 
 namespace triax::client {
+namespace {
+
+// The job table's columns, headed by their proto names (client/report/table.h). progress and
+// eta_s are the current phase's (last_sample.phase), as `triax watch` shows them.
+const std::vector<Column> kListColumns = {
+    {"id"},
+    {"state"},
+    {"spec.num_clumps"},
+    {"spec.confining_pressure_pa"},
+    {"num_samples"},
+    {"last_sample.phase"},
+    {"progress", Column::Format::kPercent},
+    {"eta_s", Column::Format::kDuration},
+    {"spec.name"},
+};
+
+}  // namespace
 
 int RunList(const RemoteOptions& o, const ListArgs& a) {
   v1::JobState state = v1::JOB_STATE_UNSPECIFIED;
@@ -23,8 +42,7 @@ int RunList(const RemoteOptions& o, const ListArgs& a) {
   }
   auto stub = MakeStub(o);
   std::string token;
-  int printed = 0;
-  bool first_page = true;
+  std::vector<v1::Job> jobs;
   do {
     grpc::ClientContext ctx;
     PrepareContext(&ctx, o);
@@ -36,29 +54,22 @@ int RunList(const RemoteOptions& o, const ListArgs& a) {
     v1::ListJobsResponse resp;
     grpc::Status st = stub->ListJobs(&ctx, req, &resp);
     if (!st.ok()) return PrintError(st);
-    if (first_page) {
-      first_page = false;
-      if (a.json)
-        std::printf("[");
-      else
-        std::printf("%-16s %-10s %7s %10s %8s %6s  %s\n", "ID", "STATE", "N", "P_c[kPa]", "SAMPLES",
-                    "PROG", "NAME");
-    }
-    for (const v1::Job& j : resp.jobs()) {
-      if (a.limit > 0 && printed >= a.limit) break;
-      if (a.json) {
-        std::printf("%s%s", printed ? "," : "", JobToJson(j).c_str());
-      } else {
-        std::printf("%-16s %-10s %7d %10.4g %8lld %5.0f%%  %s\n", j.id().c_str(),
-                    StateName(j.state()).c_str(), j.spec().num_clumps(),
-                    j.spec().confining_pressure_pa() / 1e3, static_cast<long long>(j.num_samples()),
-                    100 * j.progress(), Printable(j.spec().name()).c_str());
-      }
-      ++printed;
+    for (auto& j : *resp.mutable_jobs()) {
+      if (a.limit > 0 && static_cast<int>(jobs.size()) >= a.limit) break;
+      jobs.push_back(std::move(j));
     }
     token = resp.next_page_token();
-  } while (!token.empty() && (a.limit == 0 || printed < a.limit));
-  if (a.json) std::printf("]\n");
+  } while (!token.empty() && (a.limit == 0 || static_cast<int>(jobs.size()) < a.limit));
+  if (a.json) {
+    std::printf("[");
+    for (size_t i = 0; i < jobs.size(); ++i)
+      std::printf("%s%s", i ? "," : "", JobToJson(jobs[i]).c_str());
+    std::printf("]\n");
+    return 0;
+  }
+  std::vector<const google::protobuf::Message*> rows;
+  for (const v1::Job& j : jobs) rows.push_back(&j);
+  std::fputs(MessageTable(v1::Job::descriptor(), kListColumns, rows).c_str(), stdout);
   return 0;
 }
 

@@ -1,12 +1,41 @@
-// `triax show ID [--json]`: one job: state, error, spec and result.
+// `triax show ID [--json]`: one job: state, error, spec, progress and result.
 #include <grpcpp/grpcpp.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 
 #include "client/remote.h"
 #include "client/report/print.h"
+#include "client/report/table.h"
 
 namespace triax::client {
+namespace {
+
+// One job, a field per line, named by its proto path (client/report/table.h): SI units, as
+// in JSON, CSV and SQL. progress and eta_s are the current phase's (phase), as `watch` shows.
+const std::vector<Column> kSpecFields = {
+    {"spec.num_clumps"},
+    {"spec.confining_pressure_pa"},
+    {"spec.seed"},
+    {"num_samples"},
+    {"last_sample.phase"},
+    {"progress", Column::Format::kPercent},
+    {"eta_s", Column::Format::kDuration},
+    {"spec.shear.critical_strain_min"},
+    {"spec.shear.critical_strain_max"},
+};
+const std::vector<Column> kResultFields = {
+    {"result.e0"},          {"result.q_peak_pa"},
+    {"result.eps_ax_peak"}, {"result.q_crit_pa"},
+    {"result.p_crit_pa"},   {"result.m_crit"},
+    {"result.e_crit"},      {"result.e_wor_crit"},
+    {"result.z_crit"},      {"result.rattler_fraction_crit"},
+    {"result.steps"},       {"result.wall_time_s"},
+    {"result.dt_s"},
+};
+
+}  // namespace
 
 int RunShow(const RemoteOptions& o, const ShowArgs& a) {
   auto stub = MakeStub(o);
@@ -21,29 +50,24 @@ int RunShow(const RemoteOptions& o, const ShowArgs& a) {
     std::printf("%s\n", JobToJson(j).c_str());
     return 0;
   }
-  std::printf("id        %s\nname      %s\nstate     %s\n", Printable(j.id()).c_str(),
-              Printable(j.spec().name()).c_str(), StateName(j.state()).c_str());
+  std::vector<Column> fields = {{"id"}, {"spec.name"}, {"state"}};
   if (j.state() == v1::JOB_STATE_FAILED)
-    std::printf("reason    %s\nerror     %s\n", ReasonName(j.failure_reason()).c_str(),
-                Printable(j.error()).c_str());
-  std::printf("N         %d\nP_c       %g kPa\nseed      %llu\nsamples   %lld\nprogress  %.1f%%\n",
-              j.spec().num_clumps(), j.spec().confining_pressure_pa() / 1e3,
-              static_cast<unsigned long long>(j.spec().seed()),
-              static_cast<long long>(j.num_samples()), 100 * j.progress());
-  // The critical window follows the stop strain unless set (triax.proto, ShearSpec).
-  std::printf("window    eps_ax in [%g, %g] (critical values: means over it)\n",
-              j.spec().shear().critical_strain_min(), j.spec().shear().critical_strain_max());
-  if (j.state() == v1::JOB_STATE_COMPLETED) {
-    const v1::JobResult& r = j.result();
-    std::printf(
-        "e0        %.4f\nq_peak    %.4g kPa at eps_ax %.4f\nq_crit    %.4g kPa\np_crit    %.4g "
-        "kPa\n"
-        "M_crit    %.4f\ne_crit    %.4f\ne_WOR     %.4f\nZ_crit    %.3f\nrattlers  %.1f%%\n"
-        "steps     %lld\nwall      %.1f s\ndt        %.3g s\n",
-        r.e0(), r.q_peak_pa() / 1e3, r.eps_ax_peak(), r.q_crit_pa() / 1e3, r.p_crit_pa() / 1e3,
-        r.m_crit(), r.e_crit(), r.e_wor_crit(), r.z_crit(), 100 * r.rattler_fraction_crit(),
-        static_cast<long long>(r.steps()), r.wall_time_s(), r.dt_s());
+    fields.insert(fields.end(), {{"failure_reason"}, {"error"}});
+  fields.insert(fields.end(), kSpecFields.begin(), kSpecFields.end());
+  if (j.state() == v1::JOB_STATE_COMPLETED)
+    fields.insert(fields.end(), kResultFields.begin(), kResultFields.end());
+  size_t width = 0;
+  for (const Column& c : fields)
+    width = std::max(width, ColumnHeader(v1::Job::descriptor(), c.path).size());
+  for (const Column& c : fields) {
+    const std::string h = ColumnHeader(v1::Job::descriptor(), c.path);
+    std::printf("%s%s  %s\n", h.c_str(), std::string(width - h.size(), ' ').c_str(),
+                ColumnCell(j, c).c_str());
   }
+  if (j.state() == v1::JOB_STATE_COMPLETED)
+    std::printf(
+        "(the *_crit values are means over eps_ax in [shear.critical_strain_min, "
+        "shear.critical_strain_max])\n");
   return 0;
 }
 

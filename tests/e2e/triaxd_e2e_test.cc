@@ -7,7 +7,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "testutil/job_wait.h"
@@ -190,6 +192,21 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   out = Cli("list", &rc);
   EXPECT_EQ(rc, 0);
   EXPECT_NE(out.find(id), std::string::npos);
+  {  // the table's header: the Job fields' proto names (client/report/table.h)
+    std::istringstream header(out.substr(0, out.find('\n')));
+    std::vector<std::string> names{std::istream_iterator<std::string>(header), {}};
+    EXPECT_EQ(names,
+              (std::vector<std::string>{"id", "state", "num_clumps", "confining_pressure_pa",
+                                        "num_samples", "phase", "progress", "eta_s", "name"}))
+        << out;
+    EXPECT_NE(out.find("COMPLETED"), std::string::npos) << out;
+    EXPECT_NE(out.find("100.0%"), std::string::npos) << out;
+  }
+  out = Cli("show " + id, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  for (const char* line : {"\nconfining_pressure_pa ", "\nprogress ", "\nq_crit_pa ", "\ne0 ",
+                           "\nshear.critical_strain_min "})
+    EXPECT_NE(out.find(line), std::string::npos) << line << " in\n" << out;
   if (RunCommand("command -v gnuplot").rc == 0) {
     for (const char* ext : {".png", ".svg"}) {
       const std::string f = dir_ + "/plot" + ext;
