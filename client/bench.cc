@@ -9,6 +9,8 @@
 
 #include "client/lab.h"
 #include "dem/simulation.h"
+#include "triax/v1/json.h"
+#include "triax/v1/lab.pb.h"
 #include "triaxial/sample.h"
 
 namespace triax::client {
@@ -124,15 +126,25 @@ int RunLabBench(const LabBenchArgs& a) {
   const double ns = (phases1[0] - phases0[0]) / a.steps, nf = (phases1[1] - phases0[1]) / a.steps,
                ni = (phases1[2] - phases0[2]) / a.steps;
   if (a.json) {
-    fmt::print(
-        "{{\"clumps\":{},\"spheres\":{},\"threads\":{},\"steps\":{},\"wall_time_s\":{:.6g},"
-        "\"sphere_steps_per_s\":{:.6g},\"time_per_step_s\":{:.6g},\"neighbor_s_per_step\":{:.6g},"
-        "\"forces_s_per_step\":{:.6g},\"integration_s_per_step\":{:.6g},\"rebuilds\":{},"
-        "\"contacts_per_sphere\":{:.4g},\"candidate_pairs\":{},\"bytes_per_sphere\":{:.1f},"
-        "\"dt_s\":{:.6g},\"skin_factor\":{},\"neighbor_build_s\":{:.6g}}}\n",
-        sim.num_bodies(), sim.num_spheres(), a.threads, a.steps, wall, sps, per_step, ns, nf, ni,
-        sim.neighbor_rebuilds() - rebuilds0, contacts_per_sphere, sim.candidate_pairs(),
-        bytes_per_sphere, sim.dt(), a.skin_factor, build_s);
+    v1::LabBench m;
+    m.set_clumps(sim.num_bodies());
+    m.set_spheres(sim.num_spheres());
+    m.set_threads(a.threads);
+    m.set_steps(a.steps);
+    m.set_wall_time_s(wall);
+    m.set_sphere_steps_per_s(sps);
+    m.set_time_per_step_s(per_step);
+    m.set_neighbor_s_per_step(ns);
+    m.set_forces_s_per_step(nf);
+    m.set_integration_s_per_step(ni);
+    m.set_rebuilds(sim.neighbor_rebuilds() - rebuilds0);
+    m.set_contacts_per_sphere(contacts_per_sphere);
+    m.set_candidate_pairs(sim.candidate_pairs());
+    m.set_bytes_per_sphere(bytes_per_sphere);
+    m.set_dt_s(sim.dt());
+    m.set_skin_factor(a.skin_factor);
+    m.set_neighbor_build_s(build_s);
+    fmt::print("{}\n", v1::ToJson(m));
     return 0;
   }
   fmt::print("dense packing: {} clumps, {} spheres, {} threads, {} steps, dt {:.3e} s\n",

@@ -5,6 +5,8 @@
 
 #include "dem/calibration.h"
 #include "dem/clump_template.h"
+#include "triax/v1/json.h"
+#include "triax/v1/lab.pb.h"
 
 namespace triax::client {
 
@@ -12,14 +14,18 @@ int RunLabClump(const LabClumpArgs& args) {
   const dem::ClumpTemplate t = dem::ClumpTemplate::Tetrahedral();
   const Vec3 I = t.principal_moments_kgm2();
   if (args.json) {
-    fmt::print(
-        "{{\"template\":\"{}\",\"spheres\":{},\"sphere_radius_m\":{:.6g},\"density_kg_m3\":{:.6g},"
-        "\"volume_m3\":{:.6e},\"summed_sphere_volume_m3\":{:.6e},\"mass_kg\":{:.6e},"
-        "\"inertia_kgm2\":{:.6e},\"principal_moments_kgm2\":[{:.6e},{:.6e},{:.6e}],"
-        "\"bounding_radius_m\":{:.6e}}}\n",
-        t.name(), t.spheres().size(), t.spheres()[0].radius_m, t.density_kg_m3(), t.volume_m3(),
-        t.summed_sphere_volume_m3(), t.mass_kg(), I.mean(), I.x(), I.y(), I.z(),
-        t.bounding_radius_m());
+    v1::LabClump m;
+    m.set_template_(t.name());
+    m.set_spheres(static_cast<int32_t>(t.spheres().size()));
+    m.set_sphere_radius_m(t.spheres()[0].radius_m);
+    m.set_density_kg_m3(t.density_kg_m3());
+    m.set_volume_m3(t.volume_m3());
+    m.set_summed_sphere_volume_m3(t.summed_sphere_volume_m3());
+    m.set_mass_kg(t.mass_kg());
+    m.set_inertia_kgm2(I.mean());
+    for (int a = 0; a < 3; ++a) m.add_principal_moments_kgm2(I[a]);
+    m.set_bounding_radius_m(t.bounding_radius_m());
+    fmt::print("{}\n", v1::ToJson(m));
     return 0;
   }
   fmt::print("template            {} ({} spheres of radius {:.4g} mm)\n", t.name(),
@@ -73,14 +79,21 @@ int RunLabCollide(const LabCollideArgs& args) {
   }
   const dem::CollisionResult& c = *r;
   if (args.json) {
-    fmt::print(
-        "{{\"with\":\"{}\",\"law\":\"{}\",\"speed_m_s\":{:.6g},\"en_target\":{:.6g},"
-        "\"en_theory\":{:.8g},\"en_measured\":{:.8g},\"damping_ratio\":{:.8g},"
-        "\"contact_time_s\":{:.6e},\"contact_time_theory_s\":{:.6e},\"max_overlap_m\":{:.6e},"
-        "\"max_overlap_theory_m\":{:.6e},\"dt_s\":{:.6e},\"steps_per_contact\":{:.4g}}}\n",
-        args.with, args.law, args.speed_m_s, c.en_target, c.en_theory, c.en_measured, c.xi,
-        c.contact_time_s, c.contact_time_theory_s, c.max_overlap_m, c.max_overlap_theory_m, c.dt_s,
-        c.steps_per_contact);
+    v1::LabCollision m;
+    m.set_with(args.with);
+    m.set_law(args.law);
+    m.set_speed_m_s(args.speed_m_s);
+    m.set_en_target(c.en_target);
+    m.set_en_theory(c.en_theory);
+    m.set_en_measured(c.en_measured);
+    m.set_damping_ratio(c.xi);
+    m.set_contact_time_s(c.contact_time_s);
+    m.set_contact_time_theory_s(c.contact_time_theory_s);
+    m.set_max_overlap_m(c.max_overlap_m);
+    m.set_max_overlap_theory_m(c.max_overlap_theory_m);
+    m.set_dt_s(c.dt_s);
+    m.set_steps_per_contact(c.steps_per_contact);
+    fmt::print("{}\n", v1::ToJson(m));
     return 0;
   }
   fmt::print("head-on collision with a {}, {} law, impact speed {:.4g} m/s\n", args.with, args.law,

@@ -1,5 +1,6 @@
 // `triax lab ...`: calibration and benchmark commands that run the engine in-process, with
-// no daemon. Each prints a human table, or one JSON object with snake_case keys and SI units.
+// no daemon. Each prints a human table, or with --json one message of triax/v1/lab.proto
+// (LabClump, LabCollision, LabBench) by the one JSON convention (triax/v1/json.h).
 #pragma once
 
 #include <cstdint>

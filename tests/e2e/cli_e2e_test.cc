@@ -16,6 +16,8 @@
 
 #include "testutil/job_wait.h"
 #include "testutil/triaxd_process.h"
+#include "triax/v1/json.h"
+#include "triax/v1/lab.pb.h"
 #include "triax/v1/triax.grpc.pb.h"
 
 namespace triax {
@@ -303,10 +305,42 @@ TEST_F(CliTest, JsonOutputsAndTheSqlViewReadByPandasAndSqlite) {
            "show " + id + " --json", "list --json", "info --json",
            "export " + id + " --format json", "campaign list --json",
            "list --state completed --json", "campaign show " + cresp.id() + " --json",
-           "analyze compaction --campaign " + cresp.id() + " --json", "LOCAL"}) {
+           "analyze compaction --campaign " + cresp.id() + " --json", "lab clump --json",
+           "lab collide --with wall --json",
+           "lab bench --clumps 30 --steps 20 --cache-dir " + dir_ + "/cache --json", "LOCAL"}) {
     // LOCAL: run --local's result.json (a Job, as show --json prints one).
     out = cmd == "LOCAL" ? testutil::ReadFile(dir_ + "/local/result.json") : Cli(cmd, &rc);
     ASSERT_EQ(rc, 0) << cmd << ": " << out;
+    if (cmd.rfind("lab ", 0) == 0) {
+      // Exactly one message of lab.proto (unknown keys refused), by the one convention.
+      // (stderr is merged here: lab bench says on it that it builds its packing.)
+      const size_t at = out.rfind("\n{", out.size() - 2) == std::string::npos
+                            ? 0
+                            : out.rfind("\n{", out.size() - 2) + 1;
+      const std::string line = out.substr(at, out.find('\n', at) - at);
+      v1::LabClump clump;
+      v1::LabCollision collision;
+      v1::LabBench bench;
+      google::protobuf::Message* m = &bench;
+      if (cmd.rfind("lab clump", 0) == 0) m = &clump;
+      if (cmd.rfind("lab collide", 0) == 0) m = &collision;
+      EXPECT_EQ(v1::FromJson(line, m), "") << cmd << ": " << line;
+      EXPECT_EQ(v1::ToJson(*m), line) << cmd;  // printed by ToJson, nothing hand-written
+      out = line;
+      if (m == &clump) {
+        EXPECT_EQ(clump.template_(), "tetrahedral");
+        EXPECT_NEAR(clump.volume_m3(), 3.3298e-7, 1e-11);
+        EXPECT_EQ(clump.principal_moments_kgm2_size(), 3);
+      } else if (m == &collision) {
+        EXPECT_EQ(collision.with(), "wall");
+        EXPECT_NEAR(collision.en_measured(), collision.en_target(), 0.01);
+      } else {
+        EXPECT_EQ(bench.clumps(), 30);
+        EXPECT_EQ(bench.steps(), 20);
+        EXPECT_NE(line.find("\"steps\":\"20\""), std::string::npos) << line;  // int64: a string
+        EXPECT_GT(bench.sphere_steps_per_s(), 0);
+      }
+    }
     const std::string f = dir_ + "/out" + std::to_string(n++) + ".json";
     std::ofstream(f) << out;
     args += " " + f + " '" + cmd + "'";
@@ -335,6 +369,16 @@ def check(path):
         assert d['campaign']['state'].startswith('CAMPAIGN_STATE_'), d['campaign']
         assert pd.to_numeric(pd.Series([d['campaign']['created_unix_ms']])).dtype == 'int64'
         d = d['jobs']
+    if isinstance(d, dict) and 'sphere_steps_per_s' in d:  # lab bench
+        df = pd.json_normalize([d])
+        assert pd.to_numeric(df['steps']).dtype == 'int64' and df['clumps'].dtype == 'int64'
+        assert df['sphere_steps_per_s'].dtype == 'float64'
+        return
+    if isinstance(d, dict) and ('en_measured' in d or 'template' in d):  # lab collide, clump
+        df = pd.json_normalize([d])
+        key = 'en_measured' if 'en_measured' in d else 'volume_m3'
+        assert df[key].dtype == 'float64', df.dtypes
+        return
     rows = d if isinstance(d, list) else [d]
     df = pd.json_normalize(rows)
     if 'state' in df and 'num_samples' not in df:  # campaigns

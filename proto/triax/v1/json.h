@@ -1,5 +1,6 @@
 // The one JSON convention of triax: every `--json` output and JSON file (jobs, campaigns,
-// results, samples, analyses, `run --local`'s result.json, the store's `jobs.spec_json`) is
+// results, samples, analyses, `run --local`'s result.json, the `lab` commands (lab.proto),
+// the browser view's feeds, the store's `jobs.spec_json`) is
 // protobuf's JSON mapping printed with these options:
 //   - keys are the proto field names (snake_case: `confining_pressure_pa`, not lowerCamel);
 //   - fields at their default value are printed too (0, "", false, the *_UNSPECIFIED enum),
