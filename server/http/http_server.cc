@@ -1,7 +1,6 @@
 #include "server/http/http_server.h"
 
 #include <fmt/format.h>
-#include <google/protobuf/util/json_util.h>
 #include <httplib.h>
 #include <spdlog/spdlog.h>
 
@@ -13,6 +12,7 @@
 
 #include "server/http/assets.h"
 #include "server/rpc/auth.h"
+#include "triax/v1/json.h"
 
 namespace triax::server {
 namespace {
@@ -23,14 +23,9 @@ constexpr auto kKeepAlive = std::chrono::seconds(10);           // comment line 
 constexpr auto kRowInterval = std::chrono::milliseconds(1000);  // a running job's row, at most
 constexpr char kCookie[] = "triax_token";
 
-std::string Json(const google::protobuf::Message& m) {
-  google::protobuf::util::JsonPrintOptions o;
-  o.preserve_proto_field_names = true;
-  o.always_print_primitive_fields = true;
-  std::string out;
-  if (!google::protobuf::util::MessageToJsonString(m, &out, o).ok()) return "{}";
-  return out;  // one line: strings' newlines are escaped
-}
+// The one JSON convention (triax/v1/json.h), as every other JSON of triax: one line (strings'
+// newlines are escaped), so it fits an SSE data line.
+std::string Json(const google::protobuf::Message& m) { return v1::ToJson(m); }
 
 std::string Event(const char* name, const std::string& data, int64_t id = -1) {
   std::string s;

@@ -5,6 +5,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -14,6 +15,7 @@
 
 #include "testutil/job_wait.h"
 #include "testutil/triaxd_process.h"
+#include "triax/v1/json.h"
 #include "triax/v1/triax.grpc.pb.h"
 
 namespace triax {
@@ -383,6 +385,30 @@ TEST_F(E2eTest, CancelOfTheLargestJobIsPrompt) {
         << after.count();
     EXPECT_LT(std::chrono::steady_clock::now() - t0, 1500ms) << after.count();
   }
+}
+
+// The browser view's JSON is the one convention (triax/v1/json.h): /api/jobs/ID is byte for
+// byte v1::ToJson of the job GetJob returns, and the jobs list holds the same object.
+TEST_F(E2eTest, TheBrowserViewsJsonIsTheOneConvention) {
+  const std::string port_file = dir_ + "/http.port";
+  StartDaemon({"--http-listen", "127.0.0.1:0", "--http-port-file", port_file});
+  const std::string id = Submit(Tiny(0.05, "browser json"));
+  ASSERT_EQ(WaitFinal(id).state(), v1::JOB_STATE_COMPLETED);
+  std::string port;
+  for (int i = 0; i < 500 && port.empty(); ++i) {
+    port = testutil::ReadFile(port_file);
+    if (port.empty()) std::this_thread::sleep_for(10ms);
+  }
+  while (!port.empty() && std::isspace(static_cast<unsigned char>(port.back()))) port.pop_back();
+  ASSERT_FALSE(port.empty());
+  const std::string base = "http://127.0.0.1:" + port;
+  auto job = RunCommand("curl -s " + base + "/api/jobs/" + id);
+  ASSERT_EQ(job.rc, 0) << job.out;
+  const std::string want = v1::ToJson(Get(id));
+  EXPECT_EQ(job.out, want);
+  auto list = RunCommand("curl -s " + base + "/api/jobs");
+  ASSERT_EQ(list.rc, 0) << list.out;
+  EXPECT_NE(list.out.find(want), std::string::npos) << list.out;
 }
 
 TEST_F(E2eTest, OneDaemonPerDatabase) {
