@@ -24,12 +24,15 @@ Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesRespon
   std::ostringstream g;
   g << "set terminal " << terminal << "\n"
     << "set output " << GnuplotQuote(output) << "\n";
+  // An undefined e_WOR (unset: every particle a rattler) is written NaN, which gnuplot takes
+  // as an undefined point: the curve has a gap there, not a drop to 0.
   g << "$shear << EOD\n";
   for (const v1::Sample& s : samples.samples()) {
     if (s.phase() != v1::PHASE_SHEAR) continue;
-    g << fmt::format("{:.10g} {:.10g} {:.10g} {:.10g} {:.10g} {:.10g} {:.10g}\n", s.eps_ax(),
-                     s.q_pa() / 1e3, s.eps_v(), s.e(), s.e_wor(),
-                     static_cast<double>(s.rattlers()) / n, s.p_pa() / 1e3);
+    const std::string e_wor = s.has_e_wor() ? fmt::format("{:.10g}", s.e_wor()) : "NaN";
+    g << fmt::format("{:.10g} {:.10g} {:.10g} {:.10g} {} {:.10g} {:.10g}\n", s.eps_ax(),
+                     s.q_pa() / 1e3, s.eps_v(), s.e(), e_wor, static_cast<double>(s.rattlers()) / n,
+                     s.p_pa() / 1e3);
   }
   g << "EOD\n$all << EOD\n";
   for (const v1::Sample& s : samples.samples())

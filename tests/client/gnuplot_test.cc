@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <vector>
 
@@ -163,6 +164,39 @@ TEST_F(GnuplotTest, HostileReportStringsAreDrawnAsTextAndRunNothing) {
   }
   ExpectNothingRan();
   ExpectNoTemporaryLeft();
+}
+
+// An unset e_WOR (every particle a rattler) is a gap in the e_WOR curve, not a drop to 0:
+// the datablock holds NaN there, and gnuplot reads it as an undefined point ('u').
+TEST_F(GnuplotTest, AnUndefinedEWorIsAGapNotAZero) {
+  v1::GetSamplesResponse samples = SomeSamples();
+  samples.mutable_samples(3)->clear_e_wor();  // the second shear sample
+  auto script = JobPlotScript(JobNamed("j-1", "n"), samples, (dir_ / "c.png").string());
+  ASSERT_TRUE(script.ok());
+  const std::string block = script->substr(
+      script->find("$shear << EOD\n"), script->find("EOD\n", script->find("$shear << EOD\n") + 14) -
+                                           script->find("$shear << EOD\n") + 4);
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream lines(block);
+  std::string line;
+  std::getline(lines, line);  // $shear << EOD
+  while (std::getline(lines, line) && line != "EOD") {
+    std::istringstream cells(line);
+    rows.emplace_back(std::istream_iterator<std::string>(cells),
+                      std::istream_iterator<std::string>());
+  }
+  ASSERT_EQ(rows.size(), 3u);  // the shear samples 2, 3, 4
+  EXPECT_EQ(rows[0][4], "0.72");
+  EXPECT_EQ(rows[1][4], "NaN");
+  EXPECT_EQ(rows[2][4], "0.74");
+  if (!HaveGnuplot()) GTEST_SKIP() << "gnuplot not installed";
+  // gnuplot's own reading of that column: the NaN row is an undefined point.
+  std::ofstream(dir_ / "t.gp") << block << "set table " << GnuplotQuote((dir_ / "t.txt").string())
+                               << "\nplot $shear using 1:5 with lines\nunset table\n";
+  ASSERT_EQ(std::system(("gnuplot " + (dir_ / "t.gp").string()).c_str()), 0);
+  const std::string table = ReadFile(dir_ / "t.txt");
+  EXPECT_NE(table.find("NaN  u"), std::string::npos) << table;
+  EXPECT_EQ(table.find(" 0  i"), std::string::npos) << table;
 }
 
 TEST_F(GnuplotTest, OutputPathsWithQuotesWorkAndUnwritableOnesSayWhy) {
