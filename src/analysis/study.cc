@@ -10,6 +10,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <tuple>
 
 #include "analysis/analysis.h"
 
@@ -411,58 +412,126 @@ Result<v1::AnalysisReport> Rattlers(const v1::AnalyzeRequest& req,
 }
 
 // ---------------------------------------------------------------- rve (figures 3, 4)
+//
+// Jobs are compared only with jobs of the same test: grouped by every spec field but N (and
+// what a setting ignores: the seed, the labels, the thread count), each group against its
+// own reference, the largest N (an N x P_c sweep: one group per P_c).
+
+v1::JobSpec SettingSpec(const v1::JobSpec& in);
+void DiffLeaves(const google::protobuf::Message& a, const google::protobuf::Message& ref,
+                const std::string& prefix, std::vector<std::pair<std::string, std::string>>* out);
+
+struct RveGroup {
+  v1::JobSpec spec;  // SettingSpec without num_clumps
+  std::vector<const StudyJob*> jobs;
+  const StudyJob* ref = nullptr;
+  std::string label;  // field=value of the fields that tell the groups apart; "all"
+};
 
 Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<StudyJob>& jobs,
                                v1::AnalysisReport r) {
   r.set_title("RMS error of q and eps_V against the largest N (Eq. 4; figures 3 and 4)");
   auto use = Usable(jobs, &r);
-  auto ref = Reference(jobs, req.reference_job_id(), [&]() -> const StudyJob* {
-    const StudyJob* best = nullptr;
-    for (const StudyJob* j : use)
-      if (!best || j->job.spec().num_clumps() > best->job.spec().num_clumps()) best = j;
-    return best;
-  });
-  if (!ref.ok()) return ref.status();
-  const StudyJob& rj = **ref;
-  const Grid g = GridFor(req, rj.job);
-  auto* t = AddTable(&r, "rve", "Eq. 4 errors and time cost per job, by N");
+  // An explicit reference (validated here) serves its own group; the others keep theirs.
+  const StudyJob* chosen = nullptr;
+  if (!req.reference_job_id().empty() || use.empty()) {
+    auto ref = Reference(jobs, req.reference_job_id(), [] { return nullptr; });
+    if (!ref.ok()) return ref.status();
+    chosen = *ref;
+  }
+  auto group_spec = [](const v1::JobSpec& s) {
+    v1::JobSpec g = SettingSpec(s);
+    g.clear_num_clumps();
+    return g;
+  };
+  std::vector<RveGroup> groups;
+  std::map<std::string, size_t> at;
+  for (const StudyJob* j : use) {
+    v1::JobSpec g = group_spec(j->job.spec());
+    auto [it, fresh] = at.try_emplace(g.SerializeAsString(), groups.size());
+    if (fresh) {
+      groups.emplace_back();
+      groups.back().spec = std::move(g);
+    }
+    groups[it->second].jobs.push_back(j);
+  }
+  for (RveGroup& g : groups) {
+    for (const StudyJob* j : g.jobs)
+      if (j == chosen) g.ref = j;
+    if (!g.ref)
+      for (const StudyJob* j : g.jobs)
+        if (!g.ref || j->job.spec().num_clumps() > g.ref->job.spec().num_clumps()) g.ref = j;
+    std::stable_sort(g.jobs.begin(), g.jobs.end(), [](const StudyJob* a, const StudyJob* b) {
+      return a->job.spec().num_clumps() < b->job.spec().num_clumps();
+    });
+  }
+  // Labels: the fields in which a group differs from any other, with its values.
+  for (RveGroup& g : groups) {
+    std::vector<std::pair<std::string, std::string>> own;
+    for (const RveGroup& o : groups) {
+      if (&o == &g) continue;
+      std::vector<std::pair<std::string, std::string>> d;
+      DiffLeaves(g.spec, o.spec, "", &d);
+      for (auto& kv : d)
+        if (std::find(own.begin(), own.end(), kv) == own.end()) own.push_back(std::move(kv));
+    }
+    std::stable_sort(own.begin(), own.end());
+    for (const auto& [path, value] : own)
+      g.label += (g.label.empty() ? "" : ", ") + path + "=" + value;
+    if (g.label.empty()) g.label = "all";
+  }
+  auto* t = AddTable(&r, "rve", "Eq. 4 errors and time cost per job, by N, per group");
+  AddColumn(t, "group", "",
+            "the jobs compared with each other: every spec field equal but N and the seed "
+            "(field=value of what differs between the groups)");
   AddColumn(t, "job", "", "job id");
   AddColumn(t, "n", "-", "number of clumps N");
-  AddColumn(t, "q_rms", "kPa", "Eq. 4 RMS error of q(eps_ax) against the reference");
-  AddColumn(t, "eps_v_rms", "-", "Eq. 4 RMS error of eps_V(eps_ax) against the reference");
+  AddColumn(t, "q_rms", "kPa", "Eq. 4 RMS error of q(eps_ax) against the group's reference");
+  AddColumn(t, "eps_v_rms", "-", "Eq. 4 RMS error of eps_V(eps_ax) against the group's reference");
   AddColumn(t, "wall_time", "s", "time cost T_c: the job's wall time");
   AddColumn(t, "steps", "-", "time steps, both phases");
-  std::vector<const StudyJob*> sorted = use;
-  std::stable_sort(sorted.begin(), sorted.end(), [](const StudyJob* a, const StudyJob* b) {
-    return a->job.spec().num_clumps() < b->job.spec().num_clumps();
-  });
+  AddColumn(t, "reference", "", "the group's reference job (its largest N)");
   int no_grid = 0;
-  for (const StudyJob* j : sorted) {
-    const CurveErrors e = CurveRms(*j, rj, g);
-    if (!e.q_pa || !e.eps_v) ++no_grid;
-    RowWriter(t)
-        .Text(j->job.id())
-        .Num(static_cast<double>(j->job.spec().num_clumps()))
-        .Num(e.q_pa ? std::optional<double>(*e.q_pa / kKpa) : std::nullopt)
-        .Num(e.eps_v)
-        .Num(j->job.result().wall_time_s())
-        .Num(static_cast<double>(j->job.result().steps()));
+  for (const RveGroup& g : groups) {
+    const StudyJob& rj = *g.ref;
+    const Grid grid = GridFor(req, rj.job);
+    for (const StudyJob* j : g.jobs) {
+      const CurveErrors e = CurveRms(*j, rj, grid);
+      if (!e.q_pa || !e.eps_v) ++no_grid;
+      RowWriter(t)
+          .Text(g.label)
+          .Text(j->job.id())
+          .Num(static_cast<double>(j->job.spec().num_clumps()))
+          .Num(e.q_pa ? std::optional<double>(*e.q_pa / kKpa) : std::nullopt)
+          .Num(e.eps_v)
+          .Num(j->job.result().wall_time_s())
+          .Num(static_cast<double>(j->job.result().steps()))
+          .Text(rj.job.id());
+    }
+    r.add_notes(fmt::format(
+        "{}reference: job {} (N = {}); Eq. 4 on the grid eps_ax = k x {:g} up to {:g}, both "
+        "curves interpolated linearly",
+        groups.size() > 1 ? "group " + g.label + ": " : "", rj.job.id(), rj.job.spec().num_clumps(),
+        grid.step, grid.eps_max));
   }
-  r.add_notes(fmt::format(
-      "reference: job {} (N = {}); Eq. 4 on the grid eps_ax = k x {:g} up to {:g}, both curves "
-      "interpolated linearly",
-      rj.job.id(), rj.job.spec().num_clumps(), g.step, g.eps_max));
+  if (groups.size() > 1)
+    r.add_notes(fmt::format(
+        "{} groups: jobs are compared only within a group (every spec field equal but "
+        "num_clumps, seed, name, priority, campaign_id and numerics.threads), each with its own "
+        "reference",
+        groups.size()));
   if (no_grid > 0)
     r.add_notes(
         fmt::format("{} jobs share no grid point with the reference (no stored shear "
                     "curve): their errors are missing",
                     no_grid));
-  AddChart(&r, "q_rms", "RMS error of q against N (figure 3)", "rve", "n", {"q_rms"},
-           v1::CHART_STYLE_LINES_POINTS);
-  AddChart(&r, "eps_v_rms", "RMS error of eps_V against N (figure 3)", "rve", "n", {"eps_v_rms"},
-           v1::CHART_STYLE_LINES_POINTS);
-  AddChart(&r, "time_cost", "time cost against N (figure 4)", "rve", "n", {"wall_time"},
-           v1::CHART_STYLE_LINES_POINTS);
+  for (auto [name, title, y] :
+       {std::tuple{"q_rms", "RMS error of q against N (figure 3)", "q_rms"},
+        std::tuple{"eps_v_rms", "RMS error of eps_V against N (figure 3)", "eps_v_rms"},
+        std::tuple{"time_cost", "time cost against N (figure 4)", "wall_time"}}) {
+    auto* c = AddChart(&r, name, title, "rve", "n", {y}, v1::CHART_STYLE_LINES_POINTS);
+    if (groups.size() > 1) c->set_series_column("group");
+  }
   return r;
 }
 

@@ -15,10 +15,13 @@
 //    eps_k = k * grid_step, 0 <= eps_k <= min(grid_eps_max, both curves' last eps_ax).
 //    grid_step defaults to the reference's sampling interval, grid_eps_max to its stop
 //    strain.
-//  - The rve reference is the completed job of largest N (the first one if several); the
-//    speed-accuracy reference is the campaign's first job (a one-at-a-time campaign's base,
-//    which is what the speed-accuracy preset builds). AnalyzeRequest.reference_job_id
-//    overrides either; it must be a completed job of the campaign.
+//  - rve compares jobs only within a group: every spec field equal but num_clumps and seed
+//    (and name, priority, campaign_id, numerics.threads); each group's reference is its
+//    completed job of largest N (the first one if several); reference_job_id replaces the
+//    reference of its own group only. The speed-accuracy reference is the campaign's first
+//    job (a one-at-a-time campaign's base, which is what the speed-accuracy preset builds).
+//    AnalyzeRequest.reference_job_id overrides either; it must be a completed job of the
+//    campaign.
 //  - Speed-accuracy errors: q_crit relative [%], e_crit absolute, and the Eq. 4 RMS of the
 //    q and eps_V curves; cost is the job's wall time (machine and load dependent). The
 //    Pareto front is computed for each error separately (analysis::ParetoFront).

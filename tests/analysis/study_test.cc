@@ -360,6 +360,73 @@ TEST(StudyRveTest, Eq4AgainstTheLargestNByHand) {
   EXPECT_TRUE(HasNote(*r, "share no grid point"));
 }
 
+// An N x P_c sweep (50 and 400 kPa, N 1000 and 4000, one more seed at 50 kPa): one group
+// per P_c, each against its own largest N. q = P_c (1 + 10 eps) [+ 1 kPa for the small N],
+// eps_V = 0: every small-N job is 1 kPa off its reference; against a single reference (the
+// old behaviour, the first 400 kPa N = 4000 job) the 50 kPa jobs were 350-700 kPa off.
+TEST(StudyRveTest, EachPressureIsItsOwnGroupWithItsOwnReference) {
+  auto job = [](const std::string& id, double pc, int n, uint64_t seed, double offset_pa) {
+    StudyJob j = Completed(id, pc);
+    j.job.mutable_spec()->set_num_clumps(n);
+    j.job.mutable_spec()->set_seed(seed);
+    j.job.mutable_spec()->set_name(id);  // labels do not split a group
+    for (double e : {0.0, 0.05, 0.1}) {
+      v1::Sample s;
+      s.set_phase(v1::PHASE_SHEAR);
+      s.set_eps_ax(e);
+      s.set_q_pa(pc * (1 + 10 * e) + offset_pa);
+      j.samples.push_back(s);
+    }
+    return j;
+  };
+  std::vector<StudyJob> jobs = {
+      job("hi_big", 400e3, 4000, 1, 0), job("lo_small", 50e3, 1000, 1, 1e3),
+      job("hi_small", 400e3, 1000, 1, 1e3), job("lo_big", 50e3, 4000, 1, 0),
+      job("lo_small_s2", 50e3, 1000, 2, 1e3)};
+  auto req = Req(v1::ANALYSIS_KIND_RVE);
+  req.set_grid_step(0.05);
+  req.set_grid_eps_max(0.1);
+  auto r = Analyze(req, jobs);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ExpectWellFormed(*r);
+  const auto& t = Table(*r, "rve");
+  ASSERT_EQ(t.rows_size(), 5);
+  std::map<std::string, std::string> group, reference;
+  for (int i = 0; i < t.rows_size(); ++i) {
+    const std::string id = Text(t, i, "job");
+    group[id] = Text(t, i, "group");
+    reference[id] = Text(t, i, "reference");
+    const bool big = id.find("big") != std::string::npos;
+    EXPECT_NEAR(Num(t, i, "q_rms"), big ? 0.0 : 1.0, 1e-9) << id;  // kPa, within its group
+  }
+  EXPECT_EQ(group["hi_big"], "confining_pressure_pa=400000");
+  EXPECT_EQ(group["hi_small"], "confining_pressure_pa=400000");
+  EXPECT_EQ(group["lo_big"], "confining_pressure_pa=50000");
+  EXPECT_EQ(group["lo_small"], group["lo_big"]);
+  EXPECT_EQ(group["lo_small_s2"], group["lo_big"]);  // the seed does not split a group
+  EXPECT_EQ(reference["hi_small"], "hi_big");
+  EXPECT_EQ(reference["lo_small"], "lo_big");
+  EXPECT_EQ(reference["lo_small_s2"], "lo_big");
+  // Rows: group by group (first seen first), N ascending within each.
+  EXPECT_EQ(Text(t, 0, "job"), "hi_small");
+  EXPECT_EQ(Text(t, 1, "job"), "hi_big");
+  EXPECT_TRUE(HasNote(*r, "group confining_pressure_pa=50000: reference: job lo_big (N = 4000)"));
+  EXPECT_TRUE(HasNote(*r, "group confining_pressure_pa=400000: reference: job hi_big (N = 4000)"));
+  EXPECT_TRUE(HasNote(*r, "2 groups"));
+  ASSERT_EQ(r->charts_size(), 3);
+  EXPECT_EQ(r->charts(0).series_column(), "group");
+
+  // An explicit reference serves its own group; the other keeps its largest N.
+  req.set_reference_job_id("lo_small");
+  r = Analyze(req, jobs);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const auto& t2 = Table(*r, "rve");
+  for (int i = 0; i < t2.rows_size(); ++i) {
+    const std::string id = Text(t2, i, "job");
+    EXPECT_EQ(Text(t2, i, "reference"), id.rfind("lo", 0) == 0 ? "lo_small" : "hi_big") << id;
+  }
+}
+
 TEST(StudySpeedAccuracyTest, KnobsErrorsAndParetoFrontsByHand) {
   // The reference (first job): q_crit 100 kPa, e_crit 0.5, 100 s, q = 1e5 eps. (Void ratios
   // are binary fractions so that equal errors are exactly equal.)

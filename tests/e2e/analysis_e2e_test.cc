@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -131,22 +132,50 @@ TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
     EXPECT_EQ(f.n(), 2) << f.name();
   }
 
-  // rve: the reference is the first N = 100 job; its own error is 0, the others' positive.
+  // rve: one group per P_c (every spec field equal but N and the seed), each against its own
+  // N = 100 job: the references' errors are 0, the others' positive, and the 2 kPa job is
+  // compared with the 2 kPa reference, not with the 100 kPa one (a ~100 kPa mixture).
   ar.set_kind(v1::ANALYSIS_KIND_RVE);
   st = Analyze(ar, &rep);
   ASSERT_TRUE(st.ok()) << st.error_message();
   const auto* rve = FindTable(rep, "rve");
   ASSERT_NE(rve, nullptr);
   ASSERT_EQ(rve->rows_size(), 4);
+  std::map<std::string, double> n_of, pc_of;  // job id -> N, P_c [Pa]
+  for (const auto& id : resp.job_ids()) {
+    grpc::ClientContext ctx;
+    v1::GetJobRequest g;
+    g.set_id(id);
+    v1::Job j;
+    ASSERT_TRUE(stub_->GetJob(&ctx, g, &j).ok());
+    n_of[id] = j.spec().num_clumps();
+    pc_of[id] = j.spec().confining_pressure_pa();
+  }
   int zeros = 0;
+  std::map<std::string, std::set<std::string>> groups;  // group label -> its jobs
   for (const auto& row : rve->rows()) {
+    const std::string id = row.cells(Col(*rve, "job")).text();
+    const std::string ref = row.cells(Col(*rve, "reference")).text();
+    const std::string group = row.cells(Col(*rve, "group")).text();
     const double q = row.cells(Col(*rve, "q_rms")).number();
     EXPECT_GE(q, 0.0);
     EXPECT_GT(row.cells(Col(*rve, "wall_time")).number(), 0.0);
     zeros += q == 0.0;
+    EXPECT_EQ(n_of[ref], 100) << id;         // the group's largest N
+    EXPECT_EQ(pc_of[ref], pc_of[id]) << id;  // at the job's own pressure
+    EXPECT_EQ(group,
+              pc_of[id] == 2e3 ? "confining_pressure_pa=2000" : "confining_pressure_pa=100000");
+    if (pc_of[id] == 2e3) {
+      EXPECT_LT(q, 10.0) << id;  // kPa: a 2 kPa test against its own P_c
+    }
+    groups[group].insert(id);
   }
-  EXPECT_EQ(zeros, 1);
-  EXPECT_EQ(rve->rows(3).cells(Col(*rve, "n")).number(), 100);
+  EXPECT_EQ(zeros, 2);  // one reference per pressure
+  EXPECT_EQ(groups.size(), 2u);
+  for (const auto& [label, ids] : groups) EXPECT_EQ(ids.size(), 2u) << label;
+  bool note = false;
+  for (const auto& n : rep.notes()) note = note || n.find("2 groups") != std::string::npos;
+  EXPECT_TRUE(note);
 
   // stability: every job is a finished run with its outcome.
   ar.set_kind(v1::ANALYSIS_KIND_STABILITY);
