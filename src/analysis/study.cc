@@ -481,15 +481,15 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
     if (g.label.empty()) g.label = "all";
   }
   auto* t = AddTable(&r, "rve", "Eq. 4 errors and time cost per job, by N, per group");
-  AddColumn(t, "group", "",
-            "the jobs compared with each other: every spec field equal but N and the seed "
-            "(field=value of what differs between the groups)");
   AddColumn(t, "job", "", "job id");
   AddColumn(t, "n", "-", "number of clumps N");
   AddColumn(t, "q_rms", "kPa", "Eq. 4 RMS error of q(eps_ax) against the group's reference");
   AddColumn(t, "eps_v_rms", "-", "Eq. 4 RMS error of eps_V(eps_ax) against the group's reference");
   AddColumn(t, "wall_time", "s", "time cost T_c: the job's wall time");
   AddColumn(t, "steps", "-", "time steps, both phases");
+  AddColumn(t, "group", "",
+            "the jobs compared with each other: every spec field equal but N and the seed "
+            "(field=value of what differs between the groups)");
   AddColumn(t, "reference", "", "the group's reference job (its largest N)");
   int no_grid = 0;
   for (const RveGroup& g : groups) {
@@ -499,13 +499,13 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
       const CurveErrors e = CurveRms(*j, rj, grid);
       if (!e.q_pa || !e.eps_v) ++no_grid;
       RowWriter(t)
-          .Text(g.label)
           .Text(j->job.id())
           .Num(static_cast<double>(j->job.spec().num_clumps()))
           .Num(e.q_pa ? std::optional<double>(*e.q_pa / kKpa) : std::nullopt)
           .Num(e.eps_v)
           .Num(j->job.result().wall_time_s())
           .Num(static_cast<double>(j->job.result().steps()))
+          .Text(g.label)
           .Text(rj.job.id());
     }
     r.add_notes(fmt::format(
