@@ -94,7 +94,10 @@ Result<CampaignCursor::Kind> CampaignCursor::Next(v1::CampaignEvent* ev) {
   if (sub_) {
     Subscription::Drained d = sub_->Drain();
     overflowed = d.overflowed;
-    for (std::string& j : d.changed_jobs) pending_.push_back(std::move(j));
+    // A job changed twice before it was reported is reported once (its state is read then).
+    for (std::string& j : d.changed_jobs)
+      if (std::find(pending_.begin(), pending_.end(), j) == pending_.end())
+        pending_.push_back(std::move(j));
   }
   while (!pending_.empty()) {
     const std::string job_id = std::move(pending_.front());
@@ -105,8 +108,9 @@ Result<CampaignCursor::Kind> CampaignCursor::Next(v1::CampaignEvent* ev) {
     if (!c.ok()) return c.status();
     *ev->mutable_job() = ToJobProto(*rec, store_);
     *ev->mutable_campaign() = std::move(*c);
-    done_ = CampaignEnded(ev->campaign());
-    if (done_) pending_.clear();
+    // Ended: the jobs whose change is still pending are reported too (the campaign ended
+    // in the meantime; a slow reader lost the last jobs' ends when they were dropped here).
+    done_ = CampaignEnded(ev->campaign()) && pending_.empty();
     return Kind::kEvent;
   }
   if (overflowed) {  // changes were dropped: report the campaign as it is now

@@ -1,7 +1,8 @@
 // Campaigns as the API sees them: a stored CampaignRecord plus its jobs counted by state,
 // progress and ETA (LoadCampaign), and CampaignCursor, one watcher's position in a
 // campaign's event sequence (the campaign first, then one event per state change of any of
-// its jobs, ending after the event in which every job has ended).
+// its jobs, a job changed twice before it was reported once, with its state then; ending
+// when every job has ended and every change seen has been reported).
 //
 // Progress: ended jobs count 1, running ones their whole-test fraction by the one estimate
 // (protocol::ProgressEstimator::JobFraction over their stored samples), queued ones 0, over

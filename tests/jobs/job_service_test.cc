@@ -749,6 +749,34 @@ TEST_F(CampaignServiceTest, ALegalLongNameGivesLegalJobNames) {
   EXPECT_EQ((*jobs)[0].spec.name(), std::string(197, 'n') + " #0");  // cut before the 'é'
 }
 
+// A slow reader (the browser's campaign page under load): it reads the first event, then
+// nothing until the whole campaign has ended. Every job's end still reaches it, once; the
+// cursor used to end at the first event whose campaign had ended and drop the other jobs'
+// pending changes (the page then drew 2 of 3 CSL points).
+TEST_F(CampaignServiceTest, ASlowWatcherStillGetsEveryJobsEnd) {
+  auto r = svc_->SubmitCampaign(PressureSweep(3));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  v1::WatchCampaignRequest w;
+  w.set_id(r->id());
+  auto cur = svc_->WatchCampaign(w, [] {});
+  ASSERT_TRUE(cur.ok());
+  v1::CampaignEvent first;
+  ASSERT_EQ(*(*cur)->Next(&first), CampaignCursor::Kind::kEvent);
+  EXPECT_EQ(WaitCampaignEnded(r->id()).completed(), 3);
+  std::map<std::string, int> ends;  // job -> COMPLETED events
+  for (int i = 0; i < 100; ++i) {
+    v1::CampaignEvent ev;
+    auto k = (*cur)->Next(&ev);
+    ASSERT_TRUE(k.ok());
+    if (*k == CampaignCursor::Kind::kEnd) break;
+    ASSERT_EQ(*k, CampaignCursor::Kind::kEvent);
+    EXPECT_EQ(ev.campaign().state(), v1::CAMPAIGN_STATE_DONE);
+    if (ev.has_job() && ev.job().state() == v1::JOB_STATE_COMPLETED) ++ends[ev.job().id()];
+  }
+  EXPECT_EQ(ends.size(), 3u);
+  for (const auto& [id, n] : ends) EXPECT_EQ(n, 1) << id;
+}
+
 TEST_F(CampaignServiceTest, StoredCampaignCountsProgressAndWatchEvents) {
   auto r = svc_->SubmitCampaign(PressureSweep(3));
   ASSERT_TRUE(r.ok()) << r.status().ToString();
