@@ -54,9 +54,8 @@ TEST(TableTest, TheTableIsAlignedWithNumbersOnTheRight) {
   b.set_state(v1::JOB_STATE_QUEUED);
   b.mutable_spec()->set_num_clumps(30);
   b.mutable_spec()->set_name("b");
-  const std::string t =
-      MessageTable(v1::Job::descriptor(), {{"id"}, {"state"}, {"spec.num_clumps"}, {"spec.name"}},
-                   {&a, &b});
+  const std::string t = MessageTable(
+      v1::Job::descriptor(), {{"id"}, {"state"}, {"spec.num_clumps"}, {"spec.name"}}, {&a, &b});
   EXPECT_EQ(t,
             "id              state    num_clumps  name\n"
             "j-0123456789ab  RUNNING        7500  a\\x1b[31mname\n"
