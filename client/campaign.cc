@@ -12,10 +12,13 @@
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "client/remote.h"
 #include "client/report/print.h"
+#include "client/report/table.h"
 #include "client/spec_input.h"
+#include "triax/v1/json.h"
 #include "triaxial/spec_fields.h"
 
 namespace triax::client {
@@ -154,14 +157,12 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       std::cerr << "triax: " << text.status().message() << "\n";
       return 2;
     }
-    google::protobuf::util::JsonParseOptions opt;
-    opt.ignore_unknown_fields = false;
-    auto st = google::protobuf::util::JsonStringToMessage(*text, &req, opt);
+    std::string err = v1::FromJson(*text, &req);
     // The CLI's spelling of the mode ("mode": "cross", "one-at-a-time") is accepted in a file
     // too: when the file does not parse as it is and its mode is such a string, the mode is
     // taken out (through a Struct, which keeps every other value) and the rest parsed again.
     google::protobuf::Struct raw;
-    if (!st.ok() && google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
+    if (!err.empty() && google::protobuf::util::JsonStringToMessage(*text, &raw).ok() &&
         raw.fields().contains("mode") && raw.fields().at("mode").has_string_value()) {
       v1::SweepMode mode;
       if (!ParseMode(raw.fields().at("mode").string_value(), &mode)) {
@@ -172,12 +173,11 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       raw.mutable_fields()->erase("mode");
       std::string rest;
       (void)google::protobuf::util::MessageToJsonString(raw, &rest);
-      req.Clear();
-      st = google::protobuf::util::JsonStringToMessage(rest, &req, opt);
+      err = v1::FromJson(rest, &req);
       req.set_mode(mode);
     }
-    if (!st.ok()) {
-      std::cerr << "triax: " << a.preset << " is not a valid campaign: " << st.message() << "\n";
+    if (!err.empty()) {
+      std::cerr << "triax: " << a.preset << " is not a valid campaign: " << err << "\n";
       return 2;
     }
   } else {
@@ -245,14 +245,24 @@ int RunCampaignList(const RemoteOptions& o, bool json) {
     std::printf("]\n");
     return 0;
   }
-  std::printf("%-16s %-20s %-9s %5s %5s %5s %5s %7s %6s  %s\n", "ID", "NAME", "STATE", "DONE",
-              "FAIL", "RUN", "TOTAL", "PROG", "ETA", "CREATED");
-  for (const v1::Campaign& c : all) {
-    std::printf("%-16s %-20.20s %-9s %5d %5d %5d %5d %6.1f%% %6s  %s\n", c.id().c_str(),
-                Printable(c.name()).c_str(), CampaignStateName(c.state()).c_str(), c.completed(),
-                c.failed(), c.running(), c.total(), 100.0 * c.progress(),
-                Duration(c.eta_s()).c_str(), Clock(c.created_unix_ms()).c_str());
-  }
+  // Headed by the Campaign fields' proto names (client/report/table.h).
+  static const std::vector<Column> kColumns = {
+      {"id"},
+      {"state"},
+      {"completed"},
+      {"failed"},
+      {"cancelled"},
+      {"running"},
+      {"queued"},
+      {"total"},
+      {"progress", Column::Format::kPercent},
+      {"eta_s", Column::Format::kDuration},
+      {"created_unix_ms", Column::Format::kClock},
+      {"name"},
+  };
+  std::vector<const google::protobuf::Message*> rows;
+  for (const v1::Campaign& c : all) rows.push_back(&c);
+  std::fputs(MessageTable(v1::Campaign::descriptor(), kColumns, rows).c_str(), stdout);
   return 0;
 }
 
@@ -265,6 +275,18 @@ int RunCampaignCancel(const RemoteOptions& o, const std::string& id) {
   v1::Campaign c;
   grpc::Status st = stub->CancelCampaign(&ctx, req, &c);
   if (!st.ok()) return PrintError(st);
+  // CancelCampaign returns at once; its running jobs stop within about a second.
+  const auto deadline = std::chrono::steady_clock::now() + kCancelWait;
+  while (c.running() + c.queued() > 0 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    grpc::ClientContext get_ctx;
+    PrepareContext(&get_ctx, o);
+    v1::GetCampaignRequest get;
+    get.set_id(id);
+    v1::Campaign now;
+    if (grpc::Status g = stub->GetCampaign(&get_ctx, get, &now); !g.ok()) return PrintError(g);
+    c = std::move(now);
+  }
   std::printf("campaign %s: %s: %s\n", c.id().c_str(), CampaignStateName(c.state()).c_str(),
               CampaignLine(c).c_str());
   return 0;
@@ -365,10 +387,11 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
     knobs = {"num_clumps", "confining_pressure_pa", "compaction.friction_deg",
              "shear.inertial_number"};
   const std::vector<std::string> results = {"e0", "q_crit_pa", "e_crit", "wall_time_s"};
-  std::vector<std::string> header = {"id", "state"};
-  header.insert(header.end(), knobs.begin(), knobs.end());
-  header.insert(header.end(), results.begin(), results.end());
-  header.push_back("error");
+  const auto* jd = v1::Job::descriptor();
+  std::vector<std::string> header = {ColumnHeader(jd, "id"), ColumnHeader(jd, "state")};
+  header.insert(header.end(), knobs.begin(), knobs.end());  // sweep names (campaign.h)
+  for (const std::string& r : results) header.push_back(ColumnHeader(jd, "result." + r));
+  header.push_back(ColumnHeader(jd, "error"));
   std::vector<std::vector<std::string>> rows;
   for (const v1::Job& j : jobs) {
     std::vector<std::string> row = {j.id(), StateName(j.state())};
@@ -391,21 +414,7 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
     row.push_back(j.error() == "cancelled" ? "" : Printable(j.error()));
     rows.push_back(std::move(row));
   }
-  std::vector<size_t> w(header.size());
-  for (size_t i = 0; i < header.size(); ++i) w[i] = header[i].size();
-  for (const auto& r : rows)
-    for (size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i].size());
-  auto print = [&](const std::vector<std::string>& r) {
-    std::string line;
-    for (size_t i = 0; i < r.size(); ++i) {
-      const std::string pad(w[i] - r[i].size(), ' ');
-      if (i) line += "  ";
-      line += (i >= 2 && i + 1 < r.size()) ? pad + r[i] : r[i] + (i + 1 < r.size() ? pad : "");
-    }
-    std::printf("%s\n", line.c_str());
-  };
-  print(header);
-  for (const auto& r : rows) print(r);
+  std::fputs(TableText(header, rows).c_str(), stdout);
   return 0;
 }
 

@@ -33,8 +33,16 @@ Result<v1::Campaign> LoadCampaign(Store* store, const std::string& id, int64_t n
     JobFilter f;
     f.state = v1::JOB_STATE_RUNNING;
     f.campaign_id = id;
-    TRIAX_RETURN_IF_ERROR(
-        ForEachJob(store, f, [&](const JobRecord& j) { work += ToJobProto(j).progress(); }));
+    // Each running job's whole-test fraction by the one estimate (progress.h).
+    Status fold;
+    TRIAX_RETURN_IF_ERROR(ForEachJob(store, f, [&](const JobRecord& j) {
+      auto est = FoldProgress(store, j);
+      if (est.ok())
+        work += est->JobFraction();
+      else if (fold.ok())
+        fold = est.status();
+    }));
+    TRIAX_RETURN_IF_ERROR(fold);
   }
   const bool all_ended = ended == total;
   c.set_progress(total > 0 ? std::clamp(work / total, 0.0, 1.0) : 1.0);
@@ -86,7 +94,10 @@ Result<CampaignCursor::Kind> CampaignCursor::Next(v1::CampaignEvent* ev) {
   if (sub_) {
     Subscription::Drained d = sub_->Drain();
     overflowed = d.overflowed;
-    for (std::string& j : d.changed_jobs) pending_.push_back(std::move(j));
+    // A job changed twice before it was reported is reported once (its state is read then).
+    for (std::string& j : d.changed_jobs)
+      if (std::find(pending_.begin(), pending_.end(), j) == pending_.end())
+        pending_.push_back(std::move(j));
   }
   while (!pending_.empty()) {
     const std::string job_id = std::move(pending_.front());
@@ -95,10 +106,11 @@ Result<CampaignCursor::Kind> CampaignCursor::Next(v1::CampaignEvent* ev) {
     if (!rec.ok() || rec->spec.campaign_id() != id_) continue;  // another campaign's job
     auto c = LoadCampaign(store_, id_, NowUnixMs());
     if (!c.ok()) return c.status();
-    *ev->mutable_job() = ToJobProto(*rec);
+    *ev->mutable_job() = ToJobProto(*rec, store_);
     *ev->mutable_campaign() = std::move(*c);
-    done_ = CampaignEnded(ev->campaign());
-    if (done_) pending_.clear();
+    // Ended: the jobs whose change is still pending are reported too (the campaign ended
+    // in the meantime; a slow reader lost the last jobs' ends when they were dropped here).
+    done_ = CampaignEnded(ev->campaign()) && pending_.empty();
     return Kind::kEvent;
   }
   if (overflowed) {  // changes were dropped: report the campaign as it is now

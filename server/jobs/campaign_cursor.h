@@ -1,10 +1,12 @@
 // Campaigns as the API sees them: a stored CampaignRecord plus its jobs counted by state,
 // progress and ETA (LoadCampaign), and CampaignCursor, one watcher's position in a
 // campaign's event sequence (the campaign first, then one event per state change of any of
-// its jobs, ending after the event in which every job has ended).
+// its jobs, a job changed twice before it was reported once, with its state then; ending
+// when every job has ended and every change seen has been reported).
 //
-// Progress: ended jobs count 1, running ones their own progress (ToJobProto), queued ones 0,
-// over the number of jobs. ETA: the time since the first job started times
+// Progress: ended jobs count 1, running ones their whole-test fraction by the one estimate
+// (protocol::ProgressEstimator::JobFraction over their stored samples), queued ones 0, over
+// the number of jobs. ETA: the time since the first job started times
 // (1 - progress) / progress; it assumes the remaining work runs at the rate seen so far (so it
 // already counts the workers in parallel), and is unknown (< 0) below 1 % progress.
 //

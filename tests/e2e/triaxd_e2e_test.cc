@@ -5,13 +5,17 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "testutil/job_wait.h"
 #include "testutil/triaxd_process.h"
+#include "triax/v1/json.h"
 #include "triax/v1/triax.grpc.pb.h"
 
 namespace triax {
@@ -82,6 +86,18 @@ class E2eTest : public ::testing::Test {
 
   v1::Job Get(const std::string& id, grpc::Status* out = nullptr) {
     return testutil::GetJob(*stub_, id, out);
+  }
+
+  // Polls the job until it is in `want` or `limit` passes; returns the last state seen.
+  v1::JobState WaitState(const std::string& id, v1::JobState want,
+                         std::chrono::milliseconds limit) {
+    const auto end = std::chrono::steady_clock::now() + limit;
+    v1::JobState now = Get(id).state();
+    while (now != want && std::chrono::steady_clock::now() < end) {
+      std::this_thread::sleep_for(5ms);
+      now = Get(id).state();
+    }
+    return now;
   }
 
   v1::Job WaitFinal(const std::string& id) {
@@ -178,6 +194,21 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   out = Cli("list", &rc);
   EXPECT_EQ(rc, 0);
   EXPECT_NE(out.find(id), std::string::npos);
+  {  // the table's header: the Job fields' proto names (client/report/table.h)
+    std::istringstream header(out.substr(0, out.find('\n')));
+    std::vector<std::string> names{std::istream_iterator<std::string>(header), {}};
+    EXPECT_EQ(names,
+              (std::vector<std::string>{"id", "state", "num_clumps", "confining_pressure_pa",
+                                        "num_samples", "phase", "progress", "eta_s", "name"}))
+        << out;
+    EXPECT_NE(out.find("COMPLETED"), std::string::npos) << out;
+    EXPECT_NE(out.find("100.0%"), std::string::npos) << out;
+  }
+  out = Cli("show " + id, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  for (const char* line : {"\nconfining_pressure_pa ", "\nprogress ", "\nq_crit_pa ", "\ne0 ",
+                           "\nshear.critical_strain_min "})
+    EXPECT_NE(out.find(line), std::string::npos) << line << " in\n" << out;
   if (RunCommand("command -v gnuplot").rc == 0) {
     for (const char* ext : {".png", ".svg"}) {
       const std::string f = dir_ + "/plot" + ext;
@@ -319,15 +350,65 @@ TEST_F(E2eTest, CancelQueuedAndRunning) {
     req.set_id(running);
     v1::Job j;
     ASSERT_TRUE(stub_->CancelJob(&ctx, req, &j).ok());
-    EXPECT_LT(std::chrono::steady_clock::now() - t0, 1000ms);
-    EXPECT_EQ(j.state(), v1::JOB_STATE_CANCELLED);
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 300ms);  // it does not wait for the end
+    EXPECT_TRUE(j.state() == v1::JOB_STATE_RUNNING || j.state() == v1::JOB_STATE_CANCELLED)
+        << v1::JobState_Name(j.state());
+    EXPECT_EQ(WaitState(running, v1::JOB_STATE_CANCELLED, 1000ms), v1::JOB_STATE_CANCELLED);
   }
-  EXPECT_EQ(Get(running).state(), v1::JOB_STATE_CANCELLED);
   out = Cli("cancel " + running, &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("FAILED_PRECONDITION"), std::string::npos) << out;
   // The worker is free: a new job completes.
   EXPECT_EQ(WaitFinal(Submit(Tiny())).state(), v1::JOB_STATE_COMPLETED);
+}
+
+// The largest job (200,000 clumps) cancelled during its set-up (generation ~1.3 s here) and
+// during its first steps: the rpc answers at once and the job is CANCELLED within ~1 s (it
+// took 3.5-6.3 s: generation did not poll the stop, and a 59 MB checkpoint was encoded and
+// stored for a job about to be deleted).
+TEST_F(E2eTest, CancelOfTheLargestJobIsPrompt) {
+  StartDaemon();
+  v1::JobSpec big;
+  big.set_num_clumps(200000);
+  for (auto after : {0ms, 2500ms}) {
+    const std::string id = Submit(big);
+    ASSERT_EQ(WaitState(id, v1::JOB_STATE_RUNNING, 10000ms), v1::JOB_STATE_RUNNING);
+    std::this_thread::sleep_for(after);
+    const auto t0 = std::chrono::steady_clock::now();
+    grpc::ClientContext ctx;
+    v1::CancelJobRequest req;
+    req.set_id(id);
+    v1::Job j;
+    ASSERT_TRUE(stub_->CancelJob(&ctx, req, &j).ok());
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 300ms) << after.count();
+    EXPECT_EQ(WaitState(id, v1::JOB_STATE_CANCELLED, 1500ms), v1::JOB_STATE_CANCELLED)
+        << after.count();
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 1500ms) << after.count();
+  }
+}
+
+// The browser view's JSON is the one convention (triax/v1/json.h): /api/jobs/ID is byte for
+// byte v1::ToJson of the job GetJob returns, and the jobs list holds the same object.
+TEST_F(E2eTest, TheBrowserViewsJsonIsTheOneConvention) {
+  const std::string port_file = dir_ + "/http.port";
+  StartDaemon({"--http-listen", "127.0.0.1:0", "--http-port-file", port_file});
+  const std::string id = Submit(Tiny(0.05, "browser json"));
+  ASSERT_EQ(WaitFinal(id).state(), v1::JOB_STATE_COMPLETED);
+  std::string port;
+  for (int i = 0; i < 500 && port.empty(); ++i) {
+    port = testutil::ReadFile(port_file);
+    if (port.empty()) std::this_thread::sleep_for(10ms);
+  }
+  while (!port.empty() && std::isspace(static_cast<unsigned char>(port.back()))) port.pop_back();
+  ASSERT_FALSE(port.empty());
+  const std::string base = "http://127.0.0.1:" + port;
+  auto job = RunCommand("curl -s " + base + "/api/jobs/" + id);
+  ASSERT_EQ(job.rc, 0) << job.out;
+  const std::string want = v1::ToJson(Get(id));
+  EXPECT_EQ(job.out, want);
+  auto list = RunCommand("curl -s " + base + "/api/jobs");
+  ASSERT_EQ(list.rc, 0) << list.out;
+  EXPECT_NE(list.out.find(want), std::string::npos) << list.out;
 }
 
 TEST_F(E2eTest, OneDaemonPerDatabase) {

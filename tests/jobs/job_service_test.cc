@@ -9,9 +9,11 @@
 
 #include <cmath>
 #include <filesystem>
+#include <mutex>
 #include <set>
 #include <thread>
 
+#include "client/report/progress.h"
 #include "server/store/sqlite_store.h"
 #include "testutil/service_fakes.h"
 
@@ -217,7 +219,7 @@ TEST_F(JobServiceTest, CancelQueuedAndRunning) {
   ASSERT_TRUE(q.ok());
   EXPECT_EQ(q->state(), v1::JOB_STATE_CANCELLED);
   const auto t0 = std::chrono::steady_clock::now();
-  auto r = svc->Cancel(running);
+  auto r = svc->Cancel(running, 2000);  // waiting for the end (the rpc does not)
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->state(), v1::JOB_STATE_CANCELLED);
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
@@ -225,6 +227,140 @@ TEST_F(JobServiceTest, CancelQueuedAndRunning) {
   EXPECT_EQ(svc->Cancel("j-unknown").status().code(), StatusCode::kNotFound);
   // The worker is free again.
   EXPECT_TRUE(WaitIdle(*svc));
+}
+
+// Cancel (as the rpc calls it) returns at once, however long the job takes to stop, and the
+// runner is told that a cancelled job needs no checkpoint (a shutdown's stop does).
+TEST_F(JobServiceTest, CancelReturnsAtOnceAndSkipsTheStopCheckpoint) {
+  std::mutex mu;
+  std::vector<bool> seen;  // checkpoint_on_stop's answers
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 100000;
+  fo.period = 2ms;
+  fo.stop_delay = 800ms;  // a slow set-up step
+  fo.on_stop_seen = [&](bool wanted) {
+    std::lock_guard lock(mu);
+    seen.push_back(wanted);
+  };
+  auto svc = Make(testutil::FakeRunner(fo), 1);
+  const std::string id = *svc->Submit(Tiny());
+  while (svc->Get(id)->state() != v1::JOB_STATE_RUNNING) std::this_thread::sleep_for(2ms);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = svc->Cancel(id);
+  const auto answered = std::chrono::steady_clock::now() - t0;
+  ASSERT_TRUE(r.ok());
+  EXPECT_LT(answered, 300ms);  // it waited for the job (~800 ms) before
+  EXPECT_EQ(r->state(), v1::JOB_STATE_RUNNING);
+  EXPECT_EQ(WaitFinal(*svc, id).state(), v1::JOB_STATE_CANCELLED);
+  // A shutdown's stop: the runner keeps its checkpoint.
+  const std::string other = *svc->Submit(Tiny());
+  while (svc->Get(other)->state() != v1::JOB_STATE_RUNNING) std::this_thread::sleep_for(2ms);
+  svc->Shutdown();
+  std::lock_guard lock(mu);
+  EXPECT_EQ(seen, (std::vector<bool>{false, true}));
+}
+
+// One progress estimate (src/triaxial/progress.h): a running job at a known state has the
+// same progress and ETA in GetJob / ListJobs (the daemon, folding its stored samples) as in
+// the CLI's watch tracker fed the same samples; and the numbers are the per-phase ones.
+// (The daemon used to report 0 during compaction and the whole job's wall time at shear's
+// rate as the ETA.)
+TEST_F(JobServiceTest, ListShowAndWatchAgreeOnProgressAndEta) {
+  auto sample = [](int64_t seq, v1::Phase phase, double wall, double p, double u, double eps) {
+    v1::Sample s;
+    s.set_seq(seq);
+    s.set_phase(phase);
+    s.set_wall_time_s(wall);
+    s.set_p_pa(p);
+    s.set_unbalanced(u);
+    s.set_eps_ax(eps);
+    return s;
+  };
+  // P_c 100 kPa, u_F to 1e-2, stop strain 0.8 (Tiny() + these).
+  const std::vector<v1::Sample> compaction = {
+      sample(0, v1::PHASE_COMPACTION, 0, 0, 0, 0),
+      sample(1, v1::PHASE_COMPACTION, 2, 50e3, 5, 0),      // 0.25: half of P_c
+      sample(2, v1::PHASE_COMPACTION, 4, 100e3, 1, 0),     // 0.5: P_c, u_F at its largest (1)
+      sample(3, v1::PHASE_COMPACTION, 8, 100e3, 0.1, 0)};  // 0.75: u_F halfway on a log scale
+  std::vector<v1::Sample> both = compaction;
+  both.push_back(sample(4, v1::PHASE_COMPACTION, 10, 100e3, 0.005, 0));  // done at 10 s
+  both.push_back(sample(5, v1::PHASE_SHEAR, 12, 100e3, 0.01, 0.1));
+  both.push_back(sample(6, v1::PHASE_SHEAR, 20, 100e3, 0.01, 0.2));  // 0.25 in 10 s of shear
+  struct Want {
+    double progress, eta_s;
+  };
+  for (const auto& [samples, want] :
+       {std::pair{compaction, Want{0.75, 8.0 * 0.25 / 0.75}}, std::pair{both, Want{0.25, 30.0}}}) {
+    RunnerFns r = testutil::FakeRunner();
+    const std::vector<v1::Sample> emit = samples;
+    r.run = [emit](const v1::JobSpec&, const protocol::RunCallbacks& cb, std::stop_token stop) {
+      for (const v1::Sample& s : emit) cb.on_sample(s);
+      while (!stop.stop_requested()) std::this_thread::sleep_for(2ms);  // RUNNING, held there
+      protocol::JobOutcome o;
+      o.state = v1::JOB_STATE_CANCELLED;
+      return o;
+    };
+    auto svc = Make(r, 1);
+    v1::JobSpec spec = Tiny();
+    spec.set_confining_pressure_pa(100e3);
+    spec.mutable_compaction()->set_unbalanced_max(1e-2);
+    spec.mutable_shear()->set_stop_strain(0.8);
+    const std::string id = *svc->Submit(spec);
+    const auto end = std::chrono::steady_clock::now() + 10s;
+    while (svc->Get(id)->num_samples() < static_cast<int64_t>(emit.size()) &&
+           std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(2ms);
+    const v1::Job shown = *svc->Get(id);
+    ASSERT_EQ(shown.state(), v1::JOB_STATE_RUNNING);
+    ASSERT_EQ(shown.num_samples(), static_cast<int64_t>(emit.size()));
+    client::ProgressTracker watch(shown.spec());  // what `triax watch ID` computes
+    auto stored = svc->GetSamples([&] {
+      v1::GetSamplesRequest q;
+      q.set_id(id);
+      return q;
+    }());
+    ASSERT_TRUE(stored.ok());
+    for (const v1::Sample& s : stored->samples()) watch.Add(s);
+    EXPECT_DOUBLE_EQ(shown.progress(), want.progress);
+    EXPECT_NEAR(shown.eta_s(), want.eta_s, 1e-9);
+    EXPECT_DOUBLE_EQ(watch.progress(), shown.progress());
+    EXPECT_DOUBLE_EQ(watch.eta_s(), shown.eta_s());
+    v1::ListJobsRequest running;
+    running.set_state(v1::JOB_STATE_RUNNING);
+    auto listed = svc->List(running);
+    ASSERT_TRUE(listed.ok());
+    ASSERT_EQ(listed->jobs_size(), 1);
+    EXPECT_DOUBLE_EQ(listed->jobs(0).progress(), shown.progress());
+    EXPECT_DOUBLE_EQ(listed->jobs(0).eta_s(), shown.eta_s());
+    ASSERT_TRUE(svc->Cancel(id, 2000).ok());
+    // Cancelled: the progress where it stopped, no ETA.
+    const v1::Job ended = *svc->Get(id);
+    EXPECT_EQ(ended.state(), v1::JOB_STATE_CANCELLED);
+    EXPECT_DOUBLE_EQ(ended.progress(), want.progress);
+    EXPECT_EQ(ended.eta_s(), -1);
+    if (emit.size() != both.size()) continue;
+    // A campaign of two such jobs (one worker): the running one counts its whole-test
+    // fraction, wall / (wall + shear ETA) = 20 / (20 + 30), the queued one 0.
+    v1::SubmitCampaignRequest camp;
+    camp.set_name("progress");
+    *camp.mutable_base() = spec;
+    camp.mutable_base()->clear_seed();
+    auto* axis = camp.add_axes();
+    axis->set_field("seed");
+    axis->add_values(1);
+    axis->add_values(2);
+    auto c = svc->SubmitCampaign(camp);
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    const std::string first = c->job_ids(0);
+    while (svc->Get(first)->num_samples() < static_cast<int64_t>(emit.size()) &&
+           std::chrono::steady_clock::now() < end + 10s)
+      std::this_thread::sleep_for(2ms);
+    auto loaded = svc->GetCampaign(c->id());
+    ASSERT_TRUE(loaded.ok());
+    EXPECT_EQ(loaded->running(), 1);
+    EXPECT_NEAR(loaded->progress(), 0.5 * 20.0 / (20.0 + 30.0), 1e-12);
+    ASSERT_TRUE(svc->CancelCampaign(c->id(), 2000).ok());
+  }
 }
 
 TEST_F(JobServiceTest, LateSlowAndManyWatchersGetTheSameSequence) {
@@ -613,6 +749,34 @@ TEST_F(CampaignServiceTest, ALegalLongNameGivesLegalJobNames) {
   EXPECT_EQ((*jobs)[0].spec.name(), std::string(197, 'n') + " #0");  // cut before the 'é'
 }
 
+// A slow reader (the browser's campaign page under load): it reads the first event, then
+// nothing until the whole campaign has ended. Every job's end still reaches it, once; the
+// cursor used to end at the first event whose campaign had ended and drop the other jobs'
+// pending changes (the page then drew 2 of 3 CSL points).
+TEST_F(CampaignServiceTest, ASlowWatcherStillGetsEveryJobsEnd) {
+  auto r = svc_->SubmitCampaign(PressureSweep(3));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  v1::WatchCampaignRequest w;
+  w.set_id(r->id());
+  auto cur = svc_->WatchCampaign(w, [] {});
+  ASSERT_TRUE(cur.ok());
+  v1::CampaignEvent first;
+  ASSERT_EQ(*(*cur)->Next(&first), CampaignCursor::Kind::kEvent);
+  EXPECT_EQ(WaitCampaignEnded(r->id()).completed(), 3);
+  std::map<std::string, int> ends;  // job -> COMPLETED events
+  for (int i = 0; i < 100; ++i) {
+    v1::CampaignEvent ev;
+    auto k = (*cur)->Next(&ev);
+    ASSERT_TRUE(k.ok());
+    if (*k == CampaignCursor::Kind::kEnd) break;
+    ASSERT_EQ(*k, CampaignCursor::Kind::kEvent);
+    EXPECT_EQ(ev.campaign().state(), v1::CAMPAIGN_STATE_DONE);
+    if (ev.has_job() && ev.job().state() == v1::JOB_STATE_COMPLETED) ++ends[ev.job().id()];
+  }
+  EXPECT_EQ(ends.size(), 3u);
+  for (const auto& [id, n] : ends) EXPECT_EQ(n, 1) << id;
+}
+
 TEST_F(CampaignServiceTest, StoredCampaignCountsProgressAndWatchEvents) {
   auto r = svc_->SubmitCampaign(PressureSweep(3));
   ASSERT_TRUE(r.ok()) << r.status().ToString();
@@ -690,7 +854,7 @@ TEST_F(CampaignServiceTest, CancelStopsTheRunningJobAndCancelsTheQueuedOnes) {
   for (int i = 0; i < 500 && svc_->GetCampaign(r->id())->running() == 0; ++i)
     std::this_thread::sleep_for(5ms);
   ASSERT_EQ(svc_->GetCampaign(r->id())->running(), 1);
-  auto c = svc_->CancelCampaign(r->id());
+  auto c = svc_->CancelCampaign(r->id(), 2000);  // waiting for the end (the rpc does not)
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_EQ(c->state(), v1::CAMPAIGN_STATE_CANCELLED);
   EXPECT_EQ(c->cancelled(), 4) << c->DebugString();
