@@ -27,7 +27,7 @@ std::string CacheDir(const std::string& given) {
 // checkpointed, so a second run starts from the file.
 Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   const std::string dir = CacheDir(a.cache_dir);
-  const std::string path = fmt::format("{}/bench-packing-n{}-p{:.0f}-dt{}-v3.ckpt", dir, a.clumps,
+  const std::string path = fmt::format("{}/bench-packing-n{}-p{:.0f}-dt{}-v4.ckpt", dir, a.clumps,
                                        a.pressure_pa, dem::EngineOptions{}.time_step_factor);
   if (std::filesystem::exists(path)) {
     auto sim = dem::Simulation::LoadCheckpoint(path, a.threads);

@@ -1,0 +1,131 @@
+// The vectorized pair kernels (pair_kernel.h) against the scalar code they replace, lane by
+// lane, bit for bit: random contacts (touching, new and old, sliding and sticking, with and
+// without friction, onset inside a step) through ContactGeometryKernel + LinearContactKernel
+// + TorqueKernel and through the Eigen expressions + EvaluateLinearContact of contact_law.h.
+#include "dem/pair_kernel.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "core/rng.h"
+#include "dem/contact_law.h"
+
+namespace triax::dem {
+namespace {
+
+bool Same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// The scalar reference: the pair loop's arithmetic before it was split into kernels.
+struct Scalar {
+  Vec3 force, torque_a, torque_b, ft;
+  double f_n, e_damp, e_slip, e_el;
+};
+
+double Onset(double f_n_prev, const Vec3& ft_prev, double delta, double vn_now, double dt) {
+  if (f_n_prev > 0.0 || dt <= 0.0 || vn_now >= 0.0) return 1.0;
+  if (ft_prev.x() != 0.0 || ft_prev.y() != 0.0 || ft_prev.z() != 0.0) return 1.0;
+  const double tau = delta / -vn_now;
+  return tau < dt ? 0.5 + tau / dt : 1.0;
+}
+
+TEST(PairKernelTest, KernelsAreBitIdenticalToTheScalarLaw) {
+  Rng rng(7);
+  const double k_n = 58250.0, k_t = 0.37 * 58250.0, dt = 5e-6;
+  PairBlock b;
+  const int lanes = PairBlock::kLanes;
+  Scalar ref[PairBlock::kLanes];
+  int sliding = 0, fresh = 0, frictionless = 0;
+  for (int round = 0; round < 40; ++round) {
+    for (int k = 0; k < lanes; ++k) {
+      const double ra = 3.1e-3 * rng.Uniform(0.8, 1.2), rb = 3.1e-3 * rng.Uniform(0.8, 1.2);
+      const Vec3 sb(rng.Uniform(0, 0.05), rng.Uniform(0, 0.05), rng.Uniform(0, 0.05));
+      Vec3 dir(rng.Normal(), rng.Normal(), rng.Normal());
+      dir.normalize();
+      const bool is_new = rng.Uniform(0, 1) < 0.3;
+      // A new contact overlaps by less than one step's approach (the onset correction).
+      const double sep =
+          is_new ? (ra + rb) - rng.Uniform(1e-9, 4e-7) : (ra + rb) * rng.Uniform(0.97, 0.9999);
+      const Vec3 sa = sb + dir * sep;
+      const Vec3 pa = sa + Vec3(rng.Normal(), rng.Normal(), rng.Normal()) * 2e-3;
+      const Vec3 pb = sb + Vec3(rng.Normal(), rng.Normal(), rng.Normal()) * 2e-3;
+      auto rv = [&](double s) { return Vec3(Vec3(rng.Normal(), rng.Normal(), rng.Normal()) * s); };
+      const Vec3 va = rv(0.05), vb = rv(0.05), wa = rv(20), wb = rv(20);
+      const Vec3 nva = va + rv(1e-3), nvb = vb + rv(1e-3), nwa = wa + rv(0.1), nwb = wb + rv(0.1);
+      const double tan_phi = rng.Uniform(0, 1) < 0.2 ? 0.0 : std::tan(rng.Uniform(0.1, 0.7));
+      const double c = 0.05 * rng.Uniform(0.5, 1.5);
+      const double fn_prev = is_new ? 0.0 : rng.Uniform(0.0, 2.0);
+      const Vec3 ft_prev = is_new ? Vec3(Vec3::Zero()) : rv(rng.Uniform(0.0, 1.0));
+      // Block lane.
+      const Vec3 d = sa - sb;
+      b.dx[k] = d.x();
+      b.dy[k] = d.y();
+      b.dz[k] = d.z();
+      b.d2[k] = (d.x() * d.x() + d.y() * d.y()) + d.z() * d.z();
+      b.rsum[k] = ra + rb;
+      b.bx[k] = sb.x();
+      b.by[k] = sb.y();
+      b.bz[k] = sb.z();
+      b.br[k] = rb;
+      b.ar[k] = ra;
+      b.pax[k] = pa.x(), b.pay[k] = pa.y(), b.paz[k] = pa.z();
+      b.pbx[k] = pb.x(), b.pby[k] = pb.y(), b.pbz[k] = pb.z();
+      b.vax[k] = va.x(), b.vay[k] = va.y(), b.vaz[k] = va.z();
+      b.vbx[k] = vb.x(), b.vby[k] = vb.y(), b.vbz[k] = vb.z();
+      b.wax[k] = wa.x(), b.way[k] = wa.y(), b.waz[k] = wa.z();
+      b.wbx[k] = wb.x(), b.wby[k] = wb.y(), b.wbz[k] = wb.z();
+      b.nvax[k] = nva.x(), b.nvay[k] = nva.y(), b.nvaz[k] = nva.z();
+      b.nvbx[k] = nvb.x(), b.nvby[k] = nvb.y(), b.nvbz[k] = nvb.z();
+      b.nwax[k] = nwa.x(), b.nway[k] = nwa.y(), b.nwaz[k] = nwa.z();
+      b.nwbx[k] = nwb.x(), b.nwby[k] = nwb.y(), b.nwbz[k] = nwb.z();
+      b.tan_phi[k] = tan_phi;
+      b.c[k] = c;
+      b.fn[k] = fn_prev;
+      b.ftx[k] = ft_prev.x(), b.fty[k] = ft_prev.y(), b.ftz[k] = ft_prev.z();
+      // Scalar reference, as the pair loop computed it with Eigen.
+      const double dist = std::sqrt(d.squaredNorm());
+      const Vec3 n = d / dist;
+      const double delta = (ra + rb) - dist;
+      const Vec3 cpt = sb + n * (rb - 0.5 * delta);
+      const Vec3 arm_a = cpt - pa, arm_b = cpt - pb;
+      const Vec3 v_rel = va + wa.cross(arm_a) - vb - wb.cross(arm_b);
+      const double vn_now = (nva + nwa.cross(arm_a) - nvb - nwb.cross(arm_b)).dot(n);
+      const double spin_n = 0.5 * (wa + wb).dot(n);
+      const double scale = Onset(fn_prev, ft_prev, delta, vn_now, dt);
+      fresh += scale != 1.0;
+      Vec3 ft = ft_prev;
+      const LawParams p{k_n, k_t, c * scale, tan_phi};
+      const ContactResult r = EvaluateLinearContact(n, delta, v_rel, vn_now, spin_n, p, dt, ft);
+      sliding += r.e_slip > 0.0;
+      frictionless += tan_phi == 0.0;
+      ref[k] = {r.force,  arm_a.cross(r.force), arm_b.cross(r.force), ft, r.f_n, r.e_damp,
+                r.e_slip, r.e_elastic};
+    }
+    ContactGeometryKernel(b, lanes);
+    LinearContactKernel(b, lanes, k_n, k_t, dt);
+    TorqueKernel(b, lanes);
+    for (int k = 0; k < lanes; ++k) {
+      const Scalar& s = ref[k];
+      ASSERT_TRUE(Same(b.fx[k], s.force.x()) && Same(b.fy[k], s.force.y()) &&
+                  Same(b.fz[k], s.force.z()))
+          << "force, round " << round << " lane " << k << ": " << b.fx[k] << " vs " << s.force.x();
+      ASSERT_TRUE(Same(b.tax[k], s.torque_a.x()) && Same(b.tay[k], s.torque_a.y()) &&
+                  Same(b.taz[k], s.torque_a.z()) && Same(b.tbx[k], s.torque_b.x()) &&
+                  Same(b.tby[k], s.torque_b.y()) && Same(b.tbz[k], s.torque_b.z()))
+          << "torque, lane " << k;
+      ASSERT_TRUE(Same(b.ftx[k], s.ft.x()) && Same(b.fty[k], s.ft.y()) && Same(b.ftz[k], s.ft.z()))
+          << "history, lane " << k;
+      ASSERT_TRUE(Same(b.fn[k], s.f_n) && Same(b.e_damp[k], s.e_damp) &&
+                  Same(b.e_slip[k], s.e_slip) && Same(b.e_el[k], s.e_el))
+          << "scalars, lane " << k;
+    }
+  }
+  // The draw covered every branch of the law.
+  EXPECT_GT(sliding, 100);
+  EXPECT_GT(fresh, 50);
+  EXPECT_GT(frictionless, 100);
+}
+
+}  // namespace
+}  // namespace triax::dem
