@@ -303,8 +303,9 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
     int64_t lane_pair[PairBlock::kLanes];
     for (int64_t i = p_begin; i < p_end;) {
       // A1. The touching pairs (one that stopped touching has its history cleared). A
-      // branch-free selection and an activity byte per pair (to skip reading the history of
-      // pairs apart) were both measured slower on the bench (docs/results.md).
+      // branch-free selection, an activity byte per pair (to skip reading the history of
+      // pairs apart) and a packed per-body copy of the kinematics (one gather per body) were
+      // each measured slower on the bench (docs/results.md).
       int m = 0;
       for (; i < p_end && m < PairBlock::kLanes; ++i) {
         const SpherePair& p = pairs[i];
@@ -660,7 +661,8 @@ double Simulation::UnbalancedForce() const {
 size_t Simulation::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   size_t bytes = pd_.MemoryBytes() + nl_.MemoryBytes() + cap(walls_);
-  for (const ThreadAccum& a : acc_) bytes += cap(a.force) + cap(a.torque) + cap(a.wall_force);
+  for (const ThreadAccum& a : acc_)
+    bytes += cap(a.force) + cap(a.torque) + cap(a.wall_force) + (a.block ? sizeof(PairBlock) : 0);
   return bytes;
 }
 
