@@ -20,7 +20,7 @@
 namespace triax::dem {
 
 struct PairBlock {
-  static constexpr int kLanes = 64;
+  static constexpr int kLanes = 16;
   // Stage A inputs.
   double dx[kLanes], dy[kLanes], dz[kLanes];  // centre of A minus centre of B [m]
   double d2[kLanes], rsum[kLanes];

@@ -297,7 +297,8 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
     bool through = false;
     int64_t p_begin = 0, p_end = 0;
     ThreadTeam::Range(np, member, threads, p_begin, p_end);
-    // Sphere pairs in blocks (pair_kernel.h): A. gather the touching ones, B. compute,
+    // Sphere pairs in blocks of 16 (pair_kernel.h; 16 and 8 lanes were faster than 64 on
+    // the bench: the block stays in L1): A. gather the touching ones, B. compute,
     // C. scatter in pair order.
     PairBlock& blk = *acc.block;
     int64_t lane_pair[PairBlock::kLanes];

@@ -37,7 +37,7 @@ TEST(PairKernelTest, KernelsAreBitIdenticalToTheScalarLaw) {
   const int lanes = PairBlock::kLanes;
   Scalar ref[PairBlock::kLanes];
   int sliding = 0, fresh = 0, frictionless = 0;
-  for (int round = 0; round < 40; ++round) {
+  for (int round = 0; round < 2560 / lanes; ++round) {
     for (int k = 0; k < lanes; ++k) {
       const double ra = 3.1e-3 * rng.Uniform(0.8, 1.2), rb = 3.1e-3 * rng.Uniform(0.8, 1.2);
       const Vec3 sb(rng.Uniform(0, 0.05), rng.Uniform(0, 0.05), rng.Uniform(0, 0.05));
