@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -61,6 +62,82 @@ Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   return sim;
 }
 
+// The packing as a LIGGGHTS data file (atom_style hybrid granular molecular: one atom per
+// member sphere, its clump as the molecule, so `fix rigid molecule` makes the clumps rigid)
+// and an include file of `variable` lines: time step, skin, wall planes and the linear
+// contact law at the mean of the drawn friction and restitution (LIGGGHTS takes one value per
+// type pair; triax draws them per body). Damping is absolute (N s/m): the dashpot of a
+// critically checked linear spring, c = 2 zeta sqrt(k m*), with triax's whole-clump m*
+// (M/2 particle-particle, M particle-wall) and zeta from e_n by the classic
+// zeta = -ln e / sqrt(pi^2 + ln^2 e) (triax solves the force-ended law; the two differ in
+// e_n by < 2 %, which does not matter for speed). bench/liggghts_compare.sh reads both.
+Status WriteLiggghts(const dem::Simulation& sim, double skin_factor, const std::string& prefix) {
+  const std::string data_path = prefix + ".data", vars_path = prefix + ".vars";
+  FILE* f = std::fopen(data_path.c_str(), "w");
+  if (!f) return Status::InvalidArgument(fmt::format("--export-liggghts: cannot write {}", data_path));
+  double r_min = 1e300, r_max = 0.0;
+  for (int s = 0; s < sim.num_spheres(); ++s) {
+    r_min = std::min(r_min, sim.sphere_radius(s));
+    r_max = std::max(r_max, sim.sphere_radius(s));
+  }
+  std::fprintf(f, "LIGGGHTS data file from triax lab bench: %d clumps, %d spheres\n\n",
+               sim.num_bodies(), sim.num_spheres());
+  std::fprintf(f, "%d atoms\n2 atom types\n\n", sim.num_spheres());
+  const char* names[3][2] = {{"xlo", "xhi"}, {"ylo", "yhi"}, {"zlo", "zhi"}};
+  for (int ax = 0; ax < 3; ++ax)  // the walls inside the simulation box, 2 r_max of margin
+    std::fprintf(f, "%.12g %.12g %s %s\n", sim.box().Position(ax, dem::Side::kLo) - 2 * r_max,
+                 sim.box().Position(ax, dem::Side::kHi) + 2 * r_max, names[ax][0], names[ax][1]);
+  // atom-ID atom-type x y z diameter density molecule-ID; each of the n spheres of a clump
+  // carries 1/n of its mass, so a rigid body weighs what the triax clump weighs.
+  std::fprintf(f, "\nAtoms\n\n");
+  std::vector<int> members(sim.num_bodies(), 0);
+  for (int s = 0; s < sim.num_spheres(); ++s) ++members[sim.sphere_body(s)];
+  for (int s = 0; s < sim.num_spheres(); ++s) {
+    const int b = sim.sphere_body(s);
+    const double r = sim.sphere_radius(s);
+    const double density = sim.mass(b) / members[b] / (4.0 / 3.0 * M_PI * r * r * r);
+    const Vec3 x = sim.sphere_position(s);
+    std::fprintf(f, "%d 1 %.12g %.12g %.12g %.12g %.9g %d\n", s + 1, x.x(), x.y(), x.z(), 2 * r,
+                 density, b + 1);
+  }
+  std::fclose(f);
+
+  FILE* v = std::fopen(vars_path.c_str(), "w");
+  if (!v) return Status::InvalidArgument(fmt::format("--export-liggghts: cannot write {}", vars_path));
+  const dem::Material& m = sim.material();
+  auto zeta = [](double e) {
+    const double l = std::log(e);
+    return -l / std::sqrt(M_PI * M_PI + l * l);
+  };
+  const double mass = sim.mass(0);  // one clump template in the bench packing
+  const auto& pp = m.particle_particle;
+  const auto& pw = m.particle_wall;
+  const double e_pp = 0.5 * (pp.restitution.lo + pp.restitution.hi);
+  const double e_pw = 0.5 * (pw.restitution.lo + pw.restitution.hi);
+  const double phi_pp = 0.5 * (pp.friction_deg.lo + pp.friction_deg.hi);
+  const double phi_pw = 0.5 * (pw.friction_deg.lo + pw.friction_deg.hi);
+  std::fprintf(v, "# triax lab bench packing: %d clumps, %d spheres (include before read_data)\n",
+               sim.num_bodies(), sim.num_spheres());
+  std::fprintf(v, "variable spheres equal %d\n", sim.num_spheres());
+  std::fprintf(v, "variable dt equal %.9g\n", sim.dt());
+  std::fprintf(v, "variable skin equal %.9g\n", skin_factor * r_min);
+  std::fprintf(v, "variable kn equal %.9g\nvariable kt equal %.9g\n", pp.k_n_n_per_m,
+               pp.kt_over_kn * pp.k_n_n_per_m);
+  std::fprintf(v, "variable knw equal %.9g\nvariable ktw equal %.9g\n", pw.k_n_n_per_m,
+               pw.kt_over_kn * pw.k_n_n_per_m);
+  std::fprintf(v, "variable gn equal %.9g\nvariable gnw equal %.9g\n",
+               2 * zeta(e_pp) * std::sqrt(pp.k_n_n_per_m * mass / 2),
+               2 * zeta(e_pw) * std::sqrt(pw.k_n_n_per_m * mass));
+  std::fprintf(v, "variable mu equal %.9g\nvariable muw equal %.9g\n",
+               std::tan(phi_pp * M_PI / 180), std::tan(phi_pw * M_PI / 180));
+  for (int ax = 0; ax < 3; ++ax)
+    std::fprintf(v, "variable %s equal %.12g\nvariable %s equal %.12g\n", names[ax][0],
+                 sim.box().Position(ax, dem::Side::kLo), names[ax][1],
+                 sim.box().Position(ax, dem::Side::kHi));
+  std::fclose(v);
+  return Status::Ok();
+}
+
 }  // namespace
 
 int RunLabBench(const LabBenchArgs& a) {
@@ -98,6 +175,12 @@ int RunLabBench(const LabBenchArgs& a) {
                    sim.sphere_radius(s));
     }
     std::fclose(f);
+  }
+  if (!a.export_liggghts.empty()) {
+    if (Status s = WriteLiggghts(sim, a.skin_factor, a.export_liggghts); !s.ok()) {
+      spdlog::error("{}", s.ToString());
+      return 2;
+    }
   }
   // Warm up: one neighbour build (timed on its own: a static packing never needs one, but a
   // shear rebuilds every few hundred steps) and a few steps; then time.

@@ -31,7 +31,9 @@ struct LabBenchArgs {
   double skin_factor = 0.3;
   double pressure_pa = 100e3;
   std::string cache_dir = "";    // empty: $XDG_CACHE_HOME/triax or ~/.cache/triax
-  std::string export_path = "";  // write the packing as text (for peers: YADE, LIGGGHTS)
+  std::string export_path = "";  // write the packing as text (for YADE: bench/yade_bench.py)
+  // write PREFIX.data and PREFIX.vars for LIGGGHTS (bench/liggghts_compare.sh)
+  std::string export_liggghts = "";
   bool json = false;
 };
 int RunLabBench(const LabBenchArgs& args);

@@ -139,6 +139,8 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
   bench_cmd->add_option("--export", bench.export_path,
                         "write the packing's spheres and box as text");
+  bench_cmd->add_option("--export-liggghts", bench.export_liggghts,
+                        "write the packing as PREFIX.data (LIGGGHTS read_data) and PREFIX.vars");
   bench_cmd->add_flag("--json", bench.json, "print one JSON object");
 
   triax::client::RunLocalArgs run_args;
