@@ -17,7 +17,7 @@
 namespace triax::client {
 namespace {
 
-constexpr int kPanelWidthPx = 640;
+constexpr int kPanelWidthPx = 860;  // the key sits right of the plot
 constexpr int kPanelHeightPx = 480;
 const int kPointTypes[] = {7, 5, 9, 11, 13, 15, 1, 2, 3, 4, 6, 8};
 
@@ -40,15 +40,20 @@ std::string Key(const v1::AnalysisRow& row, int col) {
   return "";
 }
 
-std::string Label(const v1::AnalysisColumn& c) {
-  return c.unit().empty() ? c.name() : fmt::format("{} [{}]", c.name(), c.unit());
+// The column's symbol (how a reader writes it), else its name.
+const std::string& Shown(const v1::AnalysisColumn& c) {
+  return c.symbol().empty() ? c.name() : c.symbol();
 }
 
-// "name = value unit" for a numeric grouping column, the value itself for a text one.
+std::string Label(const v1::AnalysisColumn& c) {
+  return c.unit().empty() ? Shown(c) : fmt::format("{} [{}]", Shown(c), c.unit());
+}
+
+// "symbol = value unit" for a numeric grouping column, the value itself for a text one.
 std::string GroupTitle(const v1::AnalysisColumn& c, const std::string& key, bool numeric) {
   if (!numeric) return key.empty() ? "(none)" : key;
-  if (c.unit().empty() || c.unit() == "-") return fmt::format("{} = {}", c.name(), key);
-  return fmt::format("{} = {} {}", c.name(), key, c.unit());
+  if (c.unit().empty() || c.unit() == "-") return fmt::format("{} = {}", Shown(c), key);
+  return fmt::format("{} = {} {}", Shown(c), key, c.unit());
 }
 
 struct TableView {
@@ -167,6 +172,8 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   if (!hc.ok()) return hc.status();
   auto ec = Column(v, c, c.y_error_column(), "y_error_column", true, true);
   if (!ec.ok()) return ec.status();
+  auto dc = Column(v, c, c.dash_column(), "dash_column", false, true);
+  if (!dc.ok()) return dc.status();
   const bool lines =
       c.style() == v1::CHART_STYLE_LINES || c.style() == v1::CHART_STYLE_LINES_POINTS;
   auto valid = [&](std::optional<double> x, std::optional<double> y) {
@@ -180,15 +187,25 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   for (int i = 0; i < t.rows_size(); ++i) all_rows[static_cast<size_t>(i)] = i;
   const std::vector<std::string> series = Distinct(t, all_rows, *sc);
   const bool series_numeric = *sc >= 0 && IsNumericColumn(t, *sc);
+  // Dash values over the whole table too (a value keeps its dash type in every panel); one
+  // value only: no dashes, as without the column.
+  std::vector<std::string> dashes = Distinct(t, all_rows, *dc);
+  const bool dashed = *dc >= 0 && dashes.size() > 1;
+  if (!dashed) dashes = {""};
+  const bool dash_numeric = *dc >= 0 && IsNumericColumn(t, *dc);
+  const size_t n_pt = sizeof kPointTypes / sizeof kPointTypes[0];
   int index = 0;
   for (size_t yi = 0; yi < ys.size(); ++yi) {
     for (const std::string& s : series) {
+     bool titled = false;
+     for (size_t di = 0; di < dashes.size(); ++di) {
       std::vector<std::string> curve_keys;
       std::map<std::string, std::vector<std::pair<double, double>>> curves;
       std::map<std::string, std::vector<double>> bars;  // error half-widths, 0 when missing
       for (int i : rows) {
         const auto& row = t.rows(i);
         if (*sc >= 0 && Key(row, *sc) != s) continue;
+        if (dashed && Key(row, *dc) != dashes[di]) continue;
         const auto x = Number(row, *xc), y = Number(row, ys[yi]);
         if (!valid(x, y)) continue;
         const std::string ck = *cc >= 0 ? Key(row, *cc) : "";
@@ -206,24 +223,39 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
       }
       const std::string block = b->Block(ordered, *ec >= 0 ? &ordered_bars : nullptr);
       const int colour = index + 1;
-      const int pt = kPointTypes[index % (sizeof kPointTypes / sizeof kPointTypes[0])];
-      ++index;
+      // Dashed: the point type and dash type follow the dash value, the colour the series.
+      const int pt = kPointTypes[(dashed ? di : static_cast<size_t>(index)) % n_pt];
+      const int dt = dashed ? static_cast<int>(di) + 1 : 1;
+      if (di + 1 == dashes.size()) ++index;
       if (block.empty()) continue;
       std::string title;
-      const std::string yname = c.y_columns(static_cast<int>(yi));
+      const std::string yname = Shown(t.columns(ys[yi]));
       if (*sc >= 0) {
         title = GroupTitle(t.columns(*sc), s, series_numeric);
         if (ys.size() > 1) title = yname + ", " + title;
       } else {
         title = yname;
       }
+      const std::string titling = titled ? "notitle" : "title " + Quote(title);
+      titled = true;
       if (*ec >= 0)
-        clauses.push_back(fmt::format("{} using 1:2:3 with yerrorbars lc {} pt {} title {}", block,
-                                      colour, pt, Quote(title)));
+        clauses.push_back(fmt::format("{} using 1:2:3 with yerrorbars lc {} pt {} {}", block,
+                                      colour, pt, titling));
       else
-        clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} title {}", block,
-                                      StyleText(c.style()), colour, pt, Quote(title)));
+        clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} dt {} {}", block,
+                                      StyleText(c.style()), colour, pt, dt, titling));
+     }
     }
+  }
+  if (dashed) {
+    // One legend entry per dash value, in black.
+    const bool points = c.style() == v1::CHART_STYLE_POINTS ||
+                        c.style() == v1::CHART_STYLE_UNSPECIFIED;
+    for (size_t di = 0; di < dashes.size(); ++di)
+      clauses.push_back(fmt::format("NaN with {} lc rgb 'black' pt {} dt {} title {}",
+                                    points ? "points" : StyleText(c.style()),
+                                    kPointTypes[di % n_pt], di + 1,
+                                    Quote(GroupTitle(t.columns(*dc), dashes[di], dash_numeric))));
   }
   if (*hc >= 0) {
     std::vector<std::pair<double, double>> front;
@@ -261,7 +293,10 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
         "(x >= {:.10g} && x <= {:.10g}) ? ({:.10g} * x + {:.10g}) : 1/0 with lines lw 2 lc {} "
         "dt {} title {}",
         fit->x_min(), fit->x_max(), fit->slope(), fit->intercept(), colour, dash,
-        Quote(fmt::format("fit {}: slope {:+.4g}", fit->name(), fit->slope()))));
+        Quote(fit->slope_se() > 0
+                  ? fmt::format("fit {}: slope {:+.3g} ± {:.2g}, R² {:.3f}", fit->name(),
+                                fit->slope(), fit->slope_se(), fit->r2())
+                  : fmt::format("fit {}: slope {:+.4g}", fit->name(), fit->slope()))));
   }
 
   for (double yr : c.y_reference_lines())
@@ -348,13 +383,13 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
       for (int i : all)
         if (Key(v.t->rows(i), *pc) == k) rows.push_back(i);
       std::string value = GroupTitle(v.t->columns(*pc), k, numeric);
-      if (!numeric) value = v.t->columns(*pc).name() + " = " + k;
+      if (!numeric) value = Shown(v.t->columns(*pc)) + " = " + k;
       TRIAX_RETURN_IF_ERROR(Panel(report, c, v, rows, " (" + value + ")", &b));
     }
   }
   const int cols = b.panels == 1 ? 1 : 2;
   const int rows = (b.panels + cols - 1) / cols;
-  // A lone panel gets more room (its key sits below it).
+  // A lone panel gets more room.
   const double grow = b.panels == 1 ? 1.25 : 1.0;
   const int w = opt.width_px > 0 ? opt.width_px : static_cast<int>(cols * kPanelWidthPx * grow);
   const int h = opt.height_px > 0 ? opt.height_px : static_cast<int>(rows * kPanelHeightPx * grow);
@@ -364,7 +399,8 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
   else
     g << fmt::format("set terminal svg size {},{} dynamic noenhanced font ',10'\n", w, h);
   g << "set output " << Quote(opt.output) << "\n"
-    << "set encoding utf8\nset grid\nset key below\nset samples 400\n"
+    << "set encoding utf8\nset grid\nset key outside right top vertical Left reverse\n"
+    << "set samples 400\n"
     << "set offsets graph 0.02, graph 0.02, graph 0.05, graph 0.05\n"
     << b.data.str();
   std::string title = report.title();

@@ -128,16 +128,18 @@ std::string ReportText(const v1::AnalysisReport& r) {
     for (const auto& f : r.fits()) {
       if (!f.ok()) {
         rows.push_back({Printable(f.name()), Printable(f.x_column()), Printable(f.y_column()), "-",
-                        "-", "-", std::to_string(f.n()), "-"});
+                        "-", "-", "-", std::to_string(f.n()), "-"});
         continue;
       }
       rows.push_back({Printable(f.name()), Printable(f.x_column()), Printable(f.y_column()),
-                      fmt::format("{:+.5g}", f.slope()), fmt::format("{:.5g}", f.intercept()),
-                      fmt::format("{:.3f}", f.r2()), std::to_string(f.n()),
+                      fmt::format("{:+.5g}", f.slope()),
+                      f.n() > 2 ? fmt::format("{:.2g}", f.slope_se()) : "-",
+                      fmt::format("{:.5g}", f.intercept()), fmt::format("{:.3f}", f.r2()),
+                      std::to_string(f.n()),
                       fmt::format("[{:.4g}, {:.4g}]", f.x_min(), f.x_max())});
     }
-    Table({"fit", "x", "y", "slope", "intercept", "R2", "n", "x range"}, rows,
-          {false, false, false, true, true, true, true, false}, &out);
+    Table({"fit", "x", "y", "slope", "slope_se", "intercept", "R2", "n", "x range"}, rows,
+          {false, false, false, true, true, true, true, true, false}, &out);
   }
   if (!r.notes().empty()) {
     out += "\n";
@@ -166,6 +168,7 @@ std::string ReportJson(const v1::AnalysisReport& r) {
       cf["name"] = Str(c.name());
       cf["unit"] = Str(c.unit());
       cf["description"] = Str(c.description());
+      if (!c.symbol().empty()) cf["symbol"] = Str(c.symbol());
       *cols->add_values() = std::move(cv);
     }
     auto* rows = tf["rows"].mutable_list_value();
@@ -196,6 +199,7 @@ std::string ReportJson(const v1::AnalysisReport& r) {
     ff["y_column"] = Str(x.y_column());
     ff["ok"] = Bool(x.ok());
     ff["slope"] = Num(x.slope());
+    ff["slope_se"] = Num(x.slope_se());
     ff["intercept"] = Num(x.intercept());
     ff["r2"] = Num(x.r2());
     ff["n"] = Num(x.n());

@@ -31,6 +31,7 @@ Result<LinearFit> FitLine(const std::vector<double>& x, const std::vector<double
     ss_res += r * r;
   }
   f.r2 = syy > 0.0 ? 1.0 - ss_res / syy : 1.0;
+  f.slope_se = n > 2 ? std::sqrt(ss_res / static_cast<double>(n - 2) / sxx) : 0.0;
   return f;
 }
 

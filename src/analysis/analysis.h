@@ -17,6 +17,7 @@ struct LinearFit {
   double intercept = 0.0;
   double r2 = 0.0;  // coefficient of determination; 1 for an exact line, 0 for n < 3 degenerate
   int n = 0;
+  double slope_se = 0.0;  // standard error of the slope, sqrt(SS_res / (n - 2) / S_xx); 0 if n <= 2
 };
 
 // Least-squares y = slope x + intercept. Returns InvalidArgument for fewer than 2 points,

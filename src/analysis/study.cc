@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <tuple>
 
@@ -23,12 +24,40 @@ constexpr double kDefaultSplitPa = 40e3;
 
 // ---------------------------------------------------------------- report building
 
+// How a reader writes the quantity of a column (axis labels, legends); "" for the name.
+std::string Symbol(const std::string& name) {
+  static const std::map<std::string, std::string> kSymbols = {
+      {"p_c", "P_c"},
+      {"phi_comp", "φ_comp"},
+      {"e0", "e_0"},
+      {"p_crit", "p_crit"},
+      {"log10_p_crit", "log₁₀(p_crit / 1 kPa)"},
+      {"e_wor_crit", "e_WOR,crit"},
+      {"eps_ax", "ε_ax"},
+      {"q", "q"},
+      {"eps_v", "ε_V (contraction > 0)"},
+      {"rattler_fraction", "rattlers / N"},
+      {"rattler_fraction_crit", "rattlers / N in the critical window"},
+      {"z_crit", "Z_crit"},
+      {"z_m_crit", "Z_m,crit"},
+      {"n", "N"},
+      {"q_rms", "Eq. 4 RMS error of q"},
+      {"eps_v_rms", "Eq. 4 RMS error of ε_V"},
+      {"wall_time", "wall time T_c"},
+      {"dt_factor", "Δt / Δt_crit"},
+      {"source", "source"},
+  };
+  auto it = kSymbols.find(name);
+  return it == kSymbols.end() ? "" : it->second;
+}
+
 void AddColumn(v1::AnalysisTable* t, const std::string& name, const std::string& unit,
                const std::string& description) {
   auto* c = t->add_columns();
   c->set_name(name);
   c->set_unit(unit);
   c->set_description(description);
+  c->set_symbol(Symbol(name));
 }
 
 // The identity columns most per-job tables start with (filled by RowWriter::Job).
@@ -112,6 +141,7 @@ v1::AnalysisFit* AddFit(v1::AnalysisReport* r, const std::string& name, const st
     f->set_slope(lf->slope);
     f->set_intercept(lf->intercept);
     f->set_r2(lf->r2);
+    f->set_slope_se(lf->slope_se);
   }
   return f;
 }
@@ -233,14 +263,15 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
                                       v1::AnalysisReport r) {
   r.set_title("initial void ratio e_0 against phi_comp per P_c (the study's figure 5, Table 2)");
   auto use = Usable(jobs, &r);
-  auto* t = AddTable(&r, "e0", "e_0 of each completed job");
+  auto* t = AddTable(&r, "e0", "e_0 of each completed job, and the study's Table 2 ends");
   AddJobColumns(t);
   AddColumn(t, "e0", "-", "void ratio at the end of compaction");
+  AddColumn(t, "source", "", "triax, or the study's Table 2 (its e_0 at phi_comp 0.01 and 27 deg)");
   std::map<double, std::pair<double, double>> range;  // P_c [Pa] -> (e0 min, e0 max)
   std::map<double, int> count;
   for (const StudyJob* j : use) {
     const auto& res = j->job.result();
-    RowWriter(t).Job(j->job).Num(res.e0());
+    RowWriter(t).Job(j->job).Num(res.e0()).Text("triax");
     const double pc = j->job.spec().confining_pressure_pa();
     auto [it, fresh] = range.try_emplace(pc, res.e0(), res.e0());
     if (!fresh) {
@@ -256,12 +287,19 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
   AddColumn(t2, "e0_max", "-", "largest e_0 here");
   AddColumn(t2, "study_e0_min", "-", "the study's e_0^min (Table 2; N = 7500)");
   AddColumn(t2, "study_e0_max", "-", "the study's e_0^max (Table 2; N = 7500)");
+  AddColumn(t2, "diff_e0_min", "-", "e0_min - study_e0_min");
+  AddColumn(t2, "diff_e0_max", "-", "e0_max - study_e0_max");
   for (const auto& [pc, mm] : range) {
-    std::optional<double> smin, smax;
+    std::optional<double> smin, smax, dmin, dmax;
     for (const Table2Row& s : StudyTable2()) {
       if (std::abs(s.confining_pressure_pa - pc) <= 0.01 * pc) {
         smin = s.e0_min;
         smax = s.e0_max;
+        dmin = mm.first - s.e0_min;
+        dmax = mm.second - s.e0_max;
+        // The study's two ends, drawn dashed in the P_c's colour beside triax's points.
+        for (const auto& [phi, e0] : {std::pair{0.01, s.e0_min}, std::pair{27.0, s.e0_max}})
+          RowWriter(t).Text("Table 2").Num(pc / kKpa).Num(phi).Num(e0).Text("study (Table 2)");
       }
     }
     RowWriter(t2)
@@ -270,11 +308,14 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
         .Num(mm.first)
         .Num(mm.second)
         .Num(smin)
-        .Num(smax);
+        .Num(smax)
+        .Num(dmin)
+        .Num(dmax);
   }
-  auto* c = AddChart(&r, "e0_vs_phi_comp", "initial void ratio against phi_comp (figure 5)", "e0",
+  auto* c = AddChart(&r, "e0_vs_phi_comp", "initial void ratio against φ_comp (figure 5)", "e0",
                      "phi_comp", {"e0"}, v1::CHART_STYLE_LINES_POINTS);
   c->set_series_column("p_c");
+  c->set_dash_column("source");
   return r;
 }
 
@@ -288,7 +329,7 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
   auto* t = AddTable(&r, "critical_points", "critical state of each completed job");
   AddJobColumns(t);
   AddColumn(t, "p_crit", "kPa", "critical mean stress (mean over the critical window)");
-  AddColumn(t, "log10_p_crit", "-", "log10(p_crit / 1 Pa)");
+  AddColumn(t, "log10_p_crit", "-", "log10(p_crit / 1 kPa)");
   AddColumn(t, "q_crit", "kPa", "critical deviatoric stress");
   AddColumn(t, "e_crit", "-", "critical void ratio");
   AddColumn(t, "e_wor_crit", "-", "critical void ratio without rattlers (Eq. 5)");
@@ -300,7 +341,7 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
     RowWriter(t)
         .Job(j->job)
         .Num(p / kKpa)
-        .Num(p > 0 ? std::optional<double>(std::log10(p)) : std::nullopt)
+        .Num(p > 0 ? std::optional<double>(std::log10(p / kKpa)) : std::nullopt)
         .Num(res.q_crit_pa() / kKpa)
         .Num(res.e_crit())
         .Num(res.e_wor_crit());
@@ -319,27 +360,81 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
   std::vector<std::string> names;
   for (const CslFit& f : fits) {
     std::vector<double> xs, ys;
+    std::set<double> pcs;
     const bool upper = f.range.find(">=") != std::string::npos;
     for (const CriticalPoint& p : pts) {
       if ((p.confining_pressure_pa >= split) != upper) continue;
-      xs.push_back(std::log10(p.p_crit_pa));
+      xs.push_back(std::log10(p.p_crit_pa / kKpa));
       ys.push_back(f.void_ratio == "e" ? p.e_crit : p.e_wor_crit);
+      pcs.insert(p.confining_pressure_pa);
     }
     const std::string name = fmt::format("{}, {}", f.void_ratio, f.range);
-    AddFit(&r, name, "critical_points", "log10_p_crit",
-           f.void_ratio == "e" ? "e_crit" : "e_wor_crit", xs, ys);
+    v1::AnalysisFit* fit = AddFit(&r, name, "critical_points", "log10_p_crit",
+                                  f.void_ratio == "e" ? "e_crit" : "e_wor_crit", xs, ys);
+    // A line through one P_c only fits the scatter of p_crit there, not a CSL: not fitted.
+    if (pcs.size() < 2 && xs.size() >= 2) {
+      r.add_notes(fmt::format("{}: {} points but a single P_c, not fitted", name, xs.size()));
+      const int32_t n = fit->n();
+      const double lo = fit->x_min(), hi = fit->x_max();
+      fit->Clear();
+      fit->set_name(name);
+      fit->set_table("critical_points");
+      fit->set_x_column("log10_p_crit");
+      fit->set_y_column(f.void_ratio == "e" ? "e_crit" : "e_wor_crit");
+      fit->set_n(n);
+      fit->set_x_min(lo);
+      fit->set_x_max(hi);
+    }
     names.push_back(name);
   }
   auto* c = AddChart(&r, "csl", "critical state lines (figure 6)", "critical_points",
                      "log10_p_crit", {"e_crit", "e_wor_crit"}, v1::CHART_STYLE_POINTS);
-  c->set_y_label("critical void ratio [-]");
+  c->set_y_label("critical void ratio e_crit, e_WOR,crit [-]");
   for (const auto& n : names) c->add_fits(n);
+  // The study's figure 2: q and eps_V against eps_ax at one P_c (100 kPa when there is one,
+  // else the P_c closest to it on a log scale), one curve per job, a colour per phi_comp.
+  double fig2_pc = 0.0;
+  for (const StudyJob* j : use) {
+    const double pc = j->job.spec().confining_pressure_pa();
+    if (fig2_pc <= 0 || std::abs(std::log(pc / 100e3)) < std::abs(std::log(fig2_pc / 100e3)))
+      fig2_pc = pc;
+  }
+  auto* tq = AddTable(&r, "curves", fmt::format("q and eps_V through the shear at P_c = {:g} kPa",
+                                                fig2_pc / kKpa));
+  tq->set_bulk(true);
+  AddJobColumns(tq);
+  AddColumn(tq, "eps_ax", "-", "axial true strain");
+  AddColumn(tq, "q", "kPa", "deviatoric stress");
+  AddColumn(tq, "eps_v", "-", "volumetric true strain, contraction positive");
+  const int max_points = req.max_curve_points() > 0 ? req.max_curve_points() : kDefaultCurvePoints;
+  for (const StudyJob* j : use) {
+    if (j->job.spec().confining_pressure_pa() != fig2_pc) continue;
+    const size_t every = std::max<size_t>(
+        1, (j->samples.size() + max_points - 1) / static_cast<size_t>(max_points));
+    for (size_t i = 0; i < j->samples.size(); ++i) {
+      if (i % every != 0 && i + 1 != j->samples.size()) continue;
+      const v1::Sample& x = j->samples[i];
+      RowWriter(tq).Job(j->job).Num(x.eps_ax()).Num(x.q_pa() / kKpa).Num(x.eps_v());
+    }
+  }
+  for (const auto& [name, y, title] :
+       {std::tuple{"q_vs_eps_ax", "q", "deviatoric stress through the shear (figure 2)"},
+        std::tuple{"eps_v_vs_eps_ax", "eps_v", "volumetric strain through the shear (figure 2)"}}) {
+    auto* cf = AddChart(&r, name, fmt::format("{}, P_c = {:g} kPa", title, fig2_pc / kKpa),
+                        "curves", "eps_ax", {y}, v1::CHART_STYLE_LINES);
+    cf->set_series_column("phi_comp");
+    cf->set_curve_column("job");
+  }
   // The study's finding, beside ours.
   std::string ours;
   for (const auto& f : r.fits()) {
     if (!f.ok()) continue;
-    ours += fmt::format("{}{}: {:+.4f} per decade ({})", ours.empty() ? "" : "; ", f.name(),
-                        f.slope(), f.slope() > 0 ? "increasing" : "decreasing");
+    // "increasing" / "decreasing" only where the slope is over 2 standard errors from 0 (two
+    // points have no standard error: their sign is all there is).
+    const bool clear = std::abs(f.slope()) > 2 * f.slope_se();
+    ours += fmt::format("{}{}: {:+.4f} +- {:.4f} per decade, R2 {:.3f}, n {} ({})",
+                        ours.empty() ? "" : "; ", f.name(), f.slope(), f.slope_se(), f.r2(),
+                        f.n(), !clear ? "no clear trend" : f.slope() > 0 ? "increasing" : "decreasing");
   }
   r.add_notes(fmt::format(
       "the study (N = 7500): with e the CSL increases for P_c < {0:g} kPa and decreases for "
@@ -399,10 +494,12 @@ Result<v1::AnalysisReport> Rattlers(const v1::AnalyzeRequest& req,
                       "rattler_curves", "eps_ax", {"rattler_fraction"}, v1::CHART_STYLE_LINES);
   c1->set_series_column("p_c");
   c1->set_curve_column("job");
+  c1->set_dash_column("phi_comp");
   auto* c2 =
       AddChart(&r, "z_vs_rattlers", "critical Z against the critical rattler proportion (figure 8)",
                "critical", "rattler_fraction_crit", {"z_crit"}, v1::CHART_STYLE_POINTS);
   c2->set_series_column("p_c");
+  c2->set_dash_column("phi_comp");
   c2->add_fits(fit_name);
   r.add_notes(fmt::format(
       "the study: about 20% rattlers at low P_c; Z_crit decreases linearly with the rattler "
@@ -1123,7 +1220,7 @@ Result<v1::AnalysisReport> Stability(const v1::AnalyzeRequest&, const std::vecto
 
 bool NeedsCurves(v1::AnalysisKind kind) {
   return kind == v1::ANALYSIS_KIND_RATTLERS || kind == v1::ANALYSIS_KIND_RVE ||
-         kind == v1::ANALYSIS_KIND_SPEED_ACCURACY;
+         kind == v1::ANALYSIS_KIND_SPEED_ACCURACY || kind == v1::ANALYSIS_KIND_CSL;
 }
 
 const char* AnalysisKindName(v1::AnalysisKind kind) {

@@ -22,6 +22,14 @@ TEST(FitTest, ExactLineAndNoisyLine) {
   EXPECT_NEAR(f->slope, 0.5, 1e-12);
   EXPECT_NEAR(f->intercept, 0.5, 1e-12);
   EXPECT_NEAR(f->r2, 0.25, 1e-12);
+  // Slope standard error by hand: x = {0,1,2,3}, y = {0,1,1,2}: slope 0.6, intercept 0.1,
+  // residuals -0.1, 0.3, -0.3, 0.1 (SS_res 0.2), S_xx 5: se = sqrt(0.2 / 2 / 5).
+  f = FitLine({0, 1, 2, 3}, {0, 1, 1, 2});
+  ASSERT_TRUE(f.ok());
+  EXPECT_NEAR(f->slope, 0.6, 1e-12);
+  EXPECT_NEAR(f->slope_se, std::sqrt(0.02), 1e-12);
+  EXPECT_EQ(FitLine({0, 1}, {0, 5})->slope_se, 0.0);  // two points: no residual freedom
+  EXPECT_NEAR(FitLine({1, 2, 3, 4}, {3, 5, 7, 9})->slope_se, 0.0, 1e-12);
   EXPECT_FALSE(FitLine({1}, {1}).ok());
   EXPECT_FALSE(FitLine({2, 2}, {1, 3}).ok());
   EXPECT_FALSE(FitLine({1, 2}, {1}).ok());

@@ -124,16 +124,20 @@ void ExpectWellFormed(const v1::AnalysisReport& r) {
 }
 
 TEST(StudyCslTest, FitsSyntheticCriticalPointsOfKnownSlopeOnBothBranches) {
-  // Exact lines in x = log10(p / Pa): below 40 kPa e = 0.50 + 0.02 x and e_WOR = 0.70 - 0.03 x;
+  // Exact lines in x = log10(p / kPa): below 40 kPa e = 0.50 + 0.02 x and e_WOR = 0.70 - 0.03 x;
   // from 40 kPa e = 0.90 - 0.05 x, e_WOR = 1.00 - 0.08 x. Each P_c has p_crit = 1.3 P_c and
-  // 1.7 P_c (two points), so the x ranges are log10(1.3 * 250) .. log10(1.7 * 10e3) and
-  // log10(1.3 * 40e3) .. log10(1.7 * 400e3).
+  // 1.7 P_c (two points), so the x ranges are log10(1.3 * 0.25) .. log10(1.7 * 10) and
+  // log10(1.3 * 40) .. log10(1.7 * 400).
   std::vector<StudyJob> jobs;
   int k = 0;
   for (double pc : {250.0, 2e3, 10e3, 40e3, 100e3, 400e3}) {
     for (double f : {1.3, 1.7}) {
-      StudyJob j = Completed(Id(k++), pc);
-      const double p = f * pc, x = std::log10(p);
+      StudyJob j = Completed(Id(k++), pc, f == 1.3 ? 0.01 : 27.0);
+      const double p = f * pc, x = std::log10(p / 1e3);
+      // Figure 2's curves: shear samples of the two jobs at 100 kPa.
+      if (pc == 100e3)
+        AddCurve(&j, {0.0, 0.1, 0.2}, [](double e) { return 1e5 * e; },
+                 [](double e) { return -e; });
       const bool low = pc < 40e3;
       j.job.mutable_result()->set_p_crit_pa(p);
       j.job.mutable_result()->set_e_crit(low ? 0.50 + 0.02 * x : 0.90 - 0.05 * x);
@@ -150,16 +154,18 @@ TEST(StudyCslTest, FitsSyntheticCriticalPointsOfKnownSlopeOnBothBranches) {
   EXPECT_TRUE(HasNote(*r, "1 of 13 jobs left out"));  // ... with a note naming it
   EXPECT_TRUE(HasNote(*r, "jf FAILED (SERVO_STALLED)"));
   EXPECT_NEAR(Num(t, 0, "p_crit"), 1.3 * 0.25, 1e-12);  // kPa
-  EXPECT_NEAR(Num(t, 0, "log10_p_crit"), std::log10(325.0), 1e-12);
+  EXPECT_NEAR(Num(t, 0, "log10_p_crit"), std::log10(0.325), 1e-12);
+  EXPECT_EQ(t.columns(4).name(), "log10_p_crit");
+  EXPECT_EQ(t.columns(4).symbol(), "log₁₀(p_crit / 1 kPa)");  // what the axis shows
   struct Want {
     const char* name;
     double slope, intercept, x_min, x_max;
   };
   const Want want[] = {
-      {"e, P_c < 40 kPa", 0.02, 0.50, std::log10(325.0), std::log10(17e3)},
-      {"e_wor, P_c < 40 kPa", -0.03, 0.70, std::log10(325.0), std::log10(17e3)},
-      {"e, P_c >= 40 kPa", -0.05, 0.90, std::log10(52e3), std::log10(680e3)},
-      {"e_wor, P_c >= 40 kPa", -0.08, 1.00, std::log10(52e3), std::log10(680e3)},
+      {"e, P_c < 40 kPa", 0.02, 0.50, std::log10(0.325), std::log10(17.0)},
+      {"e_wor, P_c < 40 kPa", -0.03, 0.70, std::log10(0.325), std::log10(17.0)},
+      {"e, P_c >= 40 kPa", -0.05, 0.90, std::log10(52.0), std::log10(680.0)},
+      {"e_wor, P_c >= 40 kPa", -0.08, 1.00, std::log10(52.0), std::log10(680.0)},
   };
   ASSERT_EQ(r->fits_size(), 4);
   for (const Want& w : want) {
@@ -174,11 +180,20 @@ TEST(StudyCslTest, FitsSyntheticCriticalPointsOfKnownSlopeOnBothBranches) {
     EXPECT_EQ(f.table(), "critical_points");
   }
   // The study's signs are reported beside ours.
-  EXPECT_TRUE(HasNote(*r, "e, P_c < 40 kPa: +0.0200 per decade (increasing)"));
-  EXPECT_TRUE(HasNote(*r, "e_wor, P_c < 40 kPa: -0.0300 per decade (decreasing)"));
-  ASSERT_EQ(r->charts_size(), 1);
+  EXPECT_TRUE(HasNote(*r, "e, P_c < 40 kPa: +0.0200 +- 0.0000 per decade, R2 1.000, n 6 (increasing)"));
+  EXPECT_TRUE(HasNote(*r, "e_wor, P_c < 40 kPa: -0.0300 +- 0.0000 per decade, R2 1.000, n 6 (decreasing)"));
+  ASSERT_EQ(r->charts_size(), 3);
   EXPECT_EQ(r->charts(0).fits_size(), 4);
   EXPECT_EQ(r->charts(0).y_columns_size(), 2);
+  // Figure 2: the curves of the two jobs at 100 kPa (3 samples each), a colour per phi_comp.
+  const auto& curves = Table(*r, "curves");
+  ASSERT_EQ(curves.rows_size(), 6);
+  EXPECT_DOUBLE_EQ(Num(curves, 1, "q"), 10.0);  // 1e5 Pa * 0.1 in kPa
+  EXPECT_DOUBLE_EQ(Num(curves, 1, "eps_v"), -0.1);
+  EXPECT_DOUBLE_EQ(Num(curves, 3, "phi_comp"), 27.0);
+  EXPECT_EQ(r->charts(1).table(), "curves");
+  EXPECT_EQ(r->charts(1).series_column(), "phi_comp");
+  EXPECT_EQ(r->charts(1).curve_column(), "job");
 
   // A split at 5 kPa moves 10 kPa to the upper fit: 4 points below, 8 above.
   auto req = Req(v1::ANALYSIS_KIND_CSL);
@@ -217,7 +232,13 @@ TEST(StudyCompactionTest, E0PerJobAndTheRangePerPcBesideTable2) {
   ASSERT_TRUE(r.ok());
   ExpectWellFormed(*r);
   const auto& e0 = Table(*r, "e0");
-  ASSERT_EQ(e0.rows_size(), 4);
+  ASSERT_EQ(e0.rows_size(), 6);  // 4 jobs, then the study's two ends at 250 Pa
+  EXPECT_EQ(Text(e0, 0, "source"), "triax");
+  EXPECT_EQ(Text(e0, 4, "source"), "study (Table 2)");
+  EXPECT_DOUBLE_EQ(Num(e0, 4, "phi_comp"), 0.01);
+  EXPECT_DOUBLE_EQ(Num(e0, 4, "e0"), 0.473);
+  EXPECT_DOUBLE_EQ(Num(e0, 5, "phi_comp"), 27.0);
+  EXPECT_DOUBLE_EQ(Num(e0, 5, "e0"), 0.722);
   EXPECT_DOUBLE_EQ(Num(e0, 2, "phi_comp"), 10.0);
   EXPECT_DOUBLE_EQ(Num(e0, 2, "e0"), 0.62);
   EXPECT_DOUBLE_EQ(Num(e0, 0, "p_c"), 0.25);
@@ -230,9 +251,13 @@ TEST(StudyCompactionTest, E0PerJobAndTheRangePerPcBesideTable2) {
   EXPECT_DOUBLE_EQ(Num(t2, 0, "study_e0_min"), 0.473);
   EXPECT_DOUBLE_EQ(Num(t2, 0, "study_e0_max"), 0.722);
   EXPECT_DOUBLE_EQ(Num(t2, 1, "p_c"), 5.0);
+  EXPECT_DOUBLE_EQ(Num(t2, 0, "diff_e0_min"), 0.55 - 0.473);
+  EXPECT_DOUBLE_EQ(Num(t2, 0, "diff_e0_max"), 0.70 - 0.722);
   EXPECT_TRUE(Missing(t2, 1, "study_e0_min"));
+  EXPECT_TRUE(Missing(t2, 1, "diff_e0_min"));
   ASSERT_EQ(r->charts_size(), 1);
   EXPECT_EQ(r->charts(0).series_column(), "p_c");
+  EXPECT_EQ(r->charts(0).dash_column(), "source");
 }
 
 double Zero(double) { return 0.0; }
@@ -722,7 +747,8 @@ TEST(StudyRequestTest, BadRequestsNameTheField) {
   }
   EXPECT_EQ(ParseAnalysisKind("cls"), v1::ANALYSIS_KIND_UNSPECIFIED);
   EXPECT_TRUE(NeedsCurves(v1::ANALYSIS_KIND_RVE));
-  EXPECT_FALSE(NeedsCurves(v1::ANALYSIS_KIND_CSL));
+  EXPECT_TRUE(NeedsCurves(v1::ANALYSIS_KIND_CSL));  // figure 2
+  EXPECT_FALSE(NeedsCurves(v1::ANALYSIS_KIND_COMPACTION));
 }
 
 }  // namespace

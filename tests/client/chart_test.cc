@@ -10,6 +10,8 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <string>
+#include <tuple>
 
 #include "analysis/study.h"
 #include "client/report/print.h"
@@ -122,13 +124,78 @@ TEST(ChartTest, SvgHoldsEverySeriesTheFrontAndTheFit) {
   const std::string svg = ReadFile(opt.output);
   EXPECT_EQ(svg.rfind("<?xml", 0), 0u) << svg.substr(0, 80);
   EXPECT_NE(svg.find("</svg>"), std::string::npos);
-  // Default size: two panels side by side, 640 x 480 each.
-  EXPECT_NE(svg.find("width=\"1280\""), std::string::npos);
+  // Default size: two panels side by side, 860 x 480 each (the key right of each plot).
+  EXPECT_NE(svg.find("width=\"1720\""), std::string::npos);
   for (const char* title :
        {"I_n", "dt factor", "Pareto front", "e", "e_wor", "fit e line: slope +0.02",
         "wall_time [s]", "q_err [%]", "error against time", "void ratios"}) {
     EXPECT_NE(svg.find(std::string(">") + title + "<"), std::string::npos) << title;
   }
+}
+
+// Figure 7's layout: a colour per P_c, a dash type per phi_comp, labels from the columns'
+// symbols.
+TEST(ChartTest, DashColumnGivesEachValueADashTypeAndOneLegendEntry) {
+  v1::AnalysisReport r;
+  r.set_title("dashes");
+  auto* t = r.add_tables();
+  t->set_name("curves");
+  for (auto [n, u, sym] : {std::tuple{"job", "", ""},
+                           {"p_c", "kPa", "P_c"},
+                           {"phi_comp", "deg", "φ_comp"},
+                           {"eps_ax", "-", "ε_ax"},
+                           {"rattlers", "-", ""}}) {
+    auto* c = t->add_columns();
+    c->set_name(n);
+    c->set_unit(u);
+    c->set_symbol(sym);
+  }
+  int k = 0;
+  for (double pc : {0.25, 100.0})
+    for (double phi : {0.01, 27.0}) {
+      ++k;
+      for (double e : {0.0, 0.4, 0.8}) {
+        auto* row = t->add_rows();
+        row->add_cells()->set_text("j" + std::to_string(k));
+        for (double v : {pc, phi, e, 0.1 * k + e}) row->add_cells()->set_number(v);
+      }
+    }
+  auto* c = r.add_charts();
+  c->set_name("f7");
+  c->set_title("rattlers");
+  c->set_table("curves");
+  c->set_x_column("eps_ax");
+  c->add_y_columns("rattlers");
+  c->set_style(v1::CHART_STYLE_LINES);
+  c->set_series_column("p_c");
+  c->set_curve_column("job");
+  c->set_dash_column("phi_comp");
+  ChartOptions opt;
+  opt.output = TempPath("dash.svg");
+  auto g = GnuplotScript(r, opt);
+  ASSERT_TRUE(g.ok()) << g.status().message();
+  auto count = [&](const std::string& needle) {
+    size_t n = 0;
+    for (size_t at = g->find(needle); at != std::string::npos; at = g->find(needle, at + 1)) ++n;
+    return n;
+  };
+  EXPECT_NE(g->find("set xlabel 'ε_ax [-]'"), std::string::npos) << *g;
+  EXPECT_EQ(count("title 'P_c = 0.25 kPa'"), 1u);  // one legend entry per colour ...
+  EXPECT_EQ(count("title 'P_c = 100 kPa'"), 1u);
+  EXPECT_EQ(count("lc 1 pt 7 dt 1 title"), 1u);  // ... on its first (solid) curve
+  EXPECT_EQ(count("lc 1 pt 5 dt 2 notitle"), 1u);  // 27 deg at 0.25 kPa: dashed, no entry
+  EXPECT_EQ(count("lc 2 pt 5 dt 2 notitle"), 1u);
+  // ... and one black entry per dash value.
+  EXPECT_EQ(count("lc rgb 'black' pt 7 dt 1 title 'φ_comp = 0.01 deg'"), 1u);
+  EXPECT_EQ(count("lc rgb 'black' pt 5 dt 2 title 'φ_comp = 27 deg'"), 1u);
+  // One dash value only: no dashes, no extra entries.
+  for (auto& row : *r.mutable_tables(0)->mutable_rows()) row.mutable_cells(2)->set_number(5.0);
+  g = GnuplotScript(r, opt);
+  ASSERT_TRUE(g.ok());
+  EXPECT_EQ(g->find("dt 2"), std::string::npos);
+  EXPECT_EQ(g->find("'black'"), std::string::npos);
+  Status st = RenderCharts(r, opt);
+  EXPECT_TRUE(st.ok()) << st.message();
 }
 
 TEST(ChartTest, TheScriptGroupsSeriesAndPanels) {

@@ -106,7 +106,7 @@ TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
   }
   ASSERT_EQ(completed, 4);
 
-  // csl: one row per job with a positive p_crit near its P_c, and the four fits (2 points each).
+  // csl: one row per job with a positive p_crit near its P_c.
   v1::AnalyzeRequest ar;
   ar.set_campaign_id(cid);
   ar.set_kind(v1::ANALYSIS_KIND_CSL);
@@ -126,11 +126,14 @@ TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
     EXPECT_LT(e, 1.5);
     EXPECT_GE(row.cells(Col(*cp, "e_wor_crit")).number(), e - 1e-12);  // Eq. 5: e_WOR >= e
   }
+  // Each side of the 40 kPa split holds one P_c (two N): a line through one P_c would fit
+  // the scatter of p_crit, not a CSL, so the four fits are refused with a note.
   ASSERT_EQ(rep.fits_size(), 4);
-  for (const auto& f : rep.fits()) {
-    EXPECT_TRUE(f.ok()) << f.name();
-    EXPECT_EQ(f.n(), 2) << f.name();
-  }
+  for (const auto& f : rep.fits()) EXPECT_FALSE(f.ok()) << f.name();
+  int single = 0;
+  for (const auto& n : rep.notes())
+    if (n.find("2 points but a single P_c, not fitted") != std::string::npos) ++single;
+  EXPECT_EQ(single, 4);
 
   // rve: one group per P_c (every spec field equal but N and the seed), each against its own
   // N = 100 job: the references' errors are 0, the others' positive, and the 2 kPa job is
@@ -202,14 +205,16 @@ TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
   out = Cli("analyze csl --campaign " + cid + " --json", &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("\"name\":\"critical_points\""), std::string::npos) << out;
-  EXPECT_EQ(out.find("\"ok\":false"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"ok\":false"), std::string::npos) << out;  // single-P_c fits refused
+  EXPECT_NE(out.find("\"slope_se\""), std::string::npos) << out;
+  EXPECT_NE(out.find("\"symbol\":\"e_WOR,crit\""), std::string::npos) << out;
   const std::string svg = dir_ + "/rattlers.svg";
   out = Cli("analyze rattlers --campaign " + cid + " --plot " + svg, &rc);
   EXPECT_EQ(rc, 0) << out;
   std::ifstream f(svg);
   std::stringstream ss;
   ss << f.rdbuf();
-  for (const char* series : {">p_c = 2 kPa<", ">p_c = 100 kPa<", "rattler_fraction [-]"})
+  for (const char* series : {">P_c = 2 kPa<", ">P_c = 100 kPa<", "rattlers / N [-]"})
     EXPECT_NE(ss.str().find(series), std::string::npos) << series;
   out = Cli("analyze speed-accuracy --campaign " + cid + " --plot " + dir_ + "/sa.png", &rc);
   EXPECT_EQ(rc, 0) << out;
