@@ -109,6 +109,14 @@ TEST(SpecFields, SweepsAreAnAllowListWithTwoCompositeFields) {
   ASSERT_TRUE(SetSweepField(s, "servo_gain", 0.25).ok());
   EXPECT_EQ(s.compaction().servo_gain(), 0.25);
   EXPECT_EQ(s.shear().servo_gain(), 0.25);
+  // The compaction's own knobs, for the loose-end study (issue 11): each alone.
+  ASSERT_TRUE(SetSweepField(s, "compaction.unbalanced_max", 1e-3).ok());
+  EXPECT_EQ(s.compaction().unbalanced_max(), 1e-3);
+  ASSERT_TRUE(SetSweepField(s, "compaction.bounding_fraction", 0.1).ok());
+  EXPECT_EQ(s.compaction().bounding_fraction(), 0.1);
+  ASSERT_TRUE(SetSweepField(s, "compaction.servo_gain", 0.1).ok());
+  EXPECT_EQ(s.compaction().servo_gain(), 0.1);
+  EXPECT_EQ(s.shear().servo_gain(), 0.25);  // untouched
   ASSERT_TRUE(SetSweepField(s, "shear-inertial-number", 1e-3).ok());  // the flag spelling
   EXPECT_EQ(s.shear().inertial_number(), 1e-3);
   EXPECT_FALSE(SetSweepField(s, "num_clumps", 10.5).ok());
