@@ -239,8 +239,9 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
       const std::string titling = titled ? "notitle" : "title " + Quote(title);
       titled = true;
       if (*ec >= 0)
-        clauses.push_back(fmt::format("{} using 1:2:3 with yerrorbars lc {} pt {} {}", block,
-                                      colour, pt, titling));
+        clauses.push_back(fmt::format("{} using 1:2:3 with {} lc {} pt {} dt {} {}", block,
+                                      lines ? "yerrorlines lw 1.5" : "yerrorbars", colour, pt,
+                                      dt, titling));
       else
         clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} dt {} {}", block,
                                       StyleText(c.style()), colour, pt, dt, titling));

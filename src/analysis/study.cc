@@ -622,12 +622,86 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
         fmt::format("{} jobs share no grid point with the reference (no stored shear "
                     "curve): their errors are missing",
                     no_grid));
-  for (auto [name, title, y] :
-       {std::tuple{"q_rms", "RMS error of q against N (figure 3)", "q_rms"},
-        std::tuple{"eps_v_rms", "RMS error of eps_V against N (figure 3)", "eps_v_rms"},
-        std::tuple{"time_cost", "time cost against N (figure 4)", "wall_time"}}) {
-    auto* c = AddChart(&r, name, title, "rve", "n", {y}, v1::CHART_STYLE_LINES_POINTS);
-    if (groups.size() > 1) c->set_series_column("group");
+  // Per N: the seed mean and SD of the errors against the reference (the reference job
+  // itself left out: its error is 0 by construction), the scatter between seeds at that N
+  // (mean Eq. 4 RMS over pairs of its jobs), and the mean time cost.
+  auto* tn = AddTable(&r, "rve_by_n", "per N: errors against the reference over seeds, and "
+                                      "the scatter between seeds");
+  AddColumn(tn, "group", "", "as in table rve");
+  AddColumn(tn, "n", "-", "number of clumps N");
+  AddColumn(tn, "measure", "",
+            "'against the largest N' (seed mean and SD) or 'between seeds' (mean over pairs "
+            "of jobs at this N)");
+  AddColumn(tn, "jobs", "-", "jobs (seeds) at this N; pairs for 'between seeds'");
+  AddColumn(tn, "q_rms", "kPa", "Eq. 4 RMS of q: mean");
+  AddColumn(tn, "q_rms_sd", "kPa", "its seed standard deviation");
+  AddColumn(tn, "eps_v_rms", "-", "Eq. 4 RMS of eps_V: mean");
+  AddColumn(tn, "eps_v_rms_sd", "-", "its seed standard deviation");
+  AddColumn(tn, "wall_time", "s", "mean wall time (rows 'against the largest N')");
+  AddColumn(tn, "wall_time_sd", "s", "its standard deviation");
+  const std::string kAgainst = "against the largest N", kBetween = "between seeds";
+  for (const RveGroup& g : groups) {
+    const Grid grid = GridFor(req, g.ref->job);
+    std::map<int, std::vector<const StudyJob*>> by_n;
+    for (const StudyJob* j : g.jobs) by_n[j->job.spec().num_clumps()].push_back(j);
+    for (const auto& [n, js] : by_n) {
+      std::vector<double> q, v, wall;
+      for (const StudyJob* j : js) {
+        wall.push_back(j->job.result().wall_time_s());
+        if (j == g.ref) continue;
+        const CurveErrors e = CurveRms(*j, *g.ref, grid);
+        if (e.q_pa) q.push_back(*e.q_pa / kKpa);
+        if (e.eps_v) v.push_back(*e.eps_v);
+      }
+      const SeedStats sq = MeanSd(q), sv = MeanSd(v), sw = MeanSd(wall);
+      auto opt = [](const SeedStats& x, bool sd) {
+        return x.n == 0 || (sd && x.n < 2) ? std::nullopt
+                                           : std::optional<double>(sd ? x.sd : x.mean);
+      };
+      RowWriter(tn)
+          .Text(g.label)
+          .Num(static_cast<double>(n))
+          .Text(kAgainst)
+          .Num(static_cast<double>(js.size()))
+          .Num(opt(sq, false))
+          .Num(opt(sq, true))
+          .Num(opt(sv, false))
+          .Num(opt(sv, true))
+          .Num(opt(sw, false))
+          .Num(opt(sw, true));
+      std::vector<double> pq, pv;
+      for (size_t a = 0; a < js.size(); ++a)
+        for (size_t b = a + 1; b < js.size(); ++b) {
+          const CurveErrors e = CurveRms(*js[a], *js[b], grid);
+          if (e.q_pa) pq.push_back(*e.q_pa / kKpa);
+          if (e.eps_v) pv.push_back(*e.eps_v);
+        }
+      if (pq.empty() && pv.empty()) continue;
+      const SeedStats bq = MeanSd(pq), bv = MeanSd(pv);
+      RowWriter(tn)
+          .Text(g.label)
+          .Num(static_cast<double>(n))
+          .Text(kBetween)
+          .Num(static_cast<double>(std::max(pq.size(), pv.size())))
+          .Num(opt(bq, false))
+          .Missing()
+          .Num(opt(bv, false))
+          .Missing()
+          .Missing()
+          .Missing();
+    }
+  }
+  for (auto [name, title, y, sd] :
+       {std::tuple{"q_rms", "RMS error of q against N (figure 3; bars: seed SD)", "q_rms",
+                   "q_rms_sd"},
+        std::tuple{"eps_v_rms", "RMS error of ε_V against N (figure 3; bars: seed SD)",
+                   "eps_v_rms", "eps_v_rms_sd"},
+        std::tuple{"time_cost", "time cost against N (figure 4; bars: SD)", "wall_time",
+                   "wall_time_sd"}}) {
+    auto* c = AddChart(&r, name, title, "rve_by_n", "n", {y}, v1::CHART_STYLE_LINES_POINTS);
+    c->set_y_error_column(sd);
+    c->set_series_column("measure");
+    if (groups.size() > 1) c->set_dash_column("group");
   }
   return r;
 }

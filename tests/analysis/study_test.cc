@@ -389,6 +389,48 @@ TEST(StudyRveTest, Eq4AgainstTheLargestNByHand) {
 // per P_c, each against its own largest N. q = P_c (1 + 10 eps) [+ 1 kPa for the small N],
 // eps_V = 0: every small-N job is 1 kPa off its reference; against a single reference (the
 // old behaviour, the first 400 kPa N = 4000 job) the 50 kPa jobs were 350-700 kPa off.
+TEST(StudyRveTest, PerNSeedMeansAndSdsAndTheScatterBetweenSeeds) {
+  // Reference N = 4000: q = 1e5 eps. Two seeds at N = 1000: q = 1e5 eps + 2000 and + 4000 Pa
+  // (eps_V = 0 everywhere): against the reference 2 and 4 kPa -> mean 3, SD sqrt(2); between
+  // the two seeds 2 kPa; wall times 1 and 3 s -> mean 2, SD sqrt(2).
+  StudyJob ref = Completed("ref", 100e3), a = Completed("a", 100e3), b = Completed("b", 100e3);
+  ref.job.mutable_spec()->set_num_clumps(4000);
+  for (StudyJob* j : {&a, &b}) j->job.mutable_spec()->set_num_clumps(1000);
+  b.job.mutable_spec()->set_seed(2);
+  a.job.mutable_result()->set_wall_time_s(1.0);
+  b.job.mutable_result()->set_wall_time_s(3.0);
+  ref.job.mutable_result()->set_wall_time_s(9.0);
+  AddCurve(&ref, {0, 0.05, 0.1}, [](double e) { return 1e5 * e; }, Zero);
+  AddCurve(&a, {0, 0.05, 0.1}, [](double e) { return 1e5 * e + 2000; }, Zero);
+  AddCurve(&b, {0, 0.05, 0.1}, [](double e) { return 1e5 * e + 4000; }, Zero);
+  auto req = Req(v1::ANALYSIS_KIND_RVE);
+  req.set_grid_step(0.05);
+  req.set_grid_eps_max(0.1);
+  auto r = Analyze(req, {a, b, ref});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  ExpectWellFormed(*r);
+  const auto& t = Table(*r, "rve_by_n");
+  ASSERT_EQ(t.rows_size(), 3);  // N = 1000 against, N = 1000 between, N = 4000 against
+  EXPECT_EQ(Text(t, 0, "measure"), "against the largest N");
+  EXPECT_DOUBLE_EQ(Num(t, 0, "jobs"), 2);
+  EXPECT_NEAR(Num(t, 0, "q_rms"), 3.0, 1e-9);
+  EXPECT_NEAR(Num(t, 0, "q_rms_sd"), std::sqrt(2.0), 1e-9);
+  EXPECT_NEAR(Num(t, 0, "eps_v_rms"), 0.0, 1e-15);
+  EXPECT_NEAR(Num(t, 0, "wall_time"), 2.0, 1e-12);
+  EXPECT_NEAR(Num(t, 0, "wall_time_sd"), std::sqrt(2.0), 1e-12);
+  EXPECT_EQ(Text(t, 1, "measure"), "between seeds");
+  EXPECT_DOUBLE_EQ(Num(t, 1, "jobs"), 1);  // one pair
+  EXPECT_NEAR(Num(t, 1, "q_rms"), 2.0, 1e-9);
+  EXPECT_TRUE(Missing(t, 1, "wall_time"));
+  EXPECT_DOUBLE_EQ(Num(t, 2, "n"), 4000);
+  EXPECT_TRUE(Missing(t, 2, "q_rms"));  // the reference alone: no error to average
+  EXPECT_DOUBLE_EQ(Num(t, 2, "wall_time"), 9.0);
+  ASSERT_EQ(r->charts_size(), 3);
+  EXPECT_EQ(r->charts(0).table(), "rve_by_n");
+  EXPECT_EQ(r->charts(0).y_error_column(), "q_rms_sd");
+  EXPECT_EQ(r->charts(0).series_column(), "measure");
+}
+
 TEST(StudyRveTest, EachPressureIsItsOwnGroupWithItsOwnReference) {
   auto job = [](const std::string& id, double pc, int n, uint64_t seed, double offset_pa) {
     StudyJob j = Completed(id, pc);
@@ -439,7 +481,8 @@ TEST(StudyRveTest, EachPressureIsItsOwnGroupWithItsOwnReference) {
   EXPECT_TRUE(HasNote(*r, "group confining_pressure_pa=400000: reference: job hi_big (N = 4000)"));
   EXPECT_TRUE(HasNote(*r, "2 groups"));
   ASSERT_EQ(r->charts_size(), 3);
-  EXPECT_EQ(r->charts(0).series_column(), "group");
+  EXPECT_EQ(r->charts(0).series_column(), "measure");
+  EXPECT_EQ(r->charts(0).dash_column(), "group");  // two groups: a dash type each
 
   // An explicit reference serves its own group; the other keeps its largest N.
   req.set_reference_job_id("lo_small");

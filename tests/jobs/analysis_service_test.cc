@@ -84,8 +84,9 @@ TEST_F(AnalysisServiceTest, CurvesComeFromTheStoredShearSamplesOfTheCampaign) {
   AnalysisService svc(store_.get());
   auto r = svc.Analyze(Req("c-1", v1::ANALYSIS_KIND_RVE));
   ASSERT_TRUE(r.ok()) << r.status().message();
-  ASSERT_EQ(r->tables_size(), 1);
+  ASSERT_EQ(r->tables_size(), 2);  // per job, then per N
   const auto& t = r->tables(0);
+  EXPECT_EQ(r->tables(1).name(), "rve_by_n");
   ASSERT_EQ(t.rows_size(), 2);  // the failed job is left out
   // Sorted by N: j-small has a constant 3 kPa offset from the reference j-big (Eq. 4 on
   // eps = 0, 0.1, 0.2): q_rms = 3 kPa exactly; the reference itself 0.
