@@ -1,5 +1,7 @@
 #include "server/jobs/job_service.h"
 
+#include <google/protobuf/text_format.h>
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -157,6 +159,7 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
                                  ? protocol::SweepMode::kOneAtATime
                                  : protocol::SweepMode::kCrossProduct;
   std::string description;
+  std::string preset_text;  // an overridden preset's own description, said after the count
   bool count_in_description = req.preset().empty();
   if (!req.preset().empty()) {
     auto p = protocol::MakePreset(req.preset(), req.has_scale() ? req.scale() : 1.0);
@@ -177,8 +180,29 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
         axes.push_back(std::move(x));
       changed.push_back(a.field());
     }
-    if (req.base().ByteSizeLong() > 0) description += "; base overridden";
-    for (const std::string& f : changed) description += "; axis " + f + " overridden";
+    // Overridden, the preset's own description (its N, its axes, its job count) no longer
+    // holds: say what runs, then what the preset was.
+    if (req.base().ByteSizeLong() > 0 || !changed.empty()) {
+      std::string now = "preset " + req.preset() + " changed:";
+      if (req.base().ByteSizeLong() > 0) {
+        std::string text;
+        google::protobuf::TextFormat::Printer printer;
+        printer.SetSingleLineMode(true);
+        printer.PrintToString(req.base(), &text);
+        while (!text.empty() && text.back() == ' ') text.pop_back();
+        now += " base {" + text + "}";
+      }
+      for (size_t i = 0; i < axes.size(); ++i) {
+        const protocol::SweepAxis& x = axes[i];
+        now += (i == 0 && req.base().ByteSizeLong() == 0 ? " " : "; ") + x.field + " =";
+        for (size_t k = 0; k < x.values.size(); ++k)
+          now += (k ? ", " : " ") + FormatDouble(x.values[k]);
+        if (std::find(changed.begin(), changed.end(), x.field) != changed.end())
+          now += " (axis overridden)";
+      }
+      preset_text = description;
+      description = now;
+    }
     count_in_description = req.base().ByteSizeLong() > 0 || !changed.empty();
   } else {
     if (req.axes().empty()) return Status::InvalidArgument("axes: none given and no preset");
@@ -206,6 +230,7 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
     return Status::ResourceExhausted("the queue cannot take " + std::to_string(resolved.size()) +
                                      " more jobs (limit " + std::to_string(opt_.max_queue) + ")");
   if (count_in_description) description += ", " + std::to_string(resolved.size()) + " jobs";
+  if (!preset_text.empty()) description += " (the preset as defined: " + preset_text + ")";
 
   // The campaign and all its jobs in one transaction: a crash stores all of it or none.
   CampaignRecord camp;

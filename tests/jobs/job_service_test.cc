@@ -923,9 +923,13 @@ TEST_F(CampaignServiceTest, PresetOverridesReplaceBaseFieldsAndAxes) {
   auto r = svc_->SubmitCampaign(req);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->job_ids_size(), 5 * 5 * 1 * 2);  // dt factors x e_n x one gain x two seeds
-  EXPECT_NE(r->description().find("axis servo_gain overridden"), std::string::npos)
+  // What runs, then what the preset was.
+  EXPECT_EQ(r->description().rfind("preset stability changed: base {seed: 7}; ", 0), 0u)
       << r->description();
-  EXPECT_NE(r->description().find("50 jobs"), std::string::npos) << r->description();
+  EXPECT_NE(r->description().find("servo_gain = 0.5 (axis overridden); seed = 1, 2 (axis "
+                                  "overridden), 50 jobs (the preset as defined: stability: "),
+            std::string::npos)
+      << r->description();
   auto j = svc_->Get(r->job_ids(0));
   ASSERT_TRUE(j.ok());
   EXPECT_EQ(j->spec().num_clumps(), 200);  // the preset's base kept
