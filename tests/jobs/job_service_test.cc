@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "client/report/progress.h"
+#include "server/jobs/campaign_cursor.h"
 #include "server/store/sqlite_store.h"
 #include "testutil/service_fakes.h"
 
@@ -565,6 +566,51 @@ TEST_F(JobServiceTest, ListPagingAndBadArguments) {
 
 namespace triax::server {
 namespace {
+
+// The campaign ETA comes from its own jobs' pace, not from the time since its first start:
+// two jobs of 100 s each done, two left, none running -> 200 s, however long the campaign
+// waited in the queue (by the old rule, elapsed x (1 - p) / p: 1,000 s here).
+TEST(CampaignEtaTest, FromTheSecondsItsJobsRanNotFromItsAge) {
+  const std::string path = ::testing::TempDir() + "/campaign_eta_test.db";
+  std::filesystem::remove(path);
+  auto opened = SqliteStore::Open(path);
+  ASSERT_TRUE(opened.ok());
+  Store* store = opened->get();
+  CampaignRecord c;
+  c.id = "c-eta";
+  c.name = "eta";
+  c.description = "1 axis";
+  c.created_unix_ms = 1;
+  std::vector<JobRecord> jobs(4);
+  for (int k = 0; k < 4; ++k) {
+    jobs[k].id = "j" + std::to_string(k);
+    jobs[k].spec.set_campaign_id("c-eta");
+    jobs[k].spec.set_num_clumps(10);
+  }
+  ASSERT_TRUE(store->CreateCampaign(&c, &jobs).ok());
+  for (const char* id : {"j0", "j1"}) {
+    ASSERT_TRUE(store->MarkRunning(id, 400'000).ok());
+    FinalState fin;
+    fin.state = v1::JOB_STATE_COMPLETED;
+    fin.result = v1::JobResult();
+    fin.finished_unix_ms = 500'000;  // 100 s each
+    ASSERT_TRUE(store->FinishJob(id, {}, fin).ok());
+  }
+  auto camp = LoadCampaign(store, "c-eta", /*now_unix_ms=*/1'400'000);
+  ASSERT_TRUE(camp.ok()) << camp.status().ToString();
+  EXPECT_DOUBLE_EQ(camp->progress(), 0.5);
+  EXPECT_NEAR(camp->eta_s(), 200.0, 1e-9);
+  // Nothing run yet: unknown.
+  CampaignRecord c2 = c;
+  c2.id = "c-new";
+  std::vector<JobRecord> jobs2(1);
+  jobs2[0].id = "k0";
+  jobs2[0].spec.set_campaign_id("c-new");
+  ASSERT_TRUE(store->CreateCampaign(&c2, &jobs2).ok());
+  camp = LoadCampaign(store, "c-new", 1'400'000);
+  ASSERT_TRUE(camp.ok());
+  EXPECT_EQ(camp->eta_s(), -1);
+}
 
 class CampaignServiceTest : public ::testing::Test {
  protected:
