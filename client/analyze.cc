@@ -25,7 +25,8 @@ const std::vector<std::pair<std::string, std::string>>& AnalysisCommands() {
 
 int RunAnalyze(const RemoteOptions& o, const AnalyzeArgs& a) {
   v1::AnalyzeRequest req;
-  req.set_campaign_id(a.campaign);
+  if (!a.campaigns.empty()) req.set_campaign_id(a.campaigns.front());
+  for (size_t i = 1; i < a.campaigns.size(); ++i) req.add_more_campaign_ids(a.campaigns[i]);
   req.set_kind(analysis::ParseAnalysisKind(a.kind));
   req.set_reference_job_id(a.reference);
   req.set_grid_step(a.grid_step);

@@ -253,7 +253,10 @@ int main(int argc, char** argv) {
   std::vector<CLI::App*> analyses;
   for (const auto& [name, help] : triax::client::AnalysisCommands()) {
     auto* c = analyze->add_subcommand(name, help);
-    c->add_option("--campaign", an.campaign, "campaign id")->required();
+    c->add_option("--campaign", an.campaigns,
+                  "campaign id; repeat it to analyse the jobs of several campaigns together")
+        ->required()
+        ->take_all();
     c->add_flag("--json", an.json, "print one JSON object instead of tables");
     c->add_option("--plot", an.plot, "also draw the charts to FILE.png or FILE.svg (gnuplot)");
     c->add_option("--size", an.size, "chart size in pixels, WIDTHxHEIGHT");

@@ -17,14 +17,21 @@ Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& re
   TRIAX_RETURN_IF_ERROR(analysis::ValidateAnalyzeRequest(req));
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<analysis::StudyJob> jobs;
-  JobFilter f;
-  f.campaign_id = req.campaign_id();
-  f.limit = kJobPage;
-  TRIAX_RETURN_IF_ERROR(ForEachJob(store_, f, [&](const JobRecord& rec) {
-    jobs.push_back({ToJobProto(rec, nullptr), {}});  // results, not progress
-  }));
-  if (jobs.empty())
-    return Status::NotFound("campaign_id: no job carries campaign id " + req.campaign_id());
+  std::vector<std::pair<std::string, std::string>> campaigns = {{"campaign_id", req.campaign_id()}};
+  for (int i = 0; i < req.more_campaign_ids_size(); ++i)
+    campaigns.emplace_back("more_campaign_ids[" + std::to_string(i) + "]",
+                           req.more_campaign_ids(i));
+  for (const auto& [field, id] : campaigns) {
+    JobFilter f;
+    f.campaign_id = id;
+    f.limit = kJobPage;
+    const size_t before = jobs.size();
+    TRIAX_RETURN_IF_ERROR(ForEachJob(store_, f, [&](const JobRecord& rec) {
+      jobs.push_back({ToJobProto(rec, nullptr), {}});  // results, not progress
+    }));
+    if (jobs.size() == before)
+      return Status::NotFound(field + ": no job carries campaign id " + id);
+  }
   size_t samples = 0;
   if (analysis::NeedsCurves(req.kind())) {
     for (analysis::StudyJob& j : jobs) {
@@ -44,6 +51,12 @@ Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& re
     }
   }
   auto report = analysis::Analyze(req, jobs);
+  if (report.ok() && req.more_campaign_ids_size() > 0) {
+    std::string all = req.campaign_id();
+    for (const auto& c : req.more_campaign_ids()) all += " + " + c;
+    report->set_title(report->title() + "; campaigns " + all);
+    report->add_notes("jobs of campaigns " + all + ", analysed together");
+  }
   spdlog::info("analysis {} of campaign {}: {} jobs, {} samples, {:.3f} s: {}",
                analysis::AnalysisKindName(req.kind()), req.campaign_id(), jobs.size(), samples,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),

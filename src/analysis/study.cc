@@ -1349,6 +1349,22 @@ Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
   if (req.max_curve_points() < 0)
     return Status::InvalidArgument(
         fmt::format("max_curve_points: {} is negative", req.max_curve_points()));
+  if (req.more_campaign_ids_size() > 16)
+    return Status::InvalidArgument(
+        fmt::format("more_campaign_ids: {} campaigns, at most 16", req.more_campaign_ids_size()));
+  for (int i = 0; i < req.more_campaign_ids_size(); ++i) {
+    const std::string& c = req.more_campaign_ids(i);
+    if (c.empty() || c.size() > 64)
+      return Status::InvalidArgument(
+          fmt::format("more_campaign_ids[{}]: empty or longer than 64 characters", i));
+    if (c == req.campaign_id())
+      return Status::InvalidArgument(
+          fmt::format("more_campaign_ids[{}]: {} is campaign_id", i, c));
+    for (int k = 0; k < i; ++k)
+      if (req.more_campaign_ids(k) == c)
+        return Status::InvalidArgument(
+            fmt::format("more_campaign_ids[{}]: {} repeats more_campaign_ids[{}]", i, c, k));
+  }
   if (req.reference_job_id().size() > 64)
     return Status::InvalidArgument("reference_job_id: longer than 64 characters");
   const bool uses_reference =

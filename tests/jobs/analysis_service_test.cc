@@ -120,6 +120,40 @@ TEST_F(AnalysisServiceTest, UnknownCampaignAndBadRequestsAreRefused) {
   r = svc.Analyze(req);
   EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(r.status().message().rfind("reference_job_id:", 0), 0u);
+  // More campaigns: an unknown one is named by its field; a repeat is refused.
+  req = Req("c-1", v1::ANALYSIS_KIND_CSL);
+  req.add_more_campaign_ids("c-none");
+  r = svc.Analyze(req);
+  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(r.status().message().rfind("more_campaign_ids[0]:", 0), 0u) << r.status().message();
+  req = Req("c-1", v1::ANALYSIS_KIND_CSL);
+  req.add_more_campaign_ids("c-1");
+  r = svc.Analyze(req);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(r.status().message().rfind("more_campaign_ids[0]:", 0), 0u) << r.status().message();
+}
+
+// A study run in parts: the jobs of several campaigns analysed together.
+TEST_F(AnalysisServiceTest, MoreCampaignsJoinTheAnalysis) {
+  AddJob("j-big", "c-1", 400, 100e3, 0.0);
+  AddJob("j-small", "c-1", 100, 100e3, 3000.0);
+  AddJob("j-other", "c-2", 800, 100e3, 0.0);
+  AnalysisService svc(store_.get());
+  auto req = Req("c-1", v1::ANALYSIS_KIND_RVE);
+  req.add_more_campaign_ids("c-2");
+  auto r = svc.Analyze(req);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const auto& t = r->tables(0);
+  ASSERT_EQ(t.rows_size(), 3);
+  EXPECT_EQ(t.rows(2).cells(0).text(), "j-other");  // the largest N of both: the reference
+  EXPECT_EQ(t.rows(0).cells(7).text(), "j-other");
+  auto csl = svc.Analyze([] {
+    auto q = Req("c-2", v1::ANALYSIS_KIND_CSL);
+    q.add_more_campaign_ids("c-1");
+    return q;
+  }());
+  ASSERT_TRUE(csl.ok());
+  EXPECT_EQ(csl->tables(0).rows_size(), 3);
 }
 
 }  // namespace
