@@ -33,22 +33,18 @@ if [ -z "${TRIAX_SERVER:-}" ]; then
   echo "triaxd $DAEMON_PID on $TRIAX_SERVER, database $WORK/triax.db, $WORKERS workers"
 fi
 
-# Waits until every job of campaign $1 has ended; prints the campaign's final line.
+# Waits until every job of campaign $1 has ended (`campaign watch` returns then); prints the
+# campaign's counts line.
 wait_campaign() {
-  while true; do
-    line=$($CLI campaign show "$1" | head -1)
-    total=$(sed -E 's/.*: ([0-9]+) jobs:.*/\1/' <<< "$line")
-    done_=$(sed -E 's/.* ([0-9]+) completed, ([0-9]+) failed, ([0-9]+) cancelled.*/\1+\2+\3/' <<< "$line")
-    if [ "$(( done_ ))" -ge "$total" ]; then echo "$line"; return; fi
-    sleep 5
-  done
+  $CLI campaign watch "$1" > /dev/null || true
+  $CLI campaign show "$1" | sed -n '4p'
 }
 
 # Submits preset $1 (scaled by $2), waits, and prints "PRESET ID SECONDS".
 run_preset() {
   local t0 id
   t0=$(date +%s)
-  id=$($CLI campaign submit "$1" --scale "$2" --name "study $1" | sed -n 's/^campaign \([^:]*\):.*/\1/p')
+  id=$($CLI campaign submit "$1" --scale "$2" --name "study $1" -q | sed -n 's/^campaign \(c-[^ ]*\) .*/\1/p')
   echo "submitted $1 at scale $2: campaign $id" >&2
   wait_campaign "$id" >&2
   echo "$1 $id $(( $(date +%s) - t0 ))"
