@@ -1005,7 +1005,7 @@ int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJ
         "per-job errors are charted instead. Add a seed axis (--axis seed=1,2,3,4,5)");
     return seeded;
   }
-  auto* c = AddChart(r, "shifts", "shift of the seed mean against wall time (error bar: 1 SE)",
+  auto* c = AddChart(r, "shifts", "seed-mean shift (bars: 1 SE)",
                      "shifts", "wall_time", {"shift_sd"}, v1::CHART_STYLE_POINTS);
   c->set_x_log(true);
   c->set_series_column("setting");  // one colour per setting (e.g. per dt factor)
