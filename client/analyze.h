@@ -12,10 +12,10 @@
 namespace triax::client {
 
 struct AnalyzeArgs {
-  std::string kind;  // compaction, csl, rattlers, rve, speed-accuracy, stability
+  std::string kind;                    // compaction, csl, rattlers, rve, speed-accuracy, stability
   std::vector<std::string> campaigns;  // the first is the request's campaign_id, then more
-  std::string reference;         // rve, speed-accuracy: the reference job id
-  double grid_step = 0.0;        // rve, speed-accuracy: Eq. 4 grid step (0: the reference's)
+  std::string reference;               // rve, speed-accuracy: the reference job id
+  double grid_step = 0.0;              // rve, speed-accuracy: Eq. 4 grid step (0: the reference's)
   double grid_eps_max = 0.0;     // rve, speed-accuracy: grid end (0: the reference's stop strain)
   double split_pressure_pa = 0;  // csl, rattlers: [Pa], 0 = 40 kPa
   int max_curve_points = 0;      // rattlers: per job, 0 = 200

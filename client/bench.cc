@@ -74,7 +74,8 @@ Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
 Status WriteLiggghts(const dem::Simulation& sim, double skin_factor, const std::string& prefix) {
   const std::string data_path = prefix + ".data", vars_path = prefix + ".vars";
   FILE* f = std::fopen(data_path.c_str(), "w");
-  if (!f) return Status::InvalidArgument(fmt::format("--export-liggghts: cannot write {}", data_path));
+  if (!f)
+    return Status::InvalidArgument(fmt::format("--export-liggghts: cannot write {}", data_path));
   double r_min = 1e300, r_max = 0.0;
   for (int s = 0; s < sim.num_spheres(); ++s) {
     r_min = std::min(r_min, sim.sphere_radius(s));
@@ -103,7 +104,8 @@ Status WriteLiggghts(const dem::Simulation& sim, double skin_factor, const std::
   std::fclose(f);
 
   FILE* v = std::fopen(vars_path.c_str(), "w");
-  if (!v) return Status::InvalidArgument(fmt::format("--export-liggghts: cannot write {}", vars_path));
+  if (!v)
+    return Status::InvalidArgument(fmt::format("--export-liggghts: cannot write {}", vars_path));
   const dem::Material& m = sim.material();
   auto zeta = [](double e) {
     const double l = std::log(e);

@@ -197,61 +197,61 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   int index = 0;
   for (size_t yi = 0; yi < ys.size(); ++yi) {
     for (const std::string& s : series) {
-     bool titled = false;
-     for (size_t di = 0; di < dashes.size(); ++di) {
-      std::vector<std::string> curve_keys;
-      std::map<std::string, std::vector<std::pair<double, double>>> curves;
-      std::map<std::string, std::vector<double>> bars;  // error half-widths, 0 when missing
-      for (int i : rows) {
-        const auto& row = t.rows(i);
-        if (*sc >= 0 && Key(row, *sc) != s) continue;
-        if (dashed && Key(row, *dc) != dashes[di]) continue;
-        const auto x = Number(row, *xc), y = Number(row, ys[yi]);
-        if (!valid(x, y)) continue;
-        const std::string ck = *cc >= 0 ? Key(row, *cc) : "";
-        if (!curves.count(ck)) curve_keys.push_back(ck);
-        curves[ck].emplace_back(*x, *y);
-        if (*ec >= 0) bars[ck].push_back(Number(row, *ec).value_or(0.0));
+      bool titled = false;
+      for (size_t di = 0; di < dashes.size(); ++di) {
+        std::vector<std::string> curve_keys;
+        std::map<std::string, std::vector<std::pair<double, double>>> curves;
+        std::map<std::string, std::vector<double>> bars;  // error half-widths, 0 when missing
+        for (int i : rows) {
+          const auto& row = t.rows(i);
+          if (*sc >= 0 && Key(row, *sc) != s) continue;
+          if (dashed && Key(row, *dc) != dashes[di]) continue;
+          const auto x = Number(row, *xc), y = Number(row, ys[yi]);
+          if (!valid(x, y)) continue;
+          const std::string ck = *cc >= 0 ? Key(row, *cc) : "";
+          if (!curves.count(ck)) curve_keys.push_back(ck);
+          curves[ck].emplace_back(*x, *y);
+          if (*ec >= 0) bars[ck].push_back(Number(row, *ec).value_or(0.0));
+        }
+        std::vector<std::vector<std::pair<double, double>>> ordered;
+        std::vector<std::vector<double>> ordered_bars;
+        for (const auto& k : curve_keys) {
+          auto pts = curves[k];
+          if (lines && *cc < 0 && *ec < 0) std::stable_sort(pts.begin(), pts.end());
+          ordered.push_back(std::move(pts));
+          ordered_bars.push_back(bars[k]);
+        }
+        const std::string block = b->Block(ordered, *ec >= 0 ? &ordered_bars : nullptr);
+        const int colour = index + 1;
+        // Dashed: the point type and dash type follow the dash value, the colour the series.
+        const int pt = kPointTypes[(dashed ? di : static_cast<size_t>(index)) % n_pt];
+        const int dt = dashed ? static_cast<int>(di) + 1 : 1;
+        if (di + 1 == dashes.size()) ++index;
+        if (block.empty()) continue;
+        std::string title;
+        const std::string yname = Shown(t.columns(ys[yi]));
+        if (*sc >= 0) {
+          title = GroupTitle(t.columns(*sc), s, series_numeric);
+          if (ys.size() > 1) title = yname + ", " + title;
+        } else {
+          title = yname;
+        }
+        const std::string titling = titled ? "notitle" : "title " + Quote(title);
+        titled = true;
+        if (*ec >= 0)
+          clauses.push_back(fmt::format("{} using 1:2:3 with {} lc {} pt {} dt {} {}", block,
+                                        lines ? "yerrorlines lw 1.5" : "yerrorbars", colour, pt, dt,
+                                        titling));
+        else
+          clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} dt {} {}", block,
+                                        StyleText(c.style()), colour, pt, dt, titling));
       }
-      std::vector<std::vector<std::pair<double, double>>> ordered;
-      std::vector<std::vector<double>> ordered_bars;
-      for (const auto& k : curve_keys) {
-        auto pts = curves[k];
-        if (lines && *cc < 0 && *ec < 0) std::stable_sort(pts.begin(), pts.end());
-        ordered.push_back(std::move(pts));
-        ordered_bars.push_back(bars[k]);
-      }
-      const std::string block = b->Block(ordered, *ec >= 0 ? &ordered_bars : nullptr);
-      const int colour = index + 1;
-      // Dashed: the point type and dash type follow the dash value, the colour the series.
-      const int pt = kPointTypes[(dashed ? di : static_cast<size_t>(index)) % n_pt];
-      const int dt = dashed ? static_cast<int>(di) + 1 : 1;
-      if (di + 1 == dashes.size()) ++index;
-      if (block.empty()) continue;
-      std::string title;
-      const std::string yname = Shown(t.columns(ys[yi]));
-      if (*sc >= 0) {
-        title = GroupTitle(t.columns(*sc), s, series_numeric);
-        if (ys.size() > 1) title = yname + ", " + title;
-      } else {
-        title = yname;
-      }
-      const std::string titling = titled ? "notitle" : "title " + Quote(title);
-      titled = true;
-      if (*ec >= 0)
-        clauses.push_back(fmt::format("{} using 1:2:3 with {} lc {} pt {} dt {} {}", block,
-                                      lines ? "yerrorlines lw 1.5" : "yerrorbars", colour, pt,
-                                      dt, titling));
-      else
-        clauses.push_back(fmt::format("{} using 1:2 with {} lc {} pt {} dt {} {}", block,
-                                      StyleText(c.style()), colour, pt, dt, titling));
-     }
     }
   }
   if (dashed) {
     // One legend entry per dash value, in black.
-    const bool points = c.style() == v1::CHART_STYLE_POINTS ||
-                        c.style() == v1::CHART_STYLE_UNSPECIFIED;
+    const bool points =
+        c.style() == v1::CHART_STYLE_POINTS || c.style() == v1::CHART_STYLE_UNSPECIFIED;
     for (size_t di = 0; di < dashes.size(); ++di)
       clauses.push_back(fmt::format("NaN with {} lc rgb 'black' pt {} dt {} title {}",
                                     points ? "points" : StyleText(c.style()),

@@ -131,12 +131,11 @@ std::string ReportText(const v1::AnalysisReport& r) {
                         "-", "-", "-", std::to_string(f.n()), "-"});
         continue;
       }
-      rows.push_back({Printable(f.name()), Printable(f.x_column()), Printable(f.y_column()),
-                      fmt::format("{:+.5g}", f.slope()),
-                      f.n() > 2 ? fmt::format("{:.2g}", f.slope_se()) : "-",
-                      fmt::format("{:.5g}", f.intercept()), fmt::format("{:.3f}", f.r2()),
-                      std::to_string(f.n()),
-                      fmt::format("[{:.4g}, {:.4g}]", f.x_min(), f.x_max())});
+      rows.push_back(
+          {Printable(f.name()), Printable(f.x_column()), Printable(f.y_column()),
+           fmt::format("{:+.5g}", f.slope()), f.n() > 2 ? fmt::format("{:.2g}", f.slope_se()) : "-",
+           fmt::format("{:.5g}", f.intercept()), fmt::format("{:.3f}", f.r2()),
+           std::to_string(f.n()), fmt::format("[{:.4g}, {:.4g}]", f.x_min(), f.x_max())});
     }
     Table({"fit", "x", "y", "slope", "slope_se", "intercept", "R2", "n", "x range"}, rows,
           {false, false, false, true, true, true, true, true, false}, &out);

@@ -1,7 +1,6 @@
 #include "server/jobs/job_service.h"
 
 #include <google/protobuf/text_format.h>
-
 #include <spdlog/spdlog.h>
 
 #include <algorithm>

@@ -136,8 +136,8 @@ TEST(StudyCslTest, FitsSyntheticCriticalPointsOfKnownSlopeOnBothBranches) {
       const double p = f * pc, x = std::log10(p / 1e3);
       // Figure 2's curves: shear samples of the two jobs at 100 kPa.
       if (pc == 100e3)
-        AddCurve(&j, {0.0, 0.1, 0.2}, [](double e) { return 1e5 * e; },
-                 [](double e) { return -e; });
+        AddCurve(
+            &j, {0.0, 0.1, 0.2}, [](double e) { return 1e5 * e; }, [](double e) { return -e; });
       const bool low = pc < 40e3;
       j.job.mutable_result()->set_p_crit_pa(p);
       j.job.mutable_result()->set_e_crit(low ? 0.50 + 0.02 * x : 0.90 - 0.05 * x);
@@ -180,8 +180,10 @@ TEST(StudyCslTest, FitsSyntheticCriticalPointsOfKnownSlopeOnBothBranches) {
     EXPECT_EQ(f.table(), "critical_points");
   }
   // The study's signs are reported beside ours.
-  EXPECT_TRUE(HasNote(*r, "e, P_c < 40 kPa: +0.0200 +- 0.0000 per decade, R2 1.000, n 6 (increasing)"));
-  EXPECT_TRUE(HasNote(*r, "e_wor, P_c < 40 kPa: -0.0300 +- 0.0000 per decade, R2 1.000, n 6 (decreasing)"));
+  EXPECT_TRUE(
+      HasNote(*r, "e, P_c < 40 kPa: +0.0200 +- 0.0000 per decade, R2 1.000, n 6 (increasing)"));
+  EXPECT_TRUE(
+      HasNote(*r, "e_wor, P_c < 40 kPa: -0.0300 +- 0.0000 per decade, R2 1.000, n 6 (decreasing)"));
   ASSERT_EQ(r->charts_size(), 3);
   EXPECT_EQ(r->charts(0).fits_size(), 4);
   EXPECT_EQ(r->charts(0).y_columns_size(), 2);
@@ -400,9 +402,12 @@ TEST(StudyRveTest, PerNSeedMeansAndSdsAndTheScatterBetweenSeeds) {
   a.job.mutable_result()->set_wall_time_s(1.0);
   b.job.mutable_result()->set_wall_time_s(3.0);
   ref.job.mutable_result()->set_wall_time_s(9.0);
-  AddCurve(&ref, {0, 0.05, 0.1}, [](double e) { return 1e5 * e; }, Zero);
-  AddCurve(&a, {0, 0.05, 0.1}, [](double e) { return 1e5 * e + 2000; }, Zero);
-  AddCurve(&b, {0, 0.05, 0.1}, [](double e) { return 1e5 * e + 4000; }, Zero);
+  AddCurve(
+      &ref, {0, 0.05, 0.1}, [](double e) { return 1e5 * e; }, Zero);
+  AddCurve(
+      &a, {0, 0.05, 0.1}, [](double e) { return 1e5 * e + 2000; }, Zero);
+  AddCurve(
+      &b, {0, 0.05, 0.1}, [](double e) { return 1e5 * e + 4000; }, Zero);
   auto req = Req(v1::ANALYSIS_KIND_RVE);
   req.set_grid_step(0.05);
   req.set_grid_eps_max(0.1);
