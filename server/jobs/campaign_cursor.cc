@@ -29,18 +29,33 @@ Result<v1::Campaign> LoadCampaign(Store* store, const std::string& id, int64_t n
   c.set_started_unix_ms(counts->first_started_unix_ms);
   const int32_t ended = c.completed() + c.failed() + c.cancelled();
   double work = ended;
-  if (c.running() > 0) {
+  // One pass over the campaign's jobs: the running jobs' own progress (progress.h), and the
+  // seconds its jobs have run with the work they did, for the ETA. The ETA is the campaign's
+  // own pace times the work left, over the jobs it runs at once (one when none runs now);
+  // not the time since its first start, which makes a campaign queued behind others look
+  // slow (a 21-minute campaign once showed 13.9 h).
+  double run_s = 0.0, run_work = 0.0;
+  if (ended < total) {
     JobFilter f;
-    f.state = v1::JOB_STATE_RUNNING;
     f.campaign_id = id;
-    // Each running job's whole-test fraction by the one estimate (progress.h).
     Status fold;
     TRIAX_RETURN_IF_ERROR(ForEachJob(store, f, [&](const JobRecord& j) {
-      auto est = FoldProgress(store, j);
-      if (est.ok())
+      if (j.state == v1::JOB_STATE_RUNNING) {
+        auto est = FoldProgress(store, j);
+        if (!est.ok()) {
+          if (fold.ok()) fold = est.status();
+          return;
+        }
         work += est->JobFraction();
-      else if (fold.ok())
-        fold = est.status();
+        if (j.started_unix_ms > 0) {
+          run_s += std::max<int64_t>(0, now_unix_ms - j.started_unix_ms) / 1000.0;
+          run_work += est->JobFraction();
+        }
+      } else if ((j.state == v1::JOB_STATE_COMPLETED || j.state == v1::JOB_STATE_FAILED) &&
+                 j.started_unix_ms > 0) {
+        run_s += std::max<int64_t>(0, j.finished_unix_ms - j.started_unix_ms) / 1000.0;
+        run_work += 1.0;
+      }
     }));
     TRIAX_RETURN_IF_ERROR(fold);
   }
@@ -49,33 +64,11 @@ Result<v1::Campaign> LoadCampaign(Store* store, const std::string& id, int64_t n
   if (all_ended) {
     c.set_eta_s(0);
     c.set_finished_unix_ms(counts->last_finished_unix_ms);
-  } else {
-    // The ETA from the campaign's own pace: seconds its jobs have run per job's worth of
-    // work, times the work left, over the jobs it runs at once (one when none runs now). Not
-    // the time since its first start: a campaign queued behind others would look slow
-    // (a 21-minute campaign once showed 13.9 h).
-    double run_s = 0.0, run_work = 0.0;
-    TRIAX_RETURN_IF_ERROR(ForEachJob(store, [&] {
-      JobFilter f;
-      f.campaign_id = id;
-      return f;
-    }(), [&](const JobRecord& j) {
-      if (j.started_unix_ms <= 0) return;
-      if (j.state == v1::JOB_STATE_COMPLETED || j.state == v1::JOB_STATE_FAILED) {
-        run_s += std::max<int64_t>(0, j.finished_unix_ms - j.started_unix_ms) / 1000.0;
-        run_work += 1.0;
-      } else if (j.state == v1::JOB_STATE_RUNNING) {
-        auto est = FoldProgress(store, j);
-        if (!est.ok()) return;
-        run_s += std::max<int64_t>(0, now_unix_ms - j.started_unix_ms) / 1000.0;
-        run_work += est->JobFraction();
-      }
-    }));
+  } else if (run_work >= 0.05 && run_s > 0.0) {
     const double left = total * (1.0 - c.progress());
-    if (run_work >= 0.05 && run_s > 0.0)
-      c.set_eta_s(left * (run_s / run_work) / std::max(1, c.running()));
-    else
-      c.set_eta_s(-1);
+    c.set_eta_s(left * (run_s / run_work) / std::max(1, c.running()));
+  } else {
+    c.set_eta_s(-1);
   }
   c.set_state(rec->cancel_requested ? v1::CAMPAIGN_STATE_CANCELLED
               : all_ended           ? v1::CAMPAIGN_STATE_DONE

@@ -399,8 +399,8 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
     if (fig2_pc <= 0 || std::abs(std::log(pc / 100e3)) < std::abs(std::log(fig2_pc / 100e3)))
       fig2_pc = pc;
   }
-  auto* tq = AddTable(&r, "curves", fmt::format("q and eps_V through the shear at P_c = {:g} kPa",
-                                                fig2_pc / kKpa));
+  auto* tq = AddTable(
+      &r, "curves", fmt::format("q and eps_V through the shear at P_c = {:g} kPa", fig2_pc / kKpa));
   tq->set_bulk(true);
   AddJobColumns(tq);
   AddColumn(tq, "eps_ax", "-", "axial true strain");
@@ -409,8 +409,8 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
   const int max_points = req.max_curve_points() > 0 ? req.max_curve_points() : kDefaultCurvePoints;
   for (const StudyJob* j : use) {
     if (j->job.spec().confining_pressure_pa() != fig2_pc) continue;
-    const size_t every = std::max<size_t>(
-        1, (j->samples.size() + max_points - 1) / static_cast<size_t>(max_points));
+    const size_t every =
+        std::max<size_t>(1, (j->samples.size() + max_points - 1) / static_cast<size_t>(max_points));
     for (size_t i = 0; i < j->samples.size(); ++i) {
       if (i % every != 0 && i + 1 != j->samples.size()) continue;
       const v1::Sample& x = j->samples[i];
@@ -433,8 +433,10 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
     // points have no standard error: their sign is all there is).
     const bool clear = std::abs(f.slope()) > 2 * f.slope_se();
     ours += fmt::format("{}{}: {:+.4f} +- {:.4f} per decade, R2 {:.3f}, n {} ({})",
-                        ours.empty() ? "" : "; ", f.name(), f.slope(), f.slope_se(), f.r2(),
-                        f.n(), !clear ? "no clear trend" : f.slope() > 0 ? "increasing" : "decreasing");
+                        ours.empty() ? "" : "; ", f.name(), f.slope(), f.slope_se(), f.r2(), f.n(),
+                        !clear          ? "no clear trend"
+                        : f.slope() > 0 ? "increasing"
+                                        : "decreasing");
   }
   r.add_notes(fmt::format(
       "the study (N = 7500): with e the CSL increases for P_c < {0:g} kPa and decreases for "
@@ -589,11 +591,13 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
             "(field=value of what differs between the groups)");
   AddColumn(t, "reference", "", "the group's reference job (its largest N)");
   int no_grid = 0;
+  std::map<const StudyJob*, CurveErrors> against_ref;  // each job's errors, for rve_by_n too
   for (const RveGroup& g : groups) {
     const StudyJob& rj = *g.ref;
     const Grid grid = GridFor(req, rj.job);
     for (const StudyJob* j : g.jobs) {
       const CurveErrors e = CurveRms(*j, rj, grid);
+      against_ref[j] = e;
       if (!e.q_pa || !e.eps_v) ++no_grid;
       RowWriter(t)
           .Text(j->job.id())
@@ -625,8 +629,9 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
   // Per N: the seed mean and SD of the errors against the reference (the reference job
   // itself left out: its error is 0 by construction), the scatter between seeds at that N
   // (mean Eq. 4 RMS over pairs of its jobs), and the mean time cost.
-  auto* tn = AddTable(&r, "rve_by_n", "per N: errors against the reference over seeds, and "
-                                      "the scatter between seeds");
+  auto* tn = AddTable(&r, "rve_by_n",
+                      "per N: errors against the reference over seeds, and "
+                      "the scatter between seeds");
   AddColumn(tn, "group", "", "as in table rve");
   AddColumn(tn, "n", "-", "number of clumps N");
   AddColumn(tn, "measure", "",
@@ -649,7 +654,7 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
       for (const StudyJob* j : js) {
         wall.push_back(j->job.result().wall_time_s());
         if (j == g.ref) continue;
-        const CurveErrors e = CurveRms(*j, *g.ref, grid);
+        const CurveErrors& e = against_ref.at(j);
         if (e.q_pa) q.push_back(*e.q_pa / kKpa);
         if (e.eps_v) v.push_back(*e.eps_v);
       }
@@ -694,8 +699,8 @@ Result<v1::AnalysisReport> Rve(const v1::AnalyzeRequest& req, const std::vector<
   for (auto [name, title, y, sd] :
        {std::tuple{"q_rms", "RMS error of q against N (figure 3; bars: seed SD)", "q_rms",
                    "q_rms_sd"},
-        std::tuple{"eps_v_rms", "RMS error of ε_V against N (figure 3; bars: seed SD)",
-                   "eps_v_rms", "eps_v_rms_sd"},
+        std::tuple{"eps_v_rms", "RMS error of ε_V against N (figure 3; bars: seed SD)", "eps_v_rms",
+                   "eps_v_rms_sd"},
         std::tuple{"time_cost", "time cost against N (figure 4; bars: SD)", "wall_time",
                    "wall_time_sd"}}) {
     auto* c = AddChart(&r, name, title, "rve_by_n", "n", {y}, v1::CHART_STYLE_LINES_POINTS);
@@ -1005,8 +1010,8 @@ int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJ
         "per-job errors are charted instead. Add a seed axis (--axis seed=1,2,3,4,5)");
     return seeded;
   }
-  auto* c = AddChart(r, "shifts", "seed-mean shift (bars: 1 SE)",
-                     "shifts", "wall_time", {"shift_sd"}, v1::CHART_STYLE_POINTS);
+  auto* c = AddChart(r, "shifts", "seed-mean shift (bars: 1 SE)", "shifts", "wall_time",
+                     {"shift_sd"}, v1::CHART_STYLE_POINTS);
   c->set_x_log(true);
   c->set_series_column("setting");  // one colour per setting (e.g. per dt factor)
   c->set_panel_column("quantity");
@@ -1358,8 +1363,7 @@ Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
       return Status::InvalidArgument(
           fmt::format("more_campaign_ids[{}]: empty or longer than 64 characters", i));
     if (c == req.campaign_id())
-      return Status::InvalidArgument(
-          fmt::format("more_campaign_ids[{}]: {} is campaign_id", i, c));
+      return Status::InvalidArgument(fmt::format("more_campaign_ids[{}]: {} is campaign_id", i, c));
     for (int k = 0; k < i; ++k)
       if (req.more_campaign_ids(k) == c)
         return Status::InvalidArgument(
