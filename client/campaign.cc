@@ -419,3 +419,75 @@ int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json) {
 }
 
 }  // namespace triax::client
+
+namespace triax::client {
+
+int RunCampaignExport(const RemoteOptions& o, const std::string& id, const std::string& output) {
+  auto stub = MakeStub(o);
+  v1::CampaignArchive archive;
+  archive.set_format_version(1);
+  {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    v1::GetCampaignRequest req;
+    req.set_id(id);
+    grpc::Status st = stub->GetCampaign(&ctx, req, archive.mutable_campaign());
+    if (!st.ok()) return PrintError(st);
+  }
+  std::vector<v1::Job> jobs;
+  if (grpc::Status st = CampaignJobs(stub.get(), o, id, &jobs); !st.ok()) return PrintError(st);
+  int64_t samples = 0;
+  int unfinished = 0;
+  for (v1::Job& j : jobs) {
+    v1::ArchivedJob* aj = archive.add_jobs();
+    // Samples of ended jobs only: an unfinished job is imported QUEUED and runs again.
+    if (IsFinal(j.state())) {
+      v1::GetSamplesResponse s;
+      if (grpc::Status st = FetchSamples(stub.get(), o, j.id(), &s); !st.ok())
+        return PrintError(st);
+      // The job as listed and its samples agree: an ended job's samples no longer change.
+      j.set_num_samples(s.samples_size());
+      samples += s.samples_size();
+      *aj->mutable_samples() = std::move(*s.mutable_samples());
+    } else {
+      ++unfinished;
+    }
+    *aj->mutable_job() = std::move(j);
+  }
+  char host[256] = "";
+  if (gethostname(host, sizeof host - 1) != 0) host[0] = 0;
+  archive.set_exported_by(std::string("triax campaign export on ") + host + " from " + o.server);
+  archive.set_exported_unix_ms(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                   std::chrono::system_clock::now().time_since_epoch())
+                                   .count());
+  const std::string text = v1::ToJson(archive) + "\n";
+  if (output.empty() || output == "-") {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+  } else {
+    const std::string tmp = output + ".tmp";
+    {
+      std::ofstream f(tmp, std::ios::binary);
+      if (!(f << text) || !f.flush()) {
+        std::fprintf(stderr, "triax: cannot write %s\n", tmp.c_str());
+        return 1;
+      }
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, output, ec);
+    if (ec) {
+      std::fprintf(stderr, "triax: cannot write %s: %s\n", output.c_str(), ec.message().c_str());
+      return 1;
+    }
+  }
+  std::fprintf(stderr,
+               "campaign %s: %d jobs, %lld samples%s; import with `triaxd --db DB --import %s`\n",
+               id.c_str(), archive.jobs_size(), static_cast<long long>(samples),
+               unfinished ? (", " + std::to_string(unfinished) +
+                             " unfinished (imported queued: they run there from the start)")
+                                .c_str()
+                          : "",
+               output.empty() ? "FILE" : output.c_str());
+  return 0;
+}
+
+}  // namespace triax::client

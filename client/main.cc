@@ -239,6 +239,12 @@ int main(int argc, char** argv) {
   auto* campaign_show = campaign->add_subcommand("show", "a campaign's progress, ETA and its jobs");
   campaign_show->add_option("id", campaign_id, "campaign id")->required();
   campaign_show->add_flag("--json", campaign_json, "print JSON");
+  std::string campaign_output;
+  auto* campaign_export = campaign->add_subcommand(
+      "export",
+      "write a campaign, its jobs and their samples to one file (JSON) for `triaxd --import`");
+  campaign_export->add_option("id", campaign_id, "campaign id")->required();
+  campaign_export->add_option("-o,--output", campaign_output, "output file (default stdout)");
   auto* campaign_cancel =
       campaign->add_subcommand("cancel", "cancel a campaign's queued and running jobs");
   campaign_cancel->add_option("id", campaign_id, "campaign id")->required();
@@ -295,6 +301,8 @@ int main(int argc, char** argv) {
   if (campaign_list->parsed()) return triax::client::RunCampaignList(remote, campaign_json);
   if (campaign_show->parsed())
     return triax::client::RunCampaignShow(remote, campaign_id, campaign_json);
+  if (campaign_export->parsed())
+    return triax::client::RunCampaignExport(remote, campaign_id, campaign_output);
   if (campaign_cancel->parsed()) return triax::client::RunCampaignCancel(remote, campaign_id);
   if (campaign_watch->parsed()) return triax::client::RunCampaignWatch(remote, campaign_id);
   for (auto* c : analyses) {

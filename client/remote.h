@@ -114,6 +114,9 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a);
 int RunCampaignList(const RemoteOptions& o, bool json);
 // `triax campaign show ID [--json]`: the campaign (counts, progress, ETA) and its jobs.
 int RunCampaignShow(const RemoteOptions& o, const std::string& id, bool json);
+// `triax campaign export ID [-o FILE]`: the campaign and every job with its samples as one
+// v1::CampaignArchive (protobuf JSON), for `triaxd --db DB --import FILE` on another database.
+int RunCampaignExport(const RemoteOptions& o, const std::string& id, const std::string& output);
 // `triax campaign cancel ID`.
 int RunCampaignCancel(const RemoteOptions& o, const std::string& id);
 // `triax campaign watch ID`: a line per job state change until every job has ended; exit 0

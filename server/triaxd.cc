@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "server/http/http_server.h"
+#include "server/jobs/campaign_archive.h"
 #include "server/jobs/job_service.h"
 #include "server/jobs/runner_fns.h"
 #include "server/jobs/slurm_executor.h"
@@ -191,6 +192,11 @@ int main(int argc, char** argv) {
                  "TLS with --tls-cert/--tls-key");
   app.add_option("--http-port-file", http_port_file,
                  "write the browser view's bound port to this file once listening");
+  std::vector<std::string> import_files;
+  app.add_option("--import", import_files,
+                 "store the campaign archives FILE... (`triax campaign export`) in --db and exit "
+                 "without serving; a campaign's unfinished jobs run when triaxd next starts on it")
+      ->check(CLI::ExistingFile);
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -249,6 +255,30 @@ int main(int argc, char** argv) {
   if (!store.ok()) {
     std::cerr << "triaxd: " << store.status().ToString() << " (" << db << ")\n";
     return 1;
+  }
+
+  if (!import_files.empty()) {
+    // Under the lock: no daemon runs on this database meanwhile. Each file is one transaction.
+    const auto runner = triax::server::ProtocolRunner();
+    for (const std::string& f : import_files) {
+      std::string text;
+      if (!ReadFile(f, &text)) {
+        std::cerr << "triaxd: cannot read " << f << "\n";
+        return 1;
+      }
+      auto archive = triax::server::ParseCampaignArchive(text);
+      auto sum = archive.ok() ? triax::server::ImportCampaignArchive(store->get(), runner, *archive)
+                              : triax::Result<triax::server::ImportSummary>(archive.status());
+      if (!sum.ok()) {
+        std::cerr << "triaxd: " << f << ": " << sum.status().ToString() << "\n";
+        return 1;
+      }
+      std::cout << "imported campaign " << sum->campaign_id << " (" << sum->campaign_name
+                << ") from " << f << ": " << sum->completed << " completed, " << sum->failed
+                << " failed, " << sum->cancelled << " cancelled, " << sum->queued << " to run, "
+                << sum->samples << " samples\n";
+    }
+    return 0;
   }
 
   triax::server::ServiceOptions opt;

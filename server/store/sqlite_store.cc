@@ -483,34 +483,75 @@ Status SqliteStore::InsertJob(JobRecord* rec) {
   return Status::Ok();
 }
 
+Status SqliteStore::InsertCampaign(CampaignRecord* c, int32_t num_jobs) {
+  sqlite3_stmt* s = Prepare(
+      "INSERT INTO campaigns(id, name, spec, created_unix_ms, description, num_jobs, "
+      "cancel_requested) VALUES(?, ?, ?, ?, ?, ?, ?)");
+  if (!s) return Error("prepare");
+  Reset r{s};
+  BindText(s, 1, c->id);
+  BindText(s, 2, c->name);
+  BindBlob(s, 3, c->request.SerializeAsString());
+  sqlite3_bind_int64(s, 4, c->created_unix_ms);
+  BindText(s, 5, c->description);
+  sqlite3_bind_int(s, 6, num_jobs);
+  sqlite3_bind_int(s, 7, c->cancel_requested ? 1 : 0);
+  const int rc = sqlite3_step(s);
+  if (rc == SQLITE_CONSTRAINT) return Status(StatusCode::kAlreadyExists, "campaign id exists");
+  if (rc != SQLITE_DONE) return Error("insert campaign");
+  c->order = sqlite3_last_insert_rowid(db_);
+  return Status::Ok();
+}
+
 Status SqliteStore::CreateCampaign(CampaignRecord* c, std::vector<JobRecord>* jobs) {
   std::lock_guard lock(mu_);
   TRIAX_RETURN_IF_ERROR(WriteGuard());
   TRIAX_RETURN_IF_ERROR(Begin());
-  sqlite3_stmt* s = Prepare(
-      "INSERT INTO campaigns(id, name, spec, created_unix_ms, description, num_jobs) "
-      "VALUES(?, ?, ?, ?, ?, ?)");
-  if (!s) return Fail(Error("prepare"));
-  {
-    Reset r{s};
-    BindText(s, 1, c->id);
-    BindText(s, 2, c->name);
-    BindBlob(s, 3, c->request.SerializeAsString());
-    sqlite3_bind_int64(s, 4, c->created_unix_ms);
-    BindText(s, 5, c->description);
-    sqlite3_bind_int(s, 6, static_cast<int>(jobs->size()));
-    const int rc = sqlite3_step(s);
-    if (rc == SQLITE_CONSTRAINT) {
-      Rollback();
-      return Status(StatusCode::kAlreadyExists, "campaign id exists");
-    }
-    if (rc != SQLITE_DONE) return Fail(Error("insert campaign"));
-    c->order = sqlite3_last_insert_rowid(db_);
+  if (Status st = InsertCampaign(c, static_cast<int32_t>(jobs->size())); !st.ok()) {
+    Rollback();
+    return st.code() == StatusCode::kAlreadyExists ? st : Fail(st);
   }
   for (JobRecord& j : *jobs) {
     if (Status st = InsertJob(&j); !st.ok()) {
       Rollback();  // all or nothing
       return st;
+    }
+  }
+  if (Status st = Commit(); !st.ok()) return Fail(st);
+  c->num_jobs = static_cast<int32_t>(jobs->size());
+  return Status::Ok();
+}
+
+Status SqliteStore::ImportCampaign(CampaignRecord* c, std::vector<ImportedJob>* jobs) {
+  std::lock_guard lock(mu_);
+  TRIAX_RETURN_IF_ERROR(WriteGuard());
+  TRIAX_RETURN_IF_ERROR(Begin());
+  // Any failure below rolls the whole import back: nothing of it stays.
+  auto undo = [&](Status st) {
+    Rollback();
+    return st.code() == StatusCode::kAlreadyExists || st.code() == StatusCode::kDataLoss ? st
+                                                                                         : Fail(st);
+  };
+  if (Status st = InsertCampaign(c, static_cast<int32_t>(jobs->size())); !st.ok()) return undo(st);
+  sqlite3_stmt* u = Prepare(
+      "UPDATE jobs SET started_unix_ms = ?, finished_unix_ms = ?, attempts = ?, "
+      "failure_reason = ?, error = ? WHERE job_order = ?");
+  if (!u) return undo(Error("prepare"));
+  for (ImportedJob& j : *jobs) {
+    if (Status st = InsertJob(&j.rec); !st.ok()) return undo(st);
+    {
+      Reset r{u};
+      sqlite3_bind_int64(u, 1, j.rec.started_unix_ms);
+      sqlite3_bind_int64(u, 2, j.rec.finished_unix_ms);
+      sqlite3_bind_int(u, 3, j.rec.attempts);
+      sqlite3_bind_int(u, 4, j.rec.failure_reason);
+      BindText(u, 5, j.rec.error);
+      sqlite3_bind_int64(u, 6, j.rec.order);
+      if (sqlite3_step(u) != SQLITE_DONE) return undo(Error("import job"));
+    }
+    if (Status st = InsertSamples(j.rec.order, j.samples); !st.ok()) return undo(st);
+    if (j.rec.result) {
+      if (Status st = InsertResult(j.rec.order, *j.rec.result); !st.ok()) return undo(st);
     }
   }
   if (Status st = Commit(); !st.ok()) return Fail(st);
@@ -880,6 +921,31 @@ Result<std::optional<Checkpoint>> SqliteStore::LoadCheckpoint(const std::string&
   return std::optional<Checkpoint>(std::move(ck));
 }
 
+Status SqliteStore::InsertResult(int64_t order, const v1::JobResult& res) {
+  sqlite3_stmt* q = Prepare(
+      "INSERT OR REPLACE INTO results(job_order, e0, q_peak_pa, q_crit_pa, p_crit_pa, m_crit, "
+      "e_crit, e_wor_crit, z_crit, z_m_crit, rattler_fraction_crit, steps, wall_time_s, data) "
+      "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+  if (!q) return Error("prepare");
+  Reset r{q};
+  sqlite3_bind_int64(q, 1, order);
+  sqlite3_bind_double(q, 2, res.e0());
+  sqlite3_bind_double(q, 3, res.q_peak_pa());
+  sqlite3_bind_double(q, 4, res.q_crit_pa());
+  sqlite3_bind_double(q, 5, res.p_crit_pa());
+  sqlite3_bind_double(q, 6, res.m_crit());
+  sqlite3_bind_double(q, 7, res.e_crit());
+  sqlite3_bind_double(q, 8, res.e_wor_crit());
+  sqlite3_bind_double(q, 9, res.z_crit());
+  sqlite3_bind_double(q, 10, res.z_m_crit());
+  sqlite3_bind_double(q, 11, res.rattler_fraction_crit());
+  sqlite3_bind_int64(q, 12, res.steps());
+  sqlite3_bind_double(q, 13, res.wall_time_s());
+  BindBlob(q, 14, res.SerializeAsString());
+  if (sqlite3_step(q) != SQLITE_DONE) return Error("store result");
+  return Status::Ok();
+}
+
 Status SqliteStore::FinishJob(const std::string& id, std::span<const v1::Sample> samples,
                               const FinalState& fin) {
   std::lock_guard lock(mu_);
@@ -905,28 +971,7 @@ Status SqliteStore::FinishJob(const std::string& id, std::span<const v1::Sample>
     if (sqlite3_step(s) != SQLITE_DONE) return Fail(Error("finish job"));
   }
   if (fin.result) {
-    const v1::JobResult& res = *fin.result;
-    sqlite3_stmt* q = Prepare(
-        "INSERT OR REPLACE INTO results(job_order, e0, q_peak_pa, q_crit_pa, p_crit_pa, m_crit, "
-        "e_crit, e_wor_crit, z_crit, z_m_crit, rattler_fraction_crit, steps, wall_time_s, data) "
-        "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
-    if (!q) return Fail(Error("prepare"));
-    Reset r{q};
-    sqlite3_bind_int64(q, 1, *order);
-    sqlite3_bind_double(q, 2, res.e0());
-    sqlite3_bind_double(q, 3, res.q_peak_pa());
-    sqlite3_bind_double(q, 4, res.q_crit_pa());
-    sqlite3_bind_double(q, 5, res.p_crit_pa());
-    sqlite3_bind_double(q, 6, res.m_crit());
-    sqlite3_bind_double(q, 7, res.e_crit());
-    sqlite3_bind_double(q, 8, res.e_wor_crit());
-    sqlite3_bind_double(q, 9, res.z_crit());
-    sqlite3_bind_double(q, 10, res.z_m_crit());
-    sqlite3_bind_double(q, 11, res.rattler_fraction_crit());
-    sqlite3_bind_int64(q, 12, res.steps());
-    sqlite3_bind_double(q, 13, res.wall_time_s());
-    BindBlob(q, 14, res.SerializeAsString());
-    if (sqlite3_step(q) != SQLITE_DONE) return Fail(Error("store result"));
+    if (Status st = InsertResult(*order, *fin.result); !st.ok()) return Fail(st);
   }
   {
     // A final job is never resumed: its checkpoint goes with the transaction that ends it.

@@ -47,6 +47,7 @@ class SqliteStore final : public Store {
   Result<std::vector<v1::Sample>> GetSamples(const std::string& id, int64_t from_seq,
                                              int32_t limit) override;
   Status CreateCampaign(CampaignRecord* c, std::vector<JobRecord>* jobs) override;
+  Status ImportCampaign(CampaignRecord* c, std::vector<ImportedJob>* jobs) override;
   Result<CampaignRecord> GetCampaign(const std::string& id) override;
   Result<std::vector<CampaignRecord>> ListCampaigns(int64_t after_order, int32_t limit) override;
   Result<CampaignCounts> CountCampaignJobs(const std::string& id) override;
@@ -86,6 +87,8 @@ class SqliteStore final : public Store {
   Result<int64_t> OrderOf(const std::string& id, v1::JobState* state);       // REQUIRES: mu_ held
   Status InsertSamples(int64_t order, std::span<const v1::Sample> samples);  // REQUIRES: mu_ held
   Status InsertJob(JobRecord* rec);                                          // REQUIRES: mu_ held
+  Status InsertCampaign(CampaignRecord* c, int32_t num_jobs);                // REQUIRES: mu_ held
+  Status InsertResult(int64_t order, const v1::JobResult& res);              // REQUIRES: mu_ held
   Result<std::vector<JobRecord>> QueryJobs(const std::string& where, const JobFilter& f);
 
   std::mutex mu_;

@@ -57,6 +57,13 @@ struct CampaignCounts {
   int64_t last_finished_unix_ms = 0;         // 0 when no job has ended
 };
 
+// A job as it was stored elsewhere (a campaign archive): its record with the state, times,
+// attempts, error and result it ended with, and its samples (seq 0, 1, ...).
+struct ImportedJob {
+  JobRecord rec;
+  std::vector<v1::Sample> samples;
+};
+
 struct JobFilter {
   v1::JobState state = v1::JOB_STATE_UNSPECIFIED;  // UNSPECIFIED: any
   std::string campaign_id;                         // empty: any
@@ -121,6 +128,15 @@ class Store {
   // Stores the campaign and all its QUEUED jobs in one transaction (all or nothing); fills
   // the orders. AlreadyExists for a duplicate campaign or job id (nothing stored).
   virtual Status CreateCampaign(CampaignRecord* c, std::vector<JobRecord>* jobs) = 0;
+  // Stores a campaign and its jobs as they were in another database, in one transaction (all
+  // or nothing): each job with its state, times, attempts, error, result and samples as given
+  // (a QUEUED one with none). Fills the orders. AlreadyExists for a campaign or job id already
+  // stored (nothing stored). (Default: Unimplemented.)
+  virtual Status ImportCampaign(CampaignRecord* c, std::vector<ImportedJob>* jobs) {
+    (void)c;
+    (void)jobs;
+    return Status(StatusCode::kUnimplemented, "this store cannot import campaigns");
+  }
   // NotFound for an unknown id.
   virtual Result<CampaignRecord> GetCampaign(const std::string& id) = 0;
   // Campaigns with order > after_order, oldest first, at most `limit`.

@@ -228,6 +228,47 @@ TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
   out = Cli("analyze rve --campaign " + cid + " --reference j-nope", &rc);
   EXPECT_EQ(rc, 1);
   EXPECT_NE(out.find("INVALID_ARGUMENT: reference_job_id"), std::string::npos) << out;
+
+  // The campaign carried to another database (`triax campaign export`, `triaxd --import`):
+  // a daemon there gives the same analysis, to the last digit.
+  const std::string archive = dir_ + "/tiny.archive.json";
+  out = Cli("campaign export " + cid + " -o " + archive, &rc);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("4 jobs"), std::string::npos) << out;
+  const std::string db2 = dir_ + "/other.db";
+  auto imp = RunCommand(std::string(TRIAXD_PATH) + " --db " + db2 + " --import " + archive);
+  ASSERT_EQ(imp.rc, 0) << imp.out;
+  EXPECT_NE(imp.out.find("4 completed, 0 failed, 0 cancelled, 0 to run"), std::string::npos)
+      << imp.out;
+  imp = RunCommand(std::string(TRIAXD_PATH) + " --db " + db2 + " --import " + archive);
+  EXPECT_EQ(imp.rc, 1) << imp.out;
+  EXPECT_NE(imp.out.find("already in this database; nothing imported"), std::string::npos)
+      << imp.out;
+  auto daemon2 =
+      TriaxdProcess::Start(TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", db2, "--workers", "1"},
+                           dir_ + "/triaxd2.log");
+  ASSERT_TRUE(daemon2) << "triaxd on the imported database did not start";
+  // The import takes the daemon's lock: not while a daemon runs on the database.
+  imp = RunCommand(std::string(TRIAXD_PATH) + " --db " + db2 + " --import " + archive);
+  EXPECT_EQ(imp.rc, 1) << imp.out;
+  EXPECT_NE(imp.out.find("in use by another triaxd"), std::string::npos) << imp.out;
+  auto stub2 = v1::Triax::NewStub(
+      grpc::CreateChannel(daemon2->address(), grpc::InsecureChannelCredentials()));
+  for (auto kind : {v1::ANALYSIS_KIND_CSL, v1::ANALYSIS_KIND_RVE}) {
+    v1::AnalyzeRequest req2;
+    req2.set_campaign_id(cid);
+    req2.set_kind(kind);
+    v1::AnalysisReport here, there;
+    ASSERT_TRUE(Analyze(req2, &here).ok());
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 30s);
+    st = stub2->Analyze(&ctx, req2, &there);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    ASSERT_EQ(there.tables_size(), here.tables_size());
+    for (int i = 0; i < here.tables_size(); ++i)
+      EXPECT_EQ(there.tables(i).SerializeAsString(), here.tables(i).SerializeAsString())
+          << v1::AnalysisKind_Name(kind) << " table " << here.tables(i).name();
+  }
 }
 
 }  // namespace

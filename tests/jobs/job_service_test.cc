@@ -9,14 +9,17 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <set>
 #include <thread>
 
 #include "client/report/progress.h"
+#include "server/jobs/campaign_archive.h"
 #include "server/jobs/campaign_cursor.h"
 #include "server/store/sqlite_store.h"
 #include "testutil/service_fakes.h"
+#include "triax/v1/json.h"
 
 namespace triax::server {
 namespace {
@@ -984,6 +987,166 @@ TEST_F(CampaignServiceTest, PresetOverridesReplaceBaseFieldsAndAxes) {
   ASSERT_TRUE(stored.ok());
   EXPECT_EQ(stored->request.base().seed(), 7u);  // the request as submitted
   EXPECT_EQ(stored->num_jobs, 50);
+}
+
+}  // namespace
+}  // namespace triax::server
+
+namespace triax::server {
+namespace {
+
+// The archive `triax campaign export` writes, built here from the service as the client does
+// from the rpcs: the campaign, its jobs in order, the samples of ended jobs.
+v1::CampaignArchive ArchiveOf(JobService& svc, const std::string& campaign_id) {
+  v1::CampaignArchive a;
+  a.set_format_version(kCampaignArchiveVersion);
+  *a.mutable_campaign() = *svc.GetCampaign(campaign_id);
+  v1::ListJobsRequest lr;
+  lr.set_campaign_id(campaign_id);
+  lr.set_page_size(1000);
+  auto listed = svc.List(lr);
+  EXPECT_TRUE(listed.ok());
+  for (const v1::Job& j : listed->jobs()) {
+    v1::ArchivedJob* aj = a.add_jobs();
+    *aj->mutable_job() = j;
+    v1::GetSamplesRequest sr;
+    sr.set_id(j.id());
+    sr.set_limit(100000);
+    *aj->mutable_samples() = svc.GetSamples(sr)->samples();
+  }
+  return a;
+}
+
+TEST_F(CampaignServiceTest, AnExportedCampaignImportsIntoAnotherDatabaseAndItsUnfinishedJobRuns) {
+  auto r = svc_->SubmitCampaign(PressureSweep(3));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(WaitCampaignEnded(r->id()).completed(), 3);
+  v1::CampaignArchive a = ArchiveOf(*svc_, r->id());
+  ASSERT_EQ(a.jobs_size(), 3);
+  ASSERT_GT(a.jobs(0).samples_size(), 10);
+  // As if the last job were still running when exported: it comes in queued, without samples.
+  v1::ArchivedJob* last = a.mutable_jobs(2);
+  last->mutable_job()->set_state(v1::JOB_STATE_RUNNING);
+  last->mutable_job()->clear_result();
+  last->mutable_samples()->DeleteSubrange(5, last->samples_size() - 5);
+
+  const std::string path2 = path_ + ".other.db";
+  std::filesystem::remove(path2);
+  auto other = SqliteStore::Open(path2);
+  ASSERT_TRUE(other.ok());
+  auto sum = ImportCampaignArchive(other->get(), testutil::FakeRunner(), a);
+  ASSERT_TRUE(sum.ok()) << sum.status().ToString();
+  EXPECT_EQ(sum->campaign_id, r->id());
+  EXPECT_EQ(sum->completed, 2);
+  EXPECT_EQ(sum->queued, 1);
+  EXPECT_EQ(sum->samples, a.jobs(0).samples_size() + a.jobs(1).samples_size());
+
+  // A daemon on the other database: the queued job runs, the ended ones are as they were.
+  ServiceOptions o;
+  o.worker.workers = 1;
+  o.worker.checkpoint_interval_s = 0;
+  JobService svc2(other->get(), testutil::FakeRunner(), o);
+  ASSERT_TRUE(svc2.Start().ok());
+  v1::Campaign c2;
+  for (int i = 0; i < 3000; ++i) {
+    c2 = *svc2.GetCampaign(r->id());
+    if (CampaignEnded(c2)) break;
+    std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_EQ(c2.total(), 3);
+  EXPECT_EQ(c2.completed(), 3) << c2.DebugString();
+  EXPECT_EQ(c2.name(), a.campaign().name());
+  EXPECT_EQ(c2.description(), a.campaign().description());
+  EXPECT_EQ(c2.created_unix_ms(), a.campaign().created_unix_ms());
+  const v1::CampaignArchive b = ArchiveOf(svc2, r->id());
+  ASSERT_EQ(b.jobs_size(), 3);
+  for (int i = 0; i < 2; ++i) {
+    const v1::Job& was = a.jobs(i).job();
+    const v1::Job& now = b.jobs(i).job();
+    EXPECT_EQ(now.id(), was.id());
+    EXPECT_EQ(now.spec().SerializeAsString(), was.spec().SerializeAsString());
+    EXPECT_EQ(now.result().SerializeAsString(), was.result().SerializeAsString());
+    EXPECT_EQ(now.started_unix_ms(), was.started_unix_ms());
+    EXPECT_EQ(now.finished_unix_ms(), was.finished_unix_ms());
+    ASSERT_EQ(b.jobs(i).samples_size(), a.jobs(i).samples_size());
+    for (int k = 0; k < a.jobs(i).samples_size(); ++k)
+      ASSERT_EQ(b.jobs(i).samples(k).SerializeAsString(), a.jobs(i).samples(k).SerializeAsString())
+          << "job " << i << " sample " << k;
+  }
+  // The job that was running ran again from the start, with every sample.
+  EXPECT_EQ(b.jobs(2).job().state(), v1::JOB_STATE_COMPLETED);
+  EXPECT_EQ(b.jobs(2).samples_size(), testutil::FakeRunnerOptions{}.samples);
+  for (int i = 0; i < 2000 && svc2.Info().running() != 0; ++i) std::this_thread::sleep_for(1ms);
+
+  // The same archive again: refused, naming the campaign; nothing changes.
+  auto again = ImportCampaignArchive(other->get(), testutil::FakeRunner(), a);
+  EXPECT_EQ(again.status().code(), StatusCode::kAlreadyExists);
+  EXPECT_NE(again.status().message().find(r->id()), std::string::npos) << again.status().message();
+  JobFilter f;
+  f.campaign_id = r->id();
+  EXPECT_EQ((*other)->ListJobs(f)->size(), 3u);
+}
+
+TEST_F(CampaignServiceTest, ABadArchiveIsRefusedNamingEachFieldAndStoresNothing) {
+  auto r = svc_->SubmitCampaign(PressureSweep(2));
+  ASSERT_TRUE(r.ok());
+  ASSERT_EQ(WaitCampaignEnded(r->id()).completed(), 2);
+  const v1::CampaignArchive good = ArchiveOf(*svc_, r->id());
+  const std::string path2 = path_ + ".bad.db";
+  std::filesystem::remove(path2);
+  auto other = SqliteStore::Open(path2);
+  ASSERT_TRUE(other.ok());
+
+  struct Case {
+    const char* field;
+    std::function<void(v1::CampaignArchive*)> spoil;
+  };
+  const std::vector<Case> cases = {
+      {"format_version", [](v1::CampaignArchive* a) { a->set_format_version(2); }},
+      {"campaign.id", [](v1::CampaignArchive* a) { a->mutable_campaign()->set_id("a b"); }},
+      {"jobs: the archive holds no job", [](v1::CampaignArchive* a) { a->clear_jobs(); }},
+      {"jobs[1].samples[3].seq",
+       [](v1::CampaignArchive* a) { a->mutable_jobs(1)->mutable_samples(3)->set_seq(9); }},
+      {"jobs[0].job.num_samples",
+       [](v1::CampaignArchive* a) { a->mutable_jobs(0)->mutable_samples()->RemoveLast(); }},
+      {"jobs[0].job.spec.campaign_id",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->mutable_spec()->set_campaign_id("c-else");
+       }},
+      {"jobs[1].job.result",
+       [](v1::CampaignArchive* a) { a->mutable_jobs(1)->mutable_job()->clear_result(); }},
+      {"jobs[1].job.id",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(1)->mutable_job()->set_id(a->jobs(0).job().id());
+       }},
+      {"jobs[0].job.state",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->set_state(v1::JOB_STATE_UNSPECIFIED);
+       }},
+      {"jobs[1].job.spec",  // it would run here: its spec must be valid
+       [](v1::CampaignArchive* a) {
+         v1::Job* j = a->mutable_jobs(1)->mutable_job();
+         j->set_state(v1::JOB_STATE_QUEUED);
+         j->mutable_spec()->set_num_clumps(-5);
+       }},
+  };
+  for (const Case& c : cases) {
+    v1::CampaignArchive a = good;
+    c.spoil(&a);
+    auto sum = ImportCampaignArchive(other->get(), testutil::FakeRunner(), a);
+    EXPECT_EQ(sum.status().code(), StatusCode::kInvalidArgument) << c.field;
+    EXPECT_NE(sum.status().message().find(c.field), std::string::npos)
+        << c.field << ": " << sum.status().message();
+    EXPECT_EQ((*other)->GetCampaign(a.campaign().id()).status().code(), StatusCode::kNotFound);
+    EXPECT_EQ((*other)->ListJobs(JobFilter{})->size(), 0u) << c.field;
+  }
+  // The text form: JSON that is not an archive is refused before anything is read.
+  EXPECT_EQ(ParseCampaignArchive("{\"campaign\": 3}").status().code(),
+            StatusCode::kInvalidArgument);
+  auto parsed = ParseCampaignArchive(v1::ToJson(good));
+  ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
+  EXPECT_EQ(parsed->SerializeAsString(), good.SerializeAsString());
+  EXPECT_TRUE(ImportCampaignArchive(other->get(), testutil::FakeRunner(), *parsed).ok());
 }
 
 }  // namespace
