@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -151,6 +152,20 @@ const char* StyleText(v1::ChartStyle s) {
   }
 }
 
+// The smallest of 1, 2 or 5 x 10^k that is >= raw (> 0).
+double NiceTickStep(double raw) {
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * mag >= raw * (1 - 1e-9)) return m * mag;
+  return 10.0 * mag;
+}
+
+// Line colours by series index (gnuplot's own 8 repeat from the ninth series on): 16
+// distinct ones, the first ten Tableau's.
+constexpr const char* kLineColours[] = {
+    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+    "#bcbd22", "#7f7f7f", "#000080", "#a0522d", "#008080", "#c71585", "#556b2f", "#000000"};
+
 Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const TableView& v,
              const std::vector<int>& rows, const std::string& title_suffix, Builder* b) {
   const v1::AnalysisTable& t = *v.t;
@@ -176,8 +191,11 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   if (!dc.ok()) return dc.status();
   const bool lines =
       c.style() == v1::CHART_STYLE_LINES || c.style() == v1::CHART_STYLE_LINES_POINTS;
+  double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo;  // the panel's x range
   auto valid = [&](std::optional<double> x, std::optional<double> y) {
-    return x && y && (!c.x_log() || *x > 0) && (!c.y_log() || *y > 0);
+    const bool ok = x && y && (!c.x_log() || *x > 0) && (!c.y_log() || *y > 0);
+    if (ok) x_lo = std::min(x_lo, *x), x_hi = std::max(x_hi, *x);
+    return ok;
   };
 
   std::vector<std::string> clauses;
@@ -323,6 +341,12 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   if (c.x_log()) p << "set logscale x\n";
   if (c.y_log()) p << "set logscale y\n";
   p << "unset label\nset autoscale\n";
+  // At most ~5 x ticks of 1, 2 or 5 x 10^k: gnuplot's own choice runs the labels of a narrow
+  // panel together ("0.020.040.06").
+  if (!c.x_log() && std::isfinite(x_lo) && x_hi > x_lo)
+    p << fmt::format("set xtics {:.6g}\n", NiceTickStep((x_hi - x_lo) / 4.0));
+  else
+    p << "set xtics autofreq\n";
   bool has_data = false;
   for (const auto& cl : clauses)
     if (cl[0] == '$') has_data = true;
@@ -401,7 +425,11 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
     g << fmt::format("set terminal svg size {},{} dynamic noenhanced font ',10'\n", w, h);
   g << "set output " << Quote(opt.output) << "\n"
     << "set encoding utf8\nset grid\nset key outside right top vertical Left reverse\n"
-    << "set samples 400\n"
+    << "set samples 400\n";
+  const int n_colours = static_cast<int>(sizeof kLineColours / sizeof kLineColours[0]);
+  for (int i = 0; i < n_colours; ++i)
+    g << fmt::format("set linetype {} lc rgb '{}'\n", i + 1, kLineColours[i]);
+  g << fmt::format("set linetype cycle {}\n", n_colours)
     << "set offsets graph 0.02, graph 0.02, graph 0.05, graph 0.05\n"
     << b.data.str();
   std::string title = report.title();

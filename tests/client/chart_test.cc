@@ -156,7 +156,7 @@ TEST(ChartTest, DashColumnGivesEachValueADashTypeAndOneLegendEntry) {
       ++k;
       for (double e : {0.0, 0.4, 0.8}) {
         auto* row = t->add_rows();
-        row->add_cells()->set_text("j" + std::to_string(k));
+        row->add_cells()->set_text(std::to_string(k).insert(0, 1, 'j'));
         for (double v : {pc, phi, e, 0.1 * k + e}) row->add_cells()->set_number(v);
       }
     }
@@ -182,7 +182,7 @@ TEST(ChartTest, DashColumnGivesEachValueADashTypeAndOneLegendEntry) {
   EXPECT_NE(g->find("set xlabel 'ε_ax [-]'"), std::string::npos) << *g;
   EXPECT_EQ(count("title 'P_c = 0.25 kPa'"), 1u);  // one legend entry per colour ...
   EXPECT_EQ(count("title 'P_c = 100 kPa'"), 1u);
-  EXPECT_EQ(count("lc 1 pt 7 dt 1 title"), 1u);  // ... on its first (solid) curve
+  EXPECT_EQ(count("lc 1 pt 7 dt 1 title"), 1u);    // ... on its first (solid) curve
   EXPECT_EQ(count("lc 1 pt 5 dt 2 notitle"), 1u);  // 27 deg at 0.25 kPa: dashed, no entry
   EXPECT_EQ(count("lc 2 pt 5 dt 2 notitle"), 1u);
   // ... and one black entry per dash value.
@@ -237,6 +237,27 @@ TEST(ChartTest, TheScriptGroupsSeriesAndPanels) {
   EXPECT_EQ(in.size(), 1u) << *by_front;  // the same colour in both of its panels
   EXPECT_EQ(dt.size(), 1u) << *by_front;
   EXPECT_NE(in, dt);
+}
+
+TEST(ChartTest, SixteenColoursAndAtMostFiveXTicksOfOneTwoOrFive) {
+  v1::AnalysisReport r = SampleReport();
+  ChartOptions opt;
+  opt.output = TempPath("ticks.svg");
+  auto script = GnuplotScript(r, opt);
+  ASSERT_TRUE(script.ok()) << script.status().message();
+  // Series 9 to 16 get colours of their own, not gnuplot's first eight again.
+  EXPECT_NE(script->find("set linetype 9 lc rgb '#bcbd22'"), std::string::npos) << *script;
+  EXPECT_NE(script->find("set linetype cycle 16"), std::string::npos);
+  // The CSL-like panel's x runs 3.0..4.5: (1.5 / 4 = 0.375 ->) a tick every 0.5; the log-x
+  // panel keeps gnuplot's own ticks.
+  EXPECT_NE(script->find("set xtics 0.5\n"), std::string::npos) << *script;
+  EXPECT_NE(script->find("set xtics autofreq\n"), std::string::npos);
+  // A narrow range (rattler fractions 0..0.1): 0.05, not gnuplot's 0.01 or 0.02.
+  for (auto& row : *r.mutable_tables(0)->mutable_rows())
+    row.mutable_cells(5)->set_number(row.cells(5).number() / 45.0);
+  auto narrow = GnuplotScript(r, opt);
+  ASSERT_TRUE(narrow.ok());
+  EXPECT_NE(narrow->find("set xtics 0.01\n"), std::string::npos) << *narrow;  // 0.0667..0.1
 }
 
 TEST(ChartTest, BadChartsAndOptionsAreRefusedNamingTheField) {
