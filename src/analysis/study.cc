@@ -267,11 +267,19 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
   AddJobColumns(t);
   AddColumn(t, "e0", "-", "void ratio at the end of compaction");
   AddColumn(t, "source", "", "triax, or the study's Table 2 (its e_0 at phi_comp 0.01 and 27 deg)");
+  AddColumn(t, "compaction_steps", "-", "steps of the compaction phase");
+  AddColumn(t, "compaction_wall", "s",
+            "wall time of the compaction phase (on the job's threads, beside whatever else ran)");
   std::map<double, std::pair<double, double>> range;  // P_c [Pa] -> (e0 min, e0 max)
   std::map<double, int> count;
   for (const StudyJob* j : use) {
     const auto& res = j->job.result();
-    RowWriter(t).Job(j->job).Num(res.e0()).Text("triax");
+    RowWriter(t)
+        .Job(j->job)
+        .Num(res.e0())
+        .Text("triax")
+        .Num(static_cast<double>(res.compaction().steps()))
+        .Num(res.compaction().wall_time_s());
     const double pc = j->job.spec().confining_pressure_pa();
     auto [it, fresh] = range.try_emplace(pc, res.e0(), res.e0());
     if (!fresh) {
@@ -299,7 +307,14 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
         dmax = mm.second - s.e0_max;
         // The study's two ends, drawn dashed in the P_c's colour beside triax's points.
         for (const auto& [phi, e0] : {std::pair{0.01, s.e0_min}, std::pair{27.0, s.e0_max}})
-          RowWriter(t).Text("Table 2").Num(pc / kKpa).Num(phi).Num(e0).Text("study (Table 2)");
+          RowWriter(t)
+              .Text("Table 2")
+              .Num(pc / kKpa)
+              .Num(phi)
+              .Num(e0)
+              .Text("study (Table 2)")
+              .Num(std::nullopt)
+              .Num(std::nullopt);
       }
     }
     RowWriter(t2)

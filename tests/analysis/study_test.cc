@@ -227,6 +227,8 @@ TEST(StudyCompactionTest, E0PerJobAndTheRangePerPcBesideTable2) {
   for (auto [pc, e0] : pts) {
     StudyJob j = Completed(Id(k), pc, 5.0 * k);
     j.job.mutable_result()->set_e0(e0);
+    j.job.mutable_result()->mutable_compaction()->set_steps(1000 * (k + 1));
+    j.job.mutable_result()->mutable_compaction()->set_wall_time_s(60.0 * (k + 1));
     jobs.push_back(j);
     ++k;
   }
@@ -244,6 +246,11 @@ TEST(StudyCompactionTest, E0PerJobAndTheRangePerPcBesideTable2) {
   EXPECT_DOUBLE_EQ(Num(e0, 2, "phi_comp"), 10.0);
   EXPECT_DOUBLE_EQ(Num(e0, 2, "e0"), 0.62);
   EXPECT_DOUBLE_EQ(Num(e0, 0, "p_c"), 0.25);
+  // Each job's compaction cost beside its e_0 (issue 11: < 10 min at every cell); none for
+  // the study's rows.
+  EXPECT_DOUBLE_EQ(Num(e0, 2, "compaction_steps"), 3000);
+  EXPECT_DOUBLE_EQ(Num(e0, 3, "compaction_wall"), 240.0);
+  EXPECT_TRUE(Missing(e0, 4, "compaction_wall"));
   const auto& t2 = Table(*r, "table2");
   ASSERT_EQ(t2.rows_size(), 2);  // sorted by P_c
   EXPECT_DOUBLE_EQ(Num(t2, 0, "p_c"), 0.25);
