@@ -21,6 +21,9 @@ namespace {
 constexpr double kKpa = 1e3;  // Pa per kPa: tables show stresses in kPa
 constexpr int kDefaultCurvePoints = 200;
 constexpr double kDefaultSplitPa = 40e3;
+// A job whose e still changes faster than this per unit eps_ax in its critical window
+// (0.01 over the default window of 0.2) has not reached a critical state there.
+constexpr double kCriticalSlopeMax = 0.05;
 
 // ---------------------------------------------------------------- report building
 
@@ -336,6 +339,27 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
 
 // ---------------------------------------------------------------- csl (figure 6)
 
+// Least-squares slope against eps_ax of `y` over the job's shear samples inside its critical
+// window (spec.shear.critical_strain_min..max); nullopt for fewer than 3 samples there.
+std::optional<double> WindowSlope(const StudyJob& j, double (*y)(const v1::Sample&)) {
+  const auto& h = j.job.spec().shear();
+  double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (const v1::Sample& x : j.samples) {
+    if (x.phase() != v1::PHASE_SHEAR) continue;
+    if (x.eps_ax() < h.critical_strain_min() - 1e-12 || x.eps_ax() > h.critical_strain_max() + 1e-9)
+      continue;
+    const double v = y(x);
+    n += 1;
+    sx += x.eps_ax();
+    sy += v;
+    sxx += x.eps_ax() * x.eps_ax();
+    sxy += x.eps_ax() * v;
+  }
+  const double d = n * sxx - sx * sx;
+  if (n < 3 || d <= 0) return std::nullopt;
+  return (n * sxy - sx * sy) / d;
+}
+
 Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<StudyJob>& jobs,
                                v1::AnalysisReport r) {
   const double split = req.split_pressure_pa() > 0 ? req.split_pressure_pa() : kDefaultSplitPa;
@@ -348,22 +372,50 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
   AddColumn(t, "q_crit", "kPa", "critical deviatoric stress");
   AddColumn(t, "e_crit", "-", "critical void ratio");
   AddColumn(t, "e_wor_crit", "-", "critical void ratio without rattlers (Eq. 5)");
+  AddColumn(t, "de_deps_crit", "-",
+            "slope of e against eps_ax over the critical window (0 at a critical state; > 0 "
+            "still dilating)");
+  AddColumn(t, "dq_deps_crit", "-",
+            "slope of q against eps_ax over the critical window, over q_crit (0 at a "
+            "critical state; < 0 still softening)");
   std::vector<CriticalPoint> pts;
   int no_p = 0;
+  std::vector<std::string> not_critical;
   for (const StudyJob* j : use) {
     const auto& res = j->job.result();
     const double p = res.p_crit_pa();
+    const std::optional<double> de = WindowSlope(*j, [](const v1::Sample& x) { return x.e(); });
+    std::optional<double> dq = WindowSlope(*j, [](const v1::Sample& x) { return x.q_pa(); });
+    if (dq && res.q_crit_pa() > 0)
+      *dq /= res.q_crit_pa();
+    else
+      dq.reset();
+    if (de && std::abs(*de) > kCriticalSlopeMax) {
+      not_critical.push_back(fmt::format("{} (P_c {:g} kPa, phi_comp {:g} deg: de/deps_ax {:+.3f})",
+                                         j->job.id(), j->job.spec().confining_pressure_pa() / kKpa,
+                                         res.compaction_friction_deg(), *de));
+    }
     RowWriter(t)
         .Job(j->job)
         .Num(p / kKpa)
         .Num(p > 0 ? std::optional<double>(std::log10(p / kKpa)) : std::nullopt)
         .Num(res.q_crit_pa() / kKpa)
         .Num(res.e_crit())
-        .Num(res.e_wor_crit());
+        .Num(res.e_wor_crit())
+        .Num(de)
+        .Num(dq);
     if (p > 0)
       pts.push_back({j->job.spec().confining_pressure_pa(), p, res.e_crit(), res.e_wor_crit()});
     else
       ++no_p;
+  }
+  if (!not_critical.empty()) {
+    std::string list;
+    for (const auto& x : not_critical) list += (list.empty() ? "" : ", ") + x;
+    r.add_notes(fmt::format(
+        "{} of {} jobs have not reached a critical state in their critical window (|de/deps_ax| "
+        "> {:g}: e still moves by more than {:g} over a window of 0.2): {}",
+        not_critical.size(), use.size(), kCriticalSlopeMax, 0.2 * kCriticalSlopeMax, list));
   }
   if (no_p > 0)
     r.add_notes(

@@ -218,6 +218,41 @@ TEST(StudyCslTest, TooFewPointsGiveAFitMarkedNotOk) {
   EXPECT_TRUE(HasNote(*r, "no fit"));
 }
 
+TEST(StudyCslTest, ASampleStillDilatingInItsWindowIsFlaggedWithItsSlope) {
+  // Two jobs at 100 kPa, window [0.6, 0.8]: "flat" holds e = 0.70 and q = 150 kPa; "dilating"
+  // has e rising 0.1 per unit eps_ax and q falling 50 kPa per unit (a dense sample short of
+  // its critical state).
+  std::vector<StudyJob> jobs = {Completed("flat", 100e3, 27), Completed("dilating", 100e3, 0.01)};
+  for (StudyJob& j : jobs) {
+    j.job.mutable_spec()->mutable_shear()->set_critical_strain_min(0.6);
+    j.job.mutable_spec()->mutable_shear()->set_critical_strain_max(0.8);
+    j.job.mutable_result()->set_q_crit_pa(150e3);
+    const bool dil = j.job.id() == "dilating";
+    for (int i = 0; i <= 40; ++i) {
+      const double eps = 0.02 * i;
+      v1::Sample x;
+      x.set_seq(i);
+      x.set_phase(v1::PHASE_SHEAR);
+      x.set_eps_ax(eps);
+      // Outside the window the curves differ wildly: only the window counts.
+      x.set_e(eps < 0.6 ? 0.3 + eps : (dil ? 0.63 + 0.1 * eps : 0.70));
+      x.set_q_pa(eps < 0.6 ? 1e6 * eps : (dil ? 190e3 - 50e3 * eps : 150e3));
+      j.samples.push_back(x);
+    }
+  }
+  auto r = Analyze(Req(v1::ANALYSIS_KIND_CSL), jobs);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const auto& cp = Table(*r, "critical_points");
+  ASSERT_EQ(cp.rows_size(), 2);
+  EXPECT_NEAR(Num(cp, 0, "de_deps_crit"), 0.0, 1e-12);
+  EXPECT_NEAR(Num(cp, 0, "dq_deps_crit"), 0.0, 1e-12);
+  EXPECT_NEAR(Num(cp, 1, "de_deps_crit"), 0.1, 1e-9);
+  EXPECT_NEAR(Num(cp, 1, "dq_deps_crit"), -50e3 / 150e3, 1e-9);
+  EXPECT_TRUE(HasNote(*r, "1 of 2 jobs have not reached a critical state"));
+  EXPECT_TRUE(HasNote(*r, "dilating (P_c 100 kPa"));
+  EXPECT_FALSE(HasNote(*r, "flat (P_c"));
+}
+
 TEST(StudyCompactionTest, E0PerJobAndTheRangePerPcBesideTable2) {
   // 250 Pa: e0 0.70, 0.55, 0.62 -> min 0.55, max 0.70, study 0.473 / 0.722.
   // 5 kPa (not in the study): e0 0.60 -> study cells missing.
