@@ -156,7 +156,7 @@ const char* StyleText(v1::ChartStyle s) {
 double NiceTickStep(double raw) {
   const double mag = std::pow(10.0, std::floor(std::log10(raw)));
   for (double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * mag >= raw * (1 - 1e-9)) return m * mag;
+    if (m * mag >= raw * (1 - 1e-3)) return m * mag;  // 0.8 / 4 is 0.2000000191 in the data
   return 10.0 * mag;
 }
 

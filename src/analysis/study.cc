@@ -339,6 +339,23 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
 
 // ---------------------------------------------------------------- csl (figure 6)
 
+// A line through the jobs of one P_c fits their scatter, not a trend across pressures: with
+// fewer than 2 distinct P_c (and at least 2 points) the fit is cleared to ok = false, keeping
+// its name, columns, n and x range, with a note.
+void RefuseSinglePressure(size_t distinct_pcs, v1::AnalysisReport* r, v1::AnalysisFit* fit) {
+  if (distinct_pcs >= 2 || fit->n() < 2) return;
+  r->add_notes(fmt::format("{}: {} points but a single P_c, not fitted", fit->name(), fit->n()));
+  v1::AnalysisFit kept;
+  kept.set_name(fit->name());
+  kept.set_table(fit->table());
+  kept.set_x_column(fit->x_column());
+  kept.set_y_column(fit->y_column());
+  kept.set_n(fit->n());
+  kept.set_x_min(fit->x_min());
+  kept.set_x_max(fit->x_max());
+  *fit = kept;
+}
+
 // Least-squares slope against eps_ax of `y` over the job's shear samples inside its critical
 // window (spec.shear.critical_strain_min..max); nullopt for fewer than 3 samples there.
 std::optional<double> WindowSlope(const StudyJob& j, double (*y)(const v1::Sample&)) {
@@ -439,19 +456,7 @@ Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<
     v1::AnalysisFit* fit = AddFit(&r, name, "critical_points", "log10_p_crit",
                                   f.void_ratio == "e" ? "e_crit" : "e_wor_crit", xs, ys);
     // A line through one P_c only fits the scatter of p_crit there, not a CSL: not fitted.
-    if (pcs.size() < 2 && xs.size() >= 2) {
-      r.add_notes(fmt::format("{}: {} points but a single P_c, not fitted", name, xs.size()));
-      const int32_t n = fit->n();
-      const double lo = fit->x_min(), hi = fit->x_max();
-      fit->Clear();
-      fit->set_name(name);
-      fit->set_table("critical_points");
-      fit->set_x_column("log10_p_crit");
-      fit->set_y_column(f.void_ratio == "e" ? "e_crit" : "e_wor_crit");
-      fit->set_n(n);
-      fit->set_x_min(lo);
-      fit->set_x_max(hi);
-    }
+    RefuseSinglePressure(pcs.size(), &r, fit);
     names.push_back(name);
   }
   auto* c = AddChart(&r, "csl", "critical state lines (figure 6)", "critical_points",
@@ -532,6 +537,7 @@ Result<v1::AnalysisReport> Rattlers(const v1::AnalyzeRequest& req,
   AddColumn(tc, "z_crit", "-", "critical mean coordination number Z");
   AddColumn(tc, "z_m_crit", "-", "critical coordination number without rattlers Z_m");
   std::vector<double> fx, fy;
+  std::set<double> fit_pcs;  // the P_c of the fit's points
   for (const StudyJob* j : use) {
     const auto& res = j->job.result();
     const double n = std::max(1, j->job.spec().num_clumps());
@@ -555,10 +561,12 @@ Result<v1::AnalysisReport> Rattlers(const v1::AnalyzeRequest& req,
     if (j->job.spec().confining_pressure_pa() <= split) {
       fx.push_back(res.rattler_fraction_crit());
       fy.push_back(res.z_crit());
+      fit_pcs.insert(j->job.spec().confining_pressure_pa());
     }
   }
   const std::string fit_name = fmt::format("z_crit, P_c <= {:g} kPa", split / kKpa);
-  AddFit(&r, fit_name, "critical", "rattler_fraction_crit", "z_crit", fx, fy);
+  RefuseSinglePressure(fit_pcs.size(), &r,
+                       AddFit(&r, fit_name, "critical", "rattler_fraction_crit", "z_crit", fx, fy));
   auto* c1 = AddChart(&r, "rattlers_vs_eps_ax", "rattler proportion through the shear (figure 7)",
                       "rattler_curves", "eps_ax", {"rattler_fraction"}, v1::CHART_STYLE_LINES);
   c1->set_series_column("p_c");

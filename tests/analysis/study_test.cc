@@ -353,6 +353,19 @@ TEST(StudyRattlersTest, ThinnedCurvesCriticalTableAndTheZFitBelowTheSplit) {
   EXPECT_NEAR(f.intercept(), 4.5, 1e-9);
   ASSERT_EQ(r->charts_size(), 2);
   EXPECT_EQ(r->charts(0).curve_column(), "job");
+  // Below the split only the 40 kPa pressure (two jobs): a line through one P_c fits their
+  // scatter, not a trend, and is refused as the CSL fits are.
+  std::vector<StudyJob> one_pc = {jobs[2], jobs[2], jobs[3]};
+  one_pc[1].job.set_id("j2b");
+  one_pc[1].job.mutable_result()->set_z_crit(4.0);
+  one_pc[1].job.mutable_result()->set_rattler_fraction_crit(0.06);
+  auto r1 = Analyze(req, one_pc);
+  ASSERT_TRUE(r1.ok());
+  const auto& f1 = Fit(*r1, "z_crit, P_c <= 40 kPa");
+  EXPECT_FALSE(f1.ok());
+  EXPECT_EQ(f1.n(), 2);
+  EXPECT_EQ(f1.y_column(), "z_crit");
+  EXPECT_TRUE(HasNote(*r1, "z_crit, P_c <= 40 kPa: 2 points but a single P_c, not fitted"));
 }
 
 TEST(StudyRveTest, Eq4AgainstTheLargestNByHand) {

@@ -258,6 +258,12 @@ TEST(ChartTest, SixteenColoursAndAtMostFiveXTicksOfOneTwoOrFive) {
   auto narrow = GnuplotScript(r, opt);
   ASSERT_TRUE(narrow.ok());
   EXPECT_NE(narrow->find("set xtics 0.01\n"), std::string::npos) << *narrow;  // 0.0667..0.1
+  // A range a hair over a round one (eps_ax 0..0.8000000763 from the engine): still 0.2.
+  for (auto& row : *r.mutable_tables(0)->mutable_rows())
+    row.mutable_cells(5)->set_number(row.cells(5).number() * 45.0 / 1.5 * 0.8000000763 - 2.4);
+  auto round = GnuplotScript(r, opt);
+  ASSERT_TRUE(round.ok());
+  EXPECT_NE(round->find("set xtics 0.2\n"), std::string::npos) << *round;
 }
 
 TEST(ChartTest, BadChartsAndOptionsAreRefusedNamingTheField) {
