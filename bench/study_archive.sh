@@ -3,11 +3,12 @@
 # repository as a campaign archive (docs/data/archives/NAME.json, `triax campaign export`),
 # so a fresh machine takes up where the last one stopped.
 #
-#   bench/study_archive.sh resume NAME [WORKERS]
-#       imports docs/data/archives/NAME.json into a new database under $STUDY_DIR
-#       (default /work/study), starts triaxd on it (nice 10, WORKERS jobs of one thread,
-#       default 2): the jobs that were unfinished at export run again from the start.
-#       Prints the daemon's address; the daemon keeps running.
+#   bench/study_archive.sh resume [WORKERS]
+#       imports every archive in docs/data/archives/ into a new database
+#       $STUDY_DIR/study.db ($STUDY_DIR default /work/study), starts triaxd on it (nice 10,
+#       WORKERS jobs of one thread, default 2): the jobs that were unfinished at export run
+#       again from the start, highest priority first. Prints the daemon's address; the
+#       daemon keeps running.
 #   bench/study_archive.sh save NAME CAMPAIGN
 #       exports CAMPAIGN from $TRIAX_SERVER (default 127.0.0.1:50061) to
 #       docs/data/archives/NAME.json (commit it), and writes the campaign table beside it
@@ -22,27 +23,27 @@ TRIAXD=${TRIAXD:-./build/server/triaxd}
 STUDY_DIR=${STUDY_DIR:-/work/study}
 SERVER=${TRIAX_SERVER:-127.0.0.1:50061}
 ARCHIVES=docs/data/archives
-cmd=${1:?usage: study_archive.sh resume|save|analyze NAME ...}
-name=${2:?NAME}
+cmd=${1:?usage: study_archive.sh resume [WORKERS] | save NAME CAMPAIGN | analyze NAME CAMPAIGN...}
 case "$cmd" in
   resume)
-    workers=${3:-2}
+    workers=${2:-2}
     mkdir -p "$STUDY_DIR/bin"
     # The daemon runs from copies: rebuilding the checkout does not touch it.
     cp "$TRIAXD" "$TRIAX" "$STUDY_DIR/bin/"
-    db="$STUDY_DIR/$name.db"
+    db="$STUDY_DIR/study.db"
     if [ -e "$db" ]; then
       echo "study_archive.sh: $db exists; remove it or resume by hand" >&2
       exit 1
     fi
-    "$STUDY_DIR/bin/triaxd" --db "$db" --import "$ARCHIVES/$name.json"
+    "$STUDY_DIR/bin/triaxd" --db "$db" --import "$ARCHIVES"/*.json
     nohup nice -n 10 "$STUDY_DIR/bin/triaxd" --listen "$SERVER" --db "$db" \
-      --workers "$workers" --threads-per-job 1 > "$STUDY_DIR/$name.log" 2>&1 &
-    for _ in $(seq 100); do grep -q "listening on" "$STUDY_DIR/$name.log" 2>/dev/null && break; sleep 0.1; done
-    echo "triaxd $! on $SERVER, database $db (log $STUDY_DIR/$name.log)"
-    "$TRIAX" --server "$SERVER" campaign list
+      --workers "$workers" --threads-per-job 1 > "$STUDY_DIR/triaxd.log" 2>&1 &
+    for _ in $(seq 100); do grep -q "listening on" "$STUDY_DIR/triaxd.log" 2>/dev/null && break; sleep 0.1; done
+    echo "triaxd $! on $SERVER, database $db (log $STUDY_DIR/triaxd.log)"
+    "$STUDY_DIR/bin/triax" --server "$SERVER" campaign list
     ;;
   save)
+    name=${2:?NAME}
     campaign=${3:?CAMPAIGN}
     mkdir -p "$ARCHIVES"
     "$TRIAX" --server "$SERVER" campaign export "$campaign" -o "$ARCHIVES/$name.json"
@@ -50,6 +51,7 @@ case "$cmd" in
     ls -l "$ARCHIVES/$name.json"
     ;;
   analyze)
+    name=${2:?NAME}
     shift 2
     args=()
     for c in "$@"; do args+=(--campaign "$c"); done
