@@ -3,14 +3,11 @@
 #include <set>
 #include <vector>
 
+#include "server/jobs/watch_cursor.h"  // IsFinal
 #include "triax/v1/json.h"
 
 namespace triax::server {
 namespace {
-
-bool IsFinalState(v1::JobState s) {
-  return s == v1::JOB_STATE_COMPLETED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
-}
 
 // Ids as the daemon makes them ("c-…", "j-…"), and any a user could type: 1–64 characters of
 // letters, digits, '-', '_' and '.'.
@@ -72,7 +69,7 @@ Result<ImportSummary> ImportCampaignArchive(Store* store, const RunnerFns& runne
     im.rec.id = j.id();
     im.rec.spec = j.spec();
     im.rec.created_unix_ms = j.created_unix_ms();
-    if (IsFinalState(j.state())) {
+    if (IsFinal(j.state())) {
       if (j.state() == v1::JOB_STATE_COMPLETED && !j.has_result())
         bad.push_back(at + "job.result: a COMPLETED job must carry its result");
       if (j.num_samples() != aj.samples_size()) {

@@ -339,6 +339,13 @@ Result<v1::AnalysisReport> Compaction(const v1::AnalyzeRequest&, const std::vect
 
 // ---------------------------------------------------------------- csl (figure 6)
 
+// A shear sample inside the job's critical window (spec.shear.critical_strain_min..max).
+bool InCriticalWindow(const StudyJob& j, const v1::Sample& s) {
+  const auto& h = j.job.spec().shear();
+  return s.phase() == v1::PHASE_SHEAR && s.eps_ax() >= h.critical_strain_min() - 1e-12 &&
+         s.eps_ax() <= h.critical_strain_max() + 1e-9;
+}
+
 // A line through the jobs of one P_c fits their scatter, not a trend across pressures: with
 // fewer than 2 distinct P_c (and at least 2 points) the fit is cleared to ok = false, keeping
 // its name, columns, n and x range, with a note.
@@ -357,24 +364,18 @@ void RefuseSinglePressure(size_t distinct_pcs, v1::AnalysisReport* r, v1::Analys
 }
 
 // Least-squares slope against eps_ax of `y` over the job's shear samples inside its critical
-// window (spec.shear.critical_strain_min..max); nullopt for fewer than 3 samples there.
+// window (InCriticalWindow); nullopt for fewer than 3 samples there.
 std::optional<double> WindowSlope(const StudyJob& j, double (*y)(const v1::Sample&)) {
-  const auto& h = j.job.spec().shear();
-  double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+  std::vector<double> xs, ys;
   for (const v1::Sample& x : j.samples) {
-    if (x.phase() != v1::PHASE_SHEAR) continue;
-    if (x.eps_ax() < h.critical_strain_min() - 1e-12 || x.eps_ax() > h.critical_strain_max() + 1e-9)
-      continue;
-    const double v = y(x);
-    n += 1;
-    sx += x.eps_ax();
-    sy += v;
-    sxx += x.eps_ax() * x.eps_ax();
-    sxy += x.eps_ax() * v;
+    if (!InCriticalWindow(j, x)) continue;
+    xs.push_back(x.eps_ax());
+    ys.push_back(y(x));
   }
-  const double d = n * sxx - sx * sx;
-  if (n < 3 || d <= 0) return std::nullopt;
-  return (n * sxy - sx * sy) / d;
+  if (xs.size() < 3) return std::nullopt;
+  auto fit = FitLine(xs, ys);
+  if (!fit.ok()) return std::nullopt;
+  return fit->slope;
 }
 
 Result<v1::AnalysisReport> Csl(const v1::AnalyzeRequest& req, const std::vector<StudyJob>& jobs,
@@ -836,13 +837,10 @@ void DiffLeaves(const google::protobuf::Message& a, const google::protobuf::Mess
 
 // Mean of eps_V over the shear samples inside the job's critical window.
 std::optional<double> EpsVCrit(const StudyJob& j) {
-  const auto& h = j.job.spec().shear();
   double sum = 0.0;
   int n = 0;
   for (const v1::Sample& s : j.samples) {
-    if (s.phase() != v1::PHASE_SHEAR) continue;
-    if (s.eps_ax() >= h.critical_strain_min() - 1e-12 &&
-        s.eps_ax() <= h.critical_strain_max() + 1e-9) {
+    if (InCriticalWindow(j, s)) {
       sum += s.eps_v();
       ++n;
     }
