@@ -11,7 +11,7 @@
 // The kernels perform the same IEEE operations in the same order as the scalar code they
 // replace (contact_law.h, the Eigen expressions of the pair loop), with selects for the
 // branches, so results are bit-identical to it (tests/dem/pair_kernel_test.cc compares them
-// lane by lane). Each kernel is compiled twice, for AVX2 and for the x86-64 baseline
+// lane by lane). Each kernel is compiled three times, for AVX-512F, AVX2 and the x86-64 baseline
 // (GCC target_clones), and the loader picks the one the CPU runs.
 //
 // Thread safety: pure functions on their block.
