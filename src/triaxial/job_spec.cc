@@ -74,6 +74,7 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   if (!c->has_pressure_tolerance()) c->set_pressure_tolerance(0.005);
   if (!c->has_unbalanced_max()) c->set_unbalanced_max(1e-2);
   if (!c->has_bounding_fraction()) c->set_bounding_fraction(0.2);
+  if (!c->has_servo_memory()) c->set_servo_memory(0.0);
   auto* sh = s.mutable_shear();
   if (!sh->has_inertial_number()) sh->set_inertial_number(2e-4);
   if (!sh->has_stop_strain()) sh->set_stop_strain(0.8);
@@ -128,6 +129,7 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   c.Range("compaction.pressure_tolerance", k.pressure_tolerance(), 0.0, 0.5, true, false);
   c.Range("compaction.unbalanced_max", k.unbalanced_max(), 0.0, 1.0, true, false);
   c.Range("compaction.bounding_fraction", k.bounding_fraction(), 0.0, 0.3, true, false);
+  c.Range("compaction.servo_memory", k.servo_memory(), 0.0, 1.0, false, true);
   const auto& h = s.shear();
   c.Range("shear.inertial_number", h.inertial_number(), 0.0, 0.1, true, false);
   c.Range("shear.stop_strain", h.stop_strain(), 0.0, 1.5, true, false);

@@ -365,6 +365,7 @@ const std::vector<std::string>& SweepableFields() {
                                                    "compaction.servo_gain",
                                                    "compaction.unbalanced_max",
                                                    "compaction.bounding_fraction",
+                                                   "compaction.servo_memory",
                                                    "compaction.pressure_tolerance",
                                                    "shear.servo_gain",
                                                    "shear.inertial_number",

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "dem/simulation.h"
+#include "triaxial/compaction.h"
 #include "triaxial/measure.h"
 #include "triaxial/runner.h"
 #include "triaxial/sample.h"
@@ -96,6 +97,48 @@ TEST(CompactionTest, E0FallsWithCompactionFrictionAndWithPressure) {
   EXPECT_GT(loose, dense + 0.03) << loose << " " << dense;
   const double low_p = E0(1e3, 10.0), high_p = E0(400e3, 10.0);
   EXPECT_GT(low_p, high_p) << low_p << " " << high_p;
+}
+
+TEST(CompactionTest, ServoMemoryIsAGeometricSeriesOnFreeWallsAndStillMeetsTheStopRule) {
+  // A wall touching nothing asks for the cap; with memory m its speed after k steps is
+  // gain cap (1 - m^k) / (1 - m) (YADE's steady-flow servo), beyond the cap from k = 3 on.
+  dem::EngineOptions opt;
+  CloudSpec cloud;
+  cloud.n = 60;
+  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
+  ASSERT_TRUE(sim.ok());
+  dem::Simulation& s = **sim;
+  ASSERT_TRUE(s.Initialize().ok());
+  CompactionControl c;
+  c.pressure_pa = 100e3;
+  c.servo_gain = 0.75;
+  c.servo_memory = 0.8;
+  c.max_wall_speed_m_s = 0.1;
+  const Compactor compactor(c);
+  double expected = 0.0;
+  for (int k = 1; k <= 12; ++k) {
+    for (int i = 0; i < 6; ++i) ASSERT_EQ(s.wall(i).contacts, 0) << "step " << k;
+    compactor.Servo(s);
+    expected = 0.75 * 0.1 + 0.8 * expected;
+    for (int a = 0; a < 3; ++a)
+      for (dem::Side side : {dem::Side::kLo, dem::Side::kHi})
+        EXPECT_NEAR(s.box().InwardSpeed(a, side), expected, 1e-12) << "step " << k;
+    ASSERT_TRUE(s.Step(1).ok());
+  }
+  EXPECT_GT(expected, 0.3);  // 0.75 x 0.1 x (1 - 0.8^12) / 0.2 = 0.349 m/s, 3.5x the cap
+  // Without memory the same free wall moves at the cap.
+  CompactionControl plain = c;
+  plain.servo_memory = 0.0;
+  Compactor(plain).Servo(s);
+  EXPECT_DOUBLE_EQ(s.box().InwardSpeed(0, dem::Side::kLo), 0.1);
+
+  // A whole compaction with it ends on the same stop rule.
+  v1::JobSpec spec = Small(250, 100e3, 27.0, 0.002);
+  spec.mutable_compaction()->set_servo_gain(0.75);
+  spec.mutable_compaction()->set_servo_memory(0.8);
+  Recorded r = RunSpec(spec);
+  ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
+  EXPECT_NEAR(LastCompactionPressure(r) / 100e3, 1.0, 0.005);
 }
 
 TEST(CompactionTest, TargetE0ModeLowersFrictionUntilReached) {
