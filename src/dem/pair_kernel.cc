@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-// Each kernel three times: AVX-512, AVX2 and the baseline, chosen by the loader (ifunc). Both without FMA
-// contraction (-ffp-contract=off for this library, src/CMakeLists.txt).
+// Each kernel three times: AVX-512, AVX2 and the baseline, chosen by the loader (ifunc). All
+// without FMA contraction (-ffp-contract=off for this library, src/CMakeLists.txt).
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && \
     !defined(TRIAX_NO_TARGET_CLONES)
 #define TRIAX_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))

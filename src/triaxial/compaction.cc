@@ -28,8 +28,7 @@ void Compactor::Servo(dem::Simulation& sim) const {
                                   ? w.contacts * sim.material().particle_wall.k_n_n_per_m
                                   : w.stiffness_n_per_m;
         const double cap = c_.max_wall_speed_m_s;
-        const double full =
-            k_wall > 0.0 ? std::clamp(f_err / (k_wall * sim.dt()), -cap, cap) : cap;
+        const double full = k_wall > 0.0 ? std::clamp(f_err / (k_wall * sim.dt()), -cap, cap) : cap;
         const double v_prev = box.InwardSpeed(a, side);
         box.SetInwardSpeed(a, side, c_.servo_gain * full + c_.servo_memory * v_prev);
         continue;

@@ -249,6 +249,42 @@ TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
   EXPECT_NE(o3.message.find("checkpoint"), std::string::npos);
 }
 
+TEST(ResumeTest, AResumeInMidCompactionWithServoMemoryGivesTheSameSamples) {
+  // The memory servo's state is the walls' own velocity, which the checkpoint holds.
+  v1::JobSpec spec = Small(120, 50e3, 27.0, 0.01);
+  spec.mutable_compaction()->set_servo_gain(0.75);
+  spec.mutable_compaction()->set_servo_memory(0.8);
+  spec.mutable_sampling()->set_compaction_interval_steps(100);
+  Recorded straight = RunSpec(spec);
+  ASSERT_EQ(straight.outcome.state, v1::JOB_STATE_COMPLETED) << straight.outcome.message;
+  std::vector<std::pair<std::string, int64_t>> ckpts;
+  RunCallbacks cb;
+  cb.checkpoint_interval_s = 1e-9;
+  cb.on_checkpoint = [&](const std::string& b, int64_t seq) { ckpts.emplace_back(b, seq); };
+  ASSERT_EQ(RunTriaxialTest(spec, cb).state, v1::JOB_STATE_COMPLETED);
+  // The last checkpoint whose next sample is still a compaction sample.
+  const std::pair<std::string, int64_t>* mid = nullptr;
+  for (const auto& c : ckpts)
+    if (c.second > 2 && c.second < static_cast<int64_t>(straight.samples.size()) &&
+        straight.samples[c.second].phase() == v1::PHASE_COMPACTION)
+      mid = &c;
+  ASSERT_NE(mid, nullptr);
+  std::vector<v1::Sample> resumed;
+  RunCallbacks cb2;
+  cb2.on_sample = [&](const v1::Sample& s) { resumed.push_back(s); };
+  JobOutcome o2 = ResumeTriaxialTest(mid->first, cb2);
+  ASSERT_EQ(o2.state, v1::JOB_STATE_COMPLETED) << o2.message;
+  ASSERT_EQ(static_cast<int64_t>(resumed.size()),
+            static_cast<int64_t>(straight.samples.size()) - mid->second);
+  for (const auto& s : resumed) {
+    v1::Sample a = s, b = straight.samples[s.seq()];
+    a.clear_wall_time_s();
+    b.clear_wall_time_s();
+    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << s.seq();
+  }
+  EXPECT_EQ(o2.result.e0(), straight.outcome.result.e0());
+}
+
 // The second contact model through the whole protocol: a Hertz-Mindlin job compacts to P_c,
 // shears with the lateral servo holding P_c, and resumes from a mid-shear checkpoint to the
 // same samples (the model and its histories are in the checkpoint).
