@@ -11,6 +11,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <tuple>
 
 #include "analysis/analysis.h"
@@ -884,6 +885,13 @@ constexpr int kNumQuantities = sizeof kQuantities / sizeof kQuantities[0];
 // SDs (SPEC §6 / issue 11's rule for defaults).
 constexpr double kWithinSd = 1.0 / 3.0;
 
+// The resolution below which quantity k's seed SD means nothing (see SeededSettings): the
+// sampling grid's quantization noise for the peak strain, 0 for the others.
+double SdFloor(int k, const StudyJob& j) {
+  if (std::string_view(kQuantities[k].name) != "eps_ax_peak") return 0.0;
+  return j.job.spec().sampling().strain_interval() / std::sqrt(12.0);
+}
+
 struct Setting {
   std::string key;
   std::vector<const StudyJob*> jobs;
@@ -1027,10 +1035,16 @@ int SeededSettings(const v1::AnalyzeRequest& req, const std::vector<const StudyJ
       }
       const double shift = a.mean - b.mean;
       std::optional<double> shift_sd, se_sd, shift_se;
-      const double se = std::sqrt((a.n >= 2 ? a.sd * a.sd / a.n : 0.0) + b.sd * b.sd / b.n);
-      if (b.n >= 2 && b.sd > 0) {
-        shift_sd = shift / b.sd;
-        se_sd = se / b.sd;
+      // A quantity read off the sample grid (the peak strain) cannot be known finer than the
+      // grid: seeds peaking at the same sample have SD 0 (or 1e-15 of rounding), and any
+      // shift would read as infinitely many SDs. Its seed SD is floored at the grid's
+      // quantization noise, strain_interval / sqrt(12), for both settings.
+      const double floor_sd = SdFloor(k, *ref.jobs.front());
+      const double a_sd = std::max(a.sd, floor_sd), b_sd = std::max(b.sd, floor_sd);
+      const double se = std::sqrt((a.n >= 2 ? a_sd * a_sd / a.n : 0.0) + b_sd * b_sd / b.n);
+      if (b.n >= 2 && b_sd > 0) {
+        shift_sd = shift / b_sd;
+        se_sd = se / b_sd;
         if (si != ref_at && (!worst[si] || std::abs(*shift_sd) > *worst[si])) {
           worst[si] = std::abs(*shift_sd);
           worst_q[si] = kQuantities[k].name;

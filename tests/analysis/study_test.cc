@@ -735,6 +735,37 @@ TEST(StudySpeedAccuracyTest, SeededSettingsShiftsInReferenceSdsByHand) {
   EXPECT_TRUE(HasNote(*r, "3 with >= 2 seeds"));
 }
 
+TEST(StudySpeedAccuracyTest, APeakStrainOnTheSampleGridIsJudgedAgainstTheGrid) {
+  // Three reference seeds peak at the same sample (SD 0 but for rounding), a second setting
+  // 6e-6 earlier: without a floor that shift reads as 1e9 SDs. The floor is the grid's
+  // quantization noise, strain_interval / sqrt(12) = 0.002 / 3.4641 = 5.7735e-4.
+  std::vector<StudyJob> jobs;
+  int k = 0;
+  for (int si = 0; si < 2; ++si)
+    for (int seed = 1; seed <= 3; ++seed) {
+      StudyJob j = Completed(Id(k++), 100e3);
+      j.job.mutable_spec()->set_seed(static_cast<uint64_t>(seed));
+      j.job.mutable_spec()->mutable_sampling()->set_strain_interval(0.002);
+      j.job.mutable_spec()->mutable_numerics()->set_time_step_factor(si == 0 ? 0.3 : 0.05);
+      j.job.mutable_result()->set_eps_ax_peak(si == 0 ? 0.082 + 1e-17 * seed : 0.082 - 6e-6);
+      j.job.mutable_result()->set_q_crit_pa((100.0 + seed + si) * 1e3);  // +1 SD at 0.05
+      jobs.push_back(j);
+    }
+  auto r = Analyze(Req(v1::ANALYSIS_KIND_SPEED_ACCURACY), jobs);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const auto& sh = Table(*r, "shifts");
+  bool seen = false;
+  for (int i = 0; i < sh.rows_size(); ++i) {
+    if (Text(sh, i, "setting") != "numerics.time_step_factor=0.05" ||
+        Text(sh, i, "quantity") != "eps_ax_peak")
+      continue;
+    seen = true;
+    EXPECT_NEAR(Num(sh, i, "shift_sd"), -6e-6 / (0.002 / std::sqrt(12.0)), 1e-9);
+  }
+  EXPECT_TRUE(seen);
+  EXPECT_EQ(Text(Table(*r, "settings"), 1, "worst_quantity"), "q_crit");
+}
+
 TEST(StudyStabilityTest, TheTimeStepAgainstTheDensePackingBound) {
   StudyJob ok = Completed("ok", 100e3), bad = Failed("bad", v1::FAILURE_REASON_ENERGY_GROWTH, "e");
   ok.job.mutable_result()->set_dt_s(1e-5);
