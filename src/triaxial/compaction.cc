@@ -30,7 +30,9 @@ void Compactor::Servo(dem::Simulation& sim) const {
         const double cap = c_.max_wall_speed_m_s;
         const double full = k_wall > 0.0 ? std::clamp(f_err / (k_wall * sim.dt()), -cap, cap) : cap;
         const double v_prev = box.InwardSpeed(a, side);
-        box.SetInwardSpeed(a, side, c_.servo_gain * full + c_.servo_memory * v_prev);
+        const bool hold =
+            c_.servo_memory_dead_band && std::abs(f_err) < dead_band * c_.pressure_pa * area;
+        box.SetInwardSpeed(a, side, hold ? 0.0 : c_.servo_gain * full + c_.servo_memory * v_prev);
         continue;
       }
       double speed = box.ServoSpeed(a, side, l, c_.pressure_pa, c_.servo_gain,

@@ -8,7 +8,8 @@
 // still (a dead band: u_F then falls ~10x faster at 0.25 kPa with phi_comp = 0.01 deg).
 // With servo_memory m > 0 (YADE's "steady flow" servo, for comparison with the study): v =
 // gain clamp((F_target - F) / (K_wall dt), +-cap) + m v_prev with K_wall = the touching
-// contacts' K_n alone (YADE's; the linear law) and no dead band; v_prev is the
+// contacts' K_n alone (YADE's; the linear law) and no dead band unless servo_memory_dead_band;
+// v_prev is the
 // wall's own velocity, so the servo keeps no state of its own and a checkpoint continues it.
 // Every kCheckEvery steps the controller checks:
 //  - the stop rule: |P_w / P_c - 1| < tolerance and 0 < u_F < unbalanced_max, held at two
@@ -34,13 +35,14 @@
 namespace triax::protocol {
 
 struct CompactionControl {
-  double pressure_pa = 100e3;         // P_c [Pa], > 0
-  double servo_gain = 0.5;            // dimensionless, (0, 1]
-  double servo_memory = 0.0;          // [0, 1): the share of the last step's speed kept
-  double max_wall_speed_m_s = 0.5;    // cap on each wall's speed [m/s]
-  double pressure_tolerance = 0.005;  // |P_w/P_c - 1| < this
-  double unbalanced_max = 1e-2;       // u_F < this
-  std::optional<double> target_e0;    // e_0 mode when set
+  double pressure_pa = 100e3;           // P_c [Pa], > 0
+  double servo_gain = 0.5;              // dimensionless, (0, 1]
+  double servo_memory = 0.0;            // [0, 1): the share of the last step's speed kept
+  bool servo_memory_dead_band = false;  // with servo_memory > 0: the dead band too
+  double max_wall_speed_m_s = 0.5;      // cap on each wall's speed [m/s]
+  double pressure_tolerance = 0.005;    // |P_w/P_c - 1| < this
+  double unbalanced_max = 1e-2;         // u_F < this
+  std::optional<double> target_e0;      // e_0 mode when set
 };
 
 // The checkpointed part of a compaction's progress.

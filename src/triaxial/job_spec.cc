@@ -75,6 +75,7 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   if (!c->has_unbalanced_max()) c->set_unbalanced_max(1e-2);
   if (!c->has_bounding_fraction()) c->set_bounding_fraction(0.2);
   if (!c->has_servo_memory()) c->set_servo_memory(0.0);
+  if (!c->has_servo_memory_dead_band()) c->set_servo_memory_dead_band(false);
   auto* sh = s.mutable_shear();
   if (!sh->has_inertial_number()) sh->set_inertial_number(2e-4);
   if (!sh->has_stop_strain()) sh->set_stop_strain(0.8);

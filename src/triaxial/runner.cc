@@ -296,6 +296,7 @@ class TestRun {
     control.pressure_pa = pc;
     control.servo_gain = k.servo_gain();
     control.servo_memory = k.servo_memory();
+    control.servo_memory_dead_band = k.servo_memory_dead_band();
     control.max_wall_speed_m_s = k.max_wall_speed_m_s();
     control.pressure_tolerance = k.pressure_tolerance();
     control.unbalanced_max = k.unbalanced_max();

@@ -139,6 +139,12 @@ TEST(CompactionTest, ServoMemoryIsAGeometricSeriesOnFreeWallsAndStillMeetsTheSto
   Recorded r = RunSpec(spec);
   ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
   EXPECT_NEAR(LastCompactionPressure(r) / 100e3, 1.0, 0.005);
+  // With the dead band as well: the same stop rule, and another trajectory.
+  spec.mutable_compaction()->set_servo_memory_dead_band(true);
+  Recorded held = RunSpec(spec);
+  ASSERT_EQ(held.outcome.state, v1::JOB_STATE_COMPLETED) << held.outcome.message;
+  EXPECT_NEAR(LastCompactionPressure(held) / 100e3, 1.0, 0.005);
+  EXPECT_NE(held.outcome.result.e0(), r.outcome.result.e0());
 }
 
 TEST(CompactionTest, TargetE0ModeLowersFrictionUntilReached) {
