@@ -52,12 +52,12 @@ class BoxBoundary {
   double Stiffness(int axis, Side side) const { return face(axis, side).stiffness_n_per_m; }
   int Contacts(int axis, Side side) const { return face(axis, side).contacts; }
 
-  // Moves the face at `speed` [m/s] along its inward normal (negative: outwards).
   // The face's current inward speed [m/s] (its velocity along its inward normal).
   double InwardSpeed(int axis, Side side) const {
     const Wall& w = face(axis, side);
     return w.velocity_m_s.dot(w.normal);
   }
+  // Moves the face at `speed` [m/s] along its inward normal (negative: outwards).
   void SetInwardSpeed(int axis, Side side, double speed_m_s) {
     Wall& w = face(axis, side);
     w.velocity_m_s = w.normal * speed_m_s;
