@@ -52,6 +52,10 @@ class BoxBoundary {
   double Stiffness(int axis, Side side) const { return face(axis, side).stiffness_n_per_m; }
   int Contacts(int axis, Side side) const { return face(axis, side).contacts; }
 
+  // F_target - F [N]: the force `target_pa` asks of the face minus what the particles push.
+  double ForceError(int axis, Side side, const Vec3& lengths, double target_pa) const {
+    return target_pa * FaceArea(lengths, axis) - face(axis, side).NormalForce();
+  }
   // The face's current inward speed [m/s] (its velocity along its inward normal).
   double InwardSpeed(int axis, Side side) const {
     const Wall& w = face(axis, side);
@@ -71,7 +75,7 @@ class BoxBoundary {
   double ServoSpeed(int axis, Side side, const Vec3& lengths, double target_pa, double gain,
                     double cap, double dt, double* f_err) const {
     const Wall& w = face(axis, side);
-    *f_err = target_pa * FaceArea(lengths, axis) - w.NormalForce();
+    *f_err = ForceError(axis, side, lengths, target_pa);
     const double speed =
         w.stiffness_n_per_m > 0.0 ? gain * *f_err / (w.stiffness_n_per_m * dt) : cap;
     return std::clamp(speed, -cap, cap);

@@ -18,26 +18,25 @@ void Compactor::Servo(dem::Simulation& sim) const {
     for (dem::Side side : {dem::Side::kLo, dem::Side::kHi}) {
       const double area = dem::BoxBoundary::FaceArea(l, a);
       double f_err = 0.0;
+      double speed = 0.0;
       if (c_.servo_memory > 0.0) {
         // YADE's servo: K_wall counts the touching contacts' K_n alone (no dashpot; its
         // updateStiffness) for the linear law; the full-gap speed is clamped, then the gain,
         // then the memory (its order).
         const dem::Wall& w = box.face(a, side);
-        f_err = c_.pressure_pa * area - w.NormalForce();
+        f_err = box.ForceError(a, side, l, c_.pressure_pa);
         const double k_wall = sim.material().contact_model == dem::ContactModelKind::kLinear
                                   ? w.contacts * sim.material().particle_wall.k_n_n_per_m
                                   : w.stiffness_n_per_m;
         const double cap = c_.max_wall_speed_m_s;
         const double full = k_wall > 0.0 ? std::clamp(f_err / (k_wall * sim.dt()), -cap, cap) : cap;
-        const double v_prev = box.InwardSpeed(a, side);
-        const bool hold =
-            c_.servo_memory_dead_band && std::abs(f_err) < dead_band * c_.pressure_pa * area;
-        box.SetInwardSpeed(a, side, hold ? 0.0 : c_.servo_gain * full + c_.servo_memory * v_prev);
-        continue;
+        speed = c_.servo_gain * full + c_.servo_memory * box.InwardSpeed(a, side);
+      } else {
+        speed = box.ServoSpeed(a, side, l, c_.pressure_pa, c_.servo_gain, c_.max_wall_speed_m_s,
+                               sim.dt(), &f_err);
       }
-      double speed = box.ServoSpeed(a, side, l, c_.pressure_pa, c_.servo_gain,
-                                    c_.max_wall_speed_m_s, sim.dt(), &f_err);
-      if (std::abs(f_err) < dead_band * c_.pressure_pa * area) speed = 0.0;
+      const bool dead_band_on = c_.servo_memory == 0.0 || c_.servo_memory_dead_band;
+      if (dead_band_on && std::abs(f_err) < dead_band * c_.pressure_pa * area) speed = 0.0;
       box.SetInwardSpeed(a, side, speed);
     }
 }

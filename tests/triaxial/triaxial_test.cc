@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <set>
 #include <thread>
 
@@ -50,6 +51,27 @@ double LastCompactionPressure(const Recorded& r) {
   for (const auto& s : r.samples)
     if (s.phase() == v1::PHASE_COMPACTION) p = s.p_pa();
   return p;
+}
+
+// Two samples equal in every field but the wall clock.
+::testing::AssertionResult SameButWallTime(const v1::Sample& x, const v1::Sample& y) {
+  v1::Sample a = x, b = y;
+  a.clear_wall_time_s();
+  b.clear_wall_time_s();
+  if (a.SerializeAsString() == b.SerializeAsString()) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "seq " << x.seq() << " differs";
+}
+
+// A loose cloud of n clumps with the default engine, initialized.
+std::unique_ptr<dem::Simulation> InitializedCloud(int n) {
+  CloudSpec cloud;
+  cloud.n = n;
+  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, dem::EngineOptions{},
+                           cloud);
+  EXPECT_TRUE(sim.ok());
+  if (!sim.ok()) return nullptr;
+  EXPECT_TRUE((*sim)->Initialize().ok());
+  return std::move(*sim);
 }
 
 TEST(ServoTest, ReachesAndHoldsConfiningPressureAt1And100kPa) {
@@ -102,13 +124,9 @@ TEST(CompactionTest, E0FallsWithCompactionFrictionAndWithPressure) {
 TEST(CompactionTest, ServoMemoryIsAGeometricSeriesOnFreeWallsAndStillMeetsTheStopRule) {
   // A wall touching nothing asks for the cap; with memory m its speed after k steps is
   // gain cap (1 - m^k) / (1 - m) (YADE's steady-flow servo), beyond the cap from k = 3 on.
-  dem::EngineOptions opt;
-  CloudSpec cloud;
-  cloud.n = 60;
-  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
-  ASSERT_TRUE(sim.ok());
-  dem::Simulation& s = **sim;
-  ASSERT_TRUE(s.Initialize().ok());
+  auto sim = InitializedCloud(60);
+  ASSERT_NE(sim, nullptr);
+  dem::Simulation& s = *sim;
   CompactionControl c;
   c.pressure_pa = 100e3;
   c.servo_gain = 0.75;
@@ -157,13 +175,9 @@ TEST(CompactionTest, TargetE0ModeLowersFrictionUntilReached) {
 }
 
 TEST(MeasureTest, StrainsVoidRatiosAndRattlersAgainstIndependentCounts) {
-  dem::EngineOptions opt;
-  CloudSpec cloud;
-  cloud.n = 150;
-  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
-  ASSERT_TRUE(sim.ok());
-  dem::Simulation& s = **sim;
-  ASSERT_TRUE(s.Initialize().ok());
+  auto sim = InitializedCloud(150);
+  ASSERT_NE(sim, nullptr);
+  dem::Simulation& s = *sim;
   const Vec3 l0 = BoxLengths(s);
   CompactionSpec cs;
   cs.pressure_pa = 10e3;
@@ -239,12 +253,7 @@ TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
   ASSERT_EQ(resumed.front().seq(), next_seq);
   ASSERT_EQ(static_cast<int64_t>(resumed.size()),
             static_cast<int64_t>(straight.samples.size()) - next_seq);
-  for (const auto& s : resumed) {
-    v1::Sample a = s, b = straight.samples[s.seq()];
-    a.clear_wall_time_s();
-    b.clear_wall_time_s();
-    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << s.seq();
-  }
+  for (const auto& s : resumed) ASSERT_TRUE(SameButWallTime(s, straight.samples[s.seq()]));
   EXPECT_EQ(o2.result.q_crit_pa(), straight.outcome.result.q_crit_pa());
   EXPECT_EQ(o2.result.e_crit(), straight.outcome.result.e_crit());
   // A corrupt checkpoint is refused with a reason.
@@ -282,12 +291,7 @@ TEST(ResumeTest, AResumeInMidCompactionWithServoMemoryGivesTheSameSamples) {
   ASSERT_EQ(o2.state, v1::JOB_STATE_COMPLETED) << o2.message;
   ASSERT_EQ(static_cast<int64_t>(resumed.size()),
             static_cast<int64_t>(straight.samples.size()) - mid->second);
-  for (const auto& s : resumed) {
-    v1::Sample a = s, b = straight.samples[s.seq()];
-    a.clear_wall_time_s();
-    b.clear_wall_time_s();
-    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << s.seq();
-  }
+  for (const auto& s : resumed) ASSERT_TRUE(SameButWallTime(s, straight.samples[s.seq()]));
   EXPECT_EQ(o2.result.e0(), straight.outcome.result.e0());
 }
 
@@ -320,12 +324,7 @@ TEST(HertzJobTest, HertzMindlinJobHoldsPressureAndResumesExactly) {
   JobOutcome o2 = ResumeTriaxialTest(ckpts[ckpts.size() / 2], cb2);
   ASSERT_EQ(o2.state, v1::JOB_STATE_COMPLETED) << o2.message;
   ASSERT_FALSE(resumed.empty());
-  for (const auto& s : resumed) {
-    v1::Sample a = s, b = straight[s.seq()];
-    a.clear_wall_time_s();
-    b.clear_wall_time_s();
-    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << s.seq();
-  }
+  for (const auto& s : resumed) ASSERT_TRUE(SameButWallTime(s, straight[s.seq()]));
 }
 
 // Snapshots read the engine only: same seed with and without them gives identical samples;
@@ -353,12 +352,8 @@ TEST(SnapshotTest, SnapshotsFollowTheScheduleAndLeaveTheTrajectoryAlone) {
   ASSERT_EQ(o.state, v1::JOB_STATE_COMPLETED) << o.message;
 
   ASSERT_EQ(samples.size(), plain.samples.size());
-  for (size_t i = 0; i < samples.size(); ++i) {
-    v1::Sample a = samples[i], b = plain.samples[i];
-    a.clear_wall_time_s();
-    b.clear_wall_time_s();
-    ASSERT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "seq " << i;
-  }
+  for (size_t i = 0; i < samples.size(); ++i)
+    ASSERT_TRUE(SameButWallTime(samples[i], plain.samples[i])) << "at " << i;
   EXPECT_EQ(o.result.q_crit_pa(), plain.outcome.result.q_crit_pa());
 
   // Compaction end, eps_ax ~0.008 and ~0.016 (the first samples at or past them), the end.
