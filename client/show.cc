@@ -24,6 +24,7 @@ const std::vector<Column> kSpecFields = {
     {"eta_s", Column::Format::kDuration},
     {"spec.shear.critical_strain_min"},
     {"spec.shear.critical_strain_max"},
+    {"spec.compaction.servo_memory"},
 };
 const std::vector<Column> kResultFields = {
     {"result.e0"},          {"result.q_peak_pa"},
@@ -32,7 +33,7 @@ const std::vector<Column> kResultFields = {
     {"result.e_crit"},      {"result.e_wor_crit"},
     {"result.z_crit"},      {"result.rattler_fraction_crit"},
     {"result.steps"},       {"result.wall_time_s"},
-    {"result.dt_s"},
+    {"result.dt_s"},        {"result.bounding_fraction"},
 };
 
 }  // namespace

@@ -186,8 +186,9 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
               {"shear.inertial_number", {2.5 * in, 5.0 * in, 10.0 * in}},
               {"seed", {1, 2, 3, 4, 5}}};
     p.description = fmt::format(
-        "speed-accuracy: reference N = {}, I_n = {:g}, dt factor 0.05, skin 0.3, servo gain "
-        "0.5; each knob varied alone (dt factor, skin, servo gain, wall-speed cap, sampling "
+        "speed-accuracy: reference N = {}, I_n = {:g}, dt factor 0.05, skin 0.3, servo gains "
+        "0.75 (compaction) and 0.5 (shear); each knob varied alone (dt factor, skin, servo gain, "
+        "wall-speed cap, sampling "
         "interval, N, I_n), every setting at seeds 1-5 ({} jobs)",
         n, in, 19 * 5);
   } else if (name == "stability") {

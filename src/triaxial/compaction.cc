@@ -20,14 +20,12 @@ void Compactor::Servo(dem::Simulation& sim) const {
       double f_err = 0.0;
       double speed = 0.0;
       if (c_.servo_memory > 0.0) {
-        // YADE's servo: K_wall counts the touching contacts' K_n alone (no dashpot; its
-        // updateStiffness) for the linear law; the full-gap speed is clamped, then the gain,
-        // then the memory (its order).
-        const dem::Wall& w = box.face(a, side);
+        // YADE's steady-flow servo, over the wall's one-step response K_n + c_n/dt as the
+        // damped servo (walls.h; YADE's counts K_n alone, and that form locks into a limit
+        // cycle at dt factors <= 0.1, where c_n/dt outgrows K_n); the full-gap speed is
+        // clamped, then the gain, then the memory (YADE's order).
         f_err = box.ForceError(a, side, l, c_.pressure_pa);
-        const double k_wall = sim.material().contact_model == dem::ContactModelKind::kLinear
-                                  ? w.contacts * sim.material().particle_wall.k_n_n_per_m
-                                  : w.stiffness_n_per_m;
+        const double k_wall = box.Stiffness(a, side);
         const double cap = c_.max_wall_speed_m_s;
         const double full = k_wall > 0.0 ? std::clamp(f_err / (k_wall * sim.dt()), -cap, cap) : cap;
         speed = c_.servo_gain * full + c_.servo_memory * box.InwardSpeed(a, side);

@@ -6,10 +6,10 @@
 // (K_wall = sum of K_n + c_n/dt over its contacts, walls.h), capped at max_wall_speed; a
 // wall touching nothing moves at the cap; a wall within half the pressure tolerance stands
 // still (a dead band: u_F then falls ~10x faster at 0.25 kPa with phi_comp = 0.01 deg).
-// With servo_memory m > 0 (YADE's "steady flow" servo, for comparison with the study): v =
-// gain clamp((F_target - F) / (K_wall dt), +-cap) + m v_prev with K_wall = the touching
-// contacts' K_n alone (YADE's; the linear law) and no dead band unless servo_memory_dead_band;
-// v_prev is the
+// With servo_memory m > 0 (YADE's "steady flow" servo, the study's compaction; the job's
+// default since 2026-12-20): v = gain clamp((F_target - F) / (K_wall dt), +-cap) + m v_prev,
+// over the same K_wall (YADE divides by K_n alone, which locks into a limit cycle at time-step
+// factors <= 0.1 here), with the dead band only if servo_memory_dead_band; v_prev is the
 // wall's own velocity, so the servo keeps no state of its own and a checkpoint continues it.
 // Every kCheckEvery steps the controller checks:
 //  - the stop rule: |P_w / P_c - 1| < tolerance and 0 < u_F < unbalanced_max, held at two

@@ -59,6 +59,14 @@ void CheckContact(Checker& c, const std::string& p, const v1::ContactSpec& s) {
                       s.restitution_max()));
 }
 
+// Whether `s` is a spec resolved by a triax from before compaction.servo_memory (2026-12-20):
+// every WithDefaults since the first (2026-12-13) has filled these three, which no client sets
+// on its own, and every one since servo_memory has filled that too.
+bool ResolvedBeforeServoMemory(const v1::JobSpec& s) {
+  return s.limits().has_max_steps() && s.compaction().has_pressure_tolerance() &&
+         s.compaction().has_unbalanced_max() && !s.compaction().has_servo_memory();
+}
+
 }  // namespace
 
 v1::JobSpec WithDefaults(const v1::JobSpec& in) {
@@ -67,15 +75,27 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   if (!s.has_confining_pressure_pa()) s.set_confining_pressure_pa(100e3);
   if (!s.has_seed()) s.set_seed(1);
   auto* c = s.mutable_compaction();
+  // The compaction servo is YADE's steady-flow servo (the study's), with the dead band, in a
+  // cloud of solid fraction 0.3 at N = 7,500 (issue 11: Table 2's loose end within 0.02 of the
+  // study's at N = 7,500; docs/results.md, ARCHITECTURE.md decisions). A spec resolved before
+  // servo_memory existed (a stored job, a campaign archive) ran the damped servo: it keeps it.
+  if (ResolvedBeforeServoMemory(in)) {
+    c->set_servo_memory(0.0);
+    c->set_servo_memory_dead_band(false);
+  }
+  if (!c->has_servo_memory()) c->set_servo_memory(0.8);
+  if (!c->has_servo_memory_dead_band()) c->set_servo_memory_dead_band(true);
+  // The gain and the cap belong to the servo's form: 0.75 and 1 m/s with memory (YADE's
+  // 1 - stressDamping and max_vel), 0.5 and 0.5 m/s for the damped servo (servo_memory 0).
+  const bool memory = c->servo_memory() > 0.0;
   if (!c->has_friction_deg()) c->set_friction_deg(0.01);
   if (!c->has_friction_deg_start()) c->set_friction_deg_start(27.0);
-  if (!c->has_max_wall_speed_m_s()) c->set_max_wall_speed_m_s(0.5);
-  if (!c->has_servo_gain()) c->set_servo_gain(0.5);
+  if (!c->has_max_wall_speed_m_s()) c->set_max_wall_speed_m_s(memory ? 1.0 : 0.5);
+  if (!c->has_servo_gain()) c->set_servo_gain(memory ? 0.75 : 0.5);
   if (!c->has_pressure_tolerance()) c->set_pressure_tolerance(0.005);
   if (!c->has_unbalanced_max()) c->set_unbalanced_max(1e-2);
-  if (!c->has_bounding_fraction()) c->set_bounding_fraction(0.2);
-  if (!c->has_servo_memory()) c->set_servo_memory(0.0);
-  if (!c->has_servo_memory_dead_band()) c->set_servo_memory_dead_band(false);
+  // bounding_fraction stays unset: the runner takes DefaultCloudFraction(num_clumps) (sample.h),
+  // so that N as a knob varies one field.
   auto* sh = s.mutable_shear();
   if (!sh->has_inertial_number()) sh->set_inertial_number(2e-4);
   if (!sh->has_stop_strain()) sh->set_stop_strain(0.8);
@@ -129,7 +149,8 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   c.Range("compaction.servo_gain", k.servo_gain(), 0.0, 1.0, true, false);
   c.Range("compaction.pressure_tolerance", k.pressure_tolerance(), 0.0, 0.5, true, false);
   c.Range("compaction.unbalanced_max", k.unbalanced_max(), 0.0, 1.0, true, false);
-  c.Range("compaction.bounding_fraction", k.bounding_fraction(), 0.0, 0.3, true, false);
+  if (k.has_bounding_fraction())
+    c.Range("compaction.bounding_fraction", k.bounding_fraction(), 0.0, 0.3, true, false);
   c.Range("compaction.servo_memory", k.servo_memory(), 0.0, 1.0, false, true);
   const auto& h = s.shear();
   c.Range("shear.inertial_number", h.inertial_number(), 0.0, 0.1, true, false);

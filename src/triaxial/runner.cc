@@ -108,7 +108,9 @@ class TestRun {
     opt.seed = spec_.seed();
     CloudSpec cloud;
     cloud.n = spec_.num_clumps();
-    cloud.bounding_fraction = spec_.compaction().bounding_fraction();
+    cloud.bounding_fraction = spec_.compaction().has_bounding_fraction()
+                                  ? spec_.compaction().bounding_fraction()
+                                  : DefaultCloudFraction(spec_.num_clumps());
     cloud.seed = spec_.seed();
     // The set-up before the first step polls the stop request too (generation polls it
     // inside; Initialize, ~0.3 s at 200,000 clumps, is one engine call): a cancel during it
@@ -416,6 +418,9 @@ class TestRun {
     r.set_dt_crit_packing_s(sim_->time_step().dt_crit_packing_s);
     r.set_compaction_friction_deg(st_.friction_deg);
     r.set_max_wall_speed_m_s(spec_.compaction().max_wall_speed_m_s());
+    r.set_bounding_fraction(spec_.compaction().has_bounding_fraction()
+                                ? spec_.compaction().bounding_fraction()
+                                : DefaultCloudFraction(spec_.num_clumps()));
     const double wall = WallTime();
     auto* c = r.mutable_compaction();
     if (st_.phase == PhaseId::kCompaction) {

@@ -11,6 +11,22 @@
 
 namespace triax::protocol {
 
+double DefaultCloudFraction(int64_t n) {
+  const auto interior = [](double clumps, double f) {
+    const double side_over_rb = std::cbrt(clumps * 4.0 / 3.0 * M_PI / f);
+    if (side_over_rb <= 2.0) return 1e300;
+    return f * std::pow(side_over_rb / (side_over_rb - 2.0), 3);
+  };
+  const double target = interior(7500, 0.3);
+  if (n < 1 || interior(static_cast<double>(n), 0.3) <= target) return 0.3;
+  double lo = 0.0, hi = 0.3;  // interior(n, lo) < target < interior(n, hi); it grows with f
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (interior(static_cast<double>(n), mid) < target ? lo : hi) = mid;
+  }
+  return std::floor(lo * 1e4) / 1e4;
+}
+
 Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate& t,
                                                        const dem::Material& material,
                                                        const dem::EngineOptions& options,

@@ -35,6 +35,14 @@ struct CloudSpec {
   uint64_t seed = 1;
 };
 
+// The default cloud density for n clumps (compaction.bounding_fraction unset): 0.3 at the
+// study's N = 7,500 and above (issue 11), and below it a cloud as dense inside the box its
+// centres can reach (side - 2 r_b, where the walls let them be; 0.342 at N = 7,500). A small
+// box is mostly wall layer, so 0.3 over the whole box would be more than random sequential
+// addition can place (it jams near 0.38): N = 1,000 gets 0.2662, N = 300 0.237, N = 100 0.2043.
+// Rounded down to 1e-4.
+double DefaultCloudFraction(int64_t n);
+
 // A loose cloud: centres drawn uniformly in a cube (bounding spheres never overlap),
 // orientations uniformly random, at rest, with six walls on the cube's faces. The bodies
 // are added in cell order of their positions (better memory locality in the force loop).
@@ -47,8 +55,9 @@ Result<std::unique_ptr<dem::Simulation>> GenerateCloud(const dem::ClumpTemplate&
                                                        const CloudSpec& spec,
                                                        std::stop_token stop = {});
 
-// A compaction outside a job (`triax lab bench`'s packings, tests): the job's defaults,
-// run by the same Compactor (compaction.h) as the triaxial runner.
+// A compaction outside a job (`triax lab bench`'s packings, tests): the damped servo (the job's
+// with compaction.servo_memory 0, its default before 2026-12-20), run by the same Compactor
+// (compaction.h) as the triaxial runner.
 struct CompactionSpec {
   double pressure_pa = 100e3;         // target P_c [Pa], > 0
   double friction_deg = 0.01;         // phi_comp [deg]

@@ -209,7 +209,10 @@ def no_alert(drv):
 
 def job_spec(n, name, stop_strain=0.3):
     return {"name": name, "num_clumps": n, "confining_pressure_pa": 50000,
-            "compaction": {"friction_deg": 5, "max_wall_speed_m_s": 1.0},
+            # the damped servo in the cloud of 0.2 (the defaults before 2026-12-20): a
+            # compaction slow enough to watch (YADE's servo is done in a second or two)
+            "compaction": {"friction_deg": 5, "max_wall_speed_m_s": 1.0, "servo_memory": 0,
+                           "bounding_fraction": 0.2},
             "shear": {"inertial_number": 2e-4, "stop_strain": stop_strain,
                       "critical_strain_min": 0.5 * stop_strain},
             "sampling": {"strain_interval": 0.002, "compaction_interval_steps": 200},

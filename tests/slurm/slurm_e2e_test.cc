@@ -346,7 +346,11 @@ TEST_F(SlurmE2eTest, KilledWorkerResumesFromItsCheckpoint) {
 
 TEST_F(SlurmE2eTest, CancelEndsTheSlurmJob) {
   StartDaemon("slurm");
-  const std::string id = Submit(Medium(6));
+  // A job 10x longer in shear than Medium (it is cancelled after 5 samples): Medium's could
+  // end on a loaded machine before the cancel reached it (seen: COMPLETED, cancel refused).
+  v1::JobSpec spec = Medium(6);
+  spec.mutable_shear()->set_inertial_number(2e-4);
+  const std::string id = Submit(spec);
   WaitFor(
       id, [](const v1::Job& j) { return j.num_samples() > 5; }, "5 samples");
   auto jobs = SlurmJobsOf(id);

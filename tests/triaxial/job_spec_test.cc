@@ -1,4 +1,5 @@
 // JobSpec defaults and validation: every rule, with its message (issue 3).
+#include <google/protobuf/util/json_util.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,6 +7,7 @@
 #include <limits>
 
 #include "triaxial/runner.h"
+#include "triaxial/sample.h"
 
 namespace triax::protocol {
 namespace {
@@ -32,6 +34,58 @@ TEST(JobSpecTest, DefaultsAreTheStudysAndValid) {
   v1::JobSpec mine;
   mine.set_num_clumps(42);
   EXPECT_EQ(WithDefaults(mine).num_clumps(), 42);
+}
+
+// The compaction servo's defaults (issue 11): YADE's steady-flow servo with the dead band in a
+// cloud of 0.3; the damped servo's own gain and cap when servo_memory is 0; and a spec resolved
+// before servo_memory existed keeps the servo it ran with.
+TEST(JobSpecTest, CompactionServoDefaultsAndOldSpecsKeepTheirs) {
+  const v1::JobSpec fresh = WithDefaults(v1::JobSpec{});
+  EXPECT_EQ(fresh.compaction().servo_memory(), 0.8);
+  EXPECT_TRUE(fresh.compaction().servo_memory_dead_band());
+  EXPECT_EQ(fresh.compaction().servo_gain(), 0.75);
+  EXPECT_EQ(fresh.compaction().max_wall_speed_m_s(), 1.0);
+  // The cloud: left to the runner's N rule (one field per knob), 0.3 at the study's N; smaller
+  // samples get a cloud as dense inside the box its centres can reach, one that generates (0.3
+  // over the whole box ends every small job at generation).
+  EXPECT_FALSE(fresh.compaction().has_bounding_fraction());
+  EXPECT_EQ(DefaultCloudFraction(7500), 0.3);
+  EXPECT_EQ(DefaultCloudFraction(20000), 0.3);
+  EXPECT_EQ(DefaultCloudFraction(1000), 0.2662);
+  EXPECT_EQ(DefaultCloudFraction(300), 0.237);
+  for (int64_t n : {1, 10, 100, 1000, 5000})
+    EXPECT_LT(DefaultCloudFraction(n), DefaultCloudFraction(2 * n)) << n;
+  // Resolving a resolved spec again changes nothing (a stored job resumed, an archive re-run).
+  EXPECT_EQ(WithDefaults(fresh).SerializeAsString(), fresh.SerializeAsString());
+
+  v1::JobSpec damped;
+  damped.mutable_compaction()->set_servo_memory(0.0);
+  const v1::JobSpec d = WithDefaults(damped);
+  EXPECT_EQ(d.compaction().servo_gain(), 0.5);
+  EXPECT_EQ(d.compaction().max_wall_speed_m_s(), 0.5);
+  EXPECT_TRUE(ValidateJobSpec(d).ok()) << ValidateJobSpec(d).message();
+
+  // The compaction, numerics, sampling and limits of a job the daemon stored on 2026-12-16
+  // (docs/data/archives/s2_n7500_ends.json, job #0).
+  const char* kStored = R"({"compaction": {"friction_deg": 0.01, "friction_deg_start": 27,
+      "max_wall_speed_m_s": 0.5, "servo_gain": 0.5, "pressure_tolerance": 0.005,
+      "unbalanced_max": 0.01, "bounding_fraction": 0.2},
+      "numerics": {"time_step_factor": 0.3, "skin_factor": 0.3, "threads": 1,
+      "allow_supercritical_dt": false},
+      "sampling": {"strain_interval": 0.002, "compaction_interval_steps": "2000"},
+      "limits": {"max_steps": "50000000"}, "num_clumps": 7500,
+      "confining_pressure_pa": 400000, "seed": "1"})";
+  v1::JobSpec stored;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(kStored, &stored).ok());
+  const v1::JobSpec old = WithDefaults(stored);
+  EXPECT_EQ(old.compaction().servo_memory(), 0.0);
+  EXPECT_FALSE(old.compaction().servo_memory_dead_band());
+  EXPECT_EQ(old.compaction().servo_gain(), 0.5);
+  EXPECT_EQ(old.compaction().max_wall_speed_m_s(), 0.5);
+  EXPECT_EQ(old.compaction().bounding_fraction(), 0.2);
+  // The same fields without the resolved markers are a new submission: the new servo.
+  stored.mutable_limits()->clear_max_steps();
+  EXPECT_EQ(WithDefaults(stored).compaction().servo_memory(), 0.8);
 }
 
 struct Case {

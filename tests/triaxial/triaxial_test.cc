@@ -154,6 +154,7 @@ TEST(CompactionTest, ServoMemoryIsAGeometricSeriesOnFreeWallsAndStillMeetsTheSto
   v1::JobSpec spec = Small(250, 100e3, 27.0, 0.002);
   spec.mutable_compaction()->set_servo_gain(0.75);
   spec.mutable_compaction()->set_servo_memory(0.8);
+  spec.mutable_compaction()->set_servo_memory_dead_band(false);
   Recorded r = RunSpec(spec);
   ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
   EXPECT_NEAR(LastCompactionPressure(r) / 100e3, 1.0, 0.005);
@@ -163,6 +164,23 @@ TEST(CompactionTest, ServoMemoryIsAGeometricSeriesOnFreeWallsAndStillMeetsTheSto
   ASSERT_EQ(held.outcome.state, v1::JOB_STATE_COMPLETED) << held.outcome.message;
   EXPECT_NEAR(LastCompactionPressure(held) / 100e3, 1.0, 0.005);
   EXPECT_NE(held.outcome.result.e0(), r.outcome.result.e0());
+}
+
+// YADE's servo divides by K_n alone; at small time steps the dashpot's c_n/dt outgrows K_n,
+// the wall's one-step response is twice what that form expects and its walls lock into a
+// limit cycle (SERVO_STALLED at factors <= 0.1 here). Over K_n + c_n/dt the same servo
+// compacts at every factor, in about the same simulated time.
+TEST(CompactionTest, TheMemoryServoCompactsAtSmallTimeSteps) {
+  std::vector<double> simulated_s;
+  for (double factor : {0.05, 0.3}) {
+    v1::JobSpec spec = Small(150, 50e3, 5.0, 0.0005);
+    spec.mutable_numerics()->set_time_step_factor(factor);
+    Recorded r = RunSpec(spec);
+    ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << factor << ": " << r.outcome.message;
+    EXPECT_NEAR(LastCompactionPressure(r) / 50e3, 1.0, 0.005) << factor;
+    simulated_s.push_back(r.outcome.result.compaction().simulated_time_s());
+  }
+  EXPECT_NEAR(simulated_s[0] / simulated_s[1], 1.0, 0.5);
 }
 
 TEST(CompactionTest, TargetE0ModeLowersFrictionUntilReached) {
@@ -526,6 +544,10 @@ TEST(FailureTest, ACompactionServoCaughtInALimitCycleEndsStalled) {
     c->set_restitution_min(0.1);
     c->set_restitution_max(0.1);
   }
+  // The damped servo (servo_memory 0) in the cloud it was tuned on: at gain 1 its walls
+  // chase each other round a limit cycle.
+  s.mutable_compaction()->set_servo_memory(0.0);
+  s.mutable_compaction()->set_bounding_fraction(0.2);
   s.mutable_compaction()->set_servo_gain(1.0);
   s.mutable_shear()->set_servo_gain(1.0);
   s.mutable_shear()->set_stop_strain(0.02);
