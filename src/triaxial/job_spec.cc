@@ -85,13 +85,15 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   }
   if (!c->has_servo_memory()) c->set_servo_memory(0.8);
   if (!c->has_servo_memory_dead_band()) c->set_servo_memory_dead_band(true);
-  // The gain and the cap belong to the servo's form: 0.75 and 1 m/s with memory (YADE's
-  // 1 - stressDamping and max_vel), 0.5 and 0.5 m/s for the damped servo (servo_memory 0).
+  // The gain and the cap belong to the servo's form: 1 and 1 m/s with memory, 0.5 and 0.5 m/s
+  // for the damped servo (servo_memory 0). YADE's gain is 0.75 (1 - stressDamping) over K_n
+  // alone, 0.75 (1 + c_n/(K_n dt)) ~ 1.0 over the one-step response at the default step
+  // (factor 0.3, the study's e_n); max_vel is its 1 m/s.
   const bool memory = c->servo_memory() > 0.0;
   if (!c->has_friction_deg()) c->set_friction_deg(0.01);
   if (!c->has_friction_deg_start()) c->set_friction_deg_start(27.0);
   if (!c->has_max_wall_speed_m_s()) c->set_max_wall_speed_m_s(memory ? 1.0 : 0.5);
-  if (!c->has_servo_gain()) c->set_servo_gain(memory ? 0.75 : 0.5);
+  if (!c->has_servo_gain()) c->set_servo_gain(memory ? 1.0 : 0.5);
   if (!c->has_pressure_tolerance()) c->set_pressure_tolerance(0.005);
   if (!c->has_unbalanced_max()) c->set_unbalanced_max(1e-2);
   // bounding_fraction stays unset: the runner takes DefaultCloudFraction(num_clumps) (sample.h),

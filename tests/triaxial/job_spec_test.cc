@@ -43,7 +43,7 @@ TEST(JobSpecTest, CompactionServoDefaultsAndOldSpecsKeepTheirs) {
   const v1::JobSpec fresh = WithDefaults(v1::JobSpec{});
   EXPECT_EQ(fresh.compaction().servo_memory(), 0.8);
   EXPECT_TRUE(fresh.compaction().servo_memory_dead_band());
-  EXPECT_EQ(fresh.compaction().servo_gain(), 0.75);
+  EXPECT_EQ(fresh.compaction().servo_gain(), 1.0);
   EXPECT_EQ(fresh.compaction().max_wall_speed_m_s(), 1.0);
   // The cloud: left to the runner's N rule (one field per knob), 0.3 at the study's N; smaller
   // samples get a cloud as dense inside the box its centres can reach, one that generates (0.3
