@@ -87,8 +87,9 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
   if (!c->has_servo_memory_dead_band()) c->set_servo_memory_dead_band(true);
   // The gain and the cap belong to the servo's form: 1 and 1 m/s with memory, 0.5 and 0.5 m/s
   // for the damped servo (servo_memory 0). YADE's gain is 0.75 (1 - stressDamping) over K_n
-  // alone, 0.75 (1 + c_n/(K_n dt)) ~ 1.0 over the one-step response at the default step
-  // (factor 0.3, the study's e_n); max_vel is its 1 m/s.
+  // alone: 0.75 (1 + c_n/(K_n dt)) ~ 1.36 over the one-step response at the default step
+  // (factor 0.3, the walls' mean e_n); 1, the whole error per step, is the most the field
+  // allows. The cap is YADE's max_vel, 1 m/s.
   const bool memory = c->servo_memory() > 0.0;
   if (!c->has_friction_deg()) c->set_friction_deg(0.01);
   if (!c->has_friction_deg_start()) c->set_friction_deg_start(27.0);
