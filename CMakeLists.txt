@@ -34,6 +34,12 @@ endif()
 if(TRIAX_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # GCC 12's flow analysis under the sanitizers flags std::regex's own std::function moves
+  # (libstdc++ regex_automaton.h) as maybe-uninitialized: a known false positive, an error
+  # with -Werror; the sanitizers check the real thing at run time.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 
 if(TRIAX_FUZZ)
