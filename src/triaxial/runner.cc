@@ -28,6 +28,12 @@ constexpr int64_t kCheckEvery = Compactor::kCheckEvery;  // steps between wall-t
 constexpr char kJobMagic[8] = {'T', 'R', 'I', 'A', 'X', 'J', 'O', 'B'};
 constexpr uint32_t kJobVersion = 1;
 
+// The cloud density a job uses: its spec's, or the N rule when unset (sample.h).
+double CloudFraction(const v1::JobSpec& spec) {
+  return spec.compaction().has_bounding_fraction() ? spec.compaction().bounding_fraction()
+                                                   : DefaultCloudFraction(spec.num_clumps());
+}
+
 enum class PhaseId : int32_t { kCompaction = 1, kShear = 2, kDone = 3 };
 
 // Everything of the protocol that a resumed run needs (plain data: written raw).
@@ -108,9 +114,7 @@ class TestRun {
     opt.seed = spec_.seed();
     CloudSpec cloud;
     cloud.n = spec_.num_clumps();
-    cloud.bounding_fraction = spec_.compaction().has_bounding_fraction()
-                                  ? spec_.compaction().bounding_fraction()
-                                  : DefaultCloudFraction(spec_.num_clumps());
+    cloud.bounding_fraction = CloudFraction(spec_);
     cloud.seed = spec_.seed();
     // The set-up before the first step polls the stop request too (generation polls it
     // inside; Initialize, ~0.3 s at 200,000 clumps, is one engine call): a cancel during it
@@ -418,9 +422,7 @@ class TestRun {
     r.set_dt_crit_packing_s(sim_->time_step().dt_crit_packing_s);
     r.set_compaction_friction_deg(st_.friction_deg);
     r.set_max_wall_speed_m_s(spec_.compaction().max_wall_speed_m_s());
-    r.set_bounding_fraction(spec_.compaction().has_bounding_fraction()
-                                ? spec_.compaction().bounding_fraction()
-                                : DefaultCloudFraction(spec_.num_clumps()));
+    r.set_bounding_fraction(CloudFraction(spec_));
     const double wall = WallTime();
     auto* c = r.mutable_compaction();
     if (st_.phase == PhaseId::kCompaction) {

@@ -97,6 +97,13 @@ std::string Text(const v1::AnalysisTable& t, int row, const std::string& col) {
   return t.rows(row).cells(Col(t, col)).text();
 }
 
+// The row of the shifts table for one setting and quantity, or -1.
+int ShiftRow(const v1::AnalysisTable& sh, const std::string& setting, const std::string& quantity) {
+  for (int i = 0; i < sh.rows_size(); ++i)
+    if (Text(sh, i, "setting") == setting && Text(sh, i, "quantity") == quantity) return i;
+  return -1;
+}
+
 const v1::AnalysisFit& Fit(const v1::AnalysisReport& r, const std::string& name) {
   for (const auto& f : r.fits())
     if (f.name() == name) return f;
@@ -712,21 +719,15 @@ TEST(StudySpeedAccuracyTest, SeededSettingsShiftsInReferenceSdsByHand) {
   EXPECT_TRUE(Missing(st, 2, "q_rms"));
   for (int i = 0; i < 3; ++i) EXPECT_EQ(Num(st, i, "pareto"), 1) << i;
   const auto& sh = Table(*r, "shifts");
-  bool seen = false;
-  for (int i = 0; i < sh.rows_size(); ++i) {
-    if (Text(sh, i, "setting") != "numerics.time_step_factor=0.2" ||
-        Text(sh, i, "quantity") != "q_crit")
-      continue;
-    seen = true;
-    EXPECT_NEAR(Num(sh, i, "mean"), 102, 1e-9);
-    EXPECT_NEAR(Num(sh, i, "sd"), 10, 1e-9);
-    EXPECT_NEAR(Num(sh, i, "ref_sd"), 10, 1e-9);
-    EXPECT_NEAR(Num(sh, i, "shift"), 2, 1e-9);
-    EXPECT_NEAR(Num(sh, i, "shift_sd"), 0.2, 1e-9);
-    EXPECT_NEAR(Num(sh, i, "se_sd"), std::sqrt(2.0 / 3.0), 1e-9);
-    EXPECT_NEAR(Num(sh, i, "shift_se"), 2.0 / std::sqrt(200.0 / 3.0), 1e-9);
-  }
-  EXPECT_TRUE(seen);
+  const int i = ShiftRow(sh, "numerics.time_step_factor=0.2", "q_crit");
+  ASSERT_GE(i, 0);
+  EXPECT_NEAR(Num(sh, i, "mean"), 102, 1e-9);
+  EXPECT_NEAR(Num(sh, i, "sd"), 10, 1e-9);
+  EXPECT_NEAR(Num(sh, i, "ref_sd"), 10, 1e-9);
+  EXPECT_NEAR(Num(sh, i, "shift"), 2, 1e-9);
+  EXPECT_NEAR(Num(sh, i, "shift_sd"), 0.2, 1e-9);
+  EXPECT_NEAR(Num(sh, i, "se_sd"), std::sqrt(2.0 / 3.0), 1e-9);
+  EXPECT_NEAR(Num(sh, i, "shift_se"), 2.0 / std::sqrt(200.0 / 3.0), 1e-9);
   // Seeded charts replace the per-job ones: shifts with error bars, one panel per quantity.
   ASSERT_EQ(r->charts_size(), 2);
   EXPECT_EQ(r->charts(0).y_error_column(), "se_sd");
@@ -754,15 +755,9 @@ TEST(StudySpeedAccuracyTest, APeakStrainOnTheSampleGridIsJudgedAgainstTheGrid) {
   auto r = Analyze(Req(v1::ANALYSIS_KIND_SPEED_ACCURACY), jobs);
   ASSERT_TRUE(r.ok()) << r.status().message();
   const auto& sh = Table(*r, "shifts");
-  bool seen = false;
-  for (int i = 0; i < sh.rows_size(); ++i) {
-    if (Text(sh, i, "setting") != "numerics.time_step_factor=0.05" ||
-        Text(sh, i, "quantity") != "eps_ax_peak")
-      continue;
-    seen = true;
-    EXPECT_NEAR(Num(sh, i, "shift_sd"), -6e-6 / (0.002 / std::sqrt(12.0)), 1e-9);
-  }
-  EXPECT_TRUE(seen);
+  const int i = ShiftRow(sh, "numerics.time_step_factor=0.05", "eps_ax_peak");
+  ASSERT_GE(i, 0);
+  EXPECT_NEAR(Num(sh, i, "shift_sd"), -6e-6 / (0.002 / std::sqrt(12.0)), 1e-9);
   EXPECT_EQ(Text(Table(*r, "settings"), 1, "worst_quantity"), "q_crit");
 }
 
