@@ -179,18 +179,21 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     p.mode = SweepMode::kOneAtATime;
     p.axes = {{"numerics.time_step_factor", {0.1, 0.2, 0.3, 0.4, 0.5}},
               {"numerics.skin_factor", {0.1, 1.0}},
-              {"servo_gain", {0.25, 1.0}},
-              {"compaction.max_wall_speed_m_s", {0.1, 2.0}},
+              // Around the job defaults (job_spec.cc WithDefaults): the compaction's memory
+              // servo at gain 1.0 (the ceiling) and cap 1 m/s, the shear's at gain 0.5.
+              {"compaction.servo_gain", {0.5, 0.75}},
+              {"compaction.max_wall_speed_m_s", {0.5, 2.0}},
+              {"shear.servo_gain", {0.25, 1.0}},
               {"sampling.strain_interval", {0.005, 0.01}},
               {"num_clumps", {std::round(n / 2.0), 2.0 * n}},
               {"shear.inertial_number", {2.5 * in, 5.0 * in, 10.0 * in}},
               {"seed", {1, 2, 3, 4, 5}}};
     p.description = fmt::format(
-        "speed-accuracy: reference N = {}, I_n = {:g}, dt factor 0.05, skin 0.3, servo gains "
-        "0.75 (compaction) and 0.5 (shear); each knob varied alone (dt factor, skin, servo gain, "
-        "wall-speed cap, sampling "
-        "interval, N, I_n), every setting at seeds 1-5 ({} jobs)",
-        n, in, 19 * 5);
+        "speed-accuracy: reference N = {}, I_n = {:g}, dt factor 0.05, skin 0.3, the default "
+        "servos (compaction: memory servo, gain 1.0, cap 1 m/s; shear: gain 0.5); each knob "
+        "varied alone (dt factor, skin, compaction gain and wall-speed cap, shear gain, "
+        "sampling interval, N, I_n), every setting at seeds 1-5 ({} jobs)",
+        n, in, 21 * 5);
   } else if (name == "stability") {
     p.base.set_num_clumps(200);
     p.base.mutable_numerics()->set_allow_supercritical_dt(true);

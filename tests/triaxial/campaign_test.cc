@@ -127,6 +127,27 @@ TEST(PresetTest, StudyPresetsAtFullScale) {
   }
 }
 
+// The speed-accuracy preset varies the compaction's servo and the shear's apart (their
+// defaults differ: gain 1.0 with the memory servo against 0.5), each alone, at 5 seeds.
+TEST(PresetTest, SpeedAccuracyVariesEachServoAlone) {
+  auto p = MakePreset("speed-accuracy");
+  ASSERT_TRUE(p.ok());
+  auto jobs = ExpandCampaign(p->base, p->axes, p->mode);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), 105u);  // 21 settings x 5 seeds
+  EXPECT_NE(p->description.find("105 jobs"), std::string::npos) << p->description;
+  int compaction_gain = 0, shear_gain = 0;
+  for (const auto& j : *jobs) {
+    const bool c = j.compaction().has_servo_gain() && j.compaction().servo_gain() != 1.0;
+    const bool s = j.shear().has_servo_gain() && j.shear().servo_gain() != 0.5;
+    EXPECT_FALSE(c && s) << "both servos varied in one job";
+    compaction_gain += c;
+    shear_gain += s;
+  }
+  EXPECT_EQ(compaction_gain, 10);  // {0.5, 0.75} x 5 seeds
+  EXPECT_EQ(shear_gain, 10);       // {0.25, 1.0} x 5 seeds
+}
+
 TEST(PresetTest, ScaledPresetsShrinkAndSaySo) {
   auto s2 = MakePreset("s2", 0.2);
   ASSERT_TRUE(s2.ok());
