@@ -186,6 +186,7 @@ int RunLabBench(const LabBenchArgs& a) {
   }
   // Warm up: one neighbour build (timed on its own: a static packing never needs one, but a
   // shear rebuilds every few hundred steps) and a few steps; then time.
+  if (a.near_fraction > 0.0) sim.set_near_fraction(a.near_fraction);
   const auto tb = std::chrono::steady_clock::now();
   sim.RebuildNeighborListsNow();
   const double build_s =
@@ -196,6 +197,7 @@ int RunLabBench(const LabBenchArgs& a) {
   }
   const auto phases0 = sim.phase_seconds();
   const int64_t rebuilds0 = sim.neighbor_rebuilds();
+  const int64_t near_rebuilds0 = sim.near_rebuilds();
   const auto t0 = std::chrono::steady_clock::now();
   if (Status s = sim.Step(a.steps); !s.ok()) {
     spdlog::error("{}", s.ToString());
@@ -229,6 +231,9 @@ int RunLabBench(const LabBenchArgs& a) {
     m.set_dt_s(sim.dt());
     m.set_skin_factor(a.skin_factor);
     m.set_neighbor_build_s(build_s);
+    m.set_near_fraction(sim.near_fraction());
+    m.set_near_pairs(sim.near_pairs());
+    m.set_near_rebuilds(sim.near_rebuilds() - near_rebuilds0);
     fmt::print("{}\n", v1::ToJson(m));
     return 0;
   }
@@ -243,6 +248,8 @@ int RunLabBench(const LabBenchArgs& a) {
              sim.neighbor_rebuilds() - rebuilds0, build_s * 1e3);
   fmt::print("  contacts per sphere       {:.3f}  ({} candidate pairs)\n", contacts_per_sphere,
              sim.candidate_pairs());
+  fmt::print("  near list                 {} pairs within {:g} of the skin; {} rebuilds timed\n",
+             sim.near_pairs(), sim.near_fraction(), sim.near_rebuilds() - near_rebuilds0);
   fmt::print("  memory per sphere         {:.0f} bytes\n", bytes_per_sphere);
   return 0;
 }

@@ -135,6 +135,10 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--threads", bench.threads, "engine threads");
   bench_cmd->add_option("--steps", bench.steps, "timed steps");
   bench_cmd->add_option("--skin", bench.skin_factor, "neighbour skin / smallest sphere radius");
+  bench_cmd
+      ->add_option("--near-fraction", bench.near_fraction,
+                   "the near list's size as a fraction of the skin, (0, 1]; 1: no near list")
+      ->check(CLI::Range(1e-3, 1.0));
   AddPressure(bench_cmd, "--pressure", &bench.pressure_pa, "confining pressure of the packing");
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
   bench_cmd->add_option("--export", bench.export_path,

@@ -22,7 +22,8 @@ Vec3 OmegaFromL(const Quat& q, const Vec3& inv_i, const Vec3& l) {
 }  // namespace
 
 void IntegrateFirstHalf(ParticleData& pd, int b_begin, int b_end, double dt,
-                        const std::vector<Vec3>& ref, double& max_disp2) {
+                        const std::vector<Vec3>& ref, double& max_disp2, const Vec3* near_ref,
+                        double* max_near2) {
   const double half = 0.5 * dt;
   for (int b = b_begin; b < b_end; ++b) {
     pd.vel[b] += pd.force[b] * (pd.inv_mass[b] * half);
@@ -43,7 +44,7 @@ void IntegrateFirstHalf(ParticleData& pd, int b_begin, int b_end, double dt,
     const Vec3 l_now = pd.angmom[b] + pd.torque[b] * half;
     pd.angvel_now[b] = pd.isotropic[b] ? Vec3(l_now * pd.inv_inertia[b].x())
                                        : OmegaFromL(pd.ori[b], pd.inv_inertia[b], l_now);
-    pd.UpdateSpheres(b, b + 1, ref, max_disp2);
+    pd.UpdateSpheres(b, b + 1, ref, max_disp2, near_ref, max_near2);
   }
 }
 

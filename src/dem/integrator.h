@@ -20,8 +20,10 @@
 
 namespace triax::dem {
 
+// max_disp2 (and *max_near2 when near_ref is given): ParticleData::UpdateSpheres.
 void IntegrateFirstHalf(ParticleData& pd, int b_begin, int b_end, double dt,
-                        const std::vector<Vec3>& ref, double& max_disp2);
+                        const std::vector<Vec3>& ref, double& max_disp2,
+                        const Vec3* near_ref = nullptr, double* max_near2 = nullptr);
 bool IntegrateSecondHalf(ParticleData& pd, int b_begin, int b_end, double dt);
 
 }  // namespace triax::dem

@@ -178,6 +178,68 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
 
   for (int s = 0; s < ns; ++s) sph_ref_[s] = Vec3(sph[s].x, sph[s].y, sph[s].z);
   for (int w = 0; w < nw; ++w) wall_ref_[w] = walls[w].point_m.dot(walls[w].normal);
+  BuildNear(pd, team);
+}
+
+bool NeighborList::NearNeedsRebuild(double max_near_disp2) const {
+  if (!near_valid_) return true;
+  if (near_fraction_ >= 1.0) return false;  // every candidate is in it
+  // A left-out pair was apart by near_skin; two spheres that each moved d close it by <= 2 d.
+  // The margin (0.98) keeps rounding in the distances away from the boundary.
+  const double near_skin = near_fraction_ * skin_;
+  return 2.0 * std::sqrt(max_near_disp2) > 0.98 * near_skin;
+}
+
+void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
+  ++near_rebuilds_;
+  const int ns = pd.num_spheres();
+  const SphereWorld* sph = pd.sph.data();
+  near_ref_.resize(ns);
+  const int threads = team.size();
+  thread_near_.resize(threads);
+  const int64_t np = static_cast<int64_t>(pairs.size());
+  const double near_skin = near_fraction_ * skin_;
+  const bool all = near_fraction_ >= 1.0;
+  team.Run([&](int member) {
+    int64_t s_begin = 0, s_end = 0;
+    ThreadTeam::Range(ns, member, threads, s_begin, s_end);
+    for (int64_t s = s_begin; s < s_end; ++s) near_ref_[s] = Vec3(sph[s].x, sph[s].y, sph[s].z);
+    int64_t p_begin = 0, p_end = 0;
+    ThreadTeam::Range(np, member, threads, p_begin, p_end);
+    std::vector<int32_t>& out = thread_near_[member];
+    out.clear();
+    for (int64_t i = p_begin; i < p_end; ++i) {
+      const SpherePair& p = pairs[i];
+      const SphereWorld& a = sph[p.a];
+      const SphereWorld& b = sph[p.b];
+      const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+      const double cut = a.r + b.r + near_skin;
+      if (all || (dx * dx + dy * dy) + dz * dz < cut * cut) {
+        out.push_back(static_cast<int32_t>(i));
+      } else {
+        ContactHistory& h = history[i];  // apart: what the pair loop would do this step
+        if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
+          h.ft.setZero();
+          h.f_n = 0.0;
+        }
+      }
+    }
+  });
+  size_t total = 0;
+  for (const auto& v : thread_near_) total += v.size();
+  near.resize(total);
+  size_t off = 0;
+  for (const auto& v : thread_near_) {
+    std::copy(v.begin(), v.end(), near.begin() + static_cast<std::ptrdiff_t>(off));
+    off += v.size();
+  }
+  near_valid_ = true;
+}
+
+void NeighborList::NearRange(int64_t p_begin, int64_t p_end, int64_t& k_begin,
+                             int64_t& k_end) const {
+  k_begin = std::lower_bound(near.begin(), near.end(), p_begin) - near.begin();
+  k_end = std::lower_bound(near.begin(), near.end(), p_end) - near.begin();
 }
 
 size_t NeighborList::MemoryBytes() const {
@@ -185,8 +247,9 @@ size_t NeighborList::MemoryBytes() const {
   size_t bytes = cap(pairs) + cap(history) + cap(wall_pairs) + cap(wall_history) + cap(old_pairs_) +
                  cap(old_history_) + cap(old_wall_pairs_) + cap(old_wall_history_) +
                  cap(cell_start_) + cap(cell_items_) + cap(sph_cell_) + cap(sph_ref_) +
-                 cap(wall_ref_);
+                 cap(wall_ref_) + cap(near) + cap(near_ref_);
   for (const auto& v : thread_pairs_) bytes += cap(v);
+  for (const auto& v : thread_near_) bytes += cap(v);
   for (const auto& v : thread_wall_pairs_) bytes += cap(v);
   return bytes;
 }

@@ -11,6 +11,19 @@
 //
 // Storage is split hot/cold: the topology (16 bytes a pair) that every step reads, and the
 // history (ContactHistory, 40 bytes) that touching pairs need.
+//
+// The near list: a list within the list. About half the candidates within the skin are apart
+// at any step, and reading their spheres and histories (and mispredicting the branch that
+// skips them) was a third of the pair loop. `near` holds, in increasing order, the indices of
+// the candidates closer than near_skin (a fraction of the skin) to touching at its last build;
+// the pair loop visits only those. A candidate left out is apart by at least near_skin, so it
+// cannot touch before some sphere has moved near_skin / 2 since that build (the rule
+// NearNeedsRebuild applies, with a margin, to the displacements UpdateSpheres measures against
+// near_ref); its history is cleared when it is left out, as the pair loop would clear it. The
+// near list is rebuilt from the candidates (one pass, no grid) at every Build() and whenever
+// the rule says, so it is derived state: not in the checkpoint, rebuilt after a restore. The
+// touching pairs are the same and are visited in the same order, so results are bit-identical
+// with and without it (tests/dem/neighbor_test.cc, NearListChangesNothingButTheWork).
 // Its checkpoint section is "neighbors" (snapshot.cc).
 //
 // Thread safety: Build() forks the given team; otherwise plain data owned by Simulation.
@@ -51,10 +64,27 @@ class NeighborList {
 
   const std::vector<Vec3>& sphere_ref() const { return sph_ref_; }
 
+  // The near list (above). fraction of the skin in (0, 1]; 1 keeps every candidate (the loop
+  // then visits the whole list, as before the near list existed).
+  void set_near_fraction(double fraction) {
+    near_fraction_ = fraction;
+    near_valid_ = false;
+  }
+  double near_fraction() const { return near_fraction_; }
+  bool near_valid() const { return near_valid_; }
+  // max_near_disp2: the largest squared sphere displacement since the near build (near_ref).
+  bool NearNeedsRebuild(double max_near_disp2) const;
+  void BuildNear(const ParticleData& pd, ThreadTeam& team);
+  const std::vector<Vec3>& near_ref() const { return near_ref_; }
+  int64_t near_rebuilds() const { return near_rebuilds_; }
+  // The entries of `near` whose pair index lies in [p_begin, p_end).
+  void NearRange(int64_t p_begin, int64_t p_end, int64_t& k_begin, int64_t& k_end) const;
+
   std::vector<SpherePair> pairs;
   std::vector<ContactHistory> history;
   std::vector<WallPair> wall_pairs;
   std::vector<ContactHistory> wall_history;
+  std::vector<int32_t> near;  // indices into pairs, increasing (valid when near_valid())
 
   int64_t rebuilds() const { return rebuilds_; }
   size_t MemoryBytes() const;
@@ -65,6 +95,11 @@ class NeighborList {
   int64_t rebuilds_ = 0;
   std::vector<Vec3> sph_ref_;     // sphere centres at the last build
   std::vector<double> wall_ref_;  // wall offsets along their normals at the last build
+  double near_fraction_ = 0.2;
+  bool near_valid_ = false;
+  int64_t near_rebuilds_ = 0;
+  std::vector<Vec3> near_ref_;  // sphere centres at the last near build
+  std::vector<std::vector<int32_t>> thread_near_;
   // Scratch, kept between builds.
   std::vector<SpherePair> old_pairs_;
   std::vector<ContactHistory> old_history_;

@@ -74,7 +74,7 @@ void ParticleData::UpdateOmega(int b) {
 }
 
 void ParticleData::UpdateSpheres(int b_begin, int b_end, const std::vector<Vec3>& ref,
-                                 double& max_disp2) {
+                                 double& max_disp2, const Vec3* near_ref, double* max_near2) {
   for (int b = b_begin; b < b_end; ++b) {
     const Mat3 r = ori[b].toRotationMatrix();
     for (int s = sph_begin[b]; s < sph_begin[b + 1]; ++s) {
@@ -83,6 +83,7 @@ void ParticleData::UpdateSpheres(int b_begin, int b_end, const std::vector<Vec3>
       sph[s].y = x.y();
       sph[s].z = x.z();
       max_disp2 = std::max(max_disp2, (x - ref[s]).squaredNorm());
+      if (near_ref) *max_near2 = std::max(*max_near2, (x - near_ref[s]).squaredNorm());
     }
   }
 }

@@ -56,8 +56,10 @@ struct ParticleData {
   // omega from L at the current orientation.
   void UpdateOmega(int b);
   // World positions of the member spheres of bodies [b_begin, b_end); max_disp2 gets the
-  // largest squared displacement since `ref` (the neighbour list's reference positions).
-  void UpdateSpheres(int b_begin, int b_end, const std::vector<Vec3>& ref, double& max_disp2);
+  // largest squared displacement since `ref` (the neighbour list's reference positions), and
+  // *max_near2 the same since near_ref when it is given (the near list's, neighbor_list.h).
+  void UpdateSpheres(int b_begin, int b_end, const std::vector<Vec3>& ref, double& max_disp2,
+                     const Vec3* near_ref = nullptr, double* max_near2 = nullptr);
   double KineticEnergy() const;
   // Mass used for a contact's damping (Material::effective_mass): the whole clump or the
   // member sphere.

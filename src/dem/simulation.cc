@@ -282,6 +282,7 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
   const double* tan_phi_pw = pd_.tan_phi_pw.data();
   const SpherePair* pairs = nl_.pairs.data();
   ContactHistory* hist = nl_.history.data();
+  const int32_t* near = nl_.near.data();
   const WallPair* wpairs = nl_.wall_pairs.data();
   ContactHistory* whist = nl_.wall_history.data();
   team_->Run([&](int member) {
@@ -297,18 +298,23 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
     bool through = false;
     int64_t p_begin = 0, p_end = 0;
     ThreadTeam::Range(np, member, threads, p_begin, p_end);
+    // Only the near list's candidates (neighbor_list.h), split at the same pair indices as the
+    // whole list, so that each member sums the same pairs in the same order with or without it.
+    int64_t q_begin = 0, q_end = 0;
+    nl_.NearRange(p_begin, p_end, q_begin, q_end);
     // Sphere pairs in blocks of 16 (pair_kernel.h; 16 and 8 lanes were faster than 64 on
     // the bench: the block stays in L1): A. gather the touching ones, B. compute,
     // C. scatter in pair order.
     PairBlock& blk = *acc.block;
     int64_t lane_pair[PairBlock::kLanes];
-    for (int64_t i = p_begin; i < p_end;) {
+    for (int64_t q = q_begin; q < q_end;) {
       // A1. The touching pairs (one that stopped touching has its history cleared). A
       // branch-free selection, an activity byte per pair (to skip reading the history of
       // pairs apart) and a packed per-body copy of the kinematics (one gather per body) were
       // each measured slower on the bench (docs/results.md).
       int m = 0;
-      for (; i < p_end && m < PairBlock::kLanes; ++i) {
+      for (; q < q_end && m < PairBlock::kLanes; ++q) {
+        const int64_t i = near[q];
         const SpherePair& p = pairs[i];
         const SphereWorld& sa = sph[p.a];
         const SphereWorld& sb = sph[p.b];
@@ -504,19 +510,27 @@ Status Simulation::Step(int64_t nsteps) {
       return Status::Cancelled("stop requested");
     }
     const auto t0 = Clock::now();
+    const Vec3* near_ref = nl_.near_valid() ? nl_.near_ref().data() : nullptr;
     team_->Run([&](int member) {
-      double max_disp2 = 0.0;
+      double max_disp2 = 0.0, max_near2 = 0.0;
       int64_t b_begin = 0, b_end = 0;
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
       IntegrateFirstHalf(pd_, static_cast<int>(b_begin), static_cast<int>(b_end), dt,
-                         nl_.sphere_ref(), max_disp2);
+                         nl_.sphere_ref(), max_disp2, near_ref, &max_near2);
       acc_[member].max_disp2 = max_disp2;
+      acc_[member].max_near2 = max_near2;
     });
-    double max_disp2 = 0.0;
-    for (const ThreadAccum& a : acc_) max_disp2 = std::max(max_disp2, a.max_disp2);
+    double max_disp2 = 0.0, max_near2 = 0.0;
+    for (const ThreadAccum& a : acc_) {
+      max_disp2 = std::max(max_disp2, a.max_disp2);
+      max_near2 = std::max(max_near2, a.max_near2);
+    }
     for (Wall& w : walls_) w.point_m += w.velocity_m_s * dt;
     const auto t1 = Clock::now();
-    if (nl_.NeedsRebuild(max_disp2, walls_)) RebuildNeighbors();
+    if (nl_.NeedsRebuild(max_disp2, walls_))
+      RebuildNeighbors();  // also rebuilds the near list
+    else if (nl_.NearNeedsRebuild(max_near2))
+      nl_.BuildNear(pd_, *team_);
     const auto t2 = Clock::now();
     ComputeForces(dt);
     const auto t3 = Clock::now();

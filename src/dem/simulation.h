@@ -218,6 +218,12 @@ class Simulation {
   double UnbalancedForce() const;
   int64_t neighbor_rebuilds() const { return nl_.rebuilds(); }
   int64_t candidate_pairs() const { return static_cast<int64_t>(nl_.pairs.size()); }
+  // The near list (neighbor_list.h): a pure speed setting, results do not depend on it. Not
+  // in the checkpoint (a restored simulation has the default, 0.2).
+  void set_near_fraction(double fraction) { nl_.set_near_fraction(fraction); }
+  double near_fraction() const { return nl_.near_fraction(); }
+  int64_t near_pairs() const { return static_cast<int64_t>(nl_.near.size()); }
+  int64_t near_rebuilds() const { return nl_.near_rebuilds(); }
   // Seconds spent since Initialize in: neighbour search, forces, integration.
   std::array<double, 3> phase_seconds() const { return phase_s_; }
   // Bytes held by the engine's arrays (capacity), for the bench's bytes-per-sphere figure.
@@ -243,7 +249,7 @@ class Simulation {
     std::vector<double> wall_stiffness;
     std::vector<int> wall_contacts;
     double e_damp = 0, e_slip = 0, e_elastic = 0, wall_power = 0, max_overlap_ratio = 0;
-    double max_disp2 = 0;
+    double max_disp2 = 0, max_near2 = 0;
     bool through_wall = false;
     bool finite = true;
     std::shared_ptr<PairBlock> block;  // the pair loop's SoA scratch (pair_kernel.h)

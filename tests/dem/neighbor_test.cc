@@ -62,5 +62,36 @@ TEST(NeighborTest, SkinChangesRebuildsButNotTheTrajectory) {
   EXPECT_GT(fine->Energy().slip_j, 0.0);  // friction was at work
 }
 
+// The near list (neighbor_list.h) visits only the candidates close to touching; the pairs it
+// leaves out cannot touch before it is rebuilt, so the trajectory, the energies and the
+// contact count must be bit-identical to the whole list's, at one thread and at two.
+TEST(NeighborTest, NearListChangesNothingButTheWork) {
+  for (int threads : {1, 2}) {
+    auto whole = FrictionalGas(0.6, threads);
+    auto near = FrictionalGas(0.6, threads);
+    whole->set_near_fraction(1.0);
+    near->set_near_fraction(0.05);
+    for (int k = 0; k < 16; ++k) {
+      ASSERT_TRUE(whole->Step(250).ok());
+      ASSERT_TRUE(near->Step(250).ok());
+      EXPECT_EQ(near->Contacts().sphere_contacts, whole->Contacts().sphere_contacts);
+      EXPECT_EQ(near->Contacts().sphere_contacts, BruteForceContacts(*near));
+    }
+    EXPECT_LT(near->near_pairs(), whole->near_pairs());  // it did leave pairs out
+    EXPECT_EQ(whole->near_pairs(), whole->candidate_pairs());
+    EXPECT_GT(near->near_rebuilds(), 3 * near->neighbor_rebuilds());  // and was rebuilt
+    EXPECT_EQ(near->neighbor_rebuilds(), whole->neighbor_rebuilds());
+    for (int b = 0; b < whole->num_bodies(); ++b) {
+      ASSERT_EQ(near->position(b), whole->position(b)) << threads << " threads, body " << b;
+      ASSERT_EQ(near->velocity(b), whole->velocity(b)) << threads << " threads, body " << b;
+      ASSERT_EQ(near->angular_momentum(b), whole->angular_momentum(b)) << "body " << b;
+    }
+    EXPECT_EQ(near->Energy().damping_j, whole->Energy().damping_j);
+    EXPECT_EQ(near->Energy().slip_j, whole->Energy().slip_j);
+    EXPECT_EQ(near->Energy().elastic_j, whole->Energy().elastic_j);
+    EXPECT_GT(near->Energy().slip_j, 0.0);
+  }
+}
+
 }  // namespace
 }  // namespace triax::dem
