@@ -228,6 +228,7 @@ void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
   size_t total = 0;
   for (const auto& v : thread_near_) total += v.size();
   near.resize(total);
+  near_live.assign(total, 1);  // unknown until the next evaluation
   size_t off = 0;
   for (const auto& v : thread_near_) {
     std::copy(v.begin(), v.end(), near.begin() + static_cast<std::ptrdiff_t>(off));
@@ -247,7 +248,7 @@ size_t NeighborList::MemoryBytes() const {
   size_t bytes = cap(pairs) + cap(history) + cap(wall_pairs) + cap(wall_history) + cap(old_pairs_) +
                  cap(old_history_) + cap(old_wall_pairs_) + cap(old_wall_history_) +
                  cap(cell_start_) + cap(cell_items_) + cap(sph_cell_) + cap(sph_ref_) +
-                 cap(wall_ref_) + cap(near) + cap(near_ref_);
+                 cap(wall_ref_) + cap(near) + cap(near_live) + cap(near_ref_);
   for (const auto& v : thread_pairs_) bytes += cap(v);
   for (const auto& v : thread_near_) bytes += cap(v);
   for (const auto& v : thread_wall_pairs_) bytes += cap(v);

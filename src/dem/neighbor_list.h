@@ -85,6 +85,10 @@ class NeighborList {
   std::vector<WallPair> wall_pairs;
   std::vector<ContactHistory> wall_history;
   std::vector<int32_t> near;  // indices into pairs, increasing (valid when near_valid())
+  // Per near entry: 0 when the pair's history is known to be cleared (it was apart at its last
+  // evaluation), so that the pair loop need not read the history of a pair that stays apart
+  // (a cache miss per pair); 1 when it may hold a force.
+  std::vector<uint8_t> near_live;
 
   int64_t rebuilds() const { return rebuilds_; }
   size_t MemoryBytes() const;
