@@ -95,9 +95,14 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
   }
   for (int c = 0; c < ncells; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_items_.resize(ns);
+  cell_sph_.resize(ns);
   {
     std::vector<int32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (int s = 0; s < ns; ++s) cell_items_[fill[sph_cell_[s]]++] = s;
+    for (int s = 0; s < ns; ++s) {
+      const int32_t k = fill[sph_cell_[s]]++;
+      cell_items_[k] = s;  // increasing within each cell
+      cell_sph_[k] = sph[s];
+    }
   }
 
   old_pairs_.swap(pairs);
@@ -125,13 +130,18 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
         for (int y = std::max(0, cy - 1); y <= std::min(ny - 1, cy + 1); ++y)
           for (int x = std::max(0, cx - 1); x <= std::min(nx - 1, cx + 1); ++x) {
             const int cc = (z * ny + y) * nx + x;
-            for (int k = cell_start_[cc]; k < cell_start_[cc + 1]; ++k) {
-              const int b = cell_items_[k];
-              if (b <= a || pd.sph_body[b] == body_a) continue;
-              const SphereWorld& sb = sph[b];
+            // A cell's items are in increasing sphere order: start past a (pairs a < b), and
+            // read the spheres from their cell-ordered copy (contiguous).
+            const int32_t* items = cell_items_.data();
+            const int k_end = cell_start_[cc + 1];
+            const int k0 = static_cast<int>(
+                std::upper_bound(items + cell_start_[cc], items + k_end, a) - items);
+            for (int k = k0; k < k_end; ++k) {
+              const SphereWorld& sb = cell_sph_[k];
               const double dx = sa.x - sb.x, dy = sa.y - sb.y, dz = sa.z - sb.z;
               const double cut = sa.r + sb.r + skin;
-              if (dx * dx + dy * dy + dz * dz < cut * cut) {
+              const int b = items[k];
+              if (dx * dx + dy * dy + dz * dz < cut * cut && pd.sph_body[b] != body_a) {
                 if (nlocal == 512) {  // flush (never seen: ~10 candidates a sphere)
                   std::sort(local, local + nlocal);
                   for (int i = 0; i < nlocal; ++i)
@@ -228,7 +238,6 @@ void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
   size_t total = 0;
   for (const auto& v : thread_near_) total += v.size();
   near.resize(total);
-  near_live.assign(total, 1);  // unknown until the next evaluation
   size_t off = 0;
   for (const auto& v : thread_near_) {
     std::copy(v.begin(), v.end(), near.begin() + static_cast<std::ptrdiff_t>(off));
@@ -247,8 +256,8 @@ size_t NeighborList::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   size_t bytes = cap(pairs) + cap(history) + cap(wall_pairs) + cap(wall_history) + cap(old_pairs_) +
                  cap(old_history_) + cap(old_wall_pairs_) + cap(old_wall_history_) +
-                 cap(cell_start_) + cap(cell_items_) + cap(sph_cell_) + cap(sph_ref_) +
-                 cap(wall_ref_) + cap(near) + cap(near_live) + cap(near_ref_);
+                 cap(cell_start_) + cap(cell_items_) + cap(cell_sph_) + cap(sph_cell_) +
+                 cap(sph_ref_) + cap(wall_ref_) + cap(near) + cap(near_ref_);
   for (const auto& v : thread_pairs_) bytes += cap(v);
   for (const auto& v : thread_near_) bytes += cap(v);
   for (const auto& v : thread_wall_pairs_) bytes += cap(v);

@@ -15,7 +15,7 @@
 // The near list: a list within the list. About half the candidates within the skin are apart
 // at any step, and reading their spheres and histories (and mispredicting the branch that
 // skips them) was a third of the pair loop. `near` holds, in increasing order, the indices of
-// the candidates closer than near_skin (a fraction of the skin) to touching at its last build;
+// the candidates closer than near_skin (0.1 of the skin by default) to touching at its last build;
 // the pair loop visits only those. A candidate left out is apart by at least near_skin, so it
 // cannot touch before some sphere has moved near_skin / 2 since that build (the rule
 // NearNeedsRebuild applies, with a margin, to the displacements UpdateSpheres measures against
@@ -85,10 +85,6 @@ class NeighborList {
   std::vector<WallPair> wall_pairs;
   std::vector<ContactHistory> wall_history;
   std::vector<int32_t> near;  // indices into pairs, increasing (valid when near_valid())
-  // Per near entry: 0 when the pair's history is known to be cleared (it was apart at its last
-  // evaluation), so that the pair loop need not read the history of a pair that stays apart
-  // (a cache miss per pair); 1 when it may hold a force.
-  std::vector<uint8_t> near_live;
 
   int64_t rebuilds() const { return rebuilds_; }
   size_t MemoryBytes() const;
@@ -99,7 +95,7 @@ class NeighborList {
   int64_t rebuilds_ = 0;
   std::vector<Vec3> sph_ref_;     // sphere centres at the last build
   std::vector<double> wall_ref_;  // wall offsets along their normals at the last build
-  double near_fraction_ = 0.2;
+  double near_fraction_ = 0.1;
   bool near_valid_ = false;
   int64_t near_rebuilds_ = 0;
   std::vector<Vec3> near_ref_;  // sphere centres at the last near build
@@ -110,6 +106,7 @@ class NeighborList {
   std::vector<WallPair> old_wall_pairs_;
   std::vector<ContactHistory> old_wall_history_;
   std::vector<int32_t> cell_start_, cell_items_, sph_cell_;
+  std::vector<SphereWorld> cell_sph_;  // the spheres in cell_items_ order
   std::vector<std::vector<SpherePair>> thread_pairs_;
   std::vector<std::vector<WallPair>> thread_wall_pairs_;
   std::vector<std::vector<int64_t>> thread_new_;

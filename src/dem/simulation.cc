@@ -283,7 +283,6 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
   const SpherePair* pairs = nl_.pairs.data();
   ContactHistory* hist = nl_.history.data();
   const int32_t* near = nl_.near.data();
-  uint8_t* near_live = nl_.near_live.data();
   const WallPair* wpairs = nl_.wall_pairs.data();
   ContactHistory* whist = nl_.wall_history.data();
   team_->Run([&](int member) {
@@ -323,17 +322,13 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
         const double rsum = sa.r + sb.r;
         const double d2 = (dx * dx + dy * dy) + dz * dz;
         if (d2 >= rsum * rsum) {
-          if (near_live[q]) {  // it may have touched: clear its history (once)
-            ContactHistory& h = hist[i];
-            if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
-              h.ft.setZero();
-              h.f_n = 0.0;
-            }
-            near_live[q] = 0;
+          ContactHistory& h = hist[i];
+          if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
+            h.ft.setZero();
+            h.f_n = 0.0;
           }
           continue;
         }
-        near_live[q] = 1;
         blk.dx[m] = dx;
         blk.dy[m] = dy;
         blk.dz[m] = dz;

@@ -219,7 +219,7 @@ class Simulation {
   int64_t neighbor_rebuilds() const { return nl_.rebuilds(); }
   int64_t candidate_pairs() const { return static_cast<int64_t>(nl_.pairs.size()); }
   // The near list (neighbor_list.h): a pure speed setting, results do not depend on it. Not
-  // in the checkpoint (a restored simulation has the default, 0.2).
+  // in the checkpoint (a restored simulation has the default, 0.1).
   void set_near_fraction(double fraction) { nl_.set_near_fraction(fraction); }
   double near_fraction() const { return nl_.near_fraction(); }
   int64_t near_pairs() const { return static_cast<int64_t>(nl_.near.size()); }
