@@ -569,7 +569,9 @@ TEST_F(E2eTest, CampaignSurvivesKillNineAndTheCliFollowsListsAndCancels) {
   EXPECT_NE(out.find("FAILED_PRECONDITION"), std::string::npos) << out;
 
   // A second campaign cancelled while it runs: every job ends CANCELLED, the watch exits 1.
-  out = Cli("campaign submit " + file + " --name doomed -q", &rc);
+  // Its jobs shear 10x slower than Medium's (I_n 5e-4): with the near list a Medium job can
+  // complete inside the 300 ms before the cancel (seen in CI: "1/3 completed, 2 cancelled").
+  out = Cli("campaign submit " + file + " --name doomed --set shear.inertial_number=5e-4 -q", &rc);
   ASSERT_EQ(rc, 0) << out;
   const std::string cid2 = out.substr(out.find("c-"), 14);
   std::this_thread::sleep_for(300ms);
