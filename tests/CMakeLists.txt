@@ -80,4 +80,4 @@ endif()
 add_test(NAME browser_e2e
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser_test.py
                  --triaxd $<TARGET_FILE:triaxd> --triax $<TARGET_FILE:triax>)
-set_tests_properties(browser_e2e PROPERTIES LABELS browser TIMEOUT 300)
+set_tests_properties(browser_e2e PROPERTIES LABELS browser TIMEOUT 600)

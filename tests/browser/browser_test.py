@@ -277,7 +277,7 @@ def check_pages(args, tmp):
         no_alert(drv)
         # The point count grows while the job runs.
         seen = []
-        end = time.time() + 120
+        end = time.time() + 300  # sanitizer builds run the job ~10x slower
         while time.time() < end:
             state, pts = text(drv, "job-state"), text(drv, "points")
             if state == "RUNNING" and pts.isdigit():
@@ -371,7 +371,9 @@ def main():
     ap.add_argument("--triaxd", required=True)
     ap.add_argument("--triax", required=True)
     ap.add_argument("--screenshots", default="")
-    ap.add_argument("--clumps", type=int, default=150)  # ~10 s of running: enough to see it grow
+    # ~15 s of running: enough to see it grow (150 clumps became too few once the near list
+    # made the engine ~25 % faster: the job ended before the page saw its points grow twice)
+    ap.add_argument("--clumps", type=int, default=250)
     ap.add_argument("--stop-strain", type=float, default=0.5)  # ~15 s here, a margin elsewhere
     ap.add_argument("--campaign-clumps", type=int, default=30)
     ap.add_argument("--keep", action="store_true", help="keep the temporary folder")
