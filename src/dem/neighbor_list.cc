@@ -227,11 +227,7 @@ void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
       if (all || (dx * dx + dy * dy) + dz * dz < cut * cut) {
         out.push_back(static_cast<int32_t>(i));
       } else {
-        ContactHistory& h = history[i];  // apart: what the pair loop would do this step
-        if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
-          h.ft.setZero();
-          h.f_n = 0.0;
-        }
+        history[i].ClearForces();  // apart: what the pair loop would do this step
       }
     }
   });

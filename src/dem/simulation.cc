@@ -322,11 +322,7 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
         const double rsum = sa.r + sb.r;
         const double d2 = (dx * dx + dy * dy) + dz * dz;
         if (d2 >= rsum * rsum) {
-          ContactHistory& h = hist[i];
-          if (h.f_n != 0.0 || h.ft.x() != 0.0 || h.ft.y() != 0.0 || h.ft.z() != 0.0) {
-            h.ft.setZero();
-            h.f_n = 0.0;
-          }
+          hist[i].ClearForces();
           continue;
         }
         blk.dx[m] = dx;
