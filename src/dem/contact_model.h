@@ -51,12 +51,15 @@ struct ContactHistory {
   double f_n = 0.0;        // normal force at the last evaluation [N] (0: not touching)
   Vec3 ft = Vec3::Zero();  // tangential force history [N] on the first sphere
 
-  // A pair found apart: its forces cleared (c kept), written only if it held one.
-  void ClearForces() {
+  // A pair found apart: its forces cleared (c kept), written only if it held one; true if
+  // it did.
+  bool ClearForces() {
     if (f_n != 0.0 || ft.x() != 0.0 || ft.y() != 0.0 || ft.z() != 0.0) {
       ft.setZero();
       f_n = 0.0;
+      return true;
     }
+    return false;
   }
 };
 

@@ -35,6 +35,18 @@ void CarryOver(const std::vector<Pair>& src, size_t offset, const std::vector<Pa
   }
 }
 
+// Sizes v to n, its old contents dropped (every caller rewrites all n entries). Grown with
+// 1/16 headroom and shrunk when it holds more than 1/4 slack, not resize's doubling, so that
+// the lists' memory follows their size through a compaction (1 KB per sphere is a target).
+template <typename T>
+void FitTo(std::vector<T>& v, size_t n) {
+  if (v.capacity() < n || v.capacity() > n + n / 4) {
+    std::vector<T>().swap(v);
+    v.reserve(n + n / 16);
+  }
+  v.resize(n);
+}
+
 }  // namespace
 
 void NeighborList::Reset(const ParticleData& pd, const std::vector<Wall>& walls) {
@@ -106,6 +118,8 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
   }
 
   old_pairs_.swap(pairs);
+  StoreNear();
+  near_valid_ = false;
   old_history_.swap(history);
   old_wall_pairs_.swap(wall_pairs);
   old_wall_history_.swap(wall_history);
@@ -168,10 +182,10 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
     off[t + 1] = off[t] + thread_pairs_[t].size();
     woff[t + 1] = woff[t] + thread_wall_pairs_[t].size();
   }
-  pairs.resize(off[threads]);
-  history.resize(off[threads]);
-  wall_pairs.resize(woff[threads]);
-  wall_history.resize(woff[threads]);
+  FitTo(pairs, off[threads]);
+  FitTo(history, off[threads]);
+  FitTo(wall_pairs, woff[threads]);
+  FitTo(wall_history, woff[threads]);
   std::vector<std::vector<int64_t>> wall_new(threads);
   team.Run([&](int member) {
     CarryOver(thread_pairs_[member], off[member], old_pairs_, old_history_, pairs, history,
@@ -186,6 +200,10 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
     for (int64_t i : wall_new[t])
       wall_history[i] = new_contact(wall_pairs[i].sphere, wall_pairs[i].wall, true);
 
+  // The old lists are not kept for the next build (~56 bytes a candidate: 200 bytes a sphere
+  // in a dense packing); allocating them afresh costs little against the search.
+  std::vector<SpherePair>().swap(old_pairs_);
+  std::vector<ContactHistory>().swap(old_history_);
   for (int s = 0; s < ns; ++s) sph_ref_[s] = Vec3(sph[s].x, sph[s].y, sph[s].z);
   for (int w = 0; w < nw; ++w) wall_ref_[w] = walls[w].point_m.dot(walls[w].normal);
   BuildNear(pd, team);
@@ -200,8 +218,21 @@ bool NeighborList::NearNeedsRebuild(double max_near_disp2) const {
   return 2.0 * std::sqrt(max_near_disp2) > 0.98 * near_skin;
 }
 
+void NeighborList::StoreNear() {
+  if (!near_valid_) return;
+  for (size_t k = 0; k < near.size(); ++k) history[near[k]] = near_history[k];
+}
+
+std::vector<ContactHistory> NeighborList::CurrentHistory() const {
+  std::vector<ContactHistory> h = history;
+  if (near_valid_)
+    for (size_t k = 0; k < near.size(); ++k) h[near[k]] = near_history[k];
+  return h;
+}
+
 void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
   ++near_rebuilds_;
+  StoreNear();
   const int ns = pd.num_spheres();
   const SphereWorld* sph = pd.sph.data();
   near_ref_.resize(ns);
@@ -233,12 +264,22 @@ void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
   });
   size_t total = 0;
   for (const auto& v : thread_near_) total += v.size();
-  near.resize(total);
+  FitTo(near, total);
+  FitTo(near_pairs, total);
+  FitTo(near_history, total);
   size_t off = 0;
   for (const auto& v : thread_near_) {
     std::copy(v.begin(), v.end(), near.begin() + static_cast<std::ptrdiff_t>(off));
     off += v.size();
   }
+  team.Run([&](int member) {
+    int64_t k_begin = 0, k_end = 0;
+    ThreadTeam::Range(static_cast<int64_t>(total), member, threads, k_begin, k_end);
+    for (int64_t k = k_begin; k < k_end; ++k) {
+      near_pairs[k] = pairs[near[k]];
+      near_history[k] = history[near[k]];
+    }
+  });
   near_valid_ = true;
 }
 
@@ -253,7 +294,8 @@ size_t NeighborList::MemoryBytes() const {
   size_t bytes = cap(pairs) + cap(history) + cap(wall_pairs) + cap(wall_history) + cap(old_pairs_) +
                  cap(old_history_) + cap(old_wall_pairs_) + cap(old_wall_history_) +
                  cap(cell_start_) + cap(cell_items_) + cap(cell_sph_) + cap(sph_cell_) +
-                 cap(sph_ref_) + cap(wall_ref_) + cap(near) + cap(near_ref_);
+                 cap(sph_ref_) + cap(wall_ref_) + cap(near) + cap(near_ref_) + cap(near_pairs) +
+                 cap(near_history);
   for (const auto& v : thread_pairs_) bytes += cap(v);
   for (const auto& v : thread_near_) bytes += cap(v);
   for (const auto& v : thread_wall_pairs_) bytes += cap(v);

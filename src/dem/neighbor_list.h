@@ -85,6 +85,28 @@ class NeighborList {
   std::vector<WallPair> wall_pairs;
   std::vector<ContactHistory> wall_history;
   std::vector<int32_t> near;  // indices into pairs, increasing (valid when near_valid())
+  // Copies of pairs[near[k]] and of their histories, in near order, for the pair loop to read
+  // in sequence (+11 % on the bench against reading pairs[near[k]] and history[near[k]]).
+  // While near_valid(), near_history is where the near pairs' histories live and `history`
+  // holds stale values for them (the other candidates are apart: their forces are zero in
+  // `history`). Read histories through ForEachPair or CurrentHistory, never `history`
+  // directly; Build and BuildNear store near_history back first (StoreNear).
+  std::vector<SpherePair> near_pairs;
+  std::vector<ContactHistory> near_history;
+
+  // Calls f(pair, history) for each candidate that may hold a force, in increasing pair
+  // index: the near entries while near_valid(), otherwise all (the others are apart and their
+  // forces zero, so sums over touching pairs come out the same either way).
+  template <typename F>
+  void ForEachPair(F&& f) const {
+    if (near_valid_) {
+      for (size_t k = 0; k < near.size(); ++k) f(near_pairs[k], near_history[k]);
+    } else {
+      for (size_t i = 0; i < pairs.size(); ++i) f(pairs[i], history[i]);
+    }
+  }
+  // Every candidate's history, current (the checkpoint's copy).
+  std::vector<ContactHistory> CurrentHistory() const;
 
   int64_t rebuilds() const { return rebuilds_; }
   size_t MemoryBytes() const;
@@ -100,7 +122,9 @@ class NeighborList {
   int64_t near_rebuilds_ = 0;
   std::vector<Vec3> near_ref_;  // sphere centres at the last near build
   std::vector<std::vector<int32_t>> thread_near_;
-  // Scratch, kept between builds.
+  void StoreNear();  // near_history back into history
+  // Scratch: the old sphere-pair lists live only during a build (released after it); the
+  // rest is kept between builds.
   std::vector<SpherePair> old_pairs_;
   std::vector<ContactHistory> old_history_;
   std::vector<WallPair> old_wall_pairs_;

@@ -221,9 +221,10 @@ void Simulation::SetUpThreads() {
   const int n = num_bodies();
   team_ = std::make_unique<ThreadTeam>(options_.threads);
   acc_.assign(options_.threads, ThreadAccum{});
-  for (ThreadAccum& a : acc_) {
+  for (size_t t = 0; t < acc_.size(); ++t) {
+    ThreadAccum& a = acc_[t];
     a.block = std::make_shared<PairBlock>();
-    if (options_.threads > 1) {
+    if (t > 0) {  // member 0 sums into pd_.force / pd_.torque (ComputeForcesWith)
       a.force.assign(n, Vec3::Zero());
       a.torque.assign(n, Vec3::Zero());
     }
@@ -280,15 +281,17 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
   const Vec3* angvel_now = pd_.angvel_now.data();
   const double* tan_phi_pp = pd_.tan_phi_pp.data();
   const double* tan_phi_pw = pd_.tan_phi_pw.data();
-  const SpherePair* pairs = nl_.pairs.data();
-  ContactHistory* hist = nl_.history.data();
-  const int32_t* near = nl_.near.data();
+  // The near list's own copies, in its order (neighbor_list.h): the loop reads them in sequence.
+  const SpherePair* npairs = nl_.near_pairs.data();
+  ContactHistory* nhist = nl_.near_history.data();
   const WallPair* wpairs = nl_.wall_pairs.data();
   ContactHistory* whist = nl_.wall_history.data();
   team_->Run([&](int member) {
     ThreadAccum& acc = acc_[member];
-    Vec3* f = threads == 1 ? pd_.force.data() : acc.force.data();
-    Vec3* tq = threads == 1 ? pd_.torque.data() : acc.torque.data();
+    // Member 0 sums straight into the bodies' arrays, the others into their own buffers,
+    // added to it below in member order (the same sums as adding all buffers in that order).
+    Vec3* f = member == 0 ? pd_.force.data() : acc.force.data();
+    Vec3* tq = member == 0 ? pd_.torque.data() : acc.torque.data();
     std::fill(f, f + n, Vec3::Zero());
     std::fill(tq, tq + n, Vec3::Zero());
     std::fill(acc.wall_force.begin(), acc.wall_force.end(), Vec3::Zero());
@@ -314,15 +317,14 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
       // each measured slower on the bench (docs/results.md).
       int m = 0;
       for (; q < q_end && m < PairBlock::kLanes; ++q) {
-        const int64_t i = near[q];
-        const SpherePair& p = pairs[i];
+        const SpherePair& p = npairs[q];
         const SphereWorld& sa = sph[p.a];
         const SphereWorld& sb = sph[p.b];
         const double dx = sa.x - sb.x, dy = sa.y - sb.y, dz = sa.z - sb.z;
         const double rsum = sa.r + sb.r;
         const double d2 = (dx * dx + dy * dy) + dz * dz;
         if (d2 >= rsum * rsum) {
-          hist[i].ClearForces();
+          nhist[q].ClearForces();
           continue;
         }
         blk.dx[m] = dx;
@@ -335,13 +337,13 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
         blk.bz[m] = sb.z;
         blk.br[m] = sb.r;
         blk.ar[m] = sa.r;
-        lane_pair[m++] = i;
+        lane_pair[m++] = q;
       }
       // A2. Gather the bodies' state and the histories of the touching lanes.
       for (int k = 0; k < m; ++k) {
-        const int64_t pi = lane_pair[k];
-        const SpherePair& p = pairs[pi];
-        const ContactHistory& h = hist[pi];
+        const int64_t pq = lane_pair[k];
+        const SpherePair& p = npairs[pq];
+        const ContactHistory& h = nhist[pq];
         const int A = p.body_a, B = p.body_b;
         blk.pax[k] = pos[A].x();
         blk.pay[k] = pos[A].y();
@@ -385,11 +387,11 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
       model.EvaluateBlock(blk, m, dt);
       TorqueKernel(blk, m);
       for (int k = 0; k < m; ++k) {
-        const int64_t i = lane_pair[k];
-        ContactHistory& h = hist[i];
+        const int64_t pq = lane_pair[k];
+        ContactHistory& h = nhist[pq];
         h.f_n = blk.fn[k];
         h.ft = Vec3(blk.ftx[k], blk.fty[k], blk.ftz[k]);
-        const int A = pairs[i].body_a, B = pairs[i].body_b;
+        const int A = npairs[pq].body_a, B = npairs[pq].body_b;
         const Vec3 force(blk.fx[k], blk.fy[k], blk.fz[k]);
         f[A] += force;
         tq[A] += Vec3(blk.tax[k], blk.tay[k], blk.taz[k]);
@@ -457,7 +459,7 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
       int64_t b_begin = 0, b_end = 0;
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
       for (int64_t b = b_begin; b < b_end; ++b) {
-        Vec3 fs = acc_[0].force[b], ts = acc_[0].torque[b];
+        Vec3 fs = pd_.force[b], ts = pd_.torque[b];
         for (int t = 1; t < threads; ++t) {
           fs += acc_[t].force[b];
           ts += acc_[t].torque[b];
@@ -590,18 +592,16 @@ ContactStats Simulation::Contacts() const {
   std::vector<uint64_t> keys;
   double force_sum = 0.0;
   const std::vector<SphereWorld>& sph = pd_.sph;
-  for (size_t i = 0; i < nl_.pairs.size(); ++i) {
-    const SpherePair& p = nl_.pairs[i];
-    const ContactHistory& h = nl_.history[i];
+  nl_.ForEachPair([&](const SpherePair& p, const ContactHistory& h) {
     const SphereWorld& a = sph[p.a];
     const SphereWorld& b = sph[p.b];
     const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z, rs = a.r + b.r;
-    if (dx * dx + dy * dy + dz * dz >= rs * rs) continue;
+    if (dx * dx + dy * dy + dz * dz >= rs * rs) return;
     ++st.sphere_contacts;
     force_sum += std::sqrt(h.f_n * h.f_n + h.ft.squaredNorm());
     const uint64_t lo = std::min(p.body_a, p.body_b), hi = std::max(p.body_a, p.body_b);
     keys.push_back(lo << 32 | hi);
-  }
+  });
   std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
   st.particle_contacts = static_cast<int64_t>(keys.size());
@@ -637,14 +637,13 @@ ContactStats Simulation::Contacts() const {
 std::vector<TouchingContact> Simulation::TouchingContacts() const {
   std::vector<TouchingContact> out;
   const std::vector<SphereWorld>& sph = pd_.sph;
-  for (size_t i = 0; i < nl_.pairs.size(); ++i) {
-    const SpherePair& p = nl_.pairs[i];
+  nl_.ForEachPair([&](const SpherePair& p, const ContactHistory& h) {
     const SphereWorld& a = sph[p.a];
     const SphereWorld& b = sph[p.b];
     const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z, rs = a.r + b.r;
-    if (dx * dx + dy * dy + dz * dz >= rs * rs) continue;
-    out.push_back({p.a, p.b, false, std::abs(nl_.history[i].f_n)});
-  }
+    if (dx * dx + dy * dy + dz * dz >= rs * rs) return;
+    out.push_back({p.a, p.b, false, std::abs(h.f_n)});
+  });
   for (size_t i = 0; i < nl_.wall_pairs.size(); ++i) {
     const WallPair& p = nl_.wall_pairs[i];
     const SphereWorld& s = sph[p.sphere];
@@ -657,12 +656,14 @@ std::vector<TouchingContact> Simulation::TouchingContacts() const {
 double Simulation::UnbalancedForce() const {
   double contact_sum = 0.0;
   int64_t contacts = 0;
-  for (const std::vector<ContactHistory>* hs : {&nl_.history, &nl_.wall_history})
-    for (const ContactHistory& h : *hs)
-      if (h.f_n > 0.0 || h.ft.squaredNorm() > 0.0) {
-        contact_sum += std::sqrt(h.f_n * h.f_n + h.ft.squaredNorm());
-        ++contacts;
-      }
+  auto add = [&](const ContactHistory& h) {
+    if (h.f_n > 0.0 || h.ft.squaredNorm() > 0.0) {
+      contact_sum += std::sqrt(h.f_n * h.f_n + h.ft.squaredNorm());
+      ++contacts;
+    }
+  };
+  nl_.ForEachPair([&](const SpherePair&, const ContactHistory& h) { add(h); });
+  for (const ContactHistory& h : nl_.wall_history) add(h);
   if (contacts == 0 || contact_sum <= 0.0) return 0.0;
   double body_sum = 0.0;
   for (int b = 0; b < num_bodies(); ++b) body_sum += pd_.force[b].norm();

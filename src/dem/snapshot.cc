@@ -170,7 +170,7 @@ class SnapshotCodec {
       w.Vec(nl.sph_ref_);
       w.Vec(nl.wall_ref_);
       w.Vec(nl.pairs);
-      w.Vec(nl.history);
+      w.Vec(nl.CurrentHistory());
       w.Vec(nl.wall_pairs);
       w.Vec(nl.wall_history);
       section(kSecNeighbors, kNeighborsVersion, w.bytes());
@@ -298,6 +298,7 @@ class SnapshotCodec {
     {
       NeighborList& nl = s.nl_;
       Reader r(sec[4], 0, sec[4].size());
+      nl.near_valid_ = false;  // derived state: rebuilt on the next step
       r.Pod(nl.skin_);
       r.Pod(nl.rebuilds_);
       r.Vec(nl.sph_ref_);

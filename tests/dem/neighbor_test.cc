@@ -76,6 +76,17 @@ TEST(NeighborTest, NearListChangesNothingButTheWork) {
       ASSERT_TRUE(near->Step(250).ok());
       EXPECT_EQ(near->Contacts().sphere_contacts, whole->Contacts().sphere_contacts);
       EXPECT_EQ(near->Contacts().sphere_contacts, BruteForceContacts(*near));
+      // The histories as the analyses read them (the near list keeps its own copy).
+      EXPECT_EQ(near->Contacts().mean_contact_force_n, whole->Contacts().mean_contact_force_n);
+      EXPECT_EQ(near->UnbalancedForce(), whole->UnbalancedForce());
+      // And as the checkpoint stores them: a restored copy (near list not yet built) reads
+      // the same contact forces.
+      auto restored = Simulation::DeserializeState(near->SerializeState());
+      ASSERT_TRUE(restored.ok()) << restored.status().ToString();
+      const auto tc = near->TouchingContacts(), rc = (*restored)->TouchingContacts();
+      ASSERT_EQ(tc.size(), rc.size());
+      for (size_t i = 0; i < tc.size(); ++i)
+        EXPECT_EQ(tc[i].normal_force_n, rc[i].normal_force_n) << i;
     }
     EXPECT_LT(near->near_pairs(), whole->near_pairs());  // it did leave pairs out
     EXPECT_EQ(whole->near_pairs(), whole->candidate_pairs());
