@@ -261,13 +261,29 @@ void Simulation::RebuildNeighbors() {
             [this](int32_t a, int32_t b, bool wall) { return NewContact(a, b, wall); });
 }
 
-void Simulation::ComputeForces(double dt) {
-  std::visit([&](const auto& m) { ComputeForcesWith(m, dt); }, model_);
+void Simulation::ComputeForces(double dt, bool reduce) {
+  std::visit([&](const auto& m) { ComputeForcesWith(m, dt, reduce); }, model_);
+}
+
+void Simulation::ReduceBodyForces(int64_t b_begin, int64_t b_end) {
+  // The members' buffers added to member 0's sums in member order (a fixed order:
+  // bit-identical for a fixed thread count).
+  const int threads = Threads();
+  if (threads == 1) return;
+  for (int64_t b = b_begin; b < b_end; ++b) {
+    Vec3 fs = pd_.force[b], ts = pd_.torque[b];
+    for (int t = 1; t < threads; ++t) {
+      fs += acc_[t].force[b];
+      ts += acc_[t].torque[b];
+    }
+    pd_.force[b] = fs;
+    pd_.torque[b] = ts;
+  }
 }
 
 // The pair loop, once for every model.
 template <typename M>
-void Simulation::ComputeForcesWith(const M& model, double dt) {
+void Simulation::ComputeForcesWith(const M& model, double dt, bool reduce) {
   const int threads = Threads();
   const int n = num_bodies();
   const int nw = num_walls();
@@ -453,20 +469,11 @@ void Simulation::ComputeForcesWith(const M& model, double dt) {
     acc.max_overlap_ratio = max_ratio;
     acc.through_wall = through;
   });
-  if (threads > 1) {
-    // Sum the members' buffers in member order (fixed order: bit-identical for a fixed size).
+  if (threads > 1 && reduce) {
     team_->Run([&](int member) {
       int64_t b_begin = 0, b_end = 0;
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
-      for (int64_t b = b_begin; b < b_end; ++b) {
-        Vec3 fs = pd_.force[b], ts = pd_.torque[b];
-        for (int t = 1; t < threads; ++t) {
-          fs += acc_[t].force[b];
-          ts += acc_[t].torque[b];
-        }
-        pd_.force[b] = fs;
-        pd_.torque[b] = ts;
-      }
+      ReduceBodyForces(b_begin, b_end);
     });
   }
   double e_damp = 0, e_slip = 0, e_el = 0, wall_power = 0;
@@ -530,11 +537,13 @@ Status Simulation::Step(int64_t nsteps) {
     else if (nl_.NearNeedsRebuild(max_near2))
       nl_.BuildNear(pd_, *team_);
     const auto t2 = Clock::now();
-    ComputeForces(dt);
+    ComputeForces(dt, /*reduce=*/false);
     const auto t3 = Clock::now();
     team_->Run([&](int member) {
       int64_t b_begin = 0, b_end = 0;
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
+      // The force sums of this member's bodies first (one fork fewer than in ComputeForces).
+      ReduceBodyForces(b_begin, b_end);
       acc_[member].finite =
           IntegrateSecondHalf(pd_, static_cast<int>(b_begin), static_cast<int>(b_end), dt);
     });

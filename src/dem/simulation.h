@@ -260,9 +260,12 @@ class Simulation {
   void SetUpModel();    // model_ from material_
   void RebuildNeighbors();
   // Forces at the current state; dt [s] is the history increment (0: none, first evaluation).
-  void ComputeForces(double dt);
+  // reduce = false leaves the members' force buffers unsummed (ReduceBodyForces: Step does it
+  // in its second-half pass).
+  void ComputeForces(double dt, bool reduce = true);
+  void ReduceBodyForces(int64_t b_begin, int64_t b_end);
   template <typename M>
-  void ComputeForcesWith(const M& model, double dt);
+  void ComputeForcesWith(const M& model, double dt, bool reduce);
   // The history of a contact entering the neighbour list (serial, from the rebuild's merge).
   ContactHistory NewContact(int32_t sphere, int32_t other, bool wall);
   Status CheckHealth();
