@@ -1,5 +1,6 @@
 #include "dem/pair_kernel.h"
 
+#include <algorithm>
 #include <cmath>
 
 // Each kernel three times: AVX-512, AVX2 and the baseline, chosen by the loader (ifunc). All
@@ -43,6 +44,7 @@ TRIAX_CLONES void ContactGeometryKernel(PairBlock& b, int lanes) {
     b.ny[k] = ny;
     b.nz[k] = nz;
     b.delta[k] = delta;
+    b.overlap_ratio[k] = delta / std::min(b.ar[k], b.br[k]);
     b.aax[k] = aax;
     b.aay[k] = aay;
     b.aaz[k] = aaz;

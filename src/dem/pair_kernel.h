@@ -36,6 +36,7 @@ struct PairBlock {
   double c[kLanes], fn[kLanes], ftx[kLanes], fty[kLanes], ftz[kLanes];
   // Geometry (ContactGeometryKernel).
   double nx[kLanes], ny[kLanes], nz[kLanes], delta[kLanes];
+  double overlap_ratio[kLanes];  // delta / min(r_a, r_b), for the engine's overlap check
   double aax[kLanes], aay[kLanes], aaz[kLanes], abx[kLanes], aby[kLanes], abz[kLanes];  // arms
   double vrx[kLanes], vry[kLanes], vrz[kLanes], vn_now[kLanes], spin_n[kLanes];
   // Model outputs.

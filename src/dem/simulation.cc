@@ -416,7 +416,7 @@ void Simulation::ComputeForcesWith(const M& model, double dt, bool reduce) {
         e_damp += blk.e_damp[k];
         e_slip += blk.e_slip[k];
         e_el += blk.e_el[k];
-        max_ratio = std::max(max_ratio, blk.delta[k] / std::min(blk.ar[k], blk.br[k]));
+        max_ratio = std::max(max_ratio, blk.overlap_ratio[k]);
       }
     }
     ThreadTeam::Range(nwp, member, threads, p_begin, p_end);
