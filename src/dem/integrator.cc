@@ -25,37 +25,65 @@ void IntegrateFirstHalf(ParticleData& pd, int b_begin, int b_end, double dt,
                         const std::vector<Vec3>& ref, double& max_disp2, const Vec3* near_ref,
                         double* max_near2) {
   const double half = 0.5 * dt;
+  // Raw pointers: through the vectors, every store would make the compiler reload each
+  // vector's data pointer (the same arithmetic either way).
+  Vec3* vel = pd.vel.data();
+  Vec3* angmom = pd.angmom.data();
+  Vec3* pos = pd.pos.data();
+  Vec3* angvel = pd.angvel.data();
+  Vec3* vel_now = pd.vel_now.data();
+  Vec3* angvel_now = pd.angvel_now.data();
+  Quat* ori = pd.ori.data();
+  const Vec3* force = pd.force.data();
+  const Vec3* torque = pd.torque.data();
+  const double* inv_mass = pd.inv_mass.data();
+  const Vec3* inv_inertia = pd.inv_inertia.data();
+  const auto* isotropic = pd.isotropic.data();
   for (int b = b_begin; b < b_end; ++b) {
-    pd.vel[b] += pd.force[b] * (pd.inv_mass[b] * half);
-    pd.angmom[b] += pd.torque[b] * half;
-    pd.pos[b] += pd.vel[b] * dt;
-    if (pd.isotropic[b]) {
-      pd.angvel[b] = pd.angmom[b] * pd.inv_inertia[b].x();
-      pd.ori[b] = (RotationQuat(pd.angvel[b] * dt) * pd.ori[b]).normalized();
+    const Vec3 f = force[b], t = torque[b];
+    const double im = inv_mass[b];
+    const Vec3 ii = inv_inertia[b];
+    vel[b] += f * (im * half);
+    angmom[b] += t * half;
+    pos[b] += vel[b] * dt;
+    if (isotropic[b]) {
+      angvel[b] = angmom[b] * ii.x();
+      ori[b] = (RotationQuat(angvel[b] * dt) * ori[b]).normalized();
     } else {
-      const Vec3 w0 = OmegaFromL(pd.ori[b], pd.inv_inertia[b], pd.angmom[b]);
-      const Quat q_mid = (RotationQuat(w0 * half) * pd.ori[b]).normalized();
-      const Vec3 w_mid = OmegaFromL(q_mid, pd.inv_inertia[b], pd.angmom[b]);
-      pd.ori[b] = (RotationQuat(w_mid * dt) * pd.ori[b]).normalized();
-      pd.angvel[b] = OmegaFromL(pd.ori[b], pd.inv_inertia[b], pd.angmom[b]);
+      const Vec3 w0 = OmegaFromL(ori[b], ii, angmom[b]);
+      const Quat q_mid = (RotationQuat(w0 * half) * ori[b]).normalized();
+      const Vec3 w_mid = OmegaFromL(q_mid, ii, angmom[b]);
+      ori[b] = (RotationQuat(w_mid * dt) * ori[b]).normalized();
+      angvel[b] = OmegaFromL(ori[b], ii, angmom[b]);
     }
     // Velocities predicted at t_{n+1} for the dashpots (contact_law.h).
-    pd.vel_now[b] = pd.vel[b] + pd.force[b] * (pd.inv_mass[b] * half);
-    const Vec3 l_now = pd.angmom[b] + pd.torque[b] * half;
-    pd.angvel_now[b] = pd.isotropic[b] ? Vec3(l_now * pd.inv_inertia[b].x())
-                                       : OmegaFromL(pd.ori[b], pd.inv_inertia[b], l_now);
-    pd.UpdateSpheres(b, b + 1, ref, max_disp2, near_ref, max_near2);
+    vel_now[b] = vel[b] + f * (im * half);
+    const Vec3 l_now = angmom[b] + t * half;
+    angvel_now[b] = isotropic[b] ? Vec3(l_now * ii.x()) : OmegaFromL(ori[b], ii, l_now);
   }
+  pd.UpdateSpheres(b_begin, b_end, ref, max_disp2, near_ref, max_near2);
 }
 
 bool IntegrateSecondHalf(ParticleData& pd, int b_begin, int b_end, double dt) {
   const double half = 0.5 * dt;
+  Vec3* vel = pd.vel.data();
+  Vec3* angmom = pd.angmom.data();
+  Vec3* angvel = pd.angvel.data();
+  const Vec3* pos = pd.pos.data();
+  const Quat* ori = pd.ori.data();
+  const Vec3* force = pd.force.data();
+  const Vec3* torque = pd.torque.data();
+  const double* inv_mass = pd.inv_mass.data();
+  const Vec3* inv_inertia = pd.inv_inertia.data();
+  const auto* isotropic = pd.isotropic.data();
   bool ok = true;
   for (int b = b_begin; b < b_end; ++b) {
-    pd.vel[b] += pd.force[b] * (pd.inv_mass[b] * half);
-    pd.angmom[b] += pd.torque[b] * half;
-    pd.UpdateOmega(b);
-    const double probe = pd.pos[b].sum() + pd.vel[b].sum() + pd.angmom[b].sum();
+    vel[b] += force[b] * (inv_mass[b] * half);
+    angmom[b] += torque[b] * half;
+    // ParticleData::UpdateOmega, inline.
+    angvel[b] = isotropic[b] ? Vec3(angmom[b] * inv_inertia[b].x())
+                             : OmegaFromL(ori[b], inv_inertia[b], angmom[b]);
+    const double probe = pos[b].sum() + vel[b].sum() + angmom[b].sum();
     ok = ok && std::isfinite(probe);
   }
   return ok;

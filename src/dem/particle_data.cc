@@ -75,17 +75,29 @@ void ParticleData::UpdateOmega(int b) {
 
 void ParticleData::UpdateSpheres(int b_begin, int b_end, const std::vector<Vec3>& ref,
                                  double& max_disp2, const Vec3* near_ref, double* max_near2) {
+  // Raw pointers and local maxima: stores through sph would otherwise make the compiler
+  // reload every vector's data pointer (and *max_near2) after each one.
+  const Quat* q = ori.data();
+  const Vec3* p = pos.data();
+  const int32_t* first = sph_begin.data();
+  const Vec3* local = sph_local.data();
+  const Vec3* r0 = ref.data();
+  SphereWorld* out = sph.data();
+  double m_disp2 = max_disp2, m_near2 = near_ref ? *max_near2 : 0.0;
   for (int b = b_begin; b < b_end; ++b) {
-    const Mat3 r = ori[b].toRotationMatrix();
-    for (int s = sph_begin[b]; s < sph_begin[b + 1]; ++s) {
-      const Vec3 x = pos[b] + r * sph_local[s];
-      sph[s].x = x.x();
-      sph[s].y = x.y();
-      sph[s].z = x.z();
-      max_disp2 = std::max(max_disp2, (x - ref[s]).squaredNorm());
-      if (near_ref) *max_near2 = std::max(*max_near2, (x - near_ref[s]).squaredNorm());
+    const Mat3 r = q[b].toRotationMatrix();
+    const Vec3 pb = p[b];
+    for (int s = first[b]; s < first[b + 1]; ++s) {
+      const Vec3 x = pb + r * local[s];
+      out[s].x = x.x();
+      out[s].y = x.y();
+      out[s].z = x.z();
+      m_disp2 = std::max(m_disp2, (x - r0[s]).squaredNorm());
+      if (near_ref) m_near2 = std::max(m_near2, (x - near_ref[s]).squaredNorm());
     }
   }
+  max_disp2 = m_disp2;
+  if (near_ref) *max_near2 = m_near2;
 }
 
 double ParticleData::KineticEnergy() const {
