@@ -302,7 +302,9 @@ void Simulation::ComputeForcesWith(const M& model, double dt, bool reduce) {
   ContactHistory* nhist = nl_.near_history.data();
   const WallPair* wpairs = nl_.wall_pairs.data();
   ContactHistory* whist = nl_.wall_history.data();
-  team_->Run([&](int member) {
+  // The pointers by value: one load from the closure instead of two when the compiler reloads.
+  team_->Run([&, sph, pos, vel, angvel, vel_now, angvel_now, tan_phi_pp, tan_phi_pw, npairs, nhist,
+              wpairs, whist](int member) {
     ThreadAccum& acc = acc_[member];
     // Member 0 sums straight into the bodies' arrays, the others into their own buffers,
     // added to it below in member order (the same sums as adding all buffers in that order).
