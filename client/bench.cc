@@ -187,10 +187,14 @@ int RunLabBench(const LabBenchArgs& a) {
   // Warm up: one neighbour build (timed on its own: a static packing never needs one, but a
   // shear rebuilds every few hundred steps) and a few steps; then time.
   if (a.near_fraction > 0.0) sim.set_near_fraction(a.near_fraction);
-  const auto tb = std::chrono::steady_clock::now();
+  // The first build after loading makes every history new; a rebuild in a run carries them
+  // over: the figure is the mean of 5 such rebuilds after the first.
   sim.RebuildNeighborListsNow();
+  const auto tb = std::chrono::steady_clock::now();
+  constexpr int kBuilds = 5;
+  for (int i = 0; i < kBuilds; ++i) sim.RebuildNeighborListsNow();
   const double build_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count();
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - tb).count() / kBuilds;
   if (Status s = sim.Step(50); !s.ok()) {
     spdlog::error("{}", s.ToString());
     return 1;
@@ -244,8 +248,10 @@ int RunLabBench(const LabBenchArgs& a) {
       "  time per step             {:.3f} ms  (neighbours {:.3f}, forces {:.3f}, integration "
       "{:.3f})\n",
       per_step * 1e3, ns * 1e3, nf * 1e3, ni * 1e3);
-  fmt::print("  neighbour rebuilds        {} in the timed steps; one full build takes {:.2f} ms\n",
-             sim.neighbor_rebuilds() - rebuilds0, build_s * 1e3);
+  fmt::print(
+      "  neighbour rebuilds        {} in the timed steps; one full build takes {:.2f} ms (mean of "
+      "5)\n",
+      sim.neighbor_rebuilds() - rebuilds0, build_s * 1e3);
   fmt::print("  contacts per sphere       {:.3f}  ({} candidate pairs)\n", contacts_per_sphere,
              sim.candidate_pairs());
   fmt::print("  near list                 {} pairs within {:g} of the skin; {} rebuilds timed\n",

@@ -125,8 +125,15 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
   old_wall_history_.swap(wall_history);
   const double skin = skin_;
   const int nw = static_cast<int>(walls.size());
-  // 1. Search, each member over its range of spheres: sphere pairs and wall pairs.
-  team.Run([&](int member) {
+  // 1. Search, each member over its range of spheres: sphere pairs and wall pairs. Raw
+  // pointers by value: the pushes would otherwise make the compiler reload the members'.
+  const int32_t* const body_of = pd.sph_body.data();
+  const int32_t* const cstart = cell_start_.data();
+  const int32_t* const items = cell_items_.data();
+  const SphereWorld* const csph = cell_sph_.data();
+  const int32_t* const scell = sph_cell_.data();
+  const SphereWorld* const sp = sph.data();
+  team.Run([&, body_of, cstart, items, csph, scell, sp](int member) {
     std::vector<SpherePair>& out = thread_pairs_[member];
     std::vector<WallPair>& wout = thread_wall_pairs_[member];
     out.clear();
@@ -135,9 +142,9 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
     int64_t a_begin = 0, a_end = 0;
     ThreadTeam::Range(ns, member, threads, a_begin, a_end);
     for (int a = static_cast<int>(a_begin); a < a_end; ++a) {
-      const SphereWorld sa = sph[a];
-      const int body_a = pd.sph_body[a];
-      const int c = sph_cell_[a];
+      const SphereWorld sa = sp[a];
+      const int body_a = body_of[a];
+      const int c = scell[a];
       const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
       int nlocal = 0;
       for (int z = std::max(0, cz - 1); z <= std::min(nz - 1, cz + 1); ++z)
@@ -146,20 +153,19 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
             const int cc = (z * ny + y) * nx + x;
             // A cell's items are in increasing sphere order: start past a (pairs a < b), and
             // read the spheres from their cell-ordered copy (contiguous).
-            const int32_t* items = cell_items_.data();
-            const int k_end = cell_start_[cc + 1];
-            const int k0 = static_cast<int>(
-                std::upper_bound(items + cell_start_[cc], items + k_end, a) - items);
+            const int k_end = cstart[cc + 1];
+            const int k0 =
+                static_cast<int>(std::upper_bound(items + cstart[cc], items + k_end, a) - items);
             for (int k = k0; k < k_end; ++k) {
-              const SphereWorld& sb = cell_sph_[k];
+              const SphereWorld& sb = csph[k];
               const double dx = sa.x - sb.x, dy = sa.y - sb.y, dz = sa.z - sb.z;
               const double cut = sa.r + sb.r + skin;
               const int b = items[k];
-              if (dx * dx + dy * dy + dz * dz < cut * cut && pd.sph_body[b] != body_a) {
+              if (dx * dx + dy * dy + dz * dz < cut * cut && body_of[b] != body_a) {
                 if (nlocal == 512) {  // flush (never seen: ~10 candidates a sphere)
                   std::sort(local, local + nlocal);
                   for (int i = 0; i < nlocal; ++i)
-                    out.push_back({a, local[i], body_a, pd.sph_body[local[i]]});
+                    out.push_back({a, local[i], body_a, body_of[local[i]]});
                   nlocal = 0;
                 }
                 local[nlocal++] = b;
@@ -167,7 +173,7 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
             }
           }
       std::sort(local, local + nlocal);
-      for (int i = 0; i < nlocal; ++i) out.push_back({a, local[i], body_a, pd.sph_body[local[i]]});
+      for (int i = 0; i < nlocal; ++i) out.push_back({a, local[i], body_a, body_of[local[i]]});
       const Vec3 xa(sa.x, sa.y, sa.z);
       for (int w = 0; w < nw; ++w)
         if (walls[w].Distance(xa) < sa.r + skin) wout.push_back({a, w, body_a, 0});
@@ -200,10 +206,9 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
     for (int64_t i : wall_new[t])
       wall_history[i] = new_contact(wall_pairs[i].sphere, wall_pairs[i].wall, true);
 
-  // The old lists are not kept for the next build (~56 bytes a candidate: 200 bytes a sphere
-  // in a dense packing); allocating them afresh costs little against the search.
-  std::vector<SpherePair>().swap(old_pairs_);
-  std::vector<ContactHistory>().swap(old_history_);
+  // The old lists stay allocated for the next build (~56 bytes a candidate, 200 bytes a sphere
+  // in a dense packing): released and allocated afresh, a rebuild took 22.4 ms against 20.0
+  // (bench, 1 thread, 7,500 clumps; 681 against 883 bytes a sphere, both inside 1 KB).
   for (int s = 0; s < ns; ++s) sph_ref_[s] = Vec3(sph[s].x, sph[s].y, sph[s].z);
   for (int w = 0; w < nw; ++w) wall_ref_[w] = walls[w].point_m.dot(walls[w].normal);
   BuildNear(pd, team);

@@ -123,8 +123,7 @@ class NeighborList {
   std::vector<Vec3> near_ref_;  // sphere centres at the last near build
   std::vector<std::vector<int32_t>> thread_near_;
   void StoreNear();  // near_history back into history
-  // Scratch: the old sphere-pair lists live only during a build (released after it); the
-  // rest is kept between builds.
+  // Scratch, kept between builds (sized by FitTo in neighbor_list.cc: 1/16 headroom).
   std::vector<SpherePair> old_pairs_;
   std::vector<ContactHistory> old_history_;
   std::vector<WallPair> old_wall_pairs_;
