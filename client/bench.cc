@@ -187,6 +187,7 @@ int RunLabBench(const LabBenchArgs& a) {
   // Warm up: one neighbour build (timed on its own: a static packing never needs one, but a
   // shear rebuilds every few hundred steps) and a few steps; then time.
   if (a.near_fraction > 0.0) sim.set_near_fraction(a.near_fraction);
+  if (a.float_geometry) sim.set_geometry_precision(dem::GeometryPrecision::kFloat);
   // The first build after loading makes every history new; a rebuild in a run carries them
   // over: the figure is the mean of 5 such rebuilds after the first.
   sim.RebuildNeighborListsNow();
@@ -236,6 +237,7 @@ int RunLabBench(const LabBenchArgs& a) {
     m.set_skin_factor(a.skin_factor);
     m.set_neighbor_build_s(build_s);
     m.set_near_fraction(sim.near_fraction());
+    m.set_float_geometry(a.float_geometry);
     m.set_near_pairs(sim.near_pairs());
     m.set_near_rebuilds(sim.near_rebuilds() - near_rebuilds0);
     fmt::print("{}\n", v1::ToJson(m));

@@ -30,6 +30,7 @@ struct LabBenchArgs {
   int64_t steps = 2000;
   double skin_factor = 0.3;
   double near_fraction = -1.0;  // < 0: the engine's default (neighbor_list.h)
+  bool float_geometry = false;  // ContactGeometryKernelFloat (pair_kernel.h)
   double pressure_pa = 100e3;
   std::string cache_dir = "";    // empty: $XDG_CACHE_HOME/triax or ~/.cache/triax
   std::string export_path = "";  // write the packing as text (for YADE: bench/yade_bench.py)

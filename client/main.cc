@@ -139,6 +139,8 @@ int main(int argc, char** argv) {
       ->add_option("--near-fraction", bench.near_fraction,
                    "the near list's size as a fraction of the skin, (0, 1]; 1: no near list")
       ->check(CLI::Range(1e-3, 1.0));
+  bench_cmd->add_flag("--float-geometry", bench.float_geometry,
+                      "the contact geometry in single precision (numerics.contact_precision)");
   AddPressure(bench_cmd, "--pressure", &bench.pressure_pa, "confining pressure of the packing");
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
   bench_cmd->add_option("--export", bench.export_path,

@@ -1139,6 +1139,8 @@ const Knob kKnobs[] = {
     {"dt factor", [](const v1::JobSpec& s) { return s.numerics().time_step_factor(); }},
     {"N", [](const v1::JobSpec& s) { return static_cast<double>(s.num_clumps()); }},
     {"skin", [](const v1::JobSpec& s) { return s.numerics().skin_factor(); }},
+    {"precision",  // 0 / 1 double, 2 float geometry (ContactPrecision)
+     [](const v1::JobSpec& s) { return static_cast<double>(s.numerics().contact_precision()); }},
 };
 
 Result<v1::AnalysisReport> SpeedAccuracy(const v1::AnalyzeRequest& req,
@@ -1191,6 +1193,7 @@ Result<v1::AnalysisReport> SpeedAccuracy(const v1::AnalyzeRequest& req,
     s.mutable_numerics()->set_time_step_factor(knobs_from.numerics().time_step_factor());
     s.set_num_clumps(knobs_from.num_clumps());
     s.mutable_numerics()->set_skin_factor(knobs_from.numerics().skin_factor());
+    s.mutable_numerics()->set_contact_precision(knobs_from.numerics().contact_precision());
     s.mutable_numerics()->clear_threads();
     return s.SerializeAsString();
   };

@@ -39,6 +39,7 @@ Result<CollisionResult> RunHeadOnCollision(const CollisionSetup& s) {
   EngineOptions opt;
   opt.time_step_factor = s.time_step_factor;
   Simulation sim(m, opt);
+  sim.set_geometry_precision(s.precision);
   const int id = sim.AddTemplate(s.body);
 
   // The member sphere farthest from the centre of mass is the tip that hits first.

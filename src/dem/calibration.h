@@ -13,6 +13,7 @@
 #include "core/status.h"
 #include "dem/clump_template.h"
 #include "dem/material.h"
+#include "dem/pair_kernel.h"
 
 namespace triax::dem {
 
@@ -31,6 +32,9 @@ struct CollisionSetup {
   double youngs_modulus_pa = 1e8;
   double poisson_ratio = 0.25;
   double hertz_reference_overlap = 0.05;
+  // SPEC §6's float-vs-double knob (pair_kernel.h); clump-clump collisions only (walls
+  // stay double).
+  GeometryPrecision precision = GeometryPrecision::kDouble;
 };
 
 struct CollisionResult {

@@ -54,6 +54,60 @@ TRIAX_CLONES void ContactGeometryKernel(PairBlock& b, int lanes) {
   }
 }
 
+TRIAX_CLONES void ContactGeometryKernelFloat(PairBlock& b, int lanes) {
+  using F = float;
+#pragma GCC ivdep
+  for (int k = 0; k < lanes; ++k) {
+    const F dist = std::sqrt(static_cast<F>(b.d2[k]));
+    const F nx = static_cast<F>(b.dx[k]) / dist, ny = static_cast<F>(b.dy[k]) / dist,
+            nz = static_cast<F>(b.dz[k]) / dist;
+    const F delta = static_cast<F>(b.rsum[k]) - dist;
+    const F s = static_cast<F>(b.br[k]) - F(0.5) * delta;
+    // The contact point relative to each body: (x_b - p_A) + n s and (x_b - p_B) + n s, the
+    // differences taken in double.
+    const F aax = static_cast<F>(b.bx[k] - b.pax[k]) + nx * s;
+    const F aay = static_cast<F>(b.by[k] - b.pay[k]) + ny * s;
+    const F aaz = static_cast<F>(b.bz[k] - b.paz[k]) + nz * s;
+    const F abx = static_cast<F>(b.bx[k] - b.pbx[k]) + nx * s;
+    const F aby = static_cast<F>(b.by[k] - b.pby[k]) + ny * s;
+    const F abz = static_cast<F>(b.bz[k] - b.pbz[k]) + nz * s;
+    const F wax = static_cast<F>(b.wax[k]), way = static_cast<F>(b.way[k]),
+            waz = static_cast<F>(b.waz[k]);
+    const F wbx = static_cast<F>(b.wbx[k]), wby = static_cast<F>(b.wby[k]),
+            wbz = static_cast<F>(b.wbz[k]);
+    const F nwax = static_cast<F>(b.nwax[k]), nway = static_cast<F>(b.nway[k]),
+            nwaz = static_cast<F>(b.nwaz[k]);
+    const F nwbx = static_cast<F>(b.nwbx[k]), nwby = static_cast<F>(b.nwby[k]),
+            nwbz = static_cast<F>(b.nwbz[k]);
+    // The translational parts as differences in double (v_A - v_B), then float.
+    const F dvx = static_cast<F>(b.vax[k] - b.vbx[k]), dvy = static_cast<F>(b.vay[k] - b.vby[k]),
+            dvz = static_cast<F>(b.vaz[k] - b.vbz[k]);
+    const F dux = static_cast<F>(b.nvax[k] - b.nvbx[k]),
+            duy = static_cast<F>(b.nvay[k] - b.nvby[k]),
+            duz = static_cast<F>(b.nvaz[k] - b.nvbz[k]);
+    b.vrx[k] = (dvx + (way * aaz - waz * aay)) - (wby * abz - wbz * aby);
+    b.vry[k] = (dvy + (waz * aax - wax * aaz)) - (wbz * abx - wbx * abz);
+    b.vrz[k] = (dvz + (wax * aay - way * aax)) - (wbx * aby - wby * abx);
+    const F ux = (dux + (nway * aaz - nwaz * aay)) - (nwby * abz - nwbz * aby);
+    const F uy = (duy + (nwaz * aax - nwax * aaz)) - (nwbz * abx - nwbx * abz);
+    const F uz = (duz + (nwax * aay - nway * aax)) - (nwbx * aby - nwby * abx);
+    b.vn_now[k] = (ux * nx + uy * ny) + uz * nz;
+    const F sx = wax + wbx, sy = way + wby, sz = waz + wbz;
+    b.spin_n[k] = F(0.5) * ((sx * nx + sy * ny) + sz * nz);
+    b.nx[k] = nx;
+    b.ny[k] = ny;
+    b.nz[k] = nz;
+    b.delta[k] = delta;
+    b.overlap_ratio[k] = delta / std::min(static_cast<F>(b.ar[k]), static_cast<F>(b.br[k]));
+    b.aax[k] = aax;
+    b.aay[k] = aay;
+    b.aaz[k] = aaz;
+    b.abx[k] = abx;
+    b.aby[k] = aby;
+    b.abz[k] = abz;
+  }
+}
+
 TRIAX_CLONES void LinearContactKernel(PairBlock& b, int lanes, double k_n, double k_t, double dt) {
   const double kdt = k_t * dt;
   const bool dt_pos = !(dt <= 0.0);

@@ -48,6 +48,15 @@ struct PairBlock {
 
 // Normal, overlap, contact point arms, relative velocities (half step and predicted), spin.
 void ContactGeometryKernel(PairBlock& b, int lanes);
+// The same geometry in single precision (SPEC §6's float-vs-double knob, GeometryPrecision):
+// the inputs rounded to float after the double differences that make them relative (the
+// separation, and the second sphere's centre relative to each body's), the outputs widened
+// back. Not bit-identical to the double kernel: its error is what the speed-accuracy study
+// charts (pair_kernel_test.cc bounds it per lane).
+void ContactGeometryKernelFloat(PairBlock& b, int lanes);
+
+// Which geometry kernel the pair loop runs (Simulation::set_geometry_precision).
+enum class GeometryPrecision : unsigned char { kDouble = 0, kFloat = 1 };
 // The linear law (contact_law.h) with the onset correction of the dashpot (simulation.cc).
 void LinearContactKernel(PairBlock& b, int lanes, double k_n, double k_t, double dt);
 void TorqueKernel(PairBlock& b, int lanes);

@@ -302,6 +302,7 @@ void Simulation::ComputeForcesWith(const M& model, double dt, bool reduce) {
   ContactHistory* nhist = nl_.near_history.data();
   const WallPair* wpairs = nl_.wall_pairs.data();
   ContactHistory* whist = nl_.wall_history.data();
+  const bool float_geometry = geometry_precision_ == GeometryPrecision::kFloat;
   // The pointers by value: one load from the closure instead of two when the compiler reloads.
   team_->Run([&, sph, pos, vel, angvel, vel_now, angvel_now, tan_phi_pp, tan_phi_pw, npairs, nhist,
               wpairs, whist](int member) {
@@ -401,7 +402,10 @@ void Simulation::ComputeForcesWith(const M& model, double dt, bool reduce) {
         blk.ftz[k] = h.ft.z();
       }
       if (m == 0) continue;
-      ContactGeometryKernel(blk, m);
+      if (float_geometry)
+        ContactGeometryKernelFloat(blk, m);
+      else
+        ContactGeometryKernel(blk, m);
       model.EvaluateBlock(blk, m, dt);
       TorqueKernel(blk, m);
       for (int k = 0; k < m; ++k) {

@@ -51,6 +51,7 @@
 #include "dem/contact_model.h"
 #include "dem/material.h"
 #include "dem/neighbor_list.h"
+#include "dem/pair_kernel.h"
 #include "dem/particle_data.h"
 #include "dem/time_step.h"
 #include "dem/walls.h"
@@ -220,6 +221,11 @@ class Simulation {
   int64_t candidate_pairs() const { return static_cast<int64_t>(nl_.pairs.size()); }
   // The near list (neighbor_list.h): a pure speed setting, results do not depend on it. Not
   // in the checkpoint (a restored simulation has the default, 0.1).
+  // SPEC §6's float-vs-double knob: the touching pairs' contact geometry in single precision
+  // (pair_kernel.h, ContactGeometryKernelFloat); forces, histories and sums stay double.
+  // Stored in the checkpoint (setup section, version 2). Default kDouble.
+  void set_geometry_precision(GeometryPrecision p) { geometry_precision_ = p; }
+  GeometryPrecision geometry_precision() const { return geometry_precision_; }
   void set_near_fraction(double fraction) { nl_.set_near_fraction(fraction); }
   double near_fraction() const { return nl_.near_fraction(); }
   int64_t near_pairs() const { return static_cast<int64_t>(nl_.near.size()); }
@@ -292,6 +298,7 @@ class Simulation {
   int64_t step_ = 0;
   EnergyBalance energy_;
   double max_overlap_ratio_ = 0.0;
+  GeometryPrecision geometry_precision_ = GeometryPrecision::kDouble;
   bool through_wall_ = false;
   EngineFailure failure_ = EngineFailure::kNone;
   std::string failure_message_;

@@ -97,7 +97,9 @@ enum SectionTag : uint32_t {
   kSecNeighbors = 0x5253424e,  // "NBRS": NeighborList (pairs, histories, reference positions)
   kSecClock = 0x4b4c4343,      // "CCLK": time step, time, step, energy accounts, Rng
 };
-constexpr uint32_t kSetupVersion = 1, kTemplatesVersion = 1, kBodiesVersion = 1, kWallsVersion = 1,
+// Setup version 2 (2026-12-21) adds the geometry precision after the material; 1 is still read
+// (as double precision).
+constexpr uint32_t kSetupVersion = 2, kTemplatesVersion = 1, kBodiesVersion = 1, kWallsVersion = 1,
                    kNeighborsVersion = 1, kClockVersion = 1;
 
 std::string SectionName(uint32_t tag) {
@@ -121,6 +123,7 @@ class SnapshotCodec {
       Writer w;
       w.Pod(s.options_);
       w.Pod(s.material_);
+      w.Pod(static_cast<uint8_t>(s.geometry_precision_));
       section(kSecSetup, kSetupVersion, w.bytes());
     }
     {
@@ -193,6 +196,7 @@ class SnapshotCodec {
                                                     int threads) {
     Reader outer(b, begin, end);
     std::string sec[6];
+    uint32_t setup_version = kSetupVersion;
     const uint32_t tags[6] = {kSecSetup, kSecTemplates, kSecBodies,
                               kSecWalls, kSecNeighbors, kSecClock};
     const uint32_t versions[6] = {kSetupVersion, kTemplatesVersion, kBodiesVersion,
@@ -205,24 +209,34 @@ class SnapshotCodec {
       if (tag != tags[i])
         return Status::DataLoss(fmt::format("checkpoint: expected section {}, found {}",
                                             SectionName(tags[i]), SectionName(tag)));
-      if (version != versions[i])
+      if (i == 0 && version == 1) {
+        setup_version = 1;
+      } else if (version != versions[i]) {
         return Status::DataLoss(
             fmt::format("checkpoint: section {} has version {} (this build reads {})",
                         SectionName(tag), version, versions[i]));
+      }
     }
     if (!outer.at_end()) return Status::DataLoss("checkpoint: bytes after the last section");
 
     EngineOptions options;
     Material material;
+    uint8_t precision = 0;  // version 1: double
     {
       Reader r(sec[0], 0, sec[0].size());
       r.Pod(options);
       r.Pod(material);
+      if (setup_version >= 2) {
+        r.Pod(precision);
+        if (precision > static_cast<uint8_t>(GeometryPrecision::kFloat))
+          return Status::DataLoss("checkpoint: unknown geometry precision");
+      }
       if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad SUTP section");
     }
     if (threads > 0) options.threads = threads;
     auto sim = std::make_unique<Simulation>(material, options);
     Simulation& s = *sim;
+    s.geometry_precision_ = static_cast<GeometryPrecision>(precision);
     uint64_t nt = 0;
     {
       Reader r(sec[1], 0, sec[1].size());

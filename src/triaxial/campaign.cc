@@ -187,13 +187,15 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
               {"sampling.strain_interval", {0.005, 0.01}},
               {"num_clumps", {std::round(n / 2.0), 2.0 * n}},
               {"shear.inertial_number", {2.5 * in, 5.0 * in, 10.0 * in}},
+              {"numerics.contact_precision", {v1::CONTACT_PRECISION_FLOAT_GEOMETRY}},
               {"seed", {1, 2, 3, 4, 5}}};
     p.description = fmt::format(
         "speed-accuracy: reference N = {}, I_n = {:g}, dt factor 0.05, skin 0.3, the default "
         "servos (compaction: memory servo, gain 1.0, cap 1 m/s; shear: gain 0.5); each knob "
         "varied alone (dt factor, skin, compaction gain and wall-speed cap, shear gain, "
-        "sampling interval, N, I_n), every setting at seeds 1-5 ({} jobs)",
-        n, in, 21 * 5);
+        "sampling interval, N, I_n, float contact geometry), every setting at seeds 1-5 ({} "
+        "jobs)",
+        n, in, 22 * 5);
   } else if (name == "stability") {
     p.base.set_num_clumps(200);
     p.base.mutable_numerics()->set_allow_supercritical_dt(true);

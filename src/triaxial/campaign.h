@@ -16,8 +16,9 @@ namespace triax::protocol {
 // One swept parameter. `field` is one of:
 //   confining_pressure_pa, num_clumps, seed, compaction.friction_deg, compaction.target_e0,
 //   compaction.max_wall_speed_m_s, shear.inertial_number, numerics.time_step_factor,
-//   numerics.skin_factor, sampling.strain_interval, material.restitution (sets both contact types'
-//   e_n to one value), servo_gain (compaction and shear).
+//   numerics.skin_factor, numerics.contact_precision (by enum number: 1 double, 2 float
+//   geometry), sampling.strain_interval, material.restitution (sets both contact types'
+//   e_n to one value), servo_gain (compaction and shear); the full list is SweepableFields.
 struct SweepAxis {
   std::string field;
   std::vector<double> values;

@@ -170,6 +170,9 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   if (!v1::EffectiveMass_IsValid(s.material().effective_mass()))
     c.Add(fmt::format("material.effective_mass: {} is not known",
                       static_cast<int>(s.material().effective_mass())));
+  if (!v1::ContactPrecision_IsValid(s.numerics().contact_precision()))
+    c.Add(fmt::format("numerics.contact_precision: {} is not a known precision",
+                      static_cast<int>(s.numerics().contact_precision())));
   if (!v1::ContactModel_IsValid(s.material().contact_model()))
     c.Add(fmt::format("material.contact_model: {} is not a known model",
                       static_cast<int>(s.material().contact_model())));

@@ -126,6 +126,11 @@ class TestRun {
       return Fail(v1::FAILURE_REASON_GENERATION, sim.status().message());
     }
     sim_ = std::move(*sim);
+    // A restored run takes the precision from its checkpoint (the same spec's).
+    sim_->set_geometry_precision(spec_.numerics().contact_precision() ==
+                                         v1::CONTACT_PRECISION_FLOAT_GEOMETRY
+                                     ? dem::GeometryPrecision::kFloat
+                                     : dem::GeometryPrecision::kDouble);
     if (stop_.stop_requested()) return Cancelled();
     Status init = sim_->Initialize();
     if (!init.ok()) {

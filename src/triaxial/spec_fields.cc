@@ -194,6 +194,8 @@ double GetSpecNumber(const v1::JobSpec& spec, const SpecField& f) {
       return r->GetUInt32(*m, f.field);
     case FieldDescriptor::CPPTYPE_UINT64:
       return static_cast<double>(r->GetUInt64(*m, f.field));
+    case FieldDescriptor::CPPTYPE_ENUM:
+      return r->GetEnumValue(*m, f.field);
     default:
       return 0;
   }
@@ -252,6 +254,20 @@ Status SetNumberOn(v1::JobSpec* spec, const SpecField& f, double v) {
       TRIAX_RETURN_IF_ERROR(whole(0, 9.007199254740992e15));
       r->SetUInt64(m, fd, static_cast<uint64_t>(v));
       return Status::Ok();
+    case FieldDescriptor::CPPTYPE_ENUM: {  // by number: a campaign axis of enum values
+      TRIAX_RETURN_IF_ERROR(
+          whole(std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max()));
+      const auto* e = fd->enum_type();
+      if (!e->FindValueByNumber(static_cast<int>(v))) {
+        std::string known;
+        for (int i = 0; i < e->value_count(); ++i)
+          known +=
+              fmt::format("{}{} ({})", i ? ", " : "", e->value(i)->number(), e->value(i)->name());
+        return Status::InvalidArgument(fmt::format("{}: {} is not one of {}", f.path, v, known));
+      }
+      r->SetEnumValue(m, fd, static_cast<int>(v));
+      return Status::Ok();
+    }
     default:
       return Status::InvalidArgument(fmt::format("{}: not a numeric field", f.path));
   }
@@ -371,6 +387,7 @@ const std::vector<std::string>& SweepableFields() {
                                                    "shear.inertial_number",
                                                    "numerics.time_step_factor",
                                                    "numerics.skin_factor",
+                                                   "numerics.contact_precision",
                                                    "sampling.strain_interval",
                                                    "material.restitution",
                                                    "servo_gain"};

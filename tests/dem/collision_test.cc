@@ -89,6 +89,24 @@ TEST(CollisionTest, MemberSphereEffectiveMassDampsLess) {
   EXPECT_GT(r->en_measured, 0.52);
 }
 
+// SPEC §6's float knob: the contact geometry in single precision keeps a clump-clump
+// collision's restitution within the same 0.5 % (the overlap, ~1e-5 m, is a difference of
+// ~6e-3 m lengths: float leaves ~1e-9 m of it, 1e-4 relative), and it is really float (the
+// result differs from double's).
+TEST(CollisionTest, FloatGeometryRestitutesWithinTolerance) {
+  for (double e : {0.5, 0.79, 0.99}) {
+    CollisionSetup s;
+    s.restitution = e;
+    Result<CollisionResult> d = RunHeadOnCollision(s);
+    s.precision = GeometryPrecision::kFloat;
+    Result<CollisionResult> f = RunHeadOnCollision(s);
+    ASSERT_TRUE(d.ok() && f.ok());
+    EXPECT_NEAR(f->en_measured / e, 1.0, 5e-3) << "e_n=" << e;
+    EXPECT_NEAR(f->en_measured, d->en_measured, 1e-3) << "e_n=" << e;
+    EXPECT_NE(f->en_measured, d->en_measured) << "e_n=" << e << ": the float kernel did not run";
+  }
+}
+
 TEST(CollisionTest, BadSetupNamesTheField) {
   CollisionSetup s;
   s.restitution = 1.5;

@@ -95,6 +95,25 @@ TEST(CheckpointTest, ContinuationIsBitIdentical) {
   }
 }
 
+// The float geometry (SPEC §6's knob) travels in the checkpoint: a resumed run continues
+// in float, bit for bit, and differs from the double run.
+TEST(CheckpointTest, FloatGeometryContinuesExactly) {
+  auto straight = Gas(1), stopped = Gas(1), dbl = Gas(1);
+  for (auto* s : {&straight, &stopped}) (*s)->set_geometry_precision(GeometryPrecision::kFloat);
+  for (auto* s : {&straight, &stopped, &dbl}) ASSERT_TRUE((*s)->Initialize().ok());
+  ASSERT_TRUE(straight->Step(3000).ok());
+  ASSERT_TRUE(dbl->Step(3000).ok());
+  ASSERT_TRUE(stopped->Step(1000).ok());
+  auto resumed = Simulation::DeserializeState(stopped->SerializeState());
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  EXPECT_EQ((*resumed)->geometry_precision(), GeometryPrecision::kFloat);
+  ASSERT_TRUE((*resumed)->Step(2000).ok());
+  ExpectIdentical(*straight, **resumed);
+  bool differ = false;
+  for (int b = 0; b < dbl->num_bodies(); ++b) differ |= dbl->position(b) != straight->position(b);
+  EXPECT_TRUE(differ);
+}
+
 TEST(CheckpointTest, CorruptTruncatedAndForeignFilesAreRefused) {
   auto sim = Gas(1);
   ASSERT_TRUE(sim->Initialize().ok());

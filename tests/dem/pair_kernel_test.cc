@@ -127,5 +127,62 @@ TEST(PairKernelTest, KernelsAreBitIdenticalToTheScalarLaw) {
   EXPECT_GT(frictionless, 100);
 }
 
+// The float geometry (SPEC §6's knob) against the double kernel on the same lanes: within
+// single precision of lengths ~6e-3 m and speeds ~0.1 m/s, and not equal to it.
+TEST(PairKernelTest, FloatGeometryIsWithinSinglePrecisionOfDouble) {
+  Rng rng(11);
+  PairBlock b;
+  const int lanes = PairBlock::kLanes;
+  int differ = 0;
+  for (int round = 0; round < 64; ++round) {
+    for (int k = 0; k < lanes; ++k) {
+      const double ra = 3.1e-3 * rng.Uniform(0.8, 1.2), rb = 3.1e-3 * rng.Uniform(0.8, 1.2);
+      const Vec3 sb(rng.Uniform(0, 0.05), rng.Uniform(0, 0.05), rng.Uniform(0, 0.05));
+      Vec3 dir(rng.Normal(), rng.Normal(), rng.Normal());
+      dir.normalize();
+      const Vec3 d = dir * ((ra + rb) * rng.Uniform(0.97, 0.9999));
+      const Vec3 pa = sb + d + Vec3(rng.Normal(), rng.Normal(), rng.Normal()) * 2e-3;
+      const Vec3 pb = sb + Vec3(rng.Normal(), rng.Normal(), rng.Normal()) * 2e-3;
+      b.dx[k] = d.x(), b.dy[k] = d.y(), b.dz[k] = d.z();
+      b.d2[k] = (d.x() * d.x() + d.y() * d.y()) + d.z() * d.z();
+      b.rsum[k] = ra + rb, b.ar[k] = ra, b.br[k] = rb;
+      b.bx[k] = sb.x(), b.by[k] = sb.y(), b.bz[k] = sb.z();
+      b.pax[k] = pa.x(), b.pay[k] = pa.y(), b.paz[k] = pa.z();
+      b.pbx[k] = pb.x(), b.pby[k] = pb.y(), b.pbz[k] = pb.z();
+      double* v[] = {b.vax,  b.vay,  b.vaz,  b.vbx,  b.vby,  b.vbz,
+                     b.nvax, b.nvay, b.nvaz, b.nvbx, b.nvby, b.nvbz};
+      for (double* x : v) x[k] = 0.05 * rng.Normal();
+      double* w[] = {b.wax,  b.way,  b.waz,  b.wbx,  b.wby,  b.wbz,
+                     b.nwax, b.nway, b.nwaz, b.nwbx, b.nwby, b.nwbz};
+      for (double* x : w) x[k] = 20.0 * rng.Normal();
+    }
+    PairBlock f = b;
+    ContactGeometryKernel(b, lanes);
+    ContactGeometryKernelFloat(f, lanes);
+    for (int k = 0; k < lanes; ++k) {
+      EXPECT_NEAR(f.delta[k], b.delta[k], 3e-9) << k;  // ~4 float ulps of r_a + r_b
+      EXPECT_NEAR(f.overlap_ratio[k], b.overlap_ratio[k], 2e-6) << k;
+      const double n[3][2] = {{f.nx[k], b.nx[k]}, {f.ny[k], b.ny[k]}, {f.nz[k], b.nz[k]}};
+      for (const auto& c : n) EXPECT_NEAR(c[0], c[1], 1e-6) << k;
+      const double arm[6][2] = {{f.aax[k], b.aax[k]}, {f.aay[k], b.aay[k]}, {f.aaz[k], b.aaz[k]},
+                                {f.abx[k], b.abx[k]}, {f.aby[k], b.aby[k]}, {f.abz[k], b.abz[k]}};
+      for (const auto& c : arm) EXPECT_NEAR(c[0], c[1], 3e-9) << k;
+      // Speeds up to ~0.5 m/s: float's 6e-8 relative, a few roundings.
+      const double vel[4][2] = {{f.vrx[k], b.vrx[k]},
+                                {f.vry[k], b.vry[k]},
+                                {f.vrz[k], b.vrz[k]},
+                                {f.vn_now[k], b.vn_now[k]}};
+      for (const auto& c : vel) EXPECT_NEAR(c[0], c[1], 1e-6 * (1.0 + std::abs(c[1]))) << k;
+      // The spin about n: a sum of terms up to ~|w_a + w_b|, float-rounded each.
+      const double spin_scale =
+          0.5 * (std::abs(b.wax[k] + b.wbx[k]) + std::abs(b.way[k] + b.wby[k]) +
+                 std::abs(b.waz[k] + b.wbz[k]));
+      EXPECT_NEAR(f.spin_n[k], b.spin_n[k], 4e-7 * spin_scale) << k;
+      differ += f.delta[k] != b.delta[k];
+    }
+  }
+  EXPECT_GT(differ, 64 * lanes / 2);  // it is float
+}
+
 }  // namespace
 }  // namespace triax::dem

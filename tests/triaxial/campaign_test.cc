@@ -134,10 +134,14 @@ TEST(PresetTest, SpeedAccuracyVariesEachServoAlone) {
   ASSERT_TRUE(p.ok());
   auto jobs = ExpandCampaign(p->base, p->axes, p->mode);
   ASSERT_TRUE(jobs.ok());
-  ASSERT_EQ(jobs->size(), 105u);  // 21 settings x 5 seeds
-  EXPECT_NE(p->description.find("105 jobs"), std::string::npos) << p->description;
-  int compaction_gain = 0, shear_gain = 0;
+  ASSERT_EQ(jobs->size(), 110u);  // 22 settings x 5 seeds
+  EXPECT_NE(p->description.find("110 jobs"), std::string::npos) << p->description;
+  int compaction_gain = 0, shear_gain = 0, float_geometry = 0;
   for (const auto& j : *jobs) {
+    if (j.numerics().contact_precision() == v1::CONTACT_PRECISION_FLOAT_GEOMETRY) {
+      ++float_geometry;
+      EXPECT_EQ(j.numerics().time_step_factor(), 0.05);  // alone: at the reference's factor
+    }
     const bool c = j.compaction().has_servo_gain() && j.compaction().servo_gain() != 1.0;
     const bool s = j.shear().has_servo_gain() && j.shear().servo_gain() != 0.5;
     EXPECT_FALSE(c && s) << "both servos varied in one job";
@@ -146,6 +150,7 @@ TEST(PresetTest, SpeedAccuracyVariesEachServoAlone) {
   }
   EXPECT_EQ(compaction_gain, 10);  // {0.5, 0.75} x 5 seeds
   EXPECT_EQ(shear_gain, 10);       // {0.25, 1.0} x 5 seeds
+  EXPECT_EQ(float_geometry, 5);    // SPEC §6's float-vs-double knob, 5 seeds
 }
 
 TEST(PresetTest, ScaledPresetsShrinkAndSaySo) {

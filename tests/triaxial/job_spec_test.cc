@@ -174,6 +174,10 @@ TEST(JobSpecTest, EveryRuleNamesItsFieldValueAndRange) {
        [](auto& s) { s.mutable_numerics()->set_time_step_factor(0); }},
       {"numerics.skin_factor: 20 is outside (0, 10]",
        [](auto& s) { s.mutable_numerics()->set_skin_factor(20); }},
+      {"numerics.contact_precision: 9 is not a known precision",
+       [](auto& s) {
+         s.mutable_numerics()->set_contact_precision(static_cast<v1::ContactPrecision>(9));
+       }},
       {"numerics.threads: 0 is outside [1, 64]",
        [](auto& s) { s.mutable_numerics()->set_threads(0); }},
       {"sampling.strain_interval: 0 is outside [1e-05, 0.1]",

@@ -72,6 +72,19 @@ TEST(SpecFields, ValuesAreParsedByTypeAndSetOnTheMessage) {
     EXPECT_NE(st.message().find(FindSpecField(name)->path), std::string::npos) << st.message();
   }
   EXPECT_EQ(s.SerializeAsString(), before);
+  // An enum as a campaign axis, by number (SetSpecNumber): a known one is set, another named.
+  const SpecField* prec = FindSpecField("numerics.contact_precision");
+  ASSERT_NE(prec, nullptr);
+  ASSERT_TRUE(SetSpecNumber(&s, *prec, 2).ok());
+  EXPECT_EQ(s.numerics().contact_precision(), v1::CONTACT_PRECISION_FLOAT_GEOMETRY);
+  EXPECT_EQ(GetSpecNumber(s, *prec), 2.0);
+  const std::string set = s.SerializeAsString();
+  for (double bad : {3.0, 1.5}) {
+    Status e = SetSpecNumber(&s, *prec, bad);
+    EXPECT_FALSE(e.ok()) << bad;
+    EXPECT_NE(e.message().find("numerics.contact_precision"), std::string::npos) << e.message();
+  }
+  EXPECT_EQ(s.SerializeAsString(), set);
   Status st = SetSpecField(&s, "shear.inertial_numbr", "1");
   EXPECT_NE(st.message().find("did you mean shear.inertial_number"), std::string::npos)
       << st.message();
@@ -116,7 +129,7 @@ TEST(SpecFields, SweepsAreAnAllowListWithTwoCompositeFields) {
   EXPECT_EQ(s.compaction().bounding_fraction(), 0.1);
   ASSERT_TRUE(SetSweepField(s, "compaction.servo_gain", 0.1).ok());
   EXPECT_EQ(s.compaction().servo_gain(), 0.1);
-  EXPECT_EQ(s.shear().servo_gain(), 0.25);  // untouched
+  EXPECT_EQ(s.shear().servo_gain(), 0.25);                            // untouched
   ASSERT_TRUE(SetSweepField(s, "shear-inertial-number", 1e-3).ok());  // the flag spelling
   EXPECT_EQ(s.shear().inertial_number(), 1e-3);
   EXPECT_FALSE(SetSweepField(s, "num_clumps", 10.5).ok());
