@@ -112,6 +112,7 @@ struct Builder {
   std::ostringstream plots;  // panels
   int blocks = 0;
   int panels = 0;
+  size_t longest_key = 0;  // characters of the longest legend entry (the panels widen for it)
 
   // Writes points (x, y) grouped in curves (a blank line between curves) as a datablock;
   // returns its name, or "" when it has no valid point.
@@ -255,6 +256,7 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
           title = yname;
         }
         const std::string titling = titled ? "notitle" : "title " + Quote(title);
+        if (!titled) b->longest_key = std::max(b->longest_key, title.size());
         titled = true;
         if (*ec >= 0)
           clauses.push_back(fmt::format("{} using 1:2:3 with {} lc {} pt {} dt {} {}", block,
@@ -416,7 +418,12 @@ Result<std::string> GnuplotScript(const v1::AnalysisReport& report, const ChartO
   const int rows = (b.panels + cols - 1) / cols;
   // A lone panel gets more room.
   const double grow = b.panels == 1 ? 1.25 : 1.0;
-  const int w = opt.width_px > 0 ? opt.width_px : static_cast<int>(cols * kPanelWidthPx * grow);
+  // The key sits right of each plot: entries longer than ~50 characters (settings that differ
+  // in several fields) would squeeze the plot to a strip, so the panel widens ~6 px a
+  // character past that.
+  const int key_px = b.longest_key > 50 ? static_cast<int>(b.longest_key - 50) * 6 : 0;
+  const int w =
+      opt.width_px > 0 ? opt.width_px : static_cast<int>(cols * (kPanelWidthPx + key_px) * grow);
   const int h = opt.height_px > 0 ? opt.height_px : static_cast<int>(rows * kPanelHeightPx * grow);
   std::ostringstream g;
   if (ext == ".png")
