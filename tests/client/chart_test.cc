@@ -237,6 +237,18 @@ TEST(ChartTest, TheScriptGroupsSeriesAndPanels) {
   EXPECT_EQ(in.size(), 1u) << *by_front;  // the same colour in both of its panels
   EXPECT_EQ(dt.size(), 1u) << *by_front;
   EXPECT_NE(in, dt);
+  // A legend entry of 100 characters (a setting that differs in several fields) widens the
+  // panels instead of squeezing the plot: ~6 px a character past 50.
+  auto width = [](const std::string& g) {
+    const size_t at = g.find(" size ") + 6;
+    return std::stoi(g.substr(at, g.find(',', at) - at));
+  };
+  r.mutable_charts(0)->clear_panel_column();
+  for (auto& row : *r.mutable_tables(0)->mutable_rows())
+    if (row.cells(1).text() == "I_n") row.mutable_cells(1)->set_text(std::string(100, 'k'));
+  auto wide = GnuplotScript(r, opt);
+  ASSERT_TRUE(wide.ok()) << wide.status().message();
+  EXPECT_EQ(width(*wide), width(*plain) + 2 * 50 * 6) << *wide;
 }
 
 TEST(ChartTest, SixteenColoursAndAtMostFiveXTicksOfOneTwoOrFive) {
