@@ -123,9 +123,9 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
     if (!m->has_hertz_reference_overlap()) m->set_hertz_reference_overlap(0.05);
   }
   auto* n = s.mutable_numerics();
-  // 0.3: the largest factor whose seed means stay within the reference's (factor 0.05) seed
-  // scatter and with margin below the dense-packing bound (0.50 at the study's material);
-  // docs/results.md "time step: the seeded study", ARCHITECTURE.md decisions.
+  // 0.3: every seed mean within 1/3 of the reference's (factor 0.05) seed SD over 40 seeds a
+  // side, with margin below the dense-packing bound (0.50 at the study's material);
+  // docs/results.md "Forty seeds a side", ARCHITECTURE.md decisions.
   if (!n->has_time_step_factor()) n->set_time_step_factor(0.3);
   if (!n->has_skin_factor()) n->set_skin_factor(0.3);
   if (!n->has_threads()) n->set_threads(1);
