@@ -14,11 +14,6 @@ Quat RotationQuat(const Vec3& theta) {
   return Quat(std::cos(0.5 * angle), s * theta.x(), s * theta.y(), s * theta.z());
 }
 
-Vec3 OmegaFromL(const Quat& q, const Vec3& inv_i, const Vec3& l) {
-  const Mat3 r = q.toRotationMatrix();
-  return r * inv_i.cwiseProduct(r.transpose() * l);
-}
-
 }  // namespace
 
 void IntegrateFirstHalf(ParticleData& pd, int b_begin, int b_end, double dt,
@@ -50,16 +45,16 @@ void IntegrateFirstHalf(ParticleData& pd, int b_begin, int b_end, double dt,
       angvel[b] = angmom[b] * ii.x();
       ori[b] = (RotationQuat(angvel[b] * dt) * ori[b]).normalized();
     } else {
-      const Vec3 w0 = OmegaFromL(ori[b], ii, angmom[b]);
+      const Vec3 w0 = BodyOmegaFromL(ori[b], ii, angmom[b]);
       const Quat q_mid = (RotationQuat(w0 * half) * ori[b]).normalized();
-      const Vec3 w_mid = OmegaFromL(q_mid, ii, angmom[b]);
+      const Vec3 w_mid = BodyOmegaFromL(q_mid, ii, angmom[b]);
       ori[b] = (RotationQuat(w_mid * dt) * ori[b]).normalized();
-      angvel[b] = OmegaFromL(ori[b], ii, angmom[b]);
+      angvel[b] = BodyOmegaFromL(ori[b], ii, angmom[b]);
     }
     // Velocities predicted at t_{n+1} for the dashpots (contact_law.h).
     vel_now[b] = vel[b] + f * (im * half);
     const Vec3 l_now = angmom[b] + t * half;
-    angvel_now[b] = isotropic[b] ? Vec3(l_now * ii.x()) : OmegaFromL(ori[b], ii, l_now);
+    angvel_now[b] = isotropic[b] ? Vec3(l_now * ii.x()) : BodyOmegaFromL(ori[b], ii, l_now);
   }
   pd.UpdateSpheres(b_begin, b_end, ref, max_disp2, near_ref, max_near2);
 }
@@ -68,21 +63,15 @@ bool IntegrateSecondHalf(ParticleData& pd, int b_begin, int b_end, double dt) {
   const double half = 0.5 * dt;
   Vec3* vel = pd.vel.data();
   Vec3* angmom = pd.angmom.data();
-  Vec3* angvel = pd.angvel.data();
   const Vec3* pos = pd.pos.data();
-  const Quat* ori = pd.ori.data();
   const Vec3* force = pd.force.data();
   const Vec3* torque = pd.torque.data();
   const double* inv_mass = pd.inv_mass.data();
-  const Vec3* inv_inertia = pd.inv_inertia.data();
-  const auto* isotropic = pd.isotropic.data();
   bool ok = true;
   for (int b = b_begin; b < b_end; ++b) {
     vel[b] += force[b] * (inv_mass[b] * half);
     angmom[b] += torque[b] * half;
-    // ParticleData::UpdateOmega, inline.
-    angvel[b] = isotropic[b] ? Vec3(angmom[b] * inv_inertia[b].x())
-                             : OmegaFromL(ori[b], inv_inertia[b], angmom[b]);
+    pd.UpdateOmega(b);
     const double probe = pos[b].sum() + vel[b].sum() + angmom[b].sum();
     ok = ok && std::isfinite(probe);
   }

@@ -223,15 +223,16 @@ bool NeighborList::NearNeedsRebuild(double max_near_disp2) const {
   return 2.0 * std::sqrt(max_near_disp2) > 0.98 * near_skin;
 }
 
-void NeighborList::StoreNear() {
+void NeighborList::ScatterNear(std::vector<ContactHistory>& h) const {
   if (!near_valid_) return;
-  for (size_t k = 0; k < near.size(); ++k) history[near[k]] = near_history[k];
+  for (size_t k = 0; k < near.size(); ++k) h[near[k]] = near_history[k];
 }
+
+void NeighborList::StoreNear() { ScatterNear(history); }
 
 std::vector<ContactHistory> NeighborList::CurrentHistory() const {
   std::vector<ContactHistory> h = history;
-  if (near_valid_)
-    for (size_t k = 0; k < near.size(); ++k) h[near[k]] = near_history[k];
+  ScatterNear(h);
   return h;
 }
 

@@ -58,21 +58,6 @@ void ParticleData::DrawMaterial(const Material& m, Rng& rng) {
   }
 }
 
-namespace {
-Vec3 OmegaFromL(const Quat& q, const Vec3& inv_i, const Vec3& l) {
-  const Mat3 r = q.toRotationMatrix();
-  return r * inv_i.cwiseProduct(r.transpose() * l);
-}
-}  // namespace
-
-void ParticleData::UpdateOmega(int b) {
-  if (isotropic[b]) {
-    angvel[b] = angmom[b] * inv_inertia[b].x();
-  } else {
-    angvel[b] = OmegaFromL(ori[b], inv_inertia[b], angmom[b]);
-  }
-}
-
 void ParticleData::UpdateSpheres(int b_begin, int b_end, const std::vector<Vec3>& ref,
                                  double& max_disp2, const Vec3* near_ref, double* max_near2) {
   // Raw pointers and local maxima: stores through sph would otherwise make the compiler

@@ -23,6 +23,13 @@ struct SphereWorld {  // 32 bytes: one cache-line half per gather in the pair lo
   double x, y, z, r;
 };
 
+// Angular velocity from angular momentum L for orientation q and principal inverse inertia
+// inv_i: R diag(inv_i) R^T L.
+inline Vec3 BodyOmegaFromL(const Quat& q, const Vec3& inv_i, const Vec3& l) {
+  const Mat3 r = q.toRotationMatrix();
+  return r * inv_i.cwiseProduct(r.transpose() * l);
+}
+
 struct ParticleData {
   std::vector<ClumpTemplate> templates;
 
@@ -53,8 +60,12 @@ struct ParticleData {
               const Vec3& velocity_m_s, const Vec3& angular_velocity_rad_s);
   // Per-body draws in tag order, four per body: phi_pp, e_pp, phi_pw, e_pw (SPEC §1).
   void DrawMaterial(const Material& m, Rng& rng);
-  // omega from L at the current orientation.
-  void UpdateOmega(int b);
+  // omega from L at the current orientation (inline: the integrator's second half calls it
+  // per body).
+  void UpdateOmega(int b) {
+    angvel[b] = isotropic[b] ? Vec3(angmom[b] * inv_inertia[b].x())
+                             : BodyOmegaFromL(ori[b], inv_inertia[b], angmom[b]);
+  }
   // World positions of the member spheres of bodies [b_begin, b_end); max_disp2 gets the
   // largest squared displacement since `ref` (the neighbour list's reference positions), and
   // *max_near2 the same since near_ref when it is given (the near list's, neighbor_list.h).
