@@ -1,17 +1,19 @@
-// Contact models: what the engine's one pair loop (Simulation::ComputeForcesWith) evaluates
-// for every touching sphere pair and sphere-wall pair.
+// Contact models: what the engine's one pair loop (pair_force.h) evaluates for every touching
+// sphere pair and sphere-wall pair.
 //
 // A model is a type with
-//   - its parameters per contact type (particle-particle, particle-wall), from the Material;
+//   - its law (contact_law.h): a normal law composed with the tangential spring and Coulomb's
+//     cap, written once on one contact's scalars; its parameters per contact type
+//     (particle-particle, particle-wall), from the Material (law(type));
 //   - its per-contact history (`History`, carried across neighbour rebuilds by NeighborList);
 //   - NewContact(): the history of a contact that just entered the list (its damping constant
 //     from e_n, the effective mass and radius) — serial, from the rebuild's merge;
-//   - Evaluate(): contact geometry + relative velocity -> force, energies and the one-step
-//     stiffness (k + c/dt, what the wall servos divide by) — pure, called from many threads;
-//   - EvaluateBlock(): the same for a block of sphere-sphere contacts (pair_kernel.h), the
-//     form the pair loop calls; a model may vectorize it (the linear one does) or loop;
+//   - EvaluateBlock(): its law on a block of contacts (pair_kernel.h, LawKernel, vectorized),
+//     sphere pairs and sphere-wall contacts alike (for walls with the one-step stiffness
+//     k + c/dt that the wall servos divide by) — pure, called from many threads;
 //   - TimeStepStiffness(): its stiffness and damping ratio for the critical step (time_step.h).
-// Adding a model means a class here, an enum value and one line in Simulation's variant: the
+// Adding a model means a law struct in contact_law.h (and its LawKernel overload), a class
+// here, an enum value with its spec message and one alternative in `ContactModel` below: the
 // pair loop, the neighbour list, the integrator and the protocol do not change.
 //
 // Models:
@@ -28,10 +30,11 @@
 //    whose overlaps exceed it runs closer to the stability limit (the time-step factor is
 //    the margin; at 4x the reference overlap the stiffness doubles).
 //
-// Thread safety: Evaluate() is const and pure; NewContact() mutates a memo and is serial.
+// Thread safety: EvaluateBlock() is const and pure; NewContact() mutates a memo and is serial.
 #pragma once
 
 #include <cmath>
+#include <variant>
 
 #include "core/math.h"
 #include "dem/contact_law.h"
@@ -71,17 +74,6 @@ struct NewContactInfo {
   double r_eff_m = 0.0;   // R* [m]
 };
 
-// The geometry and kinematics of one touching contact, computed by the pair loop.
-struct ContactState {
-  Vec3 n;          // unit normal, from B to A
-  double delta;    // overlap [m], > 0
-  double r_eff;    // R* [m]
-  Vec3 v_rel;      // relative velocity of A's contact point at the half step [m/s]
-  double vn_now;   // normal relative velocity predicted at the force's time [m/s]
-  double spin_n;   // mean spin of the two bodies along n [rad/s]
-  double tan_phi;  // Coulomb coefficient of the pair
-};
-
 struct ModelStiffness {
   double k_n_per_m = 0.0;  // max(k_n, k_t) at the reference state [N/m]
   double xi = 0.0;         // equivalent damping ratio of the stiffest mode
@@ -96,7 +88,6 @@ struct DampingMemo {
 class LinearSpringDashpot {
  public:
   using History = ContactHistory;
-  static constexpr bool kOnsetCorrection = true;  // simulation.cc, OnsetDampingScale
 
   LinearSpringDashpot() = default;
   explicit LinearSpringDashpot(const Material& m) : law_(m.restitution_law) {
@@ -119,23 +110,13 @@ class LinearSpringDashpot {
     return h;
   }
 
-  // `c_scale` multiplies the dashpot (the onset correction of the first evaluation).
-  [[gnu::always_inline]] ContactResult Evaluate(ContactType type, const ContactState& s,
-                                                double c_scale, double dt, History& h,
-                                                double* one_step_stiffness) const {
+  LinearLaw law(ContactType type) const {
     const int t = static_cast<int>(type);
-    const LawParams p{k_n_[t], k_t_[t], h.c * c_scale, s.tan_phi};
-    const ContactResult r =
-        EvaluateLinearContact(s.n, s.delta, s.v_rel, s.vn_now, s.spin_n, p, dt, h.ft);
-    h.f_n = r.f_n;
-    if (one_step_stiffness) *one_step_stiffness = dt > 0.0 ? k_n_[t] + h.c / dt : k_n_[t];
-    return r;
+    return {k_n_[t], k_t_[t]};
   }
-
-  // Sphere-sphere contacts of a block (pair_kernel.h): the vectorized form of Evaluate, with
-  // the onset correction, bit-identical to it.
-  void EvaluateBlock(PairBlock& b, int lanes, double dt) const {
-    LinearContactKernel(b, lanes, k_n_[0], k_t_[0], dt);
+  void EvaluateBlock(PairBlock& b, int lanes, ContactType type, double dt) const {
+    LawKernel(law(type), b, lanes, dt,
+              type == ContactType::kParticleWall ? LaneKind::kWalls : LaneKind::kSpherePairs);
   }
 
   ModelStiffness TimeStepStiffness(ContactType type, double /*r_max*/, double e_min) const {
@@ -153,7 +134,6 @@ class LinearSpringDashpot {
 class HertzMindlin {
  public:
   using History = ContactHistory;
-  static constexpr bool kOnsetCorrection = false;
 
   HertzMindlin() = default;
   explicit HertzMindlin(const Material& m)
@@ -187,82 +167,13 @@ class HertzMindlin {
     return h;
   }
 
-  [[gnu::always_inline]] ContactResult Evaluate(ContactType type, const ContactState& s,
-                                                double /*c_scale*/, double dt, History& h,
-                                                double* one_step_stiffness) const {
+  HertzLaw law(ContactType type) const {
     const int t = static_cast<int>(type);
-    ContactResult r;
-    const double sqrt_rd = std::sqrt(s.r_eff * s.delta);
-    const double k_h = 4.0 / 3.0 * e_star_[t] * std::sqrt(s.r_eff);
-    const double f_elastic = k_h * s.delta * std::sqrt(s.delta);
-    const double c = h.c * std::sqrt(std::sqrt(s.delta));  // c_h delta^{1/4} [N s/m]
-    const double delta_dot = -s.vn_now;
-    double f_n = f_elastic + c * delta_dot;
-    if (f_n < 0.0) f_n = 0.0;
-    r.f_n = f_n;
-    h.f_n = f_n;
-    r.e_damp = (f_n - f_elastic) * delta_dot * dt;
-    const double e_el_n = 0.4 * f_elastic * s.delta;  // 2/5 k_h delta^{5/2}
-    if (one_step_stiffness) {
-      const double k_tangent = 2.0 * e_star_[t] * sqrt_rd;  // dF/d(delta) = 2 E* sqrt(R* delta)
-      *one_step_stiffness = dt > 0.0 ? k_tangent + c / dt : k_tangent;
-    }
-    if (s.tan_phi == 0.0) {
-      h.ft.setZero();
-      r.force = f_n * s.n;
-      r.e_elastic = e_el_n;
-      return r;
-    }
-    const double k_t = 8.0 * g_star_[t] * sqrt_rd;
-    const Vec3& n = s.n;
-    const double ft2_old = h.ft.squaredNorm();
-    if (ft2_old > 0.0) {
-      Vec3 tv = h.ft - n * n.dot(h.ft);
-      tv += (s.spin_n * dt) * n.cross(tv);
-      const double t2 = tv.squaredNorm();
-      h.ft = t2 > 0.0 ? Vec3(tv * std::sqrt(ft2_old / t2)) : Vec3::Zero();
-    }
-    const Vec3 v_t = s.v_rel - s.v_rel.dot(n) * n;
-    h.ft -= (k_t * dt) * v_t;
-    const double ft_max = s.tan_phi * f_n;
-    const double ft2 = h.ft.squaredNorm();
-    if (ft2 > ft_max * ft_max) {
-      const double ft_mag = std::sqrt(ft2);
-      r.e_slip = (ft_mag - ft_max) * ft_max / k_t;
-      h.ft *= ft_max / ft_mag;
-    }
-    r.force = f_n * n + h.ft;
-    r.e_elastic = e_el_n + 0.5 * h.ft.squaredNorm() / k_t;
-    return r;
+    return {e_star_[t], g_star_[t]};
   }
-
-  // Sphere-sphere contacts of a block: Evaluate lane by lane (not vectorized).
-  void EvaluateBlock(PairBlock& b, int lanes, double dt) const {
-    for (int k = 0; k < lanes; ++k) {
-      ContactState s;
-      s.n = Vec3(b.nx[k], b.ny[k], b.nz[k]);
-      s.delta = b.delta[k];
-      s.r_eff = b.ar[k] * b.br[k] / b.rsum[k];
-      s.v_rel = Vec3(b.vrx[k], b.vry[k], b.vrz[k]);
-      s.vn_now = b.vn_now[k];
-      s.spin_n = b.spin_n[k];
-      s.tan_phi = b.tan_phi[k];
-      History h;
-      h.c = b.c[k];
-      h.f_n = b.fn[k];
-      h.ft = Vec3(b.ftx[k], b.fty[k], b.ftz[k]);
-      const ContactResult r = Evaluate(ContactType::kParticleParticle, s, 1.0, dt, h, nullptr);
-      b.fx[k] = r.force.x();
-      b.fy[k] = r.force.y();
-      b.fz[k] = r.force.z();
-      b.e_damp[k] = r.e_damp;
-      b.e_slip[k] = r.e_slip;
-      b.e_el[k] = r.e_elastic;
-      b.fn[k] = h.f_n;
-      b.ftx[k] = h.ft.x();
-      b.fty[k] = h.ft.y();
-      b.ftz[k] = h.ft.z();
-    }
+  void EvaluateBlock(PairBlock& b, int lanes, ContactType type, double dt) const {
+    LawKernel(law(type), b, lanes, dt,
+              type == ContactType::kParticleWall ? LaneKind::kWalls : LaneKind::kSpherePairs);
   }
 
   // At delta_ref = ref_overlap * r_max with R* = r_max / 2 (pairs) or r_max (walls); the
@@ -284,5 +195,8 @@ class HertzMindlin {
   double e_star_[2] = {0, 0}, g_star_[2] = {0, 0};
   DampingMemo memo_[2];
 };
+
+// The models the engine can run (Material::contact_model picks one).
+using ContactModel = std::variant<LinearSpringDashpot, HertzMindlin>;
 
 }  // namespace triax::dem

@@ -117,12 +117,12 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
     }
   }
 
-  old_pairs_.swap(pairs);
+  old_pairs_.swap(pairs_);
   StoreNear();
   near_valid_ = false;
-  old_history_.swap(history);
-  old_wall_pairs_.swap(wall_pairs);
-  old_wall_history_.swap(wall_history);
+  old_history_.swap(history_);
+  old_wall_pairs_.swap(wall_pairs_);
+  old_wall_history_.swap(wall_history_);
   const double skin = skin_;
   const int nw = static_cast<int>(walls.size());
   // 1. Search, each member over its range of spheres: sphere pairs and wall pairs. Raw
@@ -188,23 +188,23 @@ void NeighborList::Build(const ParticleData& pd, const std::vector<Wall>& walls,
     off[t + 1] = off[t] + thread_pairs_[t].size();
     woff[t + 1] = woff[t] + thread_wall_pairs_[t].size();
   }
-  FitTo(pairs, off[threads]);
-  FitTo(history, off[threads]);
-  FitTo(wall_pairs, woff[threads]);
-  FitTo(wall_history, woff[threads]);
+  FitTo(pairs_, off[threads]);
+  FitTo(history_, off[threads]);
+  FitTo(wall_pairs_, woff[threads]);
+  FitTo(wall_history_, woff[threads]);
   std::vector<std::vector<int64_t>> wall_new(threads);
   team.Run([&](int member) {
-    CarryOver(thread_pairs_[member], off[member], old_pairs_, old_history_, pairs, history,
+    CarryOver(thread_pairs_[member], off[member], old_pairs_, old_history_, pairs_, history_,
               thread_new_[member], PairLess);
     CarryOver(thread_wall_pairs_[member], woff[member], old_wall_pairs_, old_wall_history_,
-              wall_pairs, wall_history, wall_new[member], WallPairLess);
+              wall_pairs_, wall_history_, wall_new[member], WallPairLess);
   });
   // 3. New contacts, serially in list order (the model's damping memo).
   for (int t = 0; t < threads; ++t)
-    for (int64_t i : thread_new_[t]) history[i] = new_contact(pairs[i].a, pairs[i].b, false);
+    for (int64_t i : thread_new_[t]) history_[i] = new_contact(pairs_[i].a, pairs_[i].b, false);
   for (int t = 0; t < threads; ++t)
     for (int64_t i : wall_new[t])
-      wall_history[i] = new_contact(wall_pairs[i].sphere, wall_pairs[i].wall, true);
+      wall_history_[i] = new_contact(wall_pairs_[i].sphere, wall_pairs_[i].wall, true);
 
   // The old lists stay allocated for the next build (~56 bytes a candidate, 200 bytes a sphere
   // in a dense packing): released and allocated afresh, a rebuild took 22.4 ms against 20.0
@@ -225,13 +225,13 @@ bool NeighborList::NearNeedsRebuild(double max_near_disp2) const {
 
 void NeighborList::ScatterNear(std::vector<ContactHistory>& h) const {
   if (!near_valid_) return;
-  for (size_t k = 0; k < near.size(); ++k) h[near[k]] = near_history[k];
+  for (size_t k = 0; k < near_.size(); ++k) h[near_[k]] = near_history_[k];
 }
 
-void NeighborList::StoreNear() { ScatterNear(history); }
+void NeighborList::StoreNear() { ScatterNear(history_); }
 
 std::vector<ContactHistory> NeighborList::CurrentHistory() const {
-  std::vector<ContactHistory> h = history;
+  std::vector<ContactHistory> h = history_;
   ScatterNear(h);
   return h;
 }
@@ -244,7 +244,7 @@ void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
   near_ref_.resize(ns);
   const int threads = team.size();
   thread_near_.resize(threads);
-  const int64_t np = static_cast<int64_t>(pairs.size());
+  const int64_t np = static_cast<int64_t>(pairs_.size());
   const double near_skin = near_fraction_ * skin_;
   const bool all = near_fraction_ >= 1.0;
   team.Run([&](int member) {
@@ -256,7 +256,7 @@ void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
     std::vector<int32_t>& out = thread_near_[member];
     out.clear();
     for (int64_t i = p_begin; i < p_end; ++i) {
-      const SpherePair& p = pairs[i];
+      const SpherePair& p = pairs_[i];
       const SphereWorld& a = sph[p.a];
       const SphereWorld& b = sph[p.b];
       const double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
@@ -264,44 +264,45 @@ void NeighborList::BuildNear(const ParticleData& pd, ThreadTeam& team) {
       if (all || (dx * dx + dy * dy) + dz * dz < cut * cut) {
         out.push_back(static_cast<int32_t>(i));
       } else {
-        history[i].ClearForces();  // apart: what the pair loop would do this step
+        history_[i].ClearForces();  // apart: what the pair loop would do this step
       }
     }
   });
   size_t total = 0;
   for (const auto& v : thread_near_) total += v.size();
-  FitTo(near, total);
-  FitTo(near_pairs, total);
-  FitTo(near_history, total);
+  FitTo(near_, total);
+  FitTo(near_pairs_, total);
+  FitTo(near_history_, total);
   size_t off = 0;
   for (const auto& v : thread_near_) {
-    std::copy(v.begin(), v.end(), near.begin() + static_cast<std::ptrdiff_t>(off));
+    std::copy(v.begin(), v.end(), near_.begin() + static_cast<std::ptrdiff_t>(off));
     off += v.size();
   }
   team.Run([&](int member) {
     int64_t k_begin = 0, k_end = 0;
     ThreadTeam::Range(static_cast<int64_t>(total), member, threads, k_begin, k_end);
     for (int64_t k = k_begin; k < k_end; ++k) {
-      near_pairs[k] = pairs[near[k]];
-      near_history[k] = history[near[k]];
+      near_pairs_[k] = pairs_[near_[k]];
+      near_history_[k] = history_[near_[k]];
     }
   });
   near_valid_ = true;
 }
 
-void NeighborList::NearRange(int64_t p_begin, int64_t p_end, int64_t& k_begin,
-                             int64_t& k_end) const {
-  k_begin = std::lower_bound(near.begin(), near.end(), p_begin) - near.begin();
-  k_end = std::lower_bound(near.begin(), near.end(), p_end) - near.begin();
+void NeighborList::NearShare(int member, int threads, int64_t& k_begin, int64_t& k_end) const {
+  int64_t p_begin = 0, p_end = 0;
+  ThreadTeam::Range(static_cast<int64_t>(pairs_.size()), member, threads, p_begin, p_end);
+  k_begin = std::lower_bound(near_.begin(), near_.end(), p_begin) - near_.begin();
+  k_end = std::lower_bound(near_.begin(), near_.end(), p_end) - near_.begin();
 }
 
 size_t NeighborList::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  size_t bytes = cap(pairs) + cap(history) + cap(wall_pairs) + cap(wall_history) + cap(old_pairs_) +
+  size_t bytes = cap(pairs_) + cap(history_) + cap(wall_pairs_) + cap(wall_history_) + cap(old_pairs_) +
                  cap(old_history_) + cap(old_wall_pairs_) + cap(old_wall_history_) +
                  cap(cell_start_) + cap(cell_items_) + cap(cell_sph_) + cap(sph_cell_) +
-                 cap(sph_ref_) + cap(wall_ref_) + cap(near) + cap(near_ref_) + cap(near_pairs) +
-                 cap(near_history);
+                 cap(sph_ref_) + cap(wall_ref_) + cap(near_) + cap(near_ref_) + cap(near_pairs_) +
+                 cap(near_history_);
   for (const auto& v : thread_pairs_) bytes += cap(v);
   for (const auto& v : thread_near_) bytes += cap(v);
   for (const auto& v : thread_wall_pairs_) bytes += cap(v);

@@ -77,22 +77,29 @@ class NeighborList {
   void BuildNear(const ParticleData& pd, ThreadTeam& team);
   const std::vector<Vec3>& near_ref() const { return near_ref_; }
   int64_t near_rebuilds() const { return near_rebuilds_; }
-  // The entries of `near` whose pair index lies in [p_begin, p_end).
-  void NearRange(int64_t p_begin, int64_t p_end, int64_t& k_begin, int64_t& k_end) const;
 
-  std::vector<SpherePair> pairs;
-  std::vector<ContactHistory> history;
-  std::vector<WallPair> wall_pairs;
-  std::vector<ContactHistory> wall_history;
-  std::vector<int32_t> near;  // indices into pairs, increasing (valid when near_valid())
-  // Copies of pairs[near[k]] and of their histories, in near order, for the pair loop to read
-  // in sequence (+11 % on the bench against reading pairs[near[k]] and history[near[k]]).
-  // While near_valid(), near_history is where the near pairs' histories live and `history`
-  // holds stale values for them (the other candidates are apart: their forces are zero in
-  // `history`). Read histories through ForEachPair or CurrentHistory, never `history`
-  // directly; Build and BuildNear store near_history back first (StoreNear).
-  std::vector<SpherePair> near_pairs;
-  std::vector<ContactHistory> near_history;
+  // What the pair loop (pair_force.h) reads and updates: the near pairs in near order
+  // (read-only) with their histories, and the wall pairs with theirs. The histories are the
+  // loop's to update for the step; nobody else writes them. REQUIRES: near_valid().
+  struct LoopView {
+    const SpherePair* pairs;
+    ContactHistory* history;
+    const WallPair* wall_pairs;
+    ContactHistory* wall_history;
+    int64_t num_wall_pairs;
+  };
+  LoopView loop_view() {
+    return {near_pairs_.data(), near_history_.data(), wall_pairs_.data(), wall_history_.data(),
+            static_cast<int64_t>(wall_pairs_.size())};
+  }
+  // A member's share of the near entries: the near entries whose candidate index lies in the
+  // member's contiguous share of the whole candidate list, so that each member sums the same
+  // pairs in the same order with or without the near list (and at any near width).
+  void NearShare(int member, int threads, int64_t& k_begin, int64_t& k_end) const;
+
+  int64_t num_candidates() const { return static_cast<int64_t>(pairs_.size()); }
+  int64_t num_near() const { return static_cast<int64_t>(near_.size()); }
+  int64_t num_wall_pairs() const { return static_cast<int64_t>(wall_pairs_.size()); }
 
   // Calls f(pair, history) for each candidate that may hold a force, in increasing pair
   // index: the near entries while near_valid(), otherwise all (the others are apart and their
@@ -100,19 +107,39 @@ class NeighborList {
   template <typename F>
   void ForEachPair(F&& f) const {
     if (near_valid_) {
-      for (size_t k = 0; k < near.size(); ++k) f(near_pairs[k], near_history[k]);
+      for (size_t k = 0; k < near_.size(); ++k) f(near_pairs_[k], near_history_[k]);
     } else {
-      for (size_t i = 0; i < pairs.size(); ++i) f(pairs[i], history[i]);
+      for (size_t i = 0; i < pairs_.size(); ++i) f(pairs_[i], history_[i]);
     }
+  }
+  // Calls f(wall pair, history) for every sphere-wall candidate, in list order.
+  template <typename F>
+  void ForEachWallPair(F&& f) const {
+    for (size_t i = 0; i < wall_pairs_.size(); ++i) f(wall_pairs_[i], wall_history_[i]);
   }
   // Every candidate's history, current (the checkpoint's copy).
   std::vector<ContactHistory> CurrentHistory() const;
+  const std::vector<SpherePair>& pairs() const { return pairs_; }
 
   int64_t rebuilds() const { return rebuilds_; }
   size_t MemoryBytes() const;
 
  private:
   friend class SnapshotCodec;
+  // The candidates, sorted by (a, b), and their histories. Who holds a history when: while
+  // near_valid(), the near pairs' histories live in near_history_ and history_ is stale for
+  // them (the other candidates are apart: their forces are zero in history_). Build and
+  // BuildNear store near_history_ back first (StoreNear); readers outside go through
+  // ForEachPair, CurrentHistory or loop_view, which the privacy of these arrays enforces.
+  std::vector<SpherePair> pairs_;
+  std::vector<ContactHistory> history_;
+  std::vector<WallPair> wall_pairs_;
+  std::vector<ContactHistory> wall_history_;
+  std::vector<int32_t> near_;  // indices into pairs_, increasing (valid when near_valid())
+  // Copies of pairs_[near_[k]] and of their histories, in near order, for the pair loop to
+  // read in sequence (+11 % on the bench against reading through near_[k]).
+  std::vector<SpherePair> near_pairs_;
+  std::vector<ContactHistory> near_history_;
   double skin_ = 0.0;
   int64_t rebuilds_ = 0;
   std::vector<Vec3> sph_ref_;     // sphere centres at the last build
@@ -122,8 +149,8 @@ class NeighborList {
   int64_t near_rebuilds_ = 0;
   std::vector<Vec3> near_ref_;  // sphere centres at the last near build
   std::vector<std::vector<int32_t>> thread_near_;
-  void StoreNear();                                        // near_history back into history
-  void ScatterNear(std::vector<ContactHistory>& h) const;  // near_history into h, if valid
+  void StoreNear();  // near_history_ back into history_
+  void ScatterNear(std::vector<ContactHistory>& h) const;  // near_history_ into h, if valid
   // Scratch, kept between builds (sized by FitTo in neighbor_list.cc: 1/16 headroom).
   std::vector<SpherePair> old_pairs_;
   std::vector<ContactHistory> old_history_;

@@ -108,82 +108,65 @@ TRIAX_CLONES void ContactGeometryKernelFloat(PairBlock& b, int lanes) {
   }
 }
 
-TRIAX_CLONES void LinearContactKernel(PairBlock& b, int lanes, double k_n, double k_t, double dt) {
-  const double kdt = k_t * dt;
-  const bool dt_pos = !(dt <= 0.0);
-  const bool kt_pos = k_t > 0.0;
-  // Masks combine with & (not &&): no branches, so the loop vectorizes.
+namespace {
+
+// One law over the lanes of a block: the inline law of contact_law.h per lane, inlined into
+// each clone below, so the loop vectorizes for the clone's instruction set.
+template <bool kWalls, typename Law>
+[[gnu::always_inline]] inline void RunLaw(const Law& law, PairBlock& b, int lanes, double dt) {
 #pragma GCC ivdep
   for (int k = 0; k < lanes; ++k) {
-    const double nx = b.nx[k], ny = b.ny[k], nz = b.nz[k], delta = b.delta[k];
-    const double vn_now = b.vn_now[k];
-    const double ftx0 = b.ftx[k], fty0 = b.fty[k], ftz0 = b.ftz[k];
-    // The dashpot's onset correction (simulation.cc, OnsetDampingScale).
-    const bool fresh = !(b.fn[k] > 0.0) & dt_pos & !(vn_now >= 0.0) & (ftx0 == 0.0) &
-                       (fty0 == 0.0) & (ftz0 == 0.0);
-    const double tau = delta / -vn_now;
-    const double tau_over_dt = tau / dt;  // all arithmetic unconditional, then selects
-    const double onset = tau < dt ? 0.5 + tau_over_dt : 1.0;
-    const double scale = fresh ? onset : 1.0;
-    const double c_n = b.c[k] * scale;
-    // contact_law.h, EvaluateLinearContact.
-    const double vn = (b.vrx[k] * nx + b.vry[k] * ny) + b.vrz[k] * nz;
-    const double delta_dot = -vn_now;
-    const double f_elastic = k_n * delta;
-    double f_n = f_elastic + c_n * delta_dot;
-    f_n = f_n < 0.0 ? 0.0 : f_n;
-    b.e_damp[k] = ((f_n - f_elastic) * delta_dot) * dt;
-    const double tan_phi = b.tan_phi[k];
-    // Turn the history into the tangent plane, keeping its magnitude.
-    const double ft2_old = (ftx0 * ftx0 + fty0 * fty0) + ftz0 * ftz0;
-    const double ndf = (nx * ftx0 + ny * fty0) + nz * ftz0;
-    double tx = ftx0 - nx * ndf, ty = fty0 - ny * ndf, tz = ftz0 - nz * ndf;
-    const double crx = ny * tz - nz * ty, cry = nz * tx - nx * tz, crz = nx * ty - ny * tx;
-    const double sdt = b.spin_n[k] * dt;
-    tx = tx + sdt * crx;
-    ty = ty + sdt * cry;
-    tz = tz + sdt * crz;
-    const double t2 = (tx * tx + ty * ty) + tz * tz;
-    const double rs = std::sqrt(ft2_old / t2);
-    const bool turn = ft2_old > 0.0;
-    const bool keep = t2 > 0.0;
-    const double txr = tx * rs, tyr = ty * rs, tzr = tz * rs;
-    const double rx = keep ? txr : 0.0, ry = keep ? tyr : 0.0, rz = keep ? tzr : 0.0;
-    double fx1 = turn ? rx : ftx0;
-    double fy1 = turn ? ry : fty0;
-    double fz1 = turn ? rz : ftz0;
-    // Increment and Coulomb cap.
-    fx1 = fx1 - kdt * (b.vrx[k] - vn * nx);
-    fy1 = fy1 - kdt * (b.vry[k] - vn * ny);
-    fz1 = fz1 - kdt * (b.vrz[k] - vn * nz);
-    const double ft_max = tan_phi * f_n;
-    const double ft2 = (fx1 * fx1 + fy1 * fy1) + fz1 * fz1;
-    const bool slip = ft2 > ft_max * ft_max;
-    const double mag = std::sqrt(ft2);
-    const double cap = ft_max / mag;
-    const double slip_work = ((mag - ft_max) * ft_max) / k_t;
-    const double e_slip = (slip & kt_pos) ? slip_work : 0.0;
-    const double fxc = fx1 * cap, fyc = fy1 * cap, fzc = fz1 * cap;
-    fx1 = slip ? fxc : fx1;
-    fy1 = slip ? fyc : fy1;
-    fz1 = slip ? fzc : fz1;
-    const double sq = (fx1 * fx1 + fy1 * fy1) + fz1 * fz1;
-    const double e_t_all = (0.5 * sq) / k_t;
-    const double e_t = kt_pos ? e_t_all : 0.0;
-    const double e_n = (0.5 * f_elastic) * delta;
-    const bool frictionless = tan_phi == 0.0;
-    b.ftx[k] = frictionless ? 0.0 : fx1;
-    b.fty[k] = frictionless ? 0.0 : fy1;
-    b.ftz[k] = frictionless ? 0.0 : fz1;
-    const double fnx = f_n * nx, fny = f_n * ny, fnz = f_n * nz;
-    const double fxt = fnx + fx1, fyt = fny + fy1, fzt = fnz + fz1, e_all = e_n + e_t;
-    b.fx[k] = frictionless ? fnx : fxt;
-    b.fy[k] = frictionless ? fny : fyt;
-    b.fz[k] = frictionless ? fnz : fzt;
-    b.e_slip[k] = frictionless ? 0.0 : e_slip;
-    b.e_el[k] = frictionless ? e_n : e_all;
-    b.fn[k] = f_n;
+    LawInput in;
+    in.nx = b.nx[k];
+    in.ny = b.ny[k];
+    in.nz = b.nz[k];
+    in.delta = b.delta[k];
+    if constexpr (Law::kUsesRadius)
+      in.r_eff = kWalls ? b.ar[k] : b.ar[k] * b.br[k] / b.rsum[k];
+    else
+      in.r_eff = 0.0;
+    in.vrx = b.vrx[k];
+    in.vry = b.vry[k];
+    in.vrz = b.vrz[k];
+    in.vn_now = b.vn_now[k];
+    in.spin_n = b.spin_n[k];
+    in.tan_phi = b.tan_phi[k];
+    in.c = b.c[k];
+    in.fn = b.fn[k];
+    in.ftx = b.ftx[k];
+    in.fty = b.fty[k];
+    in.ftz = b.ftz[k];
+    const LawOutput o = law.template Evaluate<kWalls>(in, dt);
+    b.fx[k] = o.f.fx;
+    b.fy[k] = o.f.fy;
+    b.fz[k] = o.f.fz;
+    b.ftx[k] = o.f.ftx;
+    b.fty[k] = o.f.fty;
+    b.ftz[k] = o.f.ftz;
+    b.e_slip[k] = o.f.e_slip;
+    b.e_el[k] = o.f.e_elastic;
+    b.e_damp[k] = o.e_damp;
+    b.fn[k] = o.f_n;
+    if constexpr (kWalls) b.k1[k] = o.stiffness;
   }
+}
+
+}  // namespace
+
+TRIAX_CLONES void LawKernel(const LinearLaw& law, PairBlock& b, int lanes, double dt,
+                            LaneKind kind) {
+  if (kind == LaneKind::kWalls)
+    RunLaw<true>(law, b, lanes, dt);
+  else
+    RunLaw<false>(law, b, lanes, dt);
+}
+
+TRIAX_CLONES void LawKernel(const HertzLaw& law, PairBlock& b, int lanes, double dt,
+                            LaneKind kind) {
+  if (kind == LaneKind::kWalls)
+    RunLaw<true>(law, b, lanes, dt);
+  else
+    RunLaw<false>(law, b, lanes, dt);
 }
 
 TRIAX_CLONES void TorqueKernel(PairBlock& b, int lanes) {

@@ -1,21 +1,25 @@
 // The sphere-sphere pair loop's arithmetic, on blocks of touching pairs in SIMD-friendly
 // structure-of-arrays form (Simulation::ComputeForcesWith).
 //
-// The pair loop runs in three stages per block of candidate pairs:
+// The pair loop (pair_force.h) runs in three stages per block of contacts:
 //   A. gather (scalar): the touching pairs' separations, body velocities and histories into a
-//      PairBlock, one lane per contact;
-//   B. compute (these kernels): contact geometry and kinematics, the model's force, the
-//      torques — loops over lanes without branches, which the compiler vectorizes;
+//      PairBlock, one lane per contact (for sphere-wall contacts the gather also computes the
+//      geometry);
+//   B. compute (these kernels): contact geometry and kinematics, the model's law
+//      (contact_law.h, LawKernel), the torques — loops over lanes without branches, which the
+//      compiler vectorizes;
 //   C. scatter (scalar): histories back, forces and torques onto the bodies and the energy
-//      sums in pair order.
-// The kernels perform the same IEEE operations in the same order as the scalar code they
-// replace (contact_law.h, the Eigen expressions of the pair loop), with selects for the
-// branches, so results are bit-identical to it (tests/dem/pair_kernel_test.cc compares them
-// lane by lane). Each kernel is compiled three times, for AVX-512F, AVX2 and the x86-64 baseline
+//      sums in contact order.
+// The geometry kernel performs the same IEEE operations in the same order as the Eigen
+// expressions it replaced, and the laws are the inline functions of contact_law.h that a
+// single contact also calls, so a lane and a lone contact agree bit for bit
+// (tests/dem/pair_kernel_test.cc compares them lane by lane). Each kernel is compiled three times, for AVX-512F, AVX2 and the x86-64 baseline
 // (GCC target_clones), and the loader picks the one the CPU runs.
 //
 // Thread safety: pure functions on their block.
 #pragma once
+
+#include "dem/contact_law.h"
 
 namespace triax::dem {
 
@@ -42,6 +46,7 @@ struct PairBlock {
   // Model outputs.
   double fx[kLanes], fy[kLanes], fz[kLanes];
   double e_damp[kLanes], e_slip[kLanes], e_el[kLanes];
+  double k1[kLanes];  // one-step stiffness k + c/dt (wall lanes only)
   // Torques (TorqueKernel): arm_a x F and arm_b x F.
   double tax[kLanes], tay[kLanes], taz[kLanes], tbx[kLanes], tby[kLanes], tbz[kLanes];
 };
@@ -57,8 +62,14 @@ void ContactGeometryKernelFloat(PairBlock& b, int lanes);
 
 // Which geometry kernel the pair loop runs (Simulation::set_geometry_precision).
 enum class GeometryPrecision : unsigned char { kDouble = 0, kFloat = 1 };
-// The linear law (contact_law.h) with the onset correction of the dashpot (simulation.cc).
-void LinearContactKernel(PairBlock& b, int lanes, double k_n, double k_t, double dt);
+// What the lanes of a block are: sphere-sphere pairs (R* from both radii) or sphere-wall
+// contacts (R* = the sphere's radius, ar; the one-step stiffness k1 computed for the servos).
+enum class LaneKind : unsigned char { kSpherePairs = 0, kWalls = 1 };
+// The model's law on each lane (contact_law.h): reads n, delta, the velocities, tan_phi and
+// the history (c, fn, ft*), writes f*, fn, ft*, the energies (and k1 for walls). One overload
+// per law: a new model's law is one more line here and in pair_kernel.cc.
+void LawKernel(const LinearLaw& law, PairBlock& b, int lanes, double dt, LaneKind kind);
+void LawKernel(const HertzLaw& law, PairBlock& b, int lanes, double dt, LaneKind kind);
 void TorqueKernel(PairBlock& b, int lanes);
 
 }  // namespace triax::dem

@@ -18,21 +18,6 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-// Leapfrog applies the force evaluated at t_{n+1} over [t_{n+1/2}, t_{n+3/2}]. A contact
-// that began at t_{n+1} - tau, inside the last step, has a dashpot force that jumps to
-// c_n v0 at onset, so its true impulse over that window plus the part of [t_n, t_{n+1/2}]
-// after onset is c_n v0 (dt/2 + tau): the first evaluation's dashpot is scaled by
-// 1/2 + tau/dt, tau = delta / (d delta/dt). Without it the onset phase makes a random error
-// of relative size ~ xi omega0 dt in the restitution (0.9% at 180 steps per contact for
-// e_n = 0.5); with it the error is second order. Returns 1 for a contact already touching.
-inline double OnsetDampingScale(double f_n_prev, const Vec3& ft_prev, double delta, double vn_now,
-                                double dt) {
-  if (f_n_prev > 0.0 || dt <= 0.0 || vn_now >= 0.0) return 1.0;
-  if (ft_prev.x() != 0.0 || ft_prev.y() != 0.0 || ft_prev.z() != 0.0) return 1.0;
-  const double tau = delta / -vn_now;
-  return tau < dt ? 0.5 + tau / dt : 1.0;
-}
-
 }  // namespace
 
 const char* EngineFailureName(EngineFailure f) {
@@ -218,20 +203,9 @@ void Simulation::SetUpModel() {
 }
 
 void Simulation::SetUpThreads() {
-  const int n = num_bodies();
   team_ = std::make_unique<ThreadTeam>(options_.threads);
-  acc_.assign(options_.threads, ThreadAccum{});
-  for (size_t t = 0; t < acc_.size(); ++t) {
-    ThreadAccum& a = acc_[t];
-    a.block = std::make_shared<PairBlock>();
-    if (t > 0) {  // member 0 sums into pd_.force / pd_.torque (ComputeForcesWith)
-      a.force.assign(n, Vec3::Zero());
-      a.torque.assign(n, Vec3::Zero());
-    }
-    a.wall_force.assign(walls_.size(), Vec3::Zero());
-    a.wall_stiffness.assign(walls_.size(), 0.0);
-    a.wall_contacts.assign(walls_.size(), 0);
-  }
+  scratch_.assign(options_.threads, MemberScratch{});
+  forces_.SetUp(options_.threads, num_bodies(), num_walls());
 }
 
 ContactHistory Simulation::NewContact(int32_t sphere, int32_t other, bool wall) {
@@ -262,251 +236,14 @@ void Simulation::RebuildNeighbors() {
 }
 
 void Simulation::ComputeForces(double dt, bool reduce) {
-  std::visit([&](const auto& m) { ComputeForcesWith(m, dt, reduce); }, model_);
-}
-
-void Simulation::ReduceBodyForces(int64_t b_begin, int64_t b_end) {
-  // The members' buffers added to member 0's sums in member order (a fixed order:
-  // bit-identical for a fixed thread count).
-  const int threads = Threads();
-  if (threads == 1) return;
-  for (int64_t b = b_begin; b < b_end; ++b) {
-    Vec3 fs = pd_.force[b], ts = pd_.torque[b];
-    for (int t = 1; t < threads; ++t) {
-      fs += acc_[t].force[b];
-      ts += acc_[t].torque[b];
-    }
-    pd_.force[b] = fs;
-    pd_.torque[b] = ts;
-  }
-}
-
-// The pair loop, once for every model.
-template <typename M>
-void Simulation::ComputeForcesWith(const M& model, double dt, bool reduce) {
-  const int threads = Threads();
-  const int n = num_bodies();
-  const int nw = num_walls();
-  const int64_t np = static_cast<int64_t>(nl_.pairs.size());
-  const int64_t nwp = static_cast<int64_t>(nl_.wall_pairs.size());
-  const SphereWorld* sph = pd_.sph.data();
-  const Vec3* pos = pd_.pos.data();
-  const Vec3* vel = pd_.vel.data();
-  const Vec3* angvel = pd_.angvel.data();
-  const Vec3* vel_now = pd_.vel_now.data();
-  const Vec3* angvel_now = pd_.angvel_now.data();
-  const double* tan_phi_pp = pd_.tan_phi_pp.data();
-  const double* tan_phi_pw = pd_.tan_phi_pw.data();
-  // The near list's own copies, in its order (neighbor_list.h): the loop reads them in sequence.
-  const SpherePair* npairs = nl_.near_pairs.data();
-  ContactHistory* nhist = nl_.near_history.data();
-  const WallPair* wpairs = nl_.wall_pairs.data();
-  ContactHistory* whist = nl_.wall_history.data();
-  const bool float_geometry = geometry_precision_ == GeometryPrecision::kFloat;
-  // The pointers by value: one load from the closure instead of two when the compiler reloads.
-  team_->Run([&, sph, pos, vel, angvel, vel_now, angvel_now, tan_phi_pp, tan_phi_pw, npairs, nhist,
-              wpairs, whist](int member) {
-    ThreadAccum& acc = acc_[member];
-    // Member 0 sums straight into the bodies' arrays, the others into their own buffers,
-    // added to it below in member order (the same sums as adding all buffers in that order).
-    Vec3* f = member == 0 ? pd_.force.data() : acc.force.data();
-    Vec3* tq = member == 0 ? pd_.torque.data() : acc.torque.data();
-    std::fill(f, f + n, Vec3::Zero());
-    std::fill(tq, tq + n, Vec3::Zero());
-    std::fill(acc.wall_force.begin(), acc.wall_force.end(), Vec3::Zero());
-    std::fill(acc.wall_stiffness.begin(), acc.wall_stiffness.end(), 0.0);
-    std::fill(acc.wall_contacts.begin(), acc.wall_contacts.end(), 0);
-    double e_damp = 0, e_slip = 0, e_el = 0, wall_power = 0, max_ratio = 0;
-    bool through = false;
-    int64_t p_begin = 0, p_end = 0;
-    ThreadTeam::Range(np, member, threads, p_begin, p_end);
-    // Only the near list's candidates (neighbor_list.h), split at the same pair indices as the
-    // whole list, so that each member sums the same pairs in the same order with or without it.
-    int64_t q_begin = 0, q_end = 0;
-    nl_.NearRange(p_begin, p_end, q_begin, q_end);
-    // Sphere pairs in blocks of 16 (pair_kernel.h; 16 and 8 lanes were faster than 64 on
-    // the bench: the block stays in L1): A. gather the touching ones, B. compute,
-    // C. scatter in pair order.
-    PairBlock& blk = *acc.block;
-    int64_t lane_pair[PairBlock::kLanes];
-    for (int64_t q = q_begin; q < q_end;) {
-      // A1. The touching pairs (one that stopped touching has its history cleared). A
-      // branch-free selection, an activity byte per pair (to skip reading the history of
-      // pairs apart) and a packed per-body copy of the kinematics (one gather per body) were
-      // each measured slower on the bench (docs/results.md).
-      int m = 0;
-      for (; q < q_end && m < PairBlock::kLanes; ++q) {
-        const SpherePair& p = npairs[q];
-        const SphereWorld& sa = sph[p.a];
-        const SphereWorld& sb = sph[p.b];
-        const double dx = sa.x - sb.x, dy = sa.y - sb.y, dz = sa.z - sb.z;
-        const double rsum = sa.r + sb.r;
-        const double d2 = (dx * dx + dy * dy) + dz * dz;
-        if (d2 >= rsum * rsum) {
-          nhist[q].ClearForces();
-          continue;
-        }
-        blk.dx[m] = dx;
-        blk.dy[m] = dy;
-        blk.dz[m] = dz;
-        blk.d2[m] = d2;
-        blk.rsum[m] = rsum;
-        blk.bx[m] = sb.x;
-        blk.by[m] = sb.y;
-        blk.bz[m] = sb.z;
-        blk.br[m] = sb.r;
-        blk.ar[m] = sa.r;
-        lane_pair[m++] = q;
-      }
-      // A2. Gather the bodies' state and the histories of the touching lanes.
-      for (int k = 0; k < m; ++k) {
-        const int64_t pq = lane_pair[k];
-        const SpherePair& p = npairs[pq];
-        const ContactHistory& h = nhist[pq];
-        const int A = p.body_a, B = p.body_b;
-        blk.pax[k] = pos[A].x();
-        blk.pay[k] = pos[A].y();
-        blk.paz[k] = pos[A].z();
-        blk.pbx[k] = pos[B].x();
-        blk.pby[k] = pos[B].y();
-        blk.pbz[k] = pos[B].z();
-        blk.vax[k] = vel[A].x();
-        blk.vay[k] = vel[A].y();
-        blk.vaz[k] = vel[A].z();
-        blk.vbx[k] = vel[B].x();
-        blk.vby[k] = vel[B].y();
-        blk.vbz[k] = vel[B].z();
-        blk.wax[k] = angvel[A].x();
-        blk.way[k] = angvel[A].y();
-        blk.waz[k] = angvel[A].z();
-        blk.wbx[k] = angvel[B].x();
-        blk.wby[k] = angvel[B].y();
-        blk.wbz[k] = angvel[B].z();
-        blk.nvax[k] = vel_now[A].x();
-        blk.nvay[k] = vel_now[A].y();
-        blk.nvaz[k] = vel_now[A].z();
-        blk.nvbx[k] = vel_now[B].x();
-        blk.nvby[k] = vel_now[B].y();
-        blk.nvbz[k] = vel_now[B].z();
-        blk.nwax[k] = angvel_now[A].x();
-        blk.nway[k] = angvel_now[A].y();
-        blk.nwaz[k] = angvel_now[A].z();
-        blk.nwbx[k] = angvel_now[B].x();
-        blk.nwby[k] = angvel_now[B].y();
-        blk.nwbz[k] = angvel_now[B].z();
-        blk.tan_phi[k] = std::min(tan_phi_pp[A], tan_phi_pp[B]);
-        blk.c[k] = h.c;
-        blk.fn[k] = h.f_n;
-        blk.ftx[k] = h.ft.x();
-        blk.fty[k] = h.ft.y();
-        blk.ftz[k] = h.ft.z();
-      }
-      if (m == 0) continue;
-      if (float_geometry)
-        ContactGeometryKernelFloat(blk, m);
-      else
-        ContactGeometryKernel(blk, m);
-      model.EvaluateBlock(blk, m, dt);
-      TorqueKernel(blk, m);
-      for (int k = 0; k < m; ++k) {
-        const int64_t pq = lane_pair[k];
-        ContactHistory& h = nhist[pq];
-        h.f_n = blk.fn[k];
-        h.ft = Vec3(blk.ftx[k], blk.fty[k], blk.ftz[k]);
-        const int A = npairs[pq].body_a, B = npairs[pq].body_b;
-        const Vec3 force(blk.fx[k], blk.fy[k], blk.fz[k]);
-        f[A] += force;
-        tq[A] += Vec3(blk.tax[k], blk.tay[k], blk.taz[k]);
-        f[B] -= force;
-        tq[B] -= Vec3(blk.tbx[k], blk.tby[k], blk.tbz[k]);
-        e_damp += blk.e_damp[k];
-        e_slip += blk.e_slip[k];
-        e_el += blk.e_el[k];
-        max_ratio = std::max(max_ratio, blk.overlap_ratio[k]);
-      }
-    }
-    ThreadTeam::Range(nwp, member, threads, p_begin, p_end);
-    for (int64_t i = p_begin; i < p_end; ++i) {
-      const WallPair& p = wpairs[i];
-      const Wall& w = walls_[p.wall];
-      const SphereWorld& s = sph[p.sphere];
-      const Vec3 x(s.x, s.y, s.z);
-      const double dist = w.Distance(x);
-      ContactHistory& h = whist[i];
-      ContactState cs;
-      cs.delta = s.r - dist;
-      if (cs.delta <= 0.0) {
-        h.ft.setZero();
-        h.f_n = 0.0;
-        continue;
-      }
-      if (dist < 0.0) through = true;
-      cs.n = w.normal;
-      cs.r_eff = s.r;
-      const Vec3 c = x - cs.n * (s.r - 0.5 * cs.delta);
-      const int A = p.body;
-      const Vec3 arm_a = c - pos[A];
-      cs.v_rel = vel[A] + angvel[A].cross(arm_a) - w.velocity_m_s;
-      cs.vn_now = (vel_now[A] + angvel_now[A].cross(arm_a) - w.velocity_m_s).dot(cs.n);
-      cs.spin_n = 0.5 * angvel[A].dot(cs.n);
-      cs.tan_phi = tan_phi_pw[A];
-      const double c_scale =
-          M::kOnsetCorrection ? OnsetDampingScale(h.f_n, h.ft, cs.delta, cs.vn_now, dt) : 1.0;
-      double stiffness = 0.0;
-      const ContactResult r =
-          model.Evaluate(ContactType::kParticleWall, cs, c_scale, dt, h, &stiffness);
-      f[A] += r.force;
-      tq[A] += arm_a.cross(r.force);
-      acc.wall_force[p.wall] -= r.force;
-      // The wall's one-step force response to its own displacement (the model's k + c/dt;
-      // the onset correction of the first step is left out).
-      acc.wall_stiffness[p.wall] += stiffness;
-      acc.wall_contacts[p.wall] += 1;
-      wall_power += r.force.dot(w.velocity_m_s);
-      e_damp += r.e_damp;
-      e_slip += r.e_slip;
-      e_el += r.e_elastic;
-      max_ratio = std::max(max_ratio, cs.delta / s.r);
-    }
-    acc.e_damp = e_damp;
-    acc.e_slip = e_slip;
-    acc.e_elastic = e_el;
-    acc.wall_power = wall_power;
-    acc.max_overlap_ratio = max_ratio;
-    acc.through_wall = through;
-  });
-  if (threads > 1 && reduce) {
-    team_->Run([&](int member) {
-      int64_t b_begin = 0, b_end = 0;
-      ThreadTeam::Range(n, member, threads, b_begin, b_end);
-      ReduceBodyForces(b_begin, b_end);
-    });
-  }
-  double e_damp = 0, e_slip = 0, e_el = 0, wall_power = 0;
-  max_overlap_ratio_ = 0.0;
-  through_wall_ = false;
-  for (int w = 0; w < nw; ++w) {
-    walls_[w].force_n.setZero();
-    walls_[w].stiffness_n_per_m = 0.0;
-    walls_[w].contacts = 0;
-  }
-  for (const ThreadAccum& a : acc_) {
-    e_damp += a.e_damp;
-    e_slip += a.e_slip;
-    e_el += a.e_elastic;
-    wall_power += a.wall_power;
-    max_overlap_ratio_ = std::max(max_overlap_ratio_, a.max_overlap_ratio);
-    through_wall_ = through_wall_ || a.through_wall;
-    for (int w = 0; w < nw; ++w) {
-      walls_[w].force_n += a.wall_force[w];
-      walls_[w].stiffness_n_per_m += a.wall_stiffness[w];
-      walls_[w].contacts += a.wall_contacts[w];
-    }
-  }
-  energy_.damping_j += e_damp;
-  energy_.slip_j += e_slip;
-  energy_.elastic_j = e_el;
-  energy_.wall_work_j += wall_power * dt;
+  forces_.Compute(model_, pd_, nl_, walls_, *team_, dt, geometry_precision_, reduce);
+  const ForceTotals& t = forces_.totals();
+  max_overlap_ratio_ = t.max_overlap_ratio;
+  through_wall_ = t.through_wall;
+  energy_.damping_j += t.e_damp_j;
+  energy_.slip_j += t.e_slip_j;
+  energy_.elastic_j = t.e_elastic_j;
+  energy_.wall_work_j += t.wall_power_w * dt;
 }
 
 Status Simulation::Step(int64_t nsteps) {
@@ -528,11 +265,11 @@ Status Simulation::Step(int64_t nsteps) {
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
       IntegrateFirstHalf(pd_, static_cast<int>(b_begin), static_cast<int>(b_end), dt,
                          nl_.sphere_ref(), max_disp2, near_ref, &max_near2);
-      acc_[member].max_disp2 = max_disp2;
-      acc_[member].max_near2 = max_near2;
+      scratch_[member].max_disp2 = max_disp2;
+      scratch_[member].max_near2 = max_near2;
     });
     double max_disp2 = 0.0, max_near2 = 0.0;
-    for (const ThreadAccum& a : acc_) {
+    for (const MemberScratch& a : scratch_) {
       max_disp2 = std::max(max_disp2, a.max_disp2);
       max_near2 = std::max(max_near2, a.max_near2);
     }
@@ -549,12 +286,12 @@ Status Simulation::Step(int64_t nsteps) {
       int64_t b_begin = 0, b_end = 0;
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
       // The force sums of this member's bodies first (one fork fewer than in ComputeForces).
-      ReduceBodyForces(b_begin, b_end);
-      acc_[member].finite =
+      forces_.Reduce(pd_, b_begin, b_end);
+      scratch_[member].finite =
           IntegrateSecondHalf(pd_, static_cast<int>(b_begin), static_cast<int>(b_end), dt);
     });
     bool finite = true;
-    for (const ThreadAccum& a : acc_) finite = finite && a.finite;
+    for (const MemberScratch& a : scratch_) finite = finite && a.finite;
     const auto t4 = Clock::now();
     phase_s_[0] += Seconds(t1, t2);
     phase_s_[1] += Seconds(t2, t3);
@@ -625,15 +362,13 @@ ContactStats Simulation::Contacts() const {
     ++st.contacts_per_body[k & 0xffffffffu];
   }
   std::vector<uint64_t> wkeys;
-  for (size_t i = 0; i < nl_.wall_pairs.size(); ++i) {
-    const WallPair& p = nl_.wall_pairs[i];
-    const ContactHistory& h = nl_.wall_history[i];
+  nl_.ForEachWallPair([&](const WallPair& p, const ContactHistory& h) {
     const SphereWorld& s = sph[p.sphere];
-    if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) continue;
+    if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) return;
     ++st.sphere_contacts;
     force_sum += std::sqrt(h.f_n * h.f_n + h.ft.squaredNorm());
     wkeys.push_back(static_cast<uint64_t>(p.body) << 32 | static_cast<uint64_t>(p.wall));
-  }
+  });
   std::sort(wkeys.begin(), wkeys.end());
   wkeys.erase(std::unique(wkeys.begin(), wkeys.end()), wkeys.end());
   st.wall_contacts = static_cast<int64_t>(wkeys.size());
@@ -659,12 +394,11 @@ std::vector<TouchingContact> Simulation::TouchingContacts() const {
     if (dx * dx + dy * dy + dz * dz >= rs * rs) return;
     out.push_back({p.a, p.b, false, std::abs(h.f_n)});
   });
-  for (size_t i = 0; i < nl_.wall_pairs.size(); ++i) {
-    const WallPair& p = nl_.wall_pairs[i];
+  nl_.ForEachWallPair([&](const WallPair& p, const ContactHistory& h) {
     const SphereWorld& s = sph[p.sphere];
-    if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) continue;
-    out.push_back({p.sphere, p.wall, true, std::abs(nl_.wall_history[i].f_n)});
-  }
+    if (walls_[p.wall].Distance(Vec3(s.x, s.y, s.z)) >= s.r) return;
+    out.push_back({p.sphere, p.wall, true, std::abs(h.f_n)});
+  });
   return out;
 }
 
@@ -678,7 +412,7 @@ double Simulation::UnbalancedForce() const {
     }
   };
   nl_.ForEachPair([&](const SpherePair&, const ContactHistory& h) { add(h); });
-  for (const ContactHistory& h : nl_.wall_history) add(h);
+  nl_.ForEachWallPair([&](const WallPair&, const ContactHistory& h) { add(h); });
   if (contacts == 0 || contact_sum <= 0.0) return 0.0;
   double body_sum = 0.0;
   for (int b = 0; b < num_bodies(); ++b) body_sum += pd_.force[b].norm();
@@ -687,10 +421,7 @@ double Simulation::UnbalancedForce() const {
 
 size_t Simulation::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  size_t bytes = pd_.MemoryBytes() + nl_.MemoryBytes() + cap(walls_);
-  for (const ThreadAccum& a : acc_)
-    bytes += cap(a.force) + cap(a.torque) + cap(a.wall_force) + (a.block ? sizeof(PairBlock) : 0);
-  return bytes;
+  return pd_.MemoryBytes() + nl_.MemoryBytes() + cap(walls_) + forces_.MemoryBytes();
 }
 
 }  // namespace triax::dem

@@ -4,8 +4,9 @@
 //   - ParticleData (particle_data.h): bodies, member spheres, per-body material draws (SoA);
 //   - NeighborList (neighbor_list.h): candidate pairs within the skin, the rebuild rule and
 //     the contact histories carried across rebuilds;
-//   - a contact model (contact_model.h), chosen by Material::contact_model: the pair loop
-//     below (ComputeForcesWith) is written once, as a template over the model;
+//   - a contact model (contact_model.h), chosen by Material::contact_model;
+//   - PairForce (pair_force.h), the force compute: the one pair loop over sphere pairs and
+//     sphere-wall pairs, running the model's law, with its per-thread buffers and reduction;
 //   - the walls, and the BoxBoundary (boundary.h) view the protocol talks to;
 //   - the integrator (integrator.h), velocity Verlet.
 // It advances them with Step(). It knows nothing of jobs, storage or networking; a protocol
@@ -14,9 +15,9 @@
 // Hot loop, per step:
 //   1. first half of velocity Verlet (integrator.h), walls moved by their imposed velocity;
 //   2. neighbour lists rebuilt only when the rebuild rule says so; histories carried over;
-//   3. contact forces: sphere-sphere pairs of different clumps and sphere-wall pairs through
-//      the model, accumulated per thread into private per-body buffers, then summed in
-//      thread order;
+//   3. contact forces (PairForce): sphere-sphere pairs of different clumps and sphere-wall
+//      pairs through the model's law, accumulated per thread into private per-body buffers,
+//      then summed in thread order;
 //   4. second half of velocity Verlet with the new forces.
 // No allocation in steps 1, 3, 4; step 2 reuses its buffers.
 //
@@ -51,6 +52,7 @@
 #include "dem/contact_model.h"
 #include "dem/material.h"
 #include "dem/neighbor_list.h"
+#include "dem/pair_force.h"
 #include "dem/pair_kernel.h"
 #include "dem/particle_data.h"
 #include "dem/time_step.h"
@@ -218,7 +220,7 @@ class Simulation {
   // 0 when there is no contact.
   double UnbalancedForce() const;
   int64_t neighbor_rebuilds() const { return nl_.rebuilds(); }
-  int64_t candidate_pairs() const { return static_cast<int64_t>(nl_.pairs.size()); }
+  int64_t candidate_pairs() const { return nl_.num_candidates(); }
   // The near list (neighbor_list.h): a pure speed setting, results do not depend on it. Not
   // in the checkpoint (a restored simulation has the default, 0.1).
   // SPEC §6's float-vs-double knob: the touching pairs' contact geometry in single precision
@@ -228,7 +230,7 @@ class Simulation {
   GeometryPrecision geometry_precision() const { return geometry_precision_; }
   void set_near_fraction(double fraction) { nl_.set_near_fraction(fraction); }
   double near_fraction() const { return nl_.near_fraction(); }
-  int64_t near_pairs() const { return static_cast<int64_t>(nl_.near.size()); }
+  int64_t near_pairs() const { return nl_.num_near(); }
   int64_t near_rebuilds() const { return nl_.near_rebuilds(); }
   // Seconds spent since Initialize in: neighbour search, forces, integration.
   std::array<double, 3> phase_seconds() const { return phase_s_; }
@@ -249,29 +251,19 @@ class Simulation {
                                                               int threads = 0);
 
  private:
-  struct ThreadAccum {
-    std::vector<Vec3> force, torque;
-    std::vector<Vec3> wall_force;
-    std::vector<double> wall_stiffness;
-    std::vector<int> wall_contacts;
-    double e_damp = 0, e_slip = 0, e_elastic = 0, wall_power = 0, max_overlap_ratio = 0;
+  // The integrator's per-member results of a step (the force compute keeps its own).
+  struct MemberScratch {
     double max_disp2 = 0, max_near2 = 0;
-    bool through_wall = false;
     bool finite = true;
-    std::shared_ptr<PairBlock> block;  // the pair loop's SoA scratch (pair_kernel.h)
   };
-  using Model = std::variant<LinearSpringDashpot, HertzMindlin>;
 
   void SetUpThreads();  // the team and the per-member buffers
   void SetUpModel();    // model_ from material_
   void RebuildNeighbors();
-  // Forces at the current state; dt [s] is the history increment (0: none, first evaluation).
-  // reduce = false leaves the members' force buffers unsummed (ReduceBodyForces: Step does it
-  // in its second-half pass).
+  // Forces at the current state (PairForce); dt [s] is the history increment (0: none, first
+  // evaluation). reduce = false leaves the members' force buffers unsummed (Step sums them in
+  // its second-half pass); the energies and overlap checks are booked from its totals.
   void ComputeForces(double dt, bool reduce = true);
-  void ReduceBodyForces(int64_t b_begin, int64_t b_end);
-  template <typename M>
-  void ComputeForcesWith(const M& model, double dt, bool reduce);
   // The history of a contact entering the neighbour list (serial, from the rebuild's merge).
   ContactHistory NewContact(int32_t sphere, int32_t other, bool wall);
   Status CheckHealth();
@@ -285,14 +277,15 @@ class Simulation {
 
   ParticleData pd_;
   NeighborList nl_;
-  Model model_;
+  ContactModel model_;
+  PairForce forces_;
   double r_min_ = 0.0, r_max_ = 0.0;
   std::vector<Wall> walls_;
   BoxBoundary box_;
   int box_first_wall_ = -1;
 
   std::unique_ptr<ThreadTeam> team_;
-  std::vector<ThreadAccum> acc_;  // one per team member
+  std::vector<MemberScratch> scratch_;  // one per team member
   TimeStepInfo ts_;
   double time_ = 0.0;
   int64_t step_ = 0;

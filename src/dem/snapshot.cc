@@ -172,10 +172,10 @@ class SnapshotCodec {
       w.Pod(nl.rebuilds_);
       w.Vec(nl.sph_ref_);
       w.Vec(nl.wall_ref_);
-      w.Vec(nl.pairs);
+      w.Vec(nl.pairs_);
       w.Vec(nl.CurrentHistory());
-      w.Vec(nl.wall_pairs);
-      w.Vec(nl.wall_history);
+      w.Vec(nl.wall_pairs_);
+      w.Vec(nl.wall_history_);
       section(kSecNeighbors, kNeighborsVersion, w.bytes());
     }
     {
@@ -317,19 +317,19 @@ class SnapshotCodec {
       r.Pod(nl.rebuilds_);
       r.Vec(nl.sph_ref_);
       r.Vec(nl.wall_ref_);
-      r.Vec(nl.pairs);
-      r.Vec(nl.history);
-      r.Vec(nl.wall_pairs);
-      r.Vec(nl.wall_history);
+      r.Vec(nl.pairs_);
+      r.Vec(nl.history_);
+      r.Vec(nl.wall_pairs_);
+      r.Vec(nl.wall_history_);
       if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad NBRS section");
       if (nl.sph_ref_.size() != static_cast<size_t>(ns) || nl.wall_ref_.size() != s.walls_.size() ||
-          nl.history.size() != nl.pairs.size() || nl.wall_history.size() != nl.wall_pairs.size())
+          nl.history_.size() != nl.pairs_.size() || nl.wall_history_.size() != nl.wall_pairs_.size())
         return Status::DataLoss("checkpoint: inconsistent neighbour array lengths");
-      for (const auto& p : nl.pairs)
+      for (const auto& p : nl.pairs_)
         if (p.a < 0 || p.a >= ns || p.b < 0 || p.b >= ns || p.body_a != s.pd_.sph_body[p.a] ||
             p.body_b != s.pd_.sph_body[p.b])
           return Status::DataLoss("checkpoint: a sphere pair refers to unknown spheres");
-      for (const auto& p : nl.wall_pairs)
+      for (const auto& p : nl.wall_pairs_)
         if (p.sphere < 0 || p.sphere >= ns || p.wall < 0 ||
             p.wall >= static_cast<int32_t>(s.walls_.size()) || p.body != s.pd_.sph_body[p.sphere])
           return Status::DataLoss("checkpoint: a wall pair refers to unknown spheres or walls");

@@ -1,7 +1,10 @@
-// The vectorized pair kernels (pair_kernel.h) against the scalar code they replace, lane by
+// The vectorized pair kernels (pair_kernel.h) against the scalar code they replaced, lane by
 // lane, bit for bit: random contacts (touching, new and old, sliding and sticking, with and
-// without friction, onset inside a step) through ContactGeometryKernel + LinearContactKernel
-// + TorqueKernel and through the Eigen expressions + EvaluateLinearContact of contact_law.h.
+// without friction, onset inside a step) through ContactGeometryKernel + LawKernel +
+// TorqueKernel and through the Eigen expressions + a branchy scalar law written here
+// independently of contact_law.h (the engine's law before it was written once, lane-generic),
+// for the linear law and for Hertz-Mindlin; and the one-contact EvaluateLinearContact
+// against the same reference.
 #include "dem/pair_kernel.h"
 
 #include <gtest/gtest.h>
@@ -30,8 +33,89 @@ double Onset(double f_n_prev, const Vec3& ft_prev, double delta, double vn_now, 
   return tau < dt ? 0.5 + tau / dt : 1.0;
 }
 
-TEST(PairKernelTest, KernelsAreBitIdenticalToTheScalarLaw) {
-  Rng rng(7);
+// The tangential spring with branches, as the engine had it: `k_t` may depend on the overlap.
+// Returns the slip work; ft updated.
+double BranchyTangential(const Vec3& n, const Vec3& v_rel, double spin_n, double tan_phi,
+                         double f_n, double k_t, double dt, Vec3& ft) {
+  const double ft2_old = ft.squaredNorm();
+  if (ft2_old > 0.0) {
+    Vec3 t = ft - n * n.dot(ft);
+    t += (spin_n * dt) * n.cross(t);
+    const double t2 = t.squaredNorm();
+    ft = t2 > 0.0 ? Vec3(t * std::sqrt(ft2_old / t2)) : Vec3::Zero();
+  }
+  const Vec3 v_t = v_rel - v_rel.dot(n) * n;
+  ft -= (k_t * dt) * v_t;
+  const double ft_max = tan_phi * f_n;
+  const double ft2 = ft.squaredNorm();
+  double e_slip = 0.0;
+  if (ft2 > ft_max * ft_max) {
+    const double ft_mag = std::sqrt(ft2);
+    if (k_t > 0.0) e_slip = (ft_mag - ft_max) * ft_max / k_t;
+    ft *= ft_max / ft_mag;
+  }
+  return e_slip;
+}
+
+struct BranchyResult {
+  Vec3 force;
+  double f_n, e_damp, e_slip, e_el;
+};
+
+BranchyResult BranchyLinear(const Vec3& n, double delta, const Vec3& v_rel, double vn_now,
+                            double spin_n, double k_n, double k_t, double c_n, double tan_phi,
+                            double dt, Vec3& ft) {
+  BranchyResult r{};
+  const double delta_dot = -vn_now;
+  const double f_elastic = k_n * delta;
+  double f_n = f_elastic + c_n * delta_dot;
+  if (f_n < 0.0) f_n = 0.0;
+  r.f_n = f_n;
+  r.e_damp = (f_n - f_elastic) * delta_dot * dt;
+  if (tan_phi == 0.0) {
+    ft.setZero();
+    r.force = f_n * n;
+    r.e_el = 0.5 * f_elastic * delta;
+    return r;
+  }
+  r.e_slip = BranchyTangential(n, v_rel, spin_n, tan_phi, f_n, k_t, dt, ft);
+  r.force = f_n * n + ft;
+  r.e_el = 0.5 * f_elastic * delta + (k_t > 0.0 ? 0.5 * ft.squaredNorm() / k_t : 0.0);
+  return r;
+}
+
+BranchyResult BranchyHertz(const Vec3& n, double delta, double r_eff, const Vec3& v_rel,
+                           double vn_now, double spin_n, double e_star, double g_star,
+                           double c_h, double tan_phi, double dt, Vec3& ft) {
+  BranchyResult r{};
+  const double sqrt_rd = std::sqrt(r_eff * delta);
+  const double k_h = 4.0 / 3.0 * e_star * std::sqrt(r_eff);
+  const double f_elastic = k_h * delta * std::sqrt(delta);
+  const double c = c_h * std::sqrt(std::sqrt(delta));
+  const double delta_dot = -vn_now;
+  double f_n = f_elastic + c * delta_dot;
+  if (f_n < 0.0) f_n = 0.0;
+  r.f_n = f_n;
+  r.e_damp = (f_n - f_elastic) * delta_dot * dt;
+  const double e_el_n = 0.4 * f_elastic * delta;
+  if (tan_phi == 0.0) {
+    ft.setZero();
+    r.force = f_n * n;
+    r.e_el = e_el_n;
+    return r;
+  }
+  const double k_t = 8.0 * g_star * sqrt_rd;
+  r.e_slip = BranchyTangential(n, v_rel, spin_n, tan_phi, f_n, k_t, dt, ft);
+  r.force = f_n * n + ft;
+  r.e_el = e_el_n + 0.5 * ft.squaredNorm() / k_t;
+  return r;
+}
+
+enum class Law { kLinear, kHertz };
+
+void CheckKernelsAgainstBranchyLaw(Law law) {
+  Rng rng(law == Law::kLinear ? 7 : 8);
+  const double e_star = 5.3e7, g_star = 2.1e7;  // Hertz: E 1e8 Pa, nu 0.25
   const double k_n = 58250.0, k_t = 0.37 * 58250.0, dt = 5e-6;
   PairBlock b;
   const int lanes = PairBlock::kLanes;
@@ -92,18 +176,35 @@ TEST(PairKernelTest, KernelsAreBitIdenticalToTheScalarLaw) {
       const Vec3 v_rel = va + wa.cross(arm_a) - vb - wb.cross(arm_b);
       const double vn_now = (nva + nwa.cross(arm_a) - nvb - nwb.cross(arm_b)).dot(n);
       const double spin_n = 0.5 * (wa + wb).dot(n);
-      const double scale = Onset(fn_prev, ft_prev, delta, vn_now, dt);
-      fresh += scale != 1.0;
       Vec3 ft = ft_prev;
-      const LawParams p{k_n, k_t, c * scale, tan_phi};
-      const ContactResult r = EvaluateLinearContact(n, delta, v_rel, vn_now, spin_n, p, dt, ft);
+      BranchyResult r{};
+      if (law == Law::kLinear) {
+        const double scale = Onset(fn_prev, ft_prev, delta, vn_now, dt);
+        fresh += scale != 1.0;
+        r = BranchyLinear(n, delta, v_rel, vn_now, spin_n, k_n, k_t, c * scale, tan_phi, dt, ft);
+        // The one-contact form of the same law (contact_law.h) agrees with it too.
+        Vec3 ft1 = ft_prev;
+        const ContactResult one = EvaluateLinearContact(
+            n, delta, v_rel, vn_now, spin_n, LawParams{k_n, k_t, c * scale, tan_phi}, dt, ft1);
+        EXPECT_TRUE(Same(one.force.x(), r.force.x()) && Same(one.force.z(), r.force.z()) &&
+                    Same(one.e_elastic, r.e_el) && Same(one.e_slip, r.e_slip) &&
+                    Same(ft1.y(), ft.y()))
+            << "EvaluateLinearContact, lane " << k;
+      } else {
+        fresh += fn_prev == 0.0;
+        r = BranchyHertz(n, delta, ra * rb / (ra + rb), v_rel, vn_now, spin_n, e_star, g_star,
+                         c, tan_phi, dt, ft);
+      }
       sliding += r.e_slip > 0.0;
       frictionless += tan_phi == 0.0;
-      ref[k] = {r.force,  arm_a.cross(r.force), arm_b.cross(r.force), ft, r.f_n, r.e_damp,
-                r.e_slip, r.e_elastic};
+      ref[k] = {r.force, arm_a.cross(r.force), arm_b.cross(r.force), ft, r.f_n, r.e_damp,
+                r.e_slip, r.e_el};
     }
     ContactGeometryKernel(b, lanes);
-    LinearContactKernel(b, lanes, k_n, k_t, dt);
+    if (law == Law::kLinear)
+      LawKernel(LinearLaw{k_n, k_t}, b, lanes, dt, LaneKind::kSpherePairs);
+    else
+      LawKernel(HertzLaw{e_star, g_star}, b, lanes, dt, LaneKind::kSpherePairs);
     TorqueKernel(b, lanes);
     for (int k = 0; k < lanes; ++k) {
       const Scalar& s = ref[k];
@@ -125,6 +226,14 @@ TEST(PairKernelTest, KernelsAreBitIdenticalToTheScalarLaw) {
   EXPECT_GT(sliding, 100);
   EXPECT_GT(fresh, 50);
   EXPECT_GT(frictionless, 100);
+}
+
+TEST(PairKernelTest, LinearKernelIsBitIdenticalToTheBranchyLaw) {
+  CheckKernelsAgainstBranchyLaw(Law::kLinear);
+}
+
+TEST(PairKernelTest, HertzKernelIsBitIdenticalToTheBranchyLaw) {
+  CheckKernelsAgainstBranchyLaw(Law::kHertz);
 }
 
 // The float geometry (SPEC §6's knob) against the double kernel on the same lanes: within
