@@ -28,8 +28,9 @@ std::string CacheDir(const std::string& given) {
 // checkpointed, so a second run starts from the file.
 Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   const std::string dir = CacheDir(a.cache_dir);
-  const std::string path = fmt::format("{}/bench-packing-n{}-p{:.0f}-dt{}-v4.ckpt", dir, a.clumps,
-                                       a.pressure_pa, dem::EngineOptions{}.time_step_factor);
+  const std::string path =
+      fmt::format("{}/bench-packing-n{}-p{:.0f}-dt{}{}-v4.ckpt", dir, a.clumps, a.pressure_pa,
+                  dem::EngineOptions{}.time_step_factor, a.hertz_mindlin ? "-hertz" : "");
   if (std::filesystem::exists(path)) {
     auto sim = dem::Simulation::LoadCheckpoint(path, a.threads);
     if (sim.ok()) return sim;
@@ -42,8 +43,9 @@ Result<std::unique_ptr<dem::Simulation>> DensePacking(const LabBenchArgs& a) {
   opt.skin_factor = a.skin_factor;
   protocol::CloudSpec cloud;
   cloud.n = a.clumps;
-  auto sim =
-      protocol::GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, opt, cloud);
+  dem::Material material;
+  if (a.hertz_mindlin) material.contact_model = dem::ContactModelKind::kHertzMindlin;
+  auto sim = protocol::GenerateCloud(dem::ClumpTemplate::Tetrahedral(), material, opt, cloud);
   if (!sim.ok()) return sim.status();
   TRIAX_RETURN_IF_ERROR((*sim)->Initialize());
   protocol::CompactionSpec cs;
@@ -238,13 +240,15 @@ int RunLabBench(const LabBenchArgs& a) {
     m.set_neighbor_build_s(build_s);
     m.set_near_fraction(sim.near_fraction());
     m.set_float_geometry(a.float_geometry);
+    m.set_hertz_mindlin(sim.hertz_model() != nullptr);
     m.set_near_pairs(sim.near_pairs());
     m.set_near_rebuilds(sim.near_rebuilds() - near_rebuilds0);
     fmt::print("{}\n", v1::ToJson(m));
     return 0;
   }
-  fmt::print("dense packing: {} clumps, {} spheres, {} threads, {} steps, dt {:.3e} s\n",
-             sim.num_bodies(), sim.num_spheres(), a.threads, a.steps, sim.dt());
+  fmt::print("dense packing: {} clumps, {} spheres, {} threads, {} steps, dt {:.3e} s, {}\n",
+             sim.num_bodies(), sim.num_spheres(), a.threads, a.steps, sim.dt(),
+             sim.hertz_model() ? "Hertz-Mindlin" : "linear law");
   fmt::print("  sphere-steps per second   {:.3e}\n", sps);
   fmt::print(
       "  time per step             {:.3f} ms  (neighbours {:.3f}, forces {:.3f}, integration "

@@ -31,6 +31,7 @@ struct LabBenchArgs {
   double skin_factor = 0.3;
   double near_fraction = -1.0;  // < 0: the engine's default (neighbor_list.h)
   bool float_geometry = false;  // ContactGeometryKernelFloat (pair_kernel.h)
+  bool hertz_mindlin = false;   // the packing compacted and stepped under Hertz-Mindlin
   double pressure_pa = 100e3;
   std::string cache_dir = "";    // empty: $XDG_CACHE_HOME/triax or ~/.cache/triax
   std::string export_path = "";  // write the packing as text (for YADE: bench/yade_bench.py)

@@ -141,6 +141,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1e-3, 1.0));
   bench_cmd->add_flag("--float-geometry", bench.float_geometry,
                       "the contact geometry in single precision (numerics.contact_precision)");
+  bench_cmd->add_flag("--hertz-mindlin", bench.hertz_mindlin,
+                      "the contact model Hertz-Mindlin (E 1e8 Pa, nu 0.25, the job defaults) on a "
+                      "packing compacted with it (cached apart)");
   AddPressure(bench_cmd, "--pressure", &bench.pressure_pa, "confining pressure of the packing");
   bench_cmd->add_option("--cache-dir", bench.cache_dir, "where packings are cached");
   bench_cmd->add_option("--export", bench.export_path,
