@@ -27,6 +27,12 @@ int RunAnalyze(const RemoteOptions& o, const AnalyzeArgs& a) {
   v1::AnalyzeRequest req;
   if (!a.campaigns.empty()) req.set_campaign_id(a.campaigns.front());
   for (size_t i = 1; i < a.campaigns.size(); ++i) req.add_more_campaign_ids(a.campaigns[i]);
+  for (const std::string& j : a.jobs) req.add_job_ids(j);
+  if (a.campaigns.empty() && a.jobs.empty()) {
+    std::fprintf(stderr, "triax: analyze %s: give --campaign ID or --job ID (or both)\n",
+                 a.kind.c_str());
+    return 2;
+  }
   req.set_kind(analysis::ParseAnalysisKind(a.kind));
   req.set_reference_job_id(a.reference);
   req.set_grid_step(a.grid_step);

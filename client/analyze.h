@@ -14,6 +14,7 @@ namespace triax::client {
 struct AnalyzeArgs {
   std::string kind;                    // compaction, csl, rattlers, rve, speed-accuracy, stability
   std::vector<std::string> campaigns;  // the first is the request's campaign_id, then more
+  std::vector<std::string> jobs;       // job_ids: jobs by id, with the campaigns' or alone
   std::string reference;               // rve, speed-accuracy: the reference job id
   double grid_step = 0.0;              // rve, speed-accuracy: Eq. 4 grid step (0: the reference's)
   double grid_eps_max = 0.0;     // rve, speed-accuracy: grid end (0: the reference's stop strain)

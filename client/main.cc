@@ -267,7 +267,9 @@ int main(int argc, char** argv) {
     auto* c = analyze->add_subcommand(name, help);
     c->add_option("--campaign", an.campaigns,
                   "campaign id; repeat it to analyse the jobs of several campaigns together")
-        ->required()
+        ->take_all();
+    c->add_option("--job", an.jobs,
+                  "job id; repeat it: these jobs, with the campaigns' or alone (any selection)")
         ->take_all();
     c->add_flag("--json", an.json, "print one JSON object instead of tables");
     c->add_option("--plot", an.plot, "also draw the charts to FILE.png or FILE.svg (gnuplot)");

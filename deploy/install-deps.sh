@@ -14,6 +14,7 @@ PKGS=(
   zlib1g-dev libcpp-httplib-dev libbrotli-dev
   python3-vtk9 python3-numpy chromium chromium-driver python3-selenium xvfb xauth openssl
   slurmctld slurmd slurm-client munge
+  python3-grpcio python3-protobuf python3-matplotlib  # the Python client (client/python) and its example
 )
 
 missing=()

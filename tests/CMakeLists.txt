@@ -81,3 +81,15 @@ add_test(NAME browser_e2e
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser_test.py
                  --triaxd $<TARGET_FILE:triaxd> --triax $<TARGET_FILE:triax>)
 set_tests_properties(browser_e2e PROPERTIES LABELS browser TIMEOUT 600)
+
+# The Python client (client/python/triax, assembled with its generated stubs in
+# build/python by the triax_python target) against a real triaxd (label `python`), and the
+# worked example docs/examples/s2_csl.py (a five-job N = 200 campaign, its CSL chart).
+add_test(NAME python_client
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/client_test.py
+                 --triaxd $<TARGET_FILE:triaxd> --triax $<TARGET_FILE:triax>)
+add_test(NAME python_example_s2_csl
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/example_test.py
+                 --triaxd $<TARGET_FILE:triaxd> --example ${CMAKE_SOURCE_DIR}/docs/examples/s2_csl.py)
+set_tests_properties(python_client python_example_s2_csl PROPERTIES
+  LABELS python TIMEOUT 300 ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python")

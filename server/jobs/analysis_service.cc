@@ -1,8 +1,10 @@
 #include "server/jobs/analysis_service.h"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <set>
 
 #include "analysis/study.h"
 #include "server/jobs/watch_cursor.h"
@@ -17,7 +19,8 @@ Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& re
   TRIAX_RETURN_IF_ERROR(analysis::ValidateAnalyzeRequest(req));
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<analysis::StudyJob> jobs;
-  std::vector<std::pair<std::string, std::string>> campaigns = {{"campaign_id", req.campaign_id()}};
+  std::vector<std::pair<std::string, std::string>> campaigns;
+  if (!req.campaign_id().empty()) campaigns.emplace_back("campaign_id", req.campaign_id());
   for (int i = 0; i < req.more_campaign_ids_size(); ++i)
     campaigns.emplace_back("more_campaign_ids[" + std::to_string(i) + "]",
                            req.more_campaign_ids(i));
@@ -31,6 +34,21 @@ Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& re
     }));
     if (jobs.size() == before)
       return Status::NotFound(field + ": no job carries campaign id " + id);
+  }
+  // Jobs by id, after the campaigns' (a job in both is taken once).
+  std::set<std::string> have;
+  for (const analysis::StudyJob& j : jobs) have.insert(j.job.id());
+  for (int i = 0; i < req.job_ids_size(); ++i) {
+    const std::string& id = req.job_ids(i);
+    if (have.count(id)) continue;
+    auto rec = store_->GetJob(id);
+    if (!rec.ok()) {
+      if (rec.status().code() == StatusCode::kNotFound)
+        return Status::NotFound("job_ids[" + std::to_string(i) + "]: no job " + id);
+      return rec.status();
+    }
+    jobs.push_back({ToJobProto(*rec, nullptr), {}});
+    have.insert(id);
   }
   size_t samples = 0;
   if (analysis::NeedsCurves(req.kind())) {
@@ -51,13 +69,20 @@ Result<v1::AnalysisReport> AnalysisService::Analyze(const v1::AnalyzeRequest& re
     }
   }
   auto report = analysis::Analyze(req, jobs);
+  if (report.ok() && req.job_ids_size() > 0) {
+    const std::string what = req.campaign_id().empty()
+                                 ? fmt::format("{} jobs selected by id", req.job_ids_size())
+                                 : fmt::format("{} more jobs selected by id", req.job_ids_size());
+    report->set_title(report->title() + "; " + what);
+    report->add_notes(fmt::format("{} jobs analysed, {}", jobs.size(), what));
+  }
   if (report.ok() && req.more_campaign_ids_size() > 0) {
     std::string all = req.campaign_id();
     for (const auto& c : req.more_campaign_ids()) all += " + " + c;
     report->set_title(report->title() + "; campaigns " + all);
     report->add_notes("jobs of campaigns " + all + ", analysed together");
   }
-  spdlog::info("analysis {} of campaign {}: {} jobs, {} samples, {:.3f} s: {}",
+  spdlog::info("analysis {} of campaign '{}': {} jobs, {} samples, {:.3f} s: {}",
                analysis::AnalysisKindName(req.kind()), req.campaign_id(), jobs.size(), samples,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
                report.ok() ? "ok" : report.status().message());

@@ -1427,7 +1427,10 @@ const std::vector<Table2Row>& StudyTable2() {
 }
 
 Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
-  if (req.campaign_id().empty()) return Status::InvalidArgument("campaign_id: empty");
+  if (req.campaign_id().empty() && req.job_ids_size() == 0)
+    return Status::InvalidArgument("campaign_id: empty (give a campaign or job_ids)");
+  if (req.campaign_id().empty() && req.more_campaign_ids_size() > 0)
+    return Status::InvalidArgument("campaign_id: empty while more_campaign_ids is set");
   if (req.campaign_id().size() > 64)
     return Status::InvalidArgument("campaign_id: longer than 64 characters");
   if (!v1::AnalysisKind_IsValid(req.kind()) || req.kind() == v1::ANALYSIS_KIND_UNSPECIFIED)
@@ -1458,6 +1461,21 @@ Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
       if (req.more_campaign_ids(k) == c)
         return Status::InvalidArgument(
             fmt::format("more_campaign_ids[{}]: {} repeats more_campaign_ids[{}]", i, c, k));
+  }
+  constexpr int kMaxJobIds = 10000;
+  if (req.job_ids_size() > kMaxJobIds)
+    return Status::InvalidArgument(
+        fmt::format("job_ids: {} jobs, at most {}", req.job_ids_size(), kMaxJobIds));
+  {
+    std::set<std::string> seen;
+    for (int i = 0; i < req.job_ids_size(); ++i) {
+      const std::string& j = req.job_ids(i);
+      if (j.empty() || j.size() > 64)
+        return Status::InvalidArgument(
+            fmt::format("job_ids[{}]: empty or longer than 64 characters", i));
+      if (!seen.insert(j).second)
+        return Status::InvalidArgument(fmt::format("job_ids[{}]: {} is repeated", i, j));
+    }
   }
   if (req.reference_job_id().size() > 64)
     return Status::InvalidArgument("reference_job_id: longer than 64 characters");
