@@ -12,7 +12,29 @@
 
 namespace triax::client {
 
+namespace {
+// The server of the last stub made: what PrintError names when it cannot be reached (the CLI
+// runs one command against one server).
+std::string& LastServer() {
+  static std::string server = RemoteOptions{}.server;
+  return server;
+}
+}  // namespace
+
+bool IsUnreachable(const grpc::Status& s) {
+  if (s.error_code() != grpc::StatusCode::UNAVAILABLE) return false;
+  // gRPC's own connection failures, not the daemon's UNAVAILABLE answers ("shutting down").
+  const std::string& m = s.error_message();
+  for (const char* p : {"failed to connect", "Failed to connect", "Connection refused",
+                        "DNS resolution failed", "connections to all backends failing",
+                        "Socket closed", "Connection reset", "Name or service not known",
+                        "No route to host"})
+    if (m.find(p) != std::string::npos) return true;
+  return false;
+}
+
 std::unique_ptr<v1::Triax::Stub> MakeStub(const RemoteOptions& o) {
+  LastServer() = o.server;
   std::shared_ptr<grpc::ChannelCredentials> creds;
   if (!o.ca_file.empty()) {
     grpc::SslCredentialsOptions ssl;
@@ -53,6 +75,12 @@ int PrintError(const grpc::Status& s) {
                                        "UNAVAILABLE",
                                        "DATA_LOSS",
                                        "UNAUTHENTICATED"};
+  if (IsUnreachable(s)) {
+    std::cerr << "triax: cannot reach triaxd at " << Printable(LastServer())
+              << " \u2014 is it running? (`triaxd &`; another address: --server HOST:PORT or "
+                 "$TRIAX_SERVER)\n";
+    return 1;
+  }
   const int c = static_cast<int>(s.error_code());
   std::cerr << "triax: " << (c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN") << ": "
             << Printable(s.error_message()) << "\n";

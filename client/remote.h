@@ -26,8 +26,12 @@ struct RemoteOptions {
 // ---- connection.cc: shared helpers
 std::unique_ptr<v1::Triax::Stub> MakeStub(const RemoteOptions& o);
 void PrepareContext(grpc::ClientContext* ctx, const RemoteOptions& o, int timeout_s = 30);
-// Prints "triax: CODE: message" to stderr and returns the exit code (1).
+// Prints "triax: CODE: message" to stderr and returns the exit code (1); when the daemon
+// cannot be reached (IsUnreachable), "triax: cannot reach triaxd at HOST:PORT — is it
+// running? ..." with the server of the last MakeStub instead of gRPC's address dump.
 int PrintError(const grpc::Status& s);
+// UNAVAILABLE from gRPC itself (refused, unresolvable, reset), not an answer of the daemon.
+bool IsUnreachable(const grpc::Status& s);
 // "QUEUED", "RUNNING", ... (the enum name without its prefix).
 std::string StateName(v1::JobState s);
 // COMPLETED, FAILED or CANCELLED.

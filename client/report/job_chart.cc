@@ -26,6 +26,19 @@ Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesRespon
     << "set output " << GnuplotQuote(output) << "\n";
   // An undefined e_WOR (unset: every particle a rattler) is written NaN, which gnuplot takes
   // as an undefined point: the curve has a gap there, not a drop to 0.
+  int num_shear = 0;
+  for (const v1::Sample& s : samples.samples()) num_shear += s.phase() == v1::PHASE_SHEAR;
+  // gnuplot refuses a plot of an empty datablock ("x range is invalid"): a panel with nothing
+  // to draw yet is an empty frame saying so (a job still compacting, a queued one).
+  auto empty_panel = [](const char* why) {
+    return fmt::format(
+        "set label 1 {} at graph 0.5, 0.5 center noenhanced\n"
+        "set xrange [0:1]\nset yrange [0:1]\nplot 2 notitle\n"
+        "unset label 1\nset autoscale\n",
+        GnuplotQuote(why));
+  };
+  const std::string no_shear = samples.samples_size() == 0 ? "no samples yet"
+                                                           : "no shear samples yet";
   g << "$shear << EOD\n";
   for (const v1::Sample& s : samples.samples()) {
     if (s.phase() != v1::PHASE_SHEAR) continue;
@@ -47,18 +60,30 @@ Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesRespon
     << "set xlabel 'axial strain {/Symbol e}_{ax} [-]'\n"
     << "set ylabel 'deviatoric stress q [kPa]'\n"
     << "set y2label 'volumetric strain {/Symbol e}_V [-]'\n"
-    << "set ytics nomirror\nset y2tics\n"
-    << "plot $shear using 1:2 with lines lw 2 title 'q', "
-       "$shear using 1:3 axes x1y2 with lines lw 2 title '{/Symbol e}_V'\n"
-    << "unset y2label\nunset y2tics\nset ytics mirror\n"
-    << "set ylabel 'void ratio [-]'\n"
-    << "plot $shear using 1:4 with lines lw 2 title 'e', "
-       "$shear using 1:5 with lines lw 2 title 'e_{WOR}'\n"
-    << "set ylabel 'rattler fraction [-]'\n"
-    << "plot $shear using 1:6 with lines lw 2 title 'rattlers / N'\n"
-    << "set xlabel 'mean stress p [kPa]'\nset ylabel 'deviatoric stress q [kPa]'\n"
-    << "plot $all using 1:2 with lines lw 2 title 'stress path'\n"
-    << "unset multiplot\nset output\n";
+    << "set ytics nomirror\nset y2tics\n";
+  if (num_shear > 0)
+    g << "plot $shear using 1:2 with lines lw 2 title 'q', "
+         "$shear using 1:3 axes x1y2 with lines lw 2 title '{/Symbol e}_V'\n";
+  else
+    g << empty_panel(no_shear);
+  g << "unset y2label\nunset y2tics\nset ytics mirror\n"
+    << "set ylabel 'void ratio [-]'\n";
+  if (num_shear > 0)
+    g << "plot $shear using 1:4 with lines lw 2 title 'e', "
+         "$shear using 1:5 with lines lw 2 title 'e_{WOR}'\n";
+  else
+    g << empty_panel(no_shear);
+  g << "set ylabel 'rattler fraction [-]'\n";
+  if (num_shear > 0)
+    g << "plot $shear using 1:6 with lines lw 2 title 'rattlers / N'\n";
+  else
+    g << empty_panel(no_shear);
+  g << "set xlabel 'mean stress p [kPa]'\nset ylabel 'deviatoric stress q [kPa]'\n";
+  if (samples.samples_size() > 0)
+    g << "plot $all using 1:2 with lines lw 2 title 'stress path'\n";
+  else
+    g << empty_panel("no samples yet");
+  g << "unset multiplot\nset output\n";
   return g.str();
 }
 

@@ -319,10 +319,11 @@ class TestRun {
     while (true) {
       if (sim_->step_count() >= spec_.limits().max_steps())
         return Fail(
-            v1::FAILURE_REASON_SERVO_STALLED,
-            fmt::format(
-                "compaction did not reach {} Pa with u_F < {} in {} steps (P_w = {:.4g} Pa)", pc,
-                k.unbalanced_max(), spec_.limits().max_steps(), WallStresses(*sim_).mean()));
+            v1::FAILURE_REASON_STEP_LIMIT,
+            fmt::format("step limit reached: limits.max_steps = {} steps of compaction, before "
+                        "it held {} Pa with u_F < {} (P_w = {:.4g} Pa)",
+                        spec_.limits().max_steps(), pc, k.unbalanced_max(),
+                        WallStresses(*sim_).mean()));
       if (stop_.stop_requested()) return CancelledAtStepBoundary();
       compactor.Servo(*sim_);
       Status s = sim_->Step(1);
@@ -385,8 +386,9 @@ class TestRun {
     while (true) {
       if (sim_->step_count() - st_.shear_start_step >= spec_.limits().max_steps())
         return Fail(v1::FAILURE_REASON_STEP_LIMIT,
-                    fmt::format("shear did not reach eps_ax = {} in {} steps", h.stop_strain(),
-                                spec_.limits().max_steps()));
+                    fmt::format("step limit reached: limits.max_steps = {} steps of shear, "
+                                "before eps_ax = {}",
+                                spec_.limits().max_steps(), h.stop_strain()));
       if (stop_.stop_requested()) return CancelledAtStepBoundary();
       LateralServo(pc, h.servo_gain(), cap);
       const double lz = BoxLengths(*sim_).z();

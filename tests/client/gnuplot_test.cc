@@ -234,3 +234,34 @@ TEST_F(GnuplotTest, AFailingScriptReportsGnuplotsMessageAndLeavesNothing) {
 
 }  // namespace
 }  // namespace triax::client
+
+namespace triax::client {
+namespace {
+
+// `triax plot` of a job still compacting (no shear sample) or queued (no sample): gnuplot
+// said "x range is invalid" and failed; now the empty panels say why and the chart is drawn
+// with what exists (issue 29, item 8).
+TEST_F(GnuplotTest, AJobWithoutShearSamplesIsDrawnWithEmptyPanelsThatSaySo) {
+  v1::GetSamplesResponse compaction = SomeSamples();
+  while (compaction.samples_size() > 2) compaction.mutable_samples()->RemoveLast();
+  const std::string out = (dir_ / "compaction.png").string();
+  auto script = JobPlotScript(JobNamed("j-1", "n"), compaction, out);
+  ASSERT_TRUE(script.ok());
+  EXPECT_NE(script->find("'no shear samples yet'"), std::string::npos);
+  EXPECT_EQ(script->find("plot $shear"), std::string::npos) << *script;
+  EXPECT_NE(script->find("plot $all"), std::string::npos);  // the stress path exists
+  const std::string none_out = (dir_ / "none.png").string();
+  auto none = JobPlotScript(JobNamed("j-2", "n"), v1::GetSamplesResponse(), none_out);
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->find("plot $all"), std::string::npos);
+  EXPECT_NE(none->find("'no samples yet'"), std::string::npos);
+  if (!HaveGnuplot()) GTEST_SKIP() << "gnuplot not installed";
+  for (const auto& [s, o] : {std::pair{*script, out}, std::pair{*none, none_out}}) {
+    Status st = RunGnuplot(s, o, "-o");
+    ASSERT_TRUE(st.ok()) << st.message();
+    EXPECT_GT(std::filesystem::file_size(o), 1000u) << o;
+  }
+}
+
+}  // namespace
+}  // namespace triax::client

@@ -271,6 +271,20 @@ TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
   EXPECT_NE(out.find("not sweepable"), std::string::npos) << out;
 }
 
+// No daemon at the address: one sentence naming it and how to start one, not gRPC's
+// address dump (issue 29, item 9).
+TEST_F(CliTest, NoDaemonSaysSoWithTheAddress) {
+  int rc;
+  for (const char* cmd : {"list", "show j-000000000000", "info"}) {
+    std::string out = Cli(std::string("--server 127.0.0.1:1 ") + cmd, &rc);
+    EXPECT_EQ(rc, 1) << cmd << ": " << out;
+    EXPECT_NE(out.find("cannot reach triaxd at 127.0.0.1:1 \u2014 is it running? (`triaxd &`"),
+              std::string::npos)
+        << cmd << ": " << out;
+    EXPECT_EQ(out.find("ipv4:"), std::string::npos) << out;
+  }
+}
+
 // Every --json output by the one convention, read by pandas as numbers; and the SQL view
 // job_summary with the three queries of server/store/schema.md, by sqlite3 and by pandas.
 TEST_F(CliTest, JsonOutputsAndTheSqlViewReadByPandasAndSqlite) {

@@ -525,6 +525,35 @@ TEST(FailureTest, TooSmallSampleWallTimeAndTimeStepEndWithReasons) {
   }
 }
 
+// limits.max_steps ends a job STEP_LIMIT in either phase, saying so (it was SERVO_STALLED,
+// "did not reach", in compaction).
+TEST(FailureTest, TheStepLimitEndsEitherPhaseAsStepLimit) {
+  v1::JobSpec s = Small(60, 100e3, 5.0, 0.1);
+  s.mutable_limits()->set_max_steps(100);
+  Recorded compaction = RunSpec(s);
+  EXPECT_EQ(compaction.outcome.state, v1::JOB_STATE_FAILED);
+  EXPECT_EQ(compaction.outcome.reason, v1::FAILURE_REASON_STEP_LIMIT)
+      << v1::FailureReason_Name(compaction.outcome.reason) << ": " << compaction.outcome.message;
+  EXPECT_NE(compaction.outcome.message.find("step limit reached: limits.max_steps = 100 steps "
+                                            "of compaction"),
+            std::string::npos)
+      << compaction.outcome.message;
+  ASSERT_FALSE(compaction.samples.empty());
+  EXPECT_EQ(compaction.samples.back().phase(), v1::PHASE_COMPACTION);
+  // Enough steps to compact, too few to shear to the stop strain.
+  Recorded full = RunSpec(Small(60, 100e3, 5.0, 0.1));
+  ASSERT_EQ(full.outcome.state, v1::JOB_STATE_COMPLETED) << full.outcome.message;
+  const int64_t compaction_steps = full.outcome.result.compaction().steps();
+  const int64_t shear_steps = full.outcome.result.shear().steps();
+  ASSERT_GT(shear_steps, compaction_steps + 2);  // max_steps counts per phase
+  s.mutable_limits()->set_max_steps(std::max<int64_t>(100, (compaction_steps + 1 + shear_steps) / 2));
+  Recorded shear = RunSpec(s);
+  EXPECT_EQ(shear.outcome.reason, v1::FAILURE_REASON_STEP_LIMIT) << shear.outcome.message;
+  EXPECT_NE(shear.outcome.message.find("steps of shear"), std::string::npos)
+      << shear.outcome.message;
+  EXPECT_EQ(shear.samples.back().phase(), v1::PHASE_SHEAR);
+}
+
 }  // namespace
 }  // namespace triax::protocol
 

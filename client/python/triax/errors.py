@@ -84,15 +84,21 @@ _BY_CODE = {
 }
 
 
+# gRPC's own connection failures (as the CLI's IsUnreachable), not the daemon's UNAVAILABLE
+# answers ("the daemon is shutting down"), which keep their message.
+_UNREACHABLE = ("failed to connect", "Failed to connect", "Connection refused",
+                "DNS resolution failed", "connections to all backends failing", "Socket closed",
+                "Connection reset", "Name or service not known", "No route to host")
+
+
 def from_rpc_error(err, server):
     """The exception for a grpc.RpcError raised by a call to ``server``."""
     code = err.code() if hasattr(err, "code") else grpc.StatusCode.UNKNOWN
     details = (err.details() if hasattr(err, "details") else None) or str(err)
     if code == grpc.StatusCode.INVALID_ARGUMENT:
         return InvalidArgument(details)
-    if code == grpc.StatusCode.UNAVAILABLE:
-        return Unavailable(
-            "UNAVAILABLE", "cannot reach triaxd at %s - is it running? (`triaxd &`) [%s]" %
-            (server, details.splitlines()[0] if details else "unavailable"))
+    if code == grpc.StatusCode.UNAVAILABLE and any(p in details for p in _UNREACHABLE):
+        return Unavailable("UNAVAILABLE",
+                           "cannot reach triaxd at %s \u2014 is it running? (`triaxd &`)" % server)
     cls = _BY_CODE.get(code, TriaxError)
     return cls(code.name if code is not None else "UNKNOWN", details)
