@@ -157,6 +157,11 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       std::cerr << "triax: " << text.status().message() << "\n";
       return 2;
     }
+    // Pressures: the command line's rule (units, no bare number below 1 kPa).
+    if (Status ps = protocol::ApplyPressureUnitsInJson(&*text); !ps.ok()) {
+      std::cerr << "triax: " << a.preset << ": " << ps.message() << "\n";
+      return 2;
+    }
     std::string err = v1::FromJson(*text, &req);
     // The CLI's spelling of the mode ("mode": "cross", "one-at-a-time") is accepted in a file
     // too: when the file does not parse as it is and its mode is such a string, the mode is

@@ -30,7 +30,7 @@ Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesRespon
   for (const v1::Sample& s : samples.samples()) num_shear += s.phase() == v1::PHASE_SHEAR;
   // gnuplot refuses a plot of an empty datablock ("x range is invalid"): a panel with nothing
   // to draw yet is an empty frame saying so (a job still compacting, a queued one).
-  auto empty_panel = [](const char* why) {
+  auto empty_panel = [](const std::string& why) {
     return fmt::format(
         "set label 1 {} at graph 0.5, 0.5 center noenhanced\n"
         "set xrange [0:1]\nset yrange [0:1]\nplot 2 notitle\n"

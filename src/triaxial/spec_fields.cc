@@ -1,6 +1,8 @@
 #include "triaxial/spec_fields.h"
 
 #include <fmt/format.h>
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
 
 #include <algorithm>
 #include <cctype>
@@ -174,7 +176,17 @@ Result<double> ParsePressure(std::string_view text, std::string_view what) {
     return Status::InvalidArgument(fmt::format(
         "{}: '{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)", what,
         text));
+  if (unit == low.size()) TRIAX_RETURN_IF_ERROR(CheckBarePressure(v, what));
   return v * scale;
+}
+
+Status CheckBarePressure(double pa, std::string_view what) {
+  if (pa != 0.0 && std::fabs(pa) < kBarePressureMinPa)
+    return Status::InvalidArgument(fmt::format(
+        "{}: {:g} has no unit and would be {:g} Pa; write {:g}kPa, or {:g}Pa if Pa is meant (a "
+        "bare number is Pa only from {:g} Pa)",
+        what, pa, pa, pa, pa, kBarePressureMinPa));
+  return Status::Ok();
 }
 
 double GetSpecNumber(const v1::JobSpec& spec, const SpecField& f) {
@@ -443,6 +455,101 @@ std::vector<std::string> Closest(std::string_view word, const std::vector<std::s
     if (std::find(out.begin(), out.end(), c) == out.end()) out.push_back(c);
   }
   return out;
+}
+
+namespace {
+
+// A key naming a pressure in Pa: a *_pa field by its proto name or its JSON (camelCase) name.
+bool IsPressureKey(const std::string& k) {
+  return (k.size() > 3 && k.compare(k.size() - 3, 3, "_pa") == 0) ||
+         (k.size() > 2 && k.compare(k.size() - 2, 2, "Pa") == 0);
+}
+
+// Applies the pressure rule to one value of a pressure key; sets *changed when a string
+// became a number.
+Status PressureValue(google::protobuf::Value* v, const std::string& path, bool* changed) {
+  if (v->kind_case() == google::protobuf::Value::kNumberValue)
+    return CheckBarePressure(v->number_value(), path);
+  if (v->kind_case() == google::protobuf::Value::kStringValue) {
+    auto p = ParsePressure(v->string_value(), path);
+    if (!p.ok()) return p.status();
+    v->set_number_value(*p);
+    *changed = true;
+  }
+  return Status::Ok();  // anything else: the message parser says what is wrong
+}
+
+Status WalkPressures(google::protobuf::Value* v, const std::string& path, bool* changed,
+                     bool* big_number);
+
+Status WalkStruct(google::protobuf::Struct* st, const std::string& path, bool* changed,
+                  bool* big_number) {
+  auto& fields = *st->mutable_fields();
+  // A sweep axis {"field": "confining_pressure_pa", "values": [...]}: its values are
+  // pressures too.
+  bool pressure_axis = false;
+  if (auto f = fields.find("field");
+      f != fields.end() && f->second.kind_case() == google::protobuf::Value::kStringValue) {
+    const SpecField* sf = FindSpecField(f->second.string_value());
+    pressure_axis = (sf && sf->pressure) || IsPressureKey(f->second.string_value());
+  }
+  for (auto& [key, value] : fields) {
+    const std::string where = path.empty() ? key : path + "." + key;
+    if (IsPressureKey(key) || (pressure_axis && key == "values")) {
+      if (value.kind_case() == google::protobuf::Value::kListValue) {
+        auto* list = value.mutable_list_value();
+        for (int i = 0; i < list->values_size(); ++i)
+          TRIAX_RETURN_IF_ERROR(PressureValue(list->mutable_values(i),
+                                              fmt::format("{}[{}]", where, i), changed));
+      } else {
+        TRIAX_RETURN_IF_ERROR(PressureValue(&value, where, changed));
+      }
+      continue;
+    }
+    TRIAX_RETURN_IF_ERROR(WalkPressures(&value, where, changed, big_number));
+  }
+  return Status::Ok();
+}
+
+Status WalkPressures(google::protobuf::Value* v, const std::string& path, bool* changed,
+                     bool* big_number) {
+  switch (v->kind_case()) {
+    case google::protobuf::Value::kStructValue:
+      return WalkStruct(v->mutable_struct_value(), path, changed, big_number);
+    case google::protobuf::Value::kListValue: {
+      auto* list = v->mutable_list_value();
+      for (int i = 0; i < list->values_size(); ++i)
+        TRIAX_RETURN_IF_ERROR(WalkPressures(list->mutable_values(i),
+                                            fmt::format("{}[{}]", path, i), changed, big_number));
+      return Status::Ok();
+    }
+    case google::protobuf::Value::kNumberValue:
+      if (std::fabs(v->number_value()) >= 9007199254740992.0) *big_number = true;  // 2^53
+      return Status::Ok();
+    default:
+      return Status::Ok();
+  }
+}
+
+}  // namespace
+
+Status ApplyPressureUnitsInJson(std::string* json) {
+  google::protobuf::Struct root;
+  google::protobuf::util::JsonParseOptions opts;
+  if (!google::protobuf::util::JsonStringToMessage(*json, &root, opts).ok())
+    return Status::Ok();  // not a JSON object: the message parser reports it
+  bool changed = false, big_number = false;
+  TRIAX_RETURN_IF_ERROR(WalkStruct(&root, "", &changed, &big_number));
+  if (!changed) return Status::Ok();  // the text as written (64-bit integers exact)
+  if (big_number)
+    return Status::InvalidArgument(
+        "a number of 2^53 or more beside a pressure with a unit: write 64-bit integers (seed) "
+        "as strings, \"12345678901234567890\"");
+  std::string out;
+  if (!google::protobuf::util::MessageToJsonString(root, &out).ok())
+    return Status::Internal("cannot print the JSON back");
+  *json = std::move(out);
+  return Status::Ok();
 }
 
 }  // namespace triax::protocol

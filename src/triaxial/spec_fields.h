@@ -59,8 +59,19 @@ double GetSpecNumber(const v1::JobSpec& spec, const SpecField& f);
 
 // A pressure in Pa: a number with an optional unit, `Pa`, `kPa` or `MPa` (case-insensitive,
 // spaces allowed before it): "100kPa" = 1e5, "0.4MPa" = 4e5, "1e5Pa" = "1e5" = 1e5. A bare
-// number is Pa. InvalidArgument naming `what` otherwise.
+// number is Pa, but only from 1 kPa: "100" is refused with a hint (100kPa, or 100Pa if meant),
+// so that `--pressure 100` cannot run at 100 Pa unnoticed. InvalidArgument naming `what`
+// otherwise.
 Result<double> ParsePressure(std::string_view text, std::string_view what = "pressure");
+// The rule for a pressure given without a unit (a bare number on the command line, a number
+// in a JSON file's *_pa field): refused, with the hint, when 0 < |pa| < 1 kPa.
+inline constexpr double kBarePressureMinPa = 1000.0;
+Status CheckBarePressure(double pa, std::string_view what);
+// The same rule in a JSON file (a JobSpec or a SubmitCampaignRequest) as on the command line:
+// every *_pa key (and a pressure axis's "values") takes a number of Pa, at least 1 kPa unless
+// 0, or a string with a unit ("250Pa", "40kPa"), which is replaced by its number in Pa. The
+// text is left as it is when nothing was converted. InvalidArgument naming the key's path.
+Status ApplyPressureUnitsInJson(std::string* json);
 
 // The sweep axes' field names (SweepAxis.field), an explicit allow-list: paths of
 // SpecFields, plus material.restitution (e_n of both contact types, min = max = the value)

@@ -179,18 +179,37 @@ TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
   EXPECT_DOUBLE_EQ(j.spec().confining_pressure_pa(), 250.0);
   EXPECT_DOUBLE_EQ(j.spec().compaction().friction_deg(), 27.0);
   EXPECT_EQ(j.spec().seed(), 7u);
-  for (const char* p : {"100kPa", "1e5Pa", "0.4MPa", "100"}) {
+  for (const char* p : {"100kPa", "1e5Pa", "0.4MPa", "250Pa"}) {
     out = Cli(std::string("submit --clumps 30 --stop-strain 0.05 --priority -5 --pc ") + p, &rc);
     ASSERT_EQ(rc, 0) << out;
   }
+  // A bare number below 1 kPa is refused with the hint, on the command line and in a JSON
+  // file alike (issue 29, item 2); nothing stored.
+  out = Cli("submit --clumps 30 --pressure 100", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("100 has no unit and would be 100 Pa; write 100kPa, or 100Pa"),
+            std::string::npos)
+      << out;
+  std::ofstream(dir_ + "/bare.json") << R"({"num_clumps": 30, "confining_pressure_pa": 100})";
+  out = Cli("submit " + dir_ + "/bare.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("confining_pressure_pa: 100 has no unit"), std::string::npos) << out;
+  std::ofstream(dir_ + "/units.json")
+      << R"({"num_clumps": 30, "confining_pressure_pa": "0.4MPa", "priority": -5})";
+  out = Cli("submit " + dir_ + "/units.json", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string units_id = out.substr(0, out.find('\n'));
   grpc::ClientContext ctx;
   v1::ListJobsResponse list;
   ASSERT_TRUE(stub_->ListJobs(&ctx, v1::ListJobsRequest(), &list).ok());
-  ASSERT_EQ(list.jobs_size(), 5);
+  ASSERT_EQ(list.jobs_size(), 6);
   EXPECT_DOUBLE_EQ(list.jobs(1).spec().confining_pressure_pa(), 1e5);
   EXPECT_DOUBLE_EQ(list.jobs(2).spec().confining_pressure_pa(), 1e5);
   EXPECT_DOUBLE_EQ(list.jobs(3).spec().confining_pressure_pa(), 4e5);
-  EXPECT_DOUBLE_EQ(list.jobs(4).spec().confining_pressure_pa(), 100);  // a bare number is Pa
+  EXPECT_DOUBLE_EQ(list.jobs(4).spec().confining_pressure_pa(), 250);  // written 250Pa
+  EXPECT_EQ(list.jobs(5).id(), units_id);
+  EXPECT_DOUBLE_EQ(list.jobs(5).spec().confining_pressure_pa(), 4e5);  // "0.4MPa" in JSON
+  Cli("cancel " + list.jobs(5).id(), &rc);
   Cli("cancel " + list.jobs(4).id(), &rc);
   Cli("cancel " + list.jobs(3).id(), &rc);
 

@@ -142,6 +142,16 @@ class ClientTest(unittest.TestCase):
         self.assertIn("unit", v["confining_pressure_pa"])
         self.assertIn("compaction.friction_deg", v)
         self.assertEqual(len(self.client.jobs()), before)
+        # Pressures: the command line's rule (a bare number is Pa only from 1 kPa).
+        with self.assertRaises(triax.InvalidArgument) as cm:
+            self.client.submit(TINY, confining_pressure_pa=100)
+        self.assertIn("write '100kPa', or '100Pa'", cm.exception.violations[0].description)
+        self.assertEqual(len(self.client.jobs()), before)
+        spec = triax.to_message({"confining_pressure_pa": "250Pa",
+                                 "material.particle_wall.youngs_modulus_pa": 2e8},
+                                triax.triax_pb2.JobSpec)
+        self.assertEqual(spec.confining_pressure_pa, 250.0)
+        self.assertEqual(spec.material.particle_wall.youngs_modulus_pa, 2e8)
 
     def test_not_found_and_no_daemon(self):
         with self.assertRaises(triax.NotFound):

@@ -101,13 +101,24 @@ TEST(SpecFields, AStringValueIsNeverJson) {
   EXPECT_FALSE(SetSpecField(&s, "campaign_id", "c-1").ok());
 }
 
-TEST(SpecFields, PressuresTakeUnitsAndABareNumberIsPa) {
+TEST(SpecFields, PressuresTakeUnitsAndABareNumberIsPaFrom1kPa) {
   EXPECT_DOUBLE_EQ(*ParsePressure("100kPa"), 1e5);
   EXPECT_DOUBLE_EQ(*ParsePressure("0.25kPa"), 250);
   EXPECT_DOUBLE_EQ(*ParsePressure("1e5Pa"), 1e5);
   EXPECT_DOUBLE_EQ(*ParsePressure("0.4MPa"), 4e5);
   EXPECT_DOUBLE_EQ(*ParsePressure("100 kpa"), 1e5);
-  EXPECT_DOUBLE_EQ(*ParsePressure("100"), 100);
+  EXPECT_DOUBLE_EQ(*ParsePressure("100Pa"), 100);  // written: taken
+  EXPECT_DOUBLE_EQ(*ParsePressure("1000"), 1000);  // bare from 1 kPa: Pa
+  EXPECT_DOUBLE_EQ(*ParsePressure("1e5"), 1e5);
+  EXPECT_DOUBLE_EQ(*ParsePressure("0"), 0);
+  // `--pressure 100` meant 100 kPa nine times out of ten: refused with the hint.
+  auto bare = ParsePressure("100", "--pressure");
+  ASSERT_FALSE(bare.ok());
+  EXPECT_NE(bare.status().message().find("--pressure: 100 has no unit"), std::string::npos)
+      << bare.status().message();
+  EXPECT_NE(bare.status().message().find("write 100kPa, or 100Pa"), std::string::npos);
+  EXPECT_FALSE(ParsePressure("999.9").ok());
+  EXPECT_FALSE(ParsePressure("-5").ok());
   for (const char* bad : {"", "kPa", "100 psi", "1e5 Pa Pa", "nan", "100kPa5"})
     EXPECT_FALSE(ParsePressure(bad, "--pressure").ok()) << bad;
   EXPECT_NE(ParsePressure("x", "--pressure").status().message().find("--pressure"),
@@ -159,6 +170,43 @@ TEST(SampleCsv, ColumnsFromTheDescriptorSeventeenDigitsAndUndefinedEmpty) {
   EXPECT_NE(json.find("\"seq\":\"7\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"phase\":\"PHASE_COMPACTION\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"q_pa\":0"), std::string::npos) << json;
+}
+
+// A JSON file follows the command line's rule: units in strings, no bare number below 1 kPa,
+// in a spec, a campaign's base and a pressure axis's values; the text untouched otherwise.
+TEST(SpecFields, PressuresInJsonFilesFollowTheSameRule) {
+  std::string spec = R"({"num_clumps": 30, "confining_pressure_pa": "250Pa",
+                         "material": {"particle_wall": {"youngsModulusPa": "0.1GPa"}}})";
+  Status st = ApplyPressureUnitsInJson(&spec);
+  EXPECT_FALSE(st.ok());  // GPa is not a unit here
+  spec = R"({"num_clumps": 30, "confining_pressure_pa": "250Pa", "seed": "7"})";
+  ASSERT_TRUE(ApplyPressureUnitsInJson(&spec).ok());
+  v1::JobSpec s;
+  ASSERT_EQ(v1::FromJson(spec, &s), "");
+  EXPECT_DOUBLE_EQ(s.confining_pressure_pa(), 250);
+  EXPECT_EQ(s.seed(), 7u);
+  std::string plain = R"({"confining_pressure_pa": 40000, "seed": 12345678901234567})";
+  const std::string before = plain;
+  ASSERT_TRUE(ApplyPressureUnitsInJson(&plain).ok());
+  EXPECT_EQ(plain, before);  // nothing to convert: left as written, the seed exact
+  std::string bare = R"({"base": {"confining_pressure_pa": 100}})";
+  st = ApplyPressureUnitsInJson(&bare);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("base.confining_pressure_pa: 100 has no unit"), std::string::npos)
+      << st.message();
+  std::string axis = R"({"axes": [{"field": "seed", "values": [1, 2]},
+                                   {"field": "confining_pressure_pa", "values": ["20kPa", 500]}]})";
+  st = ApplyPressureUnitsInJson(&axis);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("axes[1].values[1]: 500 has no unit"), std::string::npos)
+      << st.message();
+  axis = R"({"axes": [{"field": "pressure", "values": ["20kPa", "0.1MPa"]}]})";
+  ASSERT_TRUE(ApplyPressureUnitsInJson(&axis).ok());
+  v1::SubmitCampaignRequest req;
+  ASSERT_EQ(v1::FromJson(axis, &req), "");
+  ASSERT_EQ(req.axes(0).values_size(), 2);
+  EXPECT_DOUBLE_EQ(req.axes(0).values(0), 20e3);
+  EXPECT_DOUBLE_EQ(req.axes(0).values(1), 1e5);
 }
 
 }  // namespace

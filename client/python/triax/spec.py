@@ -5,8 +5,8 @@ dotted paths ('shear.stop_strain'), checked before anything is sent.
 Rules: a key is a field's proto name (its JSON camelCase name is accepted too); None leaves a
 field unset (the study's default); an enum takes its proto name ('RESTITUTION_LAW_OVERLAP_END'),
 its short name in any case ('overlap_end', 'overlap-end') or its number; a pressure (a field
-whose name ends in ``_pa``) takes a number of Pa or a string with its unit ('40kPa', '1e5Pa',
-'0.4MPa'). 64-bit integers may be given as decimal strings (the JSON mapping's form). Every
+whose name ends in ``_pa``) takes a string with its unit ('40kPa', '250Pa', '0.4MPa') or a
+number of Pa from 1 kPa (a bare 100 is refused with a hint: the command line's rule). 64-bit integers may be given as decimal strings (the JSON mapping's form). Every
 bad key or value is reported, with its path, in one :class:`triax.errors.InvalidArgument`.
 """
 import difflib
@@ -18,7 +18,8 @@ from google.protobuf import message as _message
 
 from .errors import FieldViolation, InvalidArgument
 
-_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "gpa": 1e9}
+_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6}
+BARE_PRESSURE_MIN_PA = 1000.0  # as kBarePressureMinPa (src/triaxial/spec_fields.h)
 _PRESSURE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([A-Za-z]*)\s*$")
 
 _INT_TYPES = (_d.FieldDescriptor.CPPTYPE_INT32, _d.FieldDescriptor.CPPTYPE_INT64,
@@ -27,22 +28,36 @@ _FLOAT_TYPES = (_d.FieldDescriptor.CPPTYPE_DOUBLE, _d.FieldDescriptor.CPPTYPE_FL
 
 
 def parse_pressure(value, what="pressure"):
-    """Pa from a number (Pa) or a string with a unit: '40kPa', '0.25 kPa', '1e5Pa', '0.4MPa'."""
+    """Pa from a number or a string with a unit: '40kPa', '0.25 kPa', '1e5Pa', '0.4MPa'.
+
+    The command line's rule (src/triaxial/spec_fields.h): a number without a unit is Pa, but
+    only from 1 kPa (or 0): 100 is refused with the hint '100kPa, or 100Pa if Pa is meant',
+    so that a pressure meant in kPa cannot run at a thousandth of it unnoticed."""
     if isinstance(value, bool):
         raise ValueError("%r is not a pressure" % (value,))
-    if isinstance(value, (int, float)):
-        return float(value)
+    if isinstance(value, (int, float)) or hasattr(value, "__float__") and not isinstance(
+            value, str):
+        return _bare(float(value))
     if isinstance(value, str):
         m = _PRESSURE.match(value)
         if m:
             unit = m.group(2).lower()
             if not unit:
-                raise ValueError("'%s' has no unit: write it, e.g. '%skPa' or '%sPa'" %
-                                 (value.strip(), m.group(1), m.group(1)))
+                return _bare(float(m.group(1)))
             if unit in _UNITS:
                 return float(m.group(1)) * _UNITS[unit]
-    raise ValueError("'%s' is not a pressure (a number of Pa, or e.g. '40kPa', '1e5Pa', "
+    raise ValueError("'%s' is not a pressure (a number of Pa, or with a unit: '40kPa', '1e5Pa', "
                      "'0.4MPa')" % (value,))
+
+
+def _bare(pa):
+    if math.isnan(pa) or math.isinf(pa):
+        raise ValueError("%r is not a pressure" % pa)
+    if pa != 0 and abs(pa) < BARE_PRESSURE_MIN_PA:
+        raise ValueError("%g has no unit and would be %g Pa; write '%gkPa', or '%gPa' if Pa is "
+                         "meant (a bare number is Pa only from %g Pa)" %
+                         (pa, pa, pa, pa, BARE_PRESSURE_MIN_PA))
+    return pa
 
 
 def enum_value(enum_desc, value):
