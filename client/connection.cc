@@ -2,6 +2,7 @@
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
 
+#include <cctype>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -136,6 +137,85 @@ grpc::Status FetchJobAndSamples(v1::Triax::Stub* stub, const RemoteOptions& o,
   grpc::Status st = stub->GetJob(&ctx, req, job);
   if (!st.ok()) return st;
   return FetchSamples(stub, o, id, samples);
+}
+
+namespace {
+
+// A whole id: the prefix ("j-", "c-") and 12 hex digits (server/store/schema.md).
+bool IsWholeId(const std::string& id, char kind) {
+  if (id.size() != 14 || id[0] != kind || id[1] != '-') return false;
+  for (size_t i = 2; i < id.size(); ++i)
+    if (!std::isxdigit(static_cast<unsigned char>(id[i]))) return false;
+  return true;
+}
+
+// The ids of `all` that start with `prefix` (with or without the "j-"/"c-").
+std::vector<std::string> Matching(const std::vector<std::string>& all, const std::string& prefix,
+                                  char kind) {
+  const std::string p = prefix.rfind(std::string(1, kind) + "-", 0) == 0
+                            ? prefix
+                            : std::string(1, kind) + "-" + prefix;
+  std::vector<std::string> out;
+  for (const std::string& id : all)
+    if (id.rfind(p, 0) == 0) out.push_back(id);
+  return out;
+}
+
+grpc::Status Pick(const std::string& prefix, const std::vector<std::string>& found,
+                  const char* what, std::string* id) {
+  if (found.size() == 1) {
+    *id = found.front();
+    return grpc::Status::OK;
+  }
+  if (found.empty())
+    return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                        std::string("no ") + what + " id starts with " + prefix);
+  std::string list;
+  for (size_t i = 0; i < found.size() && i < 5; ++i) list += (i ? ", " : "") + found[i];
+  if (found.size() > 5) list += ", ...";
+  return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                      prefix + " is ambiguous: " + std::to_string(found.size()) + " " + what +
+                          "s start with it (" + list + "); give more of the id");
+}
+
+}  // namespace
+
+grpc::Status ResolveJobId(const RemoteOptions& o, std::string* id) {
+  if (id->empty() || IsWholeId(*id, 'j')) return grpc::Status::OK;
+  auto stub = MakeStub(o);
+  std::vector<std::string> all;
+  std::string token;
+  do {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    v1::ListJobsRequest req;
+    req.set_page_size(1000);
+    req.set_page_token(token);
+    v1::ListJobsResponse resp;
+    if (grpc::Status st = stub->ListJobs(&ctx, req, &resp); !st.ok()) return st;
+    for (const v1::Job& j : resp.jobs()) all.push_back(j.id());
+    token = resp.next_page_token();
+  } while (!token.empty());
+  return Pick(*id, Matching(all, *id, 'j'), "job", id);
+}
+
+grpc::Status ResolveCampaignId(const RemoteOptions& o, std::string* id) {
+  if (id->empty() || IsWholeId(*id, 'c')) return grpc::Status::OK;
+  auto stub = MakeStub(o);
+  std::vector<std::string> all;
+  std::string token;
+  do {
+    grpc::ClientContext ctx;
+    PrepareContext(&ctx, o);
+    v1::ListCampaignsRequest req;
+    req.set_page_size(1000);
+    req.set_page_token(token);
+    v1::ListCampaignsResponse resp;
+    if (grpc::Status st = stub->ListCampaigns(&ctx, req, &resp); !st.ok()) return st;
+    for (const v1::Campaign& c : resp.campaigns()) all.push_back(c.id());
+    token = resp.next_page_token();
+  } while (!token.empty());
+  return Pick(*id, Matching(all, *id, 'c'), "campaign", id);
 }
 
 }  // namespace triax::client

@@ -1,6 +1,7 @@
 // triax: the command-line client. `lab` commands run the engine in-process (no daemon);
 // the others talk to a triaxd (--server, default the local daemon).
 // CLI11 is confined to this file (it is the most expensive header to compile).
+#include <grpcpp/grpcpp.h>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -297,6 +298,31 @@ int main(int argc, char** argv) {
   if (collide->parsed()) return triax::client::RunLabCollide(col);
   if (bench_cmd->parsed()) return triax::client::RunLabBench(bench);
   if (run->parsed()) return triax::client::RunLocal(run_args);
+  // Short id prefixes everywhere an id is taken (as git takes a short hash).
+  {
+    std::vector<std::string*> job_ids, campaign_ids;
+    if (watch->parsed()) job_ids.push_back(&wa.id);
+    if (show->parsed()) job_ids.push_back(&sa.id);
+    if (cancel->parsed()) job_ids.push_back(&cancel_id);
+    if (exp->parsed()) job_ids.push_back(&ea.id);
+    if (plot->parsed()) job_ids.push_back(&pa.id);
+    if (campaign_show->parsed() || campaign_export->parsed() || campaign_cancel->parsed() ||
+        campaign_watch->parsed())
+      campaign_ids.push_back(&campaign_id);
+    for (auto* c : analyses) {
+      if (!c->parsed()) continue;
+      for (std::string& j : an.jobs) job_ids.push_back(&j);
+      if (!an.reference.empty()) job_ids.push_back(&an.reference);
+      for (std::string& k : an.campaigns) campaign_ids.push_back(&k);
+    }
+    if (la.campaign.size() > 0 && list->parsed()) campaign_ids.push_back(&la.campaign);
+    for (std::string* id : job_ids)
+      if (grpc::Status st = triax::client::ResolveJobId(remote, id); !st.ok())
+        return triax::client::PrintError(st);
+    for (std::string* id : campaign_ids)
+      if (grpc::Status st = triax::client::ResolveCampaignId(remote, id); !st.ok())
+        return triax::client::PrintError(st);
+  }
   if (submit->parsed()) return triax::client::RunSubmit(remote, sub);
   if (watch->parsed()) return triax::client::RunWatch(remote, wa);
   if (list->parsed()) return triax::client::RunList(remote, la);

@@ -30,6 +30,12 @@ void PrepareContext(grpc::ClientContext* ctx, const RemoteOptions& o, int timeou
 // cannot be reached (IsUnreachable), "triax: cannot reach triaxd at HOST:PORT — is it
 // running? ..." with the server of the last MakeStub instead of gRPC's address dump.
 int PrintError(const grpc::Status& s);
+// A short id as git takes a short hash: `j-3236` (or `3236`) for the one job whose id starts
+// with it; a whole id is left as it is without a call. NOT_FOUND "no job id starts with P",
+// INVALID_ARGUMENT "P is ambiguous: N jobs start with it (...)"; the ListJobs status on its
+// failure. ResolveCampaignId: the same over campaigns ("c-").
+grpc::Status ResolveJobId(const RemoteOptions& o, std::string* id);
+grpc::Status ResolveCampaignId(const RemoteOptions& o, std::string* id);
 // UNAVAILABLE from gRPC itself (refused, unresolvable, reset), not an answer of the daemon.
 bool IsUnreachable(const grpc::Status& s);
 // "QUEUED", "RUNNING", ... (the enum name without its prefix).

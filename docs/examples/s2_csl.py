@@ -39,7 +39,7 @@ def main():
         sub = client.submit_campaign(
             name="S2 CSL example (N = %d)" % args.clumps,
             base={"num_clumps": args.clumps,
-                  "shear": {"inertial_number": 5e-3, "stop_strain": 0.1}},
+                  "shear": {"inertial_number": 5e-3, "stop_strain": 0.3}},
             axes={"confining_pressure_pa": args.pressures.split(",")})
         cid = sub.id
         print("campaign %s: %d jobs" % (cid, len(sub.job_ids)), flush=True)

@@ -43,13 +43,15 @@ class Daemon:
              os.path.join(self.dir, "triax.db"), "--workers", "2"] + list(extra),
             stdout=subprocess.DEVNULL, stderr=self.log)
         end = time.time() + 30
-        while time.time() < end and self.proc.poll() is None:
-            if os.path.exists(port_file) and open(port_file).read().strip():
-                break
+        port = ""
+        while time.time() < end and self.proc.poll() is None and not port:
+            if os.path.exists(port_file):
+                with open(port_file) as f:
+                    port = f.read().strip()
             time.sleep(0.05)
-        if self.proc.poll() is not None or not os.path.exists(port_file):
+        if self.proc.poll() is not None or not port:
             raise RuntimeError("triaxd did not start (see %s)" % self.log.name)
-        self.address = "127.0.0.1:" + open(port_file).read().strip()
+        self.address = "127.0.0.1:" + port
 
     def stop(self):
         self.proc.terminate()
@@ -127,7 +129,7 @@ class ClientTest(unittest.TestCase):
     def test_bad_field_raises_with_its_name(self):
         # The daemon's validation, two fields at once.
         with self.assertRaises(triax.InvalidArgument) as cm:
-            self.client.submit({"confining_pressure_pa": -5, "shear": {"stop_strain": 7}})
+            self.client.submit({"confining_pressure_pa": -5e3, "shear": {"stop_strain": 7}})
         self.assertIn("confining_pressure_pa", cm.exception.fields)
         self.assertIn("shear.stop_strain", cm.exception.fields)
         self.assertIsInstance(cm.exception, ValueError)

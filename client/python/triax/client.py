@@ -4,6 +4,7 @@ The messages are the API's own (``triax.v1.triax_pb2``, generated from proto/ at
 tables are DataFrames whose columns are the proto field names, with their units in
 ``df.attrs['units']`` (and, for analyses, the symbol and description of each column).
 """
+import difflib
 import math
 import os
 
@@ -306,10 +307,11 @@ class Client:
         """The job table as a DataFrame (see jobs_frame for the columns), oldest first.
 
         ``state``: 'completed', 'COMPLETED' or 'JOB_STATE_COMPLETED' (or a list of them);
-        ``campaign``: a campaign id; any other keyword is a field of the resolved spec by its
-        path, '__' for '.' (``num_clumps=200``, ``compaction__friction_deg=27``,
-        ``confining_pressure_pa='40kPa'``), matched by equality or, given a list, membership.
-        An unknown field raises InvalidArgument naming it.
+        ``campaign``: a campaign id; any other keyword is a column of the table: a field of
+        the resolved spec by its path, '__' for '.' (``num_clumps=200``,
+        ``compaction__friction_deg=27``, ``confining_pressure_pa='40kPa'``), the job's own
+        (``name='...'``) or the result's (``result__e0=...``), matched by equality or, given
+        a list, membership. An unknown column raises InvalidArgument naming it.
         """
         states = None
         if isinstance(state, (list, tuple, set)):
@@ -319,16 +321,19 @@ class Client:
         if states is not None:
             msgs = [j for j in msgs if j.state in states]
         df = jobs_frame(msgs)
-        spec_cols = {p: f for p, f in _SPEC_PATHS}
+        cols = {p: f for p, f in _SPEC_PATHS + _RESULT_PATHS}
+        jd = triax_pb2.Job.DESCRIPTOR
+        for n in _JOB_TOP:
+            cols[n] = jd.fields_by_name.get(n) or triax_pb2.JobSpec.DESCRIPTOR.fields_by_name[n]
         bad = []
         for key, want in spec_filters.items():
             path = key.replace("__", ".")
-            f = spec_cols.get(path)
+            f = cols.get(path)
             if f is None:
-                import difflib
-                close = difflib.get_close_matches(path, list(spec_cols), n=1, cutoff=0.6)
-                bad.append(FieldViolation(path, "no such JobSpec field" +
-                                          (" (did you mean %s?)" % close[0] if close else "")))
+                close = difflib.get_close_matches(path, list(cols), n=1, cutoff=0.6)
+                bad.append(FieldViolation(path, "no such column (a JobSpec field by its path, "
+                                          "a Job field, or result.*)" +
+                                          ("; did you mean %s?" % close[0] if close else "")))
                 continue
             wants = list(want) if isinstance(want, (list, tuple, set)) else [want]
             try:
