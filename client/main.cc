@@ -190,7 +190,7 @@ int main(int argc, char** argv) {
   list->add_option("--state", la.state,
                    "QUEUED, RUNNING, COMPLETED, FAILED or CANCELLED (any case)");
   list->add_option("--campaign", la.campaign, "campaign id");
-  list->add_option("--limit", la.limit, "print at most this many");
+  list->add_option("--limit", la.limit, "the N newest jobs only (newest first, as all rows)");
   list->add_flag("--json", la.json, "print a JSON array of jobs");
 
   triax::client::ShowArgs sa;

@@ -290,6 +290,63 @@ TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
   EXPECT_NE(out.find("not sweepable"), std::string::npos) << out;
 }
 
+// `triax list`: newest first, --limit N the N newest, P_c in kPa, rows within 80 columns
+// (a long name cut with "…"); short id prefixes wherever an id is taken, an ambiguous one
+// refused naming the candidates (issue 29, item 6).
+TEST_F(CliTest, ListNewestFirstWithin80ColumnsAndShortIdPrefixes) {
+  StartDaemon();
+  std::vector<std::string> ids;
+  for (const std::string name : {"first", "second", "third", std::string(100, 'n')}) {
+    v1::JobSpec s = Tiny();
+    s.set_name(name);
+    s.set_confining_pressure_pa(40e3);
+    ids.push_back(Submit(s));
+  }
+  for (const auto& id : ids) WaitFinal(id);
+  auto list = RunCommand("COLUMNS=80 timeout 30 " + std::string(TRIAX_CLI_PATH) + " --server " +
+                         daemon_->address() + " list --limit 3");
+  ASSERT_EQ(list.rc, 0) << list.out;
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(list.out);
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  ASSERT_EQ(lines.size(), 4u) << list.out;  // the header and the three newest
+  EXPECT_EQ(lines[1].rfind(ids[3], 0), 0u) << list.out;
+  EXPECT_EQ(lines[2].rfind(ids[2], 0), 0u) << list.out;
+  EXPECT_EQ(lines[3].rfind(ids[1], 0), 0u) << list.out;
+  for (const std::string& l : lines) {
+    int columns = 0;
+    for (unsigned char c : l) columns += (c & 0xC0) != 0x80;
+    EXPECT_LE(columns, 80) << l;
+  }
+  EXPECT_NE(lines[1].find("nnn…"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find(" 40 "), std::string::npos) << lines[2];  // kPa
+  EXPECT_NE(lines[2].find("third"), std::string::npos) << lines[2];
+  // The shortest prefix of ids[0] that no other id shares.
+  size_t n = 3;
+  auto shared = [&](size_t k) {
+    for (size_t i = 1; i < ids.size(); ++i)
+      if (ids[i].compare(0, k, ids[0], 0, k) == 0) return true;
+    return false;
+  };
+  while (shared(n)) ++n;
+  const std::string prefix = ids[0].substr(0, n);
+  int rc;
+  std::string out = Cli("show " + prefix, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(ids[0]), std::string::npos) << out;
+  out = Cli("export " + ids[0].substr(2, n - 2) + " --format csv", &rc);  // without the j-
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(out.rfind("seq,phase,step,", 0), 0u) << out.substr(0, 200);
+  out = Cli("show j-", &rc);
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("j- is ambiguous: 4 jobs start with it"), std::string::npos) << out;
+  out = Cli("show j-zzzz", &rc);
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("NOT_FOUND: no job id starts with j-zzzz"), std::string::npos) << out;
+}
+
 // No daemon at the address: one sentence naming it and how to start one, not gRPC's
 // address dump (issue 29, item 9).
 TEST_F(CliTest, NoDaemonSaysSoWithTheAddress) {

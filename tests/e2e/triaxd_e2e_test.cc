@@ -194,12 +194,11 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   out = Cli("list", &rc);
   EXPECT_EQ(rc, 0);
   EXPECT_NE(out.find(id), std::string::npos);
-  {  // the table's header: the Job fields' proto names (client/report/table.h)
+  {  // the table's header: short, to fit 80 columns (client/list.cc)
     std::istringstream header(out.substr(0, out.find('\n')));
     std::vector<std::string> names{std::istream_iterator<std::string>(header), {}};
-    EXPECT_EQ(names,
-              (std::vector<std::string>{"id", "state", "num_clumps", "confining_pressure_pa",
-                                        "num_samples", "phase", "progress", "eta_s", "name"}))
+    EXPECT_EQ(names, (std::vector<std::string>{"id", "state", "N", "P_c[kPa]", "phase",
+                                               "progress", "eta", "name"}))
         << out;
     EXPECT_NE(out.find("COMPLETED"), std::string::npos) << out;
     EXPECT_NE(out.find("100.0%"), std::string::npos) << out;
