@@ -155,6 +155,22 @@ class ClientTest(unittest.TestCase):
         self.assertEqual(spec.confining_pressure_pa, 250.0)
         self.assertEqual(spec.material.particle_wall.youngs_modulus_pa, 2e8)
 
+    def test_short_id_prefixes(self):
+        if len(self.client.jobs()) < 2:
+            self.client.submit(TINY)  # so that "j-" is ambiguous
+        ids = list(self.client.jobs()["id"])
+        n = 3
+        while sum(i.startswith(self.job_id[:n]) for i in ids) > 1:
+            n += 1
+        self.assertEqual(self.client.job(self.job_id[:n]).id, self.job_id)
+        self.assertEqual(self.client.job(self.job_id[2:n]).id, self.job_id)  # without j-
+        self.assertEqual(len(self.client.samples(self.job_id[:n])), len(self.watched))
+        with self.assertRaises(triax.InvalidArgument) as cm:
+            self.client.job("j-")
+        self.assertIn("is ambiguous: %d jobs start with it" % len(ids), str(cm.exception))
+        with self.assertRaises(triax.NotFound):
+            self.client.job("j-zzzz")
+
     def test_not_found_and_no_daemon(self):
         with self.assertRaises(triax.NotFound):
             self.client.job("j-000000000000")

@@ -219,6 +219,33 @@ class Client:
         except grpc.RpcError as e:
             raise errors.from_rpc_error(e, self.server) from None
 
+    # ---- short ids (as the CLI, as git takes a short hash)
+    def resolve_job_id(self, prefix):
+        """The one job id that starts with ``prefix`` ('j-3236' or '3236'); a whole id as it
+        is. NotFound when none does, InvalidArgument naming the candidates when several do."""
+        return self._resolve(prefix, "j", lambda: [j.id for j in self.job_messages()], "job")
+
+    def resolve_campaign_id(self, prefix):
+        """As resolve_job_id, over campaigns ('c-...')."""
+        return self._resolve(prefix, "c", lambda: list(self.campaigns()["id"]), "campaign")
+
+    @staticmethod
+    def _whole(i, kind):
+        return (isinstance(i, str) and len(i) == 14 and i.startswith(kind + "-") and
+                all(c in "0123456789abcdefABCDEF" for c in i[2:]))
+
+    def _resolve(self, prefix, kind, all_ids, what):
+        if not isinstance(prefix, str) or not prefix or self._whole(prefix, kind):
+            return prefix
+        p = prefix if prefix.startswith(kind + "-") else kind + "-" + prefix
+        found = [i for i in all_ids() if i.startswith(p)]
+        if len(found) == 1:
+            return found[0]
+        if not found:
+            raise errors.NotFound("NOT_FOUND", "no %s id starts with %s" % (what, prefix))
+        raise InvalidArgument("%s is ambiguous: %d %ss start with it (%s); give more of the id"
+                              % (prefix, len(found), what, ", ".join(found[:5])), [])
+
     # ---- jobs
     def info(self):
         """The daemon's ServerInfo (version, workers, queue)."""
@@ -236,11 +263,11 @@ class Client:
 
     def job(self, job_id):
         """The Job message (state, resolved spec, result, progress)."""
-        return self._call("GetJob", triax_pb2.GetJobRequest(id=job_id))
+        return self._call("GetJob", triax_pb2.GetJobRequest(id=self.resolve_job_id(job_id)))
 
     def cancel(self, job_id):
         """Cancels a queued job or asks a running one to stop; returns the Job as answered."""
-        return self._call("CancelJob", triax_pb2.CancelJobRequest(id=job_id))
+        return self._call("CancelJob", triax_pb2.CancelJobRequest(id=self.resolve_job_id(job_id)))
 
     def watch(self, job_id, from_seq=0, timeout=None):
         """A generator of the job's Sample messages: the stored ones from ``from_seq``, then live
@@ -248,6 +275,7 @@ class Client:
         ``from_seq = last.seq + 1``: no sample is missed or repeated. The generator's return
         value (``StopIteration.value``, or ``yield from``) is the final Job; ``job(id)`` gives
         it too. ``timeout``: seconds for the whole stream (default none)."""
+        job_id = self.resolve_job_id(job_id)
         req = triax_pb2.WatchJobRequest(id=job_id, from_seq=from_seq)
         call = self._stub.WatchJob(req, metadata=self._metadata, timeout=timeout)
         final = None
@@ -277,6 +305,7 @@ class Client:
     def samples(self, job_id, from_seq=0):
         """Every stored sample of the job from ``from_seq`` as a DataFrame: the columns and
         values of `triax export ID --format csv` (see samples_frame), units in attrs."""
+        job_id = self.resolve_job_id(job_id)
         out = []
         while True:
             page = self._call("GetSamples", triax_pb2.GetSamplesRequest(
@@ -402,7 +431,8 @@ class Client:
     def campaign(self, campaign_id):
         """The Campaign message: what was submitted, its jobs counted by state, progress, ETA.
         Its jobs as a DataFrame: ``jobs(campaign=id)``."""
-        return self._call("GetCampaign", triax_pb2.GetCampaignRequest(id=campaign_id))
+        return self._call("GetCampaign",
+                          triax_pb2.GetCampaignRequest(id=self.resolve_campaign_id(campaign_id)))
 
     def campaigns(self):
         """Every campaign as a DataFrame (the Campaign fields but the request, oldest first)."""
@@ -422,6 +452,7 @@ class Client:
 
     def wait_campaign(self, campaign_id, timeout=None):
         """Blocks until every job of the campaign has ended; returns the final Campaign."""
+        campaign_id = self.resolve_campaign_id(campaign_id)
         call = self._stub.WatchCampaign(triax_pb2.WatchCampaignRequest(id=campaign_id),
                                         metadata=self._metadata, timeout=timeout)
         last = None
@@ -447,14 +478,15 @@ class Client:
         except ValueError as e:
             raise InvalidArgument("kind: %s" % e) from None
         cids = [campaigns] if isinstance(campaigns, str) else list(campaigns or [])
-        req = analysis_pb2.AnalyzeRequest(kind=k, job_ids=_ids(jobs),
+        cids = [self.resolve_campaign_id(c) for c in cids]
+        req = analysis_pb2.AnalyzeRequest(kind=k, job_ids=[self.resolve_job_id(j) for j in _ids(jobs)],
                                           grid_step=grid_step, grid_eps_max=grid_eps_max,
                                           max_curve_points=max_curve_points)
         if cids:
             req.campaign_id = cids[0]
             req.more_campaign_ids.extend(cids[1:])
         if reference:
-            req.reference_job_id = reference
+            req.reference_job_id = self.resolve_job_id(reference)
         if split_pressure is not None:
             try:
                 req.split_pressure_pa = parse_pressure(split_pressure)
