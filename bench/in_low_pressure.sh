@@ -22,7 +22,7 @@ case "${1:-}" in
     for pc in 250 2000 10000; do
       cat > "$dir/in_$pc.json" <<JSON
 {"name": "I_n at $pc Pa, N = $n",
- "base": {"num_clumps": $n, "confining_pressure_pa": $pc, "priority": $priority,
+ "base": {"num_clumps": $n, "confining_pressure_pa": "${pc}Pa", "priority": $priority,
           "compaction": {"friction_deg": 10}, "shear": {"stop_strain": 0.8}},
  "axes": [{"field": "shear.inertial_number", "values": [2e-4, 1e-3, 2e-3]},
           {"field": "seed", "values": [${seeds}]}]}

@@ -12,7 +12,7 @@ echo "pc_pa,phi_comp_deg,e0,p_crit_pa,q_crit_pa,e_crit,e_wor_crit,z_crit,rattler
 for PC in 250 2000 10000 40000 100000 200000 400000; do
   for PHI in 0.01 13.5 27; do
     d="$OUT/$PC-$PHI"
-    printf '{"num_clumps": %s, "confining_pressure_pa": %s, "compaction": {"friction_deg": %s},
+    printf '{"num_clumps": %s, "confining_pressure_pa": "%sPa", "compaction": {"friction_deg": %s},
       "shear": {"inertial_number": %s, "stop_strain": %s, "critical_strain_min": %s}}' \
       "$N" "$PC" "$PHI" "$IN" "$STOP" "$(python3 -c "print(0.75*$STOP)")" > "$d.json"
     if ./build/client/triax run --local "$d.json" --quiet --out "$d" --json > "$d.out" 2>/dev/null; then

@@ -17,7 +17,7 @@ for PC in ${PCS:-250 2000 10000 40000 100000 200000 400000}; do
   row=()
   t0=$(date +%s)
   for PHI in 0.01 27; do
-    "$TRIAX" run --local --quiet --n "$N" --pc "$PC" --phi-comp "$PHI" --stop-strain 0.002 \
+    "$TRIAX" run --local --quiet --n "$N" --pc "${PC}Pa" --phi-comp "$PHI" --stop-strain 0.002 \
       --threads "$T" --out "$OUT/$PC-$PHI" --json > "$OUT/$PC-$PHI.json"
     row+=("$(python3 -c "import json;print('%.3f'%json.load(open('$OUT/$PC-$PHI.json'))['e0'])")")
   done

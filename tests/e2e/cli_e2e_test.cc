@@ -296,7 +296,8 @@ TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
 TEST_F(CliTest, ListNewestFirstWithin80ColumnsAndShortIdPrefixes) {
   StartDaemon();
   std::vector<std::string> ids;
-  for (const std::string name : {"first", "second", "third", std::string(100, 'n')}) {
+  const std::vector<std::string> names = {"first", "second", "third", std::string(100, 'n')};
+  for (const std::string& name : names) {
     v1::JobSpec s = Tiny();
     s.set_name(name);
     s.set_confining_pressure_pa(40e3);

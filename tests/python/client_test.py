@@ -10,7 +10,8 @@ read by pandas (every value, every dtype), units in attrs; a bad field raising
 InvalidArgument with its name (by the daemon and by the client's own check), unknown ids
 NotFound, no daemon Unavailable with the address; the job table filtered by state, campaign
 and spec fields; a campaign submitted with units in its axis, analysed whole and as a
-selection of its jobs; a daemon with a token refusing a client without it or with another.
+selection of its jobs; short id prefixes (an ambiguous one refused); a daemon with a token
+refusing a client without it or with another, and serving one with it (or $TRIAX_TOKEN).
 """
 import argparse
 import io
