@@ -225,9 +225,21 @@ TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
   out = Cli("analyze csl --campaign " + cid + " --plot x.pdf", &rc);
   EXPECT_EQ(rc, 2);
   EXPECT_NE(out.find("--plot"), std::string::npos) << out;
-  out = Cli("analyze rve --campaign " + cid + " --reference j-nope", &rc);
+  // A whole id not in the campaign (a short one would be resolved, and refused, by the CLI).
+  out = Cli("analyze rve --campaign " + cid + " --reference j-000000000000", &rc);
   EXPECT_EQ(rc, 1);
   EXPECT_NE(out.find("INVALID_ARGUMENT: reference_job_id"), std::string::npos) << out;
+
+  // Any selection of jobs: two of the campaign's by id, without the campaign (job_ids).
+  out = Cli("analyze csl --job " + resp.job_ids(0) + " --job " + resp.job_ids(3) + " --json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(resp.job_ids(0)), std::string::npos) << out;
+  EXPECT_NE(out.find(resp.job_ids(3)), std::string::npos) << out;
+  EXPECT_EQ(out.find(resp.job_ids(1)), std::string::npos) << out;
+  EXPECT_NE(out.find("2 jobs selected by id"), std::string::npos) << out;
+  out = Cli("analyze csl", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("give --campaign ID or --job ID"), std::string::npos) << out;
 
   // The campaign carried to another database (`triax campaign export`, `triaxd --import`):
   // a daemon there gives the same analysis, to the last digit.

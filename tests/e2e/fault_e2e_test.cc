@@ -15,6 +15,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -159,6 +160,8 @@ TEST_F(FaultE2eTest, HostileNamesArePrintedEscapedAndPlottingThemRunsNothing) {
   ASSERT_TRUE(submitted.ok()) << submitted.error_message();
   WaitFinal(id);
   int rc;
+  // list cuts names to fit the terminal: wide enough here for the whole name.
+  setenv("COLUMNS", "1000", 1);
   for (const std::string& cmd : std::vector<std::string>{"list", "show " + id, "campaign list"}) {
     const std::string out = Cli(cmd, &rc);
     EXPECT_EQ(rc, 0) << cmd << ": " << out;
@@ -172,6 +175,7 @@ TEST_F(FaultE2eTest, HostileNamesArePrintedEscapedAndPlottingThemRunsNothing) {
       EXPECT_NE(out.find("x `touch " + marks + "/bq`\\n!touch"), std::string::npos) << out;
     }
   }
+  unsetenv("COLUMNS");
   if (RunCommand("command -v gnuplot").rc == 0) {
     const std::string out = Cli("plot " + id + " -o \"" + dir_ + "/it's.svg\"", &rc);
     EXPECT_EQ(rc, 0) << out;
