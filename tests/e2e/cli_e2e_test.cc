@@ -179,18 +179,37 @@ TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
   EXPECT_DOUBLE_EQ(j.spec().confining_pressure_pa(), 250.0);
   EXPECT_DOUBLE_EQ(j.spec().compaction().friction_deg(), 27.0);
   EXPECT_EQ(j.spec().seed(), 7u);
-  for (const char* p : {"100kPa", "1e5Pa", "0.4MPa", "100"}) {
+  for (const char* p : {"100kPa", "1e5Pa", "0.4MPa", "250Pa"}) {
     out = Cli(std::string("submit --clumps 30 --stop-strain 0.05 --priority -5 --pc ") + p, &rc);
     ASSERT_EQ(rc, 0) << out;
   }
+  // A bare number below 1 kPa is refused with the hint, on the command line and in a JSON
+  // file alike (issue 29, item 2); nothing stored.
+  out = Cli("submit --clumps 30 --pressure 100", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("100 has no unit and would be 100 Pa; write 100kPa, or 100Pa"),
+            std::string::npos)
+      << out;
+  std::ofstream(dir_ + "/bare.json") << R"({"num_clumps": 30, "confining_pressure_pa": 100})";
+  out = Cli("submit " + dir_ + "/bare.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("confining_pressure_pa: 100 has no unit"), std::string::npos) << out;
+  std::ofstream(dir_ + "/units.json")
+      << R"({"num_clumps": 30, "confining_pressure_pa": "0.4MPa", "priority": -5})";
+  out = Cli("submit " + dir_ + "/units.json", &rc);
+  ASSERT_EQ(rc, 0) << out;
+  const std::string units_id = out.substr(0, out.find('\n'));
   grpc::ClientContext ctx;
   v1::ListJobsResponse list;
   ASSERT_TRUE(stub_->ListJobs(&ctx, v1::ListJobsRequest(), &list).ok());
-  ASSERT_EQ(list.jobs_size(), 5);
+  ASSERT_EQ(list.jobs_size(), 6);
   EXPECT_DOUBLE_EQ(list.jobs(1).spec().confining_pressure_pa(), 1e5);
   EXPECT_DOUBLE_EQ(list.jobs(2).spec().confining_pressure_pa(), 1e5);
   EXPECT_DOUBLE_EQ(list.jobs(3).spec().confining_pressure_pa(), 4e5);
-  EXPECT_DOUBLE_EQ(list.jobs(4).spec().confining_pressure_pa(), 100);  // a bare number is Pa
+  EXPECT_DOUBLE_EQ(list.jobs(4).spec().confining_pressure_pa(), 250);  // written 250Pa
+  EXPECT_EQ(list.jobs(5).id(), units_id);
+  EXPECT_DOUBLE_EQ(list.jobs(5).spec().confining_pressure_pa(), 4e5);  // "0.4MPa" in JSON
+  Cli("cancel " + list.jobs(5).id(), &rc);
   Cli("cancel " + list.jobs(4).id(), &rc);
   Cli("cancel " + list.jobs(3).id(), &rc);
 
@@ -269,6 +288,78 @@ TEST_F(CliTest, OneFlagVocabularyPressureUnitsAndNoJsonInjection) {
   out = Cli("campaign submit " + dir_ + "/camp.json --axis shear.stop_strain=0.1", &rc);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("not sweepable"), std::string::npos) << out;
+}
+
+// `triax list`: newest first, --limit N the N newest, P_c in kPa, rows within 80 columns
+// (a long name cut with "…"); short id prefixes wherever an id is taken, an ambiguous one
+// refused naming the candidates (issue 29, item 6).
+TEST_F(CliTest, ListNewestFirstWithin80ColumnsAndShortIdPrefixes) {
+  StartDaemon();
+  std::vector<std::string> ids;
+  const std::vector<std::string> names = {"first", "second", "third", std::string(100, 'n')};
+  for (const std::string& name : names) {
+    v1::JobSpec s = Tiny();
+    s.set_name(name);
+    s.set_confining_pressure_pa(40e3);
+    ids.push_back(Submit(s));
+  }
+  for (const auto& id : ids) WaitFinal(id);
+  auto list = RunCommand("COLUMNS=80 timeout 30 " + std::string(TRIAX_CLI_PATH) + " --server " +
+                         daemon_->address() + " list --limit 3");
+  ASSERT_EQ(list.rc, 0) << list.out;
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(list.out);
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+  }
+  ASSERT_EQ(lines.size(), 4u) << list.out;  // the header and the three newest
+  EXPECT_EQ(lines[1].rfind(ids[3], 0), 0u) << list.out;
+  EXPECT_EQ(lines[2].rfind(ids[2], 0), 0u) << list.out;
+  EXPECT_EQ(lines[3].rfind(ids[1], 0), 0u) << list.out;
+  for (const std::string& l : lines) {
+    int columns = 0;
+    for (unsigned char c : l) columns += (c & 0xC0) != 0x80;
+    EXPECT_LE(columns, 80) << l;
+  }
+  EXPECT_NE(lines[1].find("nnn…"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find(" 40 "), std::string::npos) << lines[2];  // kPa
+  EXPECT_NE(lines[2].find("third"), std::string::npos) << lines[2];
+  // The shortest prefix of ids[0] that no other id shares.
+  size_t n = 3;
+  auto shared = [&](size_t k) {
+    for (size_t i = 1; i < ids.size(); ++i)
+      if (ids[i].compare(0, k, ids[0], 0, k) == 0) return true;
+    return false;
+  };
+  while (shared(n)) ++n;
+  const std::string prefix = ids[0].substr(0, n);
+  int rc;
+  std::string out = Cli("show " + prefix, &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find(ids[0]), std::string::npos) << out;
+  out = Cli("export " + ids[0].substr(2, n - 2) + " --format csv", &rc);  // without the j-
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(out.rfind("seq,phase,step,", 0), 0u) << out.substr(0, 200);
+  out = Cli("show j-", &rc);
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("j- is ambiguous: 4 jobs start with it"), std::string::npos) << out;
+  out = Cli("show j-zzzz", &rc);
+  EXPECT_EQ(rc, 1) << out;
+  EXPECT_NE(out.find("NOT_FOUND: no job id starts with j-zzzz"), std::string::npos) << out;
+}
+
+// No daemon at the address: one sentence naming it and how to start one, not gRPC's
+// address dump (issue 29, item 9).
+TEST_F(CliTest, NoDaemonSaysSoWithTheAddress) {
+  int rc;
+  for (const char* cmd : {"list", "show j-000000000000", "info"}) {
+    std::string out = Cli(std::string("--server 127.0.0.1:1 ") + cmd, &rc);
+    EXPECT_EQ(rc, 1) << cmd << ": " << out;
+    EXPECT_NE(out.find("cannot reach triaxd at 127.0.0.1:1 \u2014 is it running? (`triaxd &`"),
+              std::string::npos)
+        << cmd << ": " << out;
+    EXPECT_EQ(out.find("ipv4:"), std::string::npos) << out;
+  }
 }
 
 // Every --json output by the one convention, read by pandas as numbers; and the SQL view
