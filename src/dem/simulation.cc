@@ -235,8 +235,15 @@ void Simulation::RebuildNeighbors() {
             [this](int32_t a, int32_t b, bool wall) { return NewContact(a, b, wall); });
 }
 
+void Simulation::AddWeights(int64_t b_begin, int64_t b_end) {
+  if (!has_gravity()) return;
+  const Vec3 g = gravity_;
+  for (int64_t b = b_begin; b < b_end; ++b) pd_.force[b] += pd_.mass[b] * g;
+}
+
 void Simulation::ComputeForces(double dt, bool reduce) {
   forces_.Compute(model_, pd_, nl_, walls_, *team_, dt, geometry_precision_, reduce);
+  if (reduce) AddWeights(0, num_bodies());
   const ForceTotals& t = forces_.totals();
   max_overlap_ratio_ = t.max_overlap_ratio;
   through_wall_ = t.through_wall;
@@ -259,6 +266,8 @@ Status Simulation::Step(int64_t nsteps) {
     }
     const auto t0 = Clock::now();
     const Vec3* near_ref = nl_.near_valid() ? nl_.near_ref().data() : nullptr;
+    const bool gravity_on = has_gravity();
+    const Vec3 g = gravity_;
     team_->Run([&](int member) {
       double max_disp2 = 0.0, max_near2 = 0.0;
       int64_t b_begin = 0, b_end = 0;
@@ -267,12 +276,19 @@ Status Simulation::Step(int64_t nsteps) {
                          nl_.sphere_ref(), max_disp2, near_ref, &max_near2);
       scratch_[member].max_disp2 = max_disp2;
       scratch_[member].max_near2 = max_near2;
+      if (gravity_on) {  // the drift was v_{n+1/2} dt: gravity's work over it, exactly
+        double power = 0.0;
+        for (int64_t b = b_begin; b < b_end; ++b) power += pd_.mass[b] * g.dot(pd_.vel[b]);
+        scratch_[member].gravity_power_w = power;
+      }
     });
-    double max_disp2 = 0.0, max_near2 = 0.0;
+    double max_disp2 = 0.0, max_near2 = 0.0, gravity_power = 0.0;
     for (const MemberScratch& a : scratch_) {
       max_disp2 = std::max(max_disp2, a.max_disp2);
       max_near2 = std::max(max_near2, a.max_near2);
+      gravity_power += a.gravity_power_w;
     }
+    if (gravity_on) energy_.gravity_work_j += gravity_power * dt;
     for (Wall& w : walls_) w.point_m += w.velocity_m_s * dt;
     const auto t1 = Clock::now();
     if (nl_.NeedsRebuild(max_disp2, walls_))
@@ -287,6 +303,7 @@ Status Simulation::Step(int64_t nsteps) {
       ThreadTeam::Range(n, member, threads, b_begin, b_end);
       // The force sums of this member's bodies first (one fork fewer than in ComputeForces).
       forces_.Reduce(pd_, b_begin, b_end);
+      AddWeights(b_begin, b_end);
       scratch_[member].finite =
           IntegrateSecondHalf(pd_, static_cast<int>(b_begin), static_cast<int>(b_end), dt);
     });
@@ -417,6 +434,34 @@ double Simulation::UnbalancedForce() const {
   double body_sum = 0.0;
   for (int b = 0; b < num_bodies(); ++b) body_sum += pd_.force[b].norm();
   return (body_sum / num_bodies()) / (contact_sum / contacts);
+}
+
+Mat3 Simulation::ContactStressSum() const {
+  Mat3 sum = Mat3::Zero();
+  const std::vector<SphereWorld>& sph = pd_.sph;
+  // A sphere pair: the force f on A at contact point c, -f on B at the same point:
+  // f (x) (c - x_A) + (-f) (x) (c - x_B) = f (x) (x_B - x_A), the branch vector of the bodies.
+  nl_.ForEachPair([&](const SpherePair& p, const ContactHistory& h) {
+    const SphereWorld& a = sph[p.a];
+    const SphereWorld& b = sph[p.b];
+    const Vec3 d(a.x - b.x, a.y - b.y, a.z - b.z);
+    const double rs = a.r + b.r;
+    if (d.squaredNorm() >= rs * rs) return;
+    const Vec3 f = h.f_n * d.normalized() + h.ft;
+    sum -= f * (pd_.pos[p.body_b] - pd_.pos[p.body_a]).transpose();
+  });
+  nl_.ForEachWallPair([&](const WallPair& p, const ContactHistory& h) {
+    const SphereWorld& s = sph[p.sphere];
+    const Vec3 x(s.x, s.y, s.z);
+    const Wall& w = walls_[p.wall];
+    const double dist = w.Distance(x);
+    if (dist >= s.r) return;
+    const double delta = s.r - dist;
+    const Vec3 c = x - w.normal * (s.r - 0.5 * delta);
+    const Vec3 f = h.f_n * w.normal + h.ft;
+    sum -= f * (c - pd_.pos[p.body]).transpose();
+  });
+  return 0.5 * (sum + sum.transpose());
 }
 
 size_t Simulation::MemoryBytes() const {

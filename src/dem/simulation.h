@@ -118,9 +118,11 @@ struct EnergyBalance {
   double slip_j = 0.0;       // dissipated by Coulomb slip since start
   double wall_work_j = 0.0;  // work done by the walls on the particles since start
   double initial_j = 0.0;    // kinetic + elastic at Initialize()
-  // (kinetic + elastic + damping + slip) - (initial + wall_work): zero for exact integration.
+  double gravity_work_j = 0.0;  // work done by gravity on the particles since start
+  // (kinetic + elastic + damping + slip) - (initial + wall_work + gravity_work): zero for
+  // exact integration.
   double Error() const {
-    return kinetic_j + elastic_j + damping_j + slip_j - initial_j - wall_work_j;
+    return kinetic_j + elastic_j + damping_j + slip_j - initial_j - wall_work_j - gravity_work_j;
   }
 };
 
@@ -172,6 +174,14 @@ class Simulation {
   // energy balance (and its blow-up check) stays true.
   void SetVelocity(int body, const Vec3& v);
   void SetAngularVelocity(int body, const Vec3& w);
+  // A uniform body force per unit mass on every particle [m/s^2] (gravity), zero by default
+  // (and then no arithmetic is added: results are bit-identical to a build without it). The
+  // weight m g joins each body's net force after the contact forces are summed; its work
+  // (m g . v dt per step, exact for the drift) is booked in EnergyBalance::gravity_work_j.
+  // Stored in the checkpoint (setup section, version 3). Any time; takes effect at the next
+  // force evaluation.
+  void set_gravity(const Vec3& g_m_s2) { gravity_ = g_m_s2; }
+  const Vec3& gravity() const { return gravity_; }
 
   // Rebuilds the neighbour lists now (histories kept). For benchmarks: a static packing
   // never triggers a rebuild, so its cost and scratch memory would not show otherwise.
@@ -217,8 +227,15 @@ class Simulation {
   EnergyBalance Energy() const;
   double KineticEnergy() const;
   // SPEC §3: mean over particles of |net force| / mean |force| over touching sphere pairs.
-  // 0 when there is no contact.
+  // 0 when there is no contact. Under gravity the net force includes the weight.
   double UnbalancedForce() const;
+  // Love-Weber: sum over every touching contact of -(f (x) l), f the force on a particle and
+  // l its arm from that particle's centre of mass to the contact point (both particles of a
+  // sphere pair, the particle alone at a wall), symmetrised [N m]. Divided by the volume it
+  // is the mean stress in the particles, compression positive (the sign of the wall
+  // stresses): at static equilibrium without body forces it equals the boundary's stress.
+  // From the forces of the last evaluation at the current positions. O(contacts).
+  Mat3 ContactStressSum() const;
   int64_t neighbor_rebuilds() const { return nl_.rebuilds(); }
   int64_t candidate_pairs() const { return nl_.num_candidates(); }
   // The near list (neighbor_list.h): a pure speed setting, results do not depend on it. Not
@@ -254,6 +271,7 @@ class Simulation {
   // The integrator's per-member results of a step (the force compute keeps its own).
   struct MemberScratch {
     double max_disp2 = 0, max_near2 = 0;
+    double gravity_power_w = 0;  // sum of m g . v over the member's bodies (first half-step)
     bool finite = true;
   };
 
@@ -264,6 +282,10 @@ class Simulation {
   // evaluation). reduce = false leaves the members' force buffers unsummed (Step sums them in
   // its second-half pass); the energies and overlap checks are booked from its totals.
   void ComputeForces(double dt, bool reduce = true);
+  // Adds the weight m g of bodies [b_begin, b_end) to their net force (a no-op without
+  // gravity), after the contact forces are summed.
+  void AddWeights(int64_t b_begin, int64_t b_end);
+  bool has_gravity() const { return gravity_.x() != 0.0 || gravity_.y() != 0.0 || gravity_.z() != 0.0; }
   // The history of a contact entering the neighbour list (serial, from the rebuild's merge).
   ContactHistory NewContact(int32_t sphere, int32_t other, bool wall);
   Status CheckHealth();
@@ -292,6 +314,7 @@ class Simulation {
   EnergyBalance energy_;
   double max_overlap_ratio_ = 0.0;
   GeometryPrecision geometry_precision_ = GeometryPrecision::kDouble;
+  Vec3 gravity_ = Vec3::Zero();  // [m/s^2]
   bool through_wall_ = false;
   EngineFailure failure_ = EngineFailure::kNone;
   std::string failure_message_;

@@ -97,10 +97,19 @@ enum SectionTag : uint32_t {
   kSecNeighbors = 0x5253424e,  // "NBRS": NeighborList (pairs, histories, reference positions)
   kSecClock = 0x4b4c4343,      // "CCLK": time step, time, step, energy accounts, Rng
 };
-// Setup version 2 (2026-12-21) adds the geometry precision after the material; 1 is still read
-// (as double precision).
-constexpr uint32_t kSetupVersion = 2, kTemplatesVersion = 1, kBodiesVersion = 1, kWallsVersion = 1,
-                   kNeighborsVersion = 1, kClockVersion = 1;
+// Setup version 2 (2026-12-21) adds the geometry precision after the material, version 3
+// (2026-12-24) gravity after it; 1 and 2 are still read (double precision; no gravity).
+// Clock version 2 (2026-12-24) adds gravity's work after the Rng state; 1 is still read (none).
+constexpr uint32_t kSetupVersion = 3, kTemplatesVersion = 1, kBodiesVersion = 1, kWallsVersion = 1,
+                   kNeighborsVersion = 1, kClockVersion = 2;
+
+// The energy accounts as clock version 1 stored them (EnergyBalance before gravity_work_j).
+struct EnergyBalanceV1 {
+  double kinetic_j, elastic_j, damping_j, slip_j, wall_work_j, initial_j;
+};
+EnergyBalanceV1 ToV1(const EnergyBalance& e) {
+  return {e.kinetic_j, e.elastic_j, e.damping_j, e.slip_j, e.wall_work_j, e.initial_j};
+}
 
 std::string SectionName(uint32_t tag) {
   std::string s(4, ' ');
@@ -124,6 +133,7 @@ class SnapshotCodec {
       w.Pod(s.options_);
       w.Pod(s.material_);
       w.Pod(static_cast<uint8_t>(s.geometry_precision_));
+      w.Pod(s.gravity_);
       section(kSecSetup, kSetupVersion, w.bytes());
     }
     {
@@ -183,10 +193,11 @@ class SnapshotCodec {
       w.Pod(s.ts_);
       w.Pod(s.time_);
       w.Pod(s.step_);
-      w.Pod(s.energy_);
+      w.Pod(ToV1(s.energy_));
       w.Pod(s.r_min_);
       w.Pod(s.r_max_);
       w.Pod(s.rng_.state());
+      w.Pod(s.energy_.gravity_work_j);
       section(kSecClock, kClockVersion, w.bytes());
     }
     return std::move(out.bytes());
@@ -196,7 +207,7 @@ class SnapshotCodec {
                                                     int threads) {
     Reader outer(b, begin, end);
     std::string sec[6];
-    uint32_t setup_version = kSetupVersion;
+    uint32_t setup_version = kSetupVersion, clock_version = kClockVersion;
     const uint32_t tags[6] = {kSecSetup, kSecTemplates, kSecBodies,
                               kSecWalls, kSecNeighbors, kSecClock};
     const uint32_t versions[6] = {kSetupVersion, kTemplatesVersion, kBodiesVersion,
@@ -209,8 +220,10 @@ class SnapshotCodec {
       if (tag != tags[i])
         return Status::DataLoss(fmt::format("checkpoint: expected section {}, found {}",
                                             SectionName(tags[i]), SectionName(tag)));
-      if (i == 0 && version == 1) {
-        setup_version = 1;
+      if (i == 0 && (version == 1 || version == 2)) {
+        setup_version = version;
+      } else if (i == 5 && version == 1) {
+        clock_version = 1;
       } else if (version != versions[i]) {
         return Status::DataLoss(
             fmt::format("checkpoint: section {} has version {} (this build reads {})",
@@ -222,6 +235,7 @@ class SnapshotCodec {
     EngineOptions options;
     Material material;
     uint8_t precision = 0;  // version 1: double
+    Vec3 gravity = Vec3::Zero();  // versions 1 and 2: none
     {
       Reader r(sec[0], 0, sec[0].size());
       r.Pod(options);
@@ -231,12 +245,17 @@ class SnapshotCodec {
         if (precision > static_cast<uint8_t>(GeometryPrecision::kFloat))
           return Status::DataLoss("checkpoint: unknown geometry precision");
       }
+      if (setup_version >= 3) {
+        r.Pod(gravity);
+        if (!gravity.allFinite()) return Status::DataLoss("checkpoint: gravity is not finite");
+      }
       if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad SUTP section");
     }
     if (threads > 0) options.threads = threads;
     auto sim = std::make_unique<Simulation>(material, options);
     Simulation& s = *sim;
     s.geometry_precision_ = static_cast<GeometryPrecision>(precision);
+    s.gravity_ = gravity;
     uint64_t nt = 0;
     {
       Reader r(sec[1], 0, sec[1].size());
@@ -340,10 +359,18 @@ class SnapshotCodec {
       r.Pod(s.ts_);
       r.Pod(s.time_);
       r.Pod(s.step_);
-      r.Pod(s.energy_);
+      EnergyBalanceV1 e{};
+      r.Pod(e);
+      s.energy_.kinetic_j = e.kinetic_j;
+      s.energy_.elastic_j = e.elastic_j;
+      s.energy_.damping_j = e.damping_j;
+      s.energy_.slip_j = e.slip_j;
+      s.energy_.wall_work_j = e.wall_work_j;
+      s.energy_.initial_j = e.initial_j;
       r.Pod(s.r_min_);
       r.Pod(s.r_max_);
       r.Pod(rng_state);
+      if (clock_version >= 2) r.Pod(s.energy_.gravity_work_j);
       if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad CCLK section");
     }
     s.rng_.set_state(rng_state);
