@@ -10,12 +10,28 @@
 
 namespace triax::protocol {
 
+bool HoldsBottomWall(const dem::Simulation& sim) { return sim.gravity().z() < 0.0; }
+
+Vec3 ServoedStresses(const dem::Simulation& sim) {
+  Vec3 s = WallStresses(sim);
+  if (HoldsBottomWall(sim)) {
+    const dem::BoxBoundary& box = sim.box();
+    s.z() = box.NormalForce(2, dem::Side::kHi) / dem::BoxBoundary::FaceArea(box.Lengths(), 2);
+  }
+  return s;
+}
+
 void Compactor::Servo(dem::Simulation& sim) const {
   dem::BoxBoundary& box = sim.box();
   const Vec3 l = box.Lengths();
   const double dead_band = 0.5 * c_.pressure_tolerance;
+  const bool hold_bottom = HoldsBottomWall(sim);
   for (int a = 0; a < 3; ++a)
     for (dem::Side side : {dem::Side::kLo, dem::Side::kHi}) {
+      if (hold_bottom && a == 2 && side == dem::Side::kLo) {
+        box.SetInwardSpeed(a, side, 0.0);
+        continue;
+      }
       const double area = dem::BoxBoundary::FaceArea(l, a);
       double f_err = 0.0;
       double speed = 0.0;
@@ -41,7 +57,7 @@ void Compactor::Servo(dem::Simulation& sim) const {
 
 CompactionVerdict Compactor::Check(dem::Simulation& sim, CompactionProgress& p, std::string* why) {
   const double pc = c_.pressure_pa;
-  const Vec3 sw = WallStresses(sim);
+  const Vec3 sw = ServoedStresses(sim);
   const double pw = sw.mean();
   const double uf = sim.UnbalancedForce();
   const bool stable =

@@ -46,6 +46,13 @@ struct CompactionControl {
 };
 
 // The checkpointed part of a compaction's progress.
+// Under gravity (Simulation::gravity, along -z: job_spec.cc) the bottom wall carries the
+// weight besides P_c: it is held fixed, and the servos and the stop rule use the other five
+// walls. The stresses the compaction drives to P_c: each axis' mean face stress, on the
+// weight's axis the top wall's own.
+bool HoldsBottomWall(const dem::Simulation& sim);
+Vec3 ServoedStresses(const dem::Simulation& sim);
+
 struct CompactionProgress {
   double friction_deg = 0.0;  // current phi_comp [deg]
   int32_t held_checks = 0;    // consecutive checks meeting the stop rule

@@ -189,6 +189,18 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   if (s.material().has_hertz_reference_overlap())
     c.Range("material.hertz_reference_overlap", s.material().hertz_reference_overlap(), 0.0, 0.5,
             true, false);
+  if (s.has_gravity_m_s2()) {
+    const v1::Vector3& g = s.gravity_m_s2();
+    if (g.x() != 0.0)
+      c.Add(fmt::format("gravity_m_s2.x: {} is not 0 (gravity acts along the axial direction z "
+                        "only: the shear holds the bottom wall fixed)",
+                        g.x()));
+    if (g.y() != 0.0)
+      c.Add(fmt::format("gravity_m_s2.y: {} is not 0 (gravity acts along the axial direction z "
+                        "only: the shear holds the bottom wall fixed)",
+                        g.y()));
+    c.Range("gravity_m_s2.z", g.z(), -1000.0, 0.0, false, false);
+  }
   const auto& n = s.numerics();
   c.Range("numerics.time_step_factor", n.time_step_factor(), 0.0, 10.0, true, false);
   c.Range("numerics.skin_factor", n.skin_factor(), 0.0, 10.0, true, false);

@@ -126,7 +126,12 @@ class TestRun {
       return Fail(v1::FAILURE_REASON_GENERATION, sim.status().message());
     }
     sim_ = std::move(*sim);
-    // A restored run takes the precision from its checkpoint (the same spec's).
+    // A restored run takes the precision and the gravity from its checkpoint (the same
+    // spec's).
+    if (spec_.has_gravity_m_s2()) {
+      const v1::Vector3& g = spec_.gravity_m_s2();
+      sim_->set_gravity(Vec3(g.x(), g.y(), g.z()));
+    }
     sim_->set_geometry_precision(spec_.numerics().contact_precision() ==
                                          v1::CONTACT_PRECISION_FLOAT_GEOMETRY
                                      ? dem::GeometryPrecision::kFloat

@@ -32,6 +32,7 @@ const std::map<std::string, std::vector<std::string>>& Aliases() {
       {"shear.stop_strain", {"stop-strain"}},
       {"numerics.threads", {"threads"}},
       {"sampling.snapshot_strain_interval", {"snapshot-interval"}},
+      {"gravity_m_s2.z", {"gravity"}},
   };
   return *kAliases;
 }
@@ -400,6 +401,7 @@ const std::vector<std::string>& SweepableFields() {
                                                    "numerics.time_step_factor",
                                                    "numerics.skin_factor",
                                                    "numerics.contact_precision",
+                                                   "gravity_m_s2.z",
                                                    "sampling.strain_interval",
                                                    "material.restitution",
                                                    "servo_gain"};

@@ -601,3 +601,73 @@ TEST(FailureTest, ACompactionServoCaughtInALimitCycleEndsStalled) {
 
 }  // namespace
 }  // namespace triax::protocol
+
+namespace triax::protocol {
+namespace {
+
+// Under gravity (job_spec.cc: along -z) the compaction holds the bottom wall and drives the
+// other five to P_c: at the end the top and the lateral walls are at P_c within the stop
+// rule's tolerance, and the bottom wall carries P_c plus the weight over its area (the
+// lateral walls are frictionless: they take no vertical load) within 3 % of the weight: the
+// stop rule (u_F < 0.01) leaves the packing not quite at rest (1.4 % here; the engine's
+// column at rest carries its weight within 0.1 %, gravity_test.cc).
+TEST(GravityJobTest, CompactionHoldsTheBottomWallWhichCarriesTheWeight) {
+  CloudSpec cloud;
+  cloud.n = 150;
+  auto made = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{},
+                            dem::EngineOptions{}, cloud);
+  ASSERT_TRUE(made.ok());
+  dem::Simulation& s = **made;
+  s.set_gravity(Vec3(0.0, 0.0, -9.81));
+  ASSERT_TRUE(s.Initialize().ok());
+  const double z_bottom = s.box().Position(2, dem::Side::kLo);
+  CompactionSpec cs;
+  cs.pressure_pa = 2e3;
+  cs.friction_deg = 20.0;
+  cs.max_wall_speed_m_s = 1.0;
+  ASSERT_TRUE(CompactIsotropic(s, cs).ok());
+  EXPECT_EQ(s.box().Position(2, dem::Side::kLo), z_bottom);  // never moved
+  const dem::BoxBoundary& box = s.box();
+  const Vec3 l = box.Lengths();
+  const double area_z = dem::BoxBoundary::FaceArea(l, 2);
+  double weight = 0.0;
+  for (int b = 0; b < s.num_bodies(); ++b) weight += s.mass(b) * 9.81;
+  const double top = box.NormalForce(2, dem::Side::kHi) / area_z;
+  const double bottom = box.NormalForce(2, dem::Side::kLo) / area_z;
+  EXPECT_NEAR(top / cs.pressure_pa, 1.0, 0.01);
+  for (int a = 0; a < 2; ++a)
+    for (dem::Side side : {dem::Side::kLo, dem::Side::kHi})
+      EXPECT_NEAR(box.NormalForce(a, side) / dem::BoxBoundary::FaceArea(l, a) / cs.pressure_pa,
+                  1.0, 0.02);
+  EXPECT_GT(weight / area_z, 0.05 * cs.pressure_pa);  // the weight is worth measuring here
+  EXPECT_NEAR((bottom - top) * area_z / weight, 1.0, 0.03)
+      << "bottom " << bottom << " Pa, top " << top << " Pa, weight / area " << weight / area_z;
+  // ServoedStresses: the top wall's own stress on the weight's axis.
+  EXPECT_NEAR(ServoedStresses(s).z(), top, 1e-9 * top);
+}
+
+// A whole small job under gravity runs to the end, and the samples' mean axial stress
+// carries half the weight per unit area above the lateral ones during compaction.
+TEST(GravityJobTest, AJobUnderGravityCompletesAndItsSpecIsValidated) {
+  v1::JobSpec s = Small(150, 2e3, 20.0, 0.02);
+  s.mutable_gravity_m_s2()->set_z(-9.81);
+  Recorded r = RunSpec(s);
+  ASSERT_EQ(r.outcome.state, v1::JOB_STATE_COMPLETED) << r.outcome.message;
+  const v1::Sample* last = nullptr;
+  for (const auto& x : r.samples)
+    if (x.phase() == v1::PHASE_COMPACTION) last = &x;
+  ASSERT_NE(last, nullptr);
+  const double lateral = 0.5 * (last->sigma_x_pa() + last->sigma_y_pa());
+  EXPECT_GT(last->sigma_z_pa(), lateral * 1.02);  // the weight shows
+  // Bad values are named.
+  v1::JobSpec bad = s;
+  bad.mutable_gravity_m_s2()->set_x(1.0);
+  bad.mutable_gravity_m_s2()->set_z(5.0);
+  const Status st = ValidateJobSpec(WithDefaults(bad));
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("gravity_m_s2.x"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("gravity_m_s2.z"), std::string::npos) << st.message();
+}
+
+}  // namespace
+}  // namespace triax::protocol
