@@ -817,11 +817,16 @@ void DiffLeaves(const google::protobuf::Message& a, const google::protobuf::Mess
   for (int i = 0; i < d->field_count(); ++i) {
     const auto* f = d->field(i);
     const std::string path = prefix.empty() ? f->name() : prefix + "." + f->name();
-    if (f->is_repeated()) {
-      std::string va, vr;
-      google::protobuf::TextFormat::PrintFieldValueToString(a, f, -1, &va);
-      google::protobuf::TextFormat::PrintFieldValueToString(ref, f, -1, &vr);
-      if (ra->FieldSize(a, f) != rr->FieldSize(ref, f) || va != vr) out->emplace_back(path, "…");
+    if (f->is_repeated()) {  // element by element (index -1 is not a repeated field's)
+      const int na = ra->FieldSize(a, f), nr = rr->FieldSize(ref, f);
+      bool differ = na != nr;
+      for (int k = 0; k < na && !differ; ++k) {
+        std::string va, vr;
+        google::protobuf::TextFormat::PrintFieldValueToString(a, f, k, &va);
+        google::protobuf::TextFormat::PrintFieldValueToString(ref, f, k, &vr);
+        differ = va != vr;
+      }
+      if (differ) out->emplace_back(path, "…");
       continue;
     }
     if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE) {

@@ -704,6 +704,22 @@ Result<ClumpTemplate> ClumpTemplate::Create(std::vector<SphereSpec> spheres, dou
   return tmpl;
 }
 
+ClumpTemplate ClumpTemplate::Scaled(double factor) const {
+  ClumpTemplate t = *this;
+  const double f3 = factor * factor * factor, f5 = f3 * factor * factor;
+  t.name_ = name_ + " x" + std::to_string(factor);
+  t.volume_ = volume_ * f3;
+  t.com_input_ = com_input_ * factor;
+  t.inertia_input_ = inertia_input_ * f5;
+  t.principal_moments_ = principal_moments_ * f5;
+  for (SphereSpec& sp : t.body_spheres_) {
+    sp.center_m *= factor;
+    sp.radius_m *= factor;
+  }
+  t.bounding_radius_ = bounding_radius_ * factor;
+  return t;
+}
+
 ClumpTemplate ClumpTemplate::Tetrahedral(double sphere_radius_m, double outer_diameter_m,
                                          double density_kg_m3) {
   // The sphere centres lie on a circumscribed sphere of radius D/2 - R, so the member

@@ -49,6 +49,11 @@ class ClumpTemplate {
   // A single sphere (for tests and calibration).
   static ClumpTemplate Sphere(double radius_m, double density_kg_m3);
 
+  // The same shape scaled by `factor` > 0 about its centre of mass, the density kept: lengths
+  // x factor, volume and mass x factor^3, inertia x factor^5 (exact: the quadrature's result
+  // scaled, not recomputed). For size distributions (mixed sizes, sample.h).
+  ClumpTemplate Scaled(double factor) const;
+
   const std::string& name() const { return name_; }
   double density_kg_m3() const { return density_; }
   double volume_m3() const { return volume_; }  // union volume

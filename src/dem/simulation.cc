@@ -137,14 +137,12 @@ Status Simulation::Initialize() {
   nl_.set_skin(options_.skin_factor * r_min_);
   SetUpModel();
 
-  // Time step (time_step.h): lightest body, smallest principal moment, largest arm, and the
-  // model's stiffness and largest damping ratio of each contact type (at its smallest e_n).
-  double m_min = 1e300, i_min = 1e300, arm = 0.0;
-  for (int b = 0; b < n; ++b) {
-    m_min = std::min(m_min, pd_.mass[b]);
-    i_min = std::min(i_min, 1.0 / pd_.inv_inertia[b].maxCoeff());
-    arm = std::max(arm, pd_.templates[pd_.tmpl[b]].bounding_radius_m());
-  }
+  // Time step (time_step.h): per clump template in use (mixed sizes: a template per size),
+  // its mass, smallest principal moment and arm, with the model's stiffness and largest
+  // damping ratio of each contact type (at its smallest e_n); the smallest step over the
+  // templates. (One template: the lightest body, smallest moment and largest arm, as ever.)
+  std::vector<uint8_t> used(pd_.templates.size(), 0);
+  for (int b = 0; b < n; ++b) used[pd_.tmpl[b]] = 1;
   const ModelStiffness kpp = std::visit(
       [&](const auto& m) {
         return m.TimeStepStiffness(ContactType::kParticleParticle, r_max_, pp.restitution.lo);
@@ -155,10 +153,23 @@ Status Simulation::Initialize() {
         return m.TimeStepStiffness(ContactType::kParticleWall, r_max_, pw.restitution.lo);
       },
       model_);
-  ContactStiffness cpp{kpp.k_n_per_m, 0.5 * m_min, 0.5 * i_min, arm, kpp.xi};
-  ContactStiffness cpw{kpw.k_n_per_m, m_min, i_min, arm, kpw.xi};
-  ts_ = CriticalTimeStep(cpp, options_.time_step_factor);
-  if (!walls_.empty()) ts_ = MinTimeStep(ts_, CriticalTimeStep(cpw, options_.time_step_factor));
+  bool first = true;
+  for (size_t t = 0; t < pd_.templates.size(); ++t) {
+    if (!used[t]) continue;
+    double m_min = 1e300, i_min = 1e300, arm = 0.0;
+    for (int b = 0; b < n; ++b) {
+      if (pd_.tmpl[b] != static_cast<int32_t>(t)) continue;
+      m_min = std::min(m_min, pd_.mass[b]);
+      i_min = std::min(i_min, 1.0 / pd_.inv_inertia[b].maxCoeff());
+      arm = std::max(arm, pd_.templates[pd_.tmpl[b]].bounding_radius_m());
+    }
+    ContactStiffness cpp{kpp.k_n_per_m, 0.5 * m_min, 0.5 * i_min, arm, kpp.xi};
+    ContactStiffness cpw{kpw.k_n_per_m, m_min, i_min, arm, kpw.xi};
+    TimeStepInfo ts = CriticalTimeStep(cpp, options_.time_step_factor);
+    if (!walls_.empty()) ts = MinTimeStep(ts, CriticalTimeStep(cpw, options_.time_step_factor));
+    ts_ = first ? ts : MinTimeStep(ts_, ts);
+    first = false;
+  }
   if (options_.time_step_factor > 1.0 && !options_.allow_supercritical_dt) {
     (void)Fail(EngineFailure::kTimeStepTooLarge,
                fmt::format("time_step_factor {} exceeds 1: dt {:.4g} s is past the critical "

@@ -201,6 +201,34 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
                         g.y()));
     c.Range("gravity_m_s2.z", g.z(), -1000.0, 0.0, false, false);
   }
+  if (s.has_size()) {
+    const v1::SizeSpec& z = s.size();
+    if (!v1::SizeDistribution_IsValid(z.distribution()))
+      c.Add(fmt::format("size.distribution: {} is not a known distribution",
+                        static_cast<int>(z.distribution())));
+    if (z.has_size_ratio()) c.Range("size.size_ratio", z.size_ratio(), 1.0, 10.0, false, false);
+    if (z.has_lognormal_sigma())
+      c.Range("size.lognormal_sigma", z.lognormal_sigma(), 0.0, 3.0, true, false);
+    const bool discrete = z.distribution() == v1::SIZE_DISTRIBUTION_DISCRETE;
+    if (discrete) {
+      if (z.sizes_size() == 0) c.Add("size.sizes: a discrete mix needs at least one size");
+      if (z.volume_fractions_size() != z.sizes_size())
+        c.Add(fmt::format("size.volume_fractions: {} values for {} sizes",
+                          z.volume_fractions_size(), z.sizes_size()));
+      double sum = 0.0;
+      for (int i = 0; i < z.sizes_size(); ++i)
+        c.Range(fmt::format("size.sizes[{}]", i), z.sizes(i), 0.0, 10.0, true, false);
+      for (int i = 0; i < z.volume_fractions_size(); ++i) {
+        c.Range(fmt::format("size.volume_fractions[{}]", i), z.volume_fractions(i), 0.0, 1.0,
+                false, false);
+        sum += z.volume_fractions(i);
+      }
+      if (z.volume_fractions_size() > 0 && std::abs(sum - 1.0) > 1e-6)
+        c.Add(fmt::format("size.volume_fractions: they sum to {}, not 1", sum));
+    } else if (z.sizes_size() > 0 || z.volume_fractions_size() > 0) {
+      c.Add("size.sizes: given for a distribution that is not DISCRETE");
+    }
+  }
   const auto& n = s.numerics();
   c.Range("numerics.time_step_factor", n.time_step_factor(), 0.0, 10.0, true, false);
   c.Range("numerics.skin_factor", n.skin_factor(), 0.0, 10.0, true, false);

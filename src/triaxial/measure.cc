@@ -36,13 +36,20 @@ v1::Sample Measure(const dem::Simulation& sim, const Vec3& l0, v1::Phase phase, 
   const double v_box = l.x() * l.y() * l.z();
   const double v_part = ParticleVolume(sim);
   const dem::ContactStats c = sim.Contacts();
-  const double v_clp = v_part / sim.num_bodies();  // one template in the study; mean otherwise
-  const double n_r = static_cast<double>(c.rattlers);
+  // The rattlers' volume: each rattler's own (mixed sizes); with one template, their count
+  // times the mean clump volume (the same number, and the arithmetic of the study's runs).
+  double v_rattlers = 0.0;
+  if (sim.particles().templates.size() == 1) {
+    v_rattlers = static_cast<double>(c.rattlers) * (v_part / sim.num_bodies());
+  } else {
+    for (int b = 0; b < sim.num_bodies(); ++b)
+      if (c.contacts_per_body[b] <= 1) v_rattlers += sim.body_template(b).volume_m3();
+  }
   s.set_e(v_box / v_part - 1.0);
-  const double denom = v_part - n_r * v_clp;
+  const double denom = v_part - v_rattlers;
   // e_WOR and Z_m are undefined (left unset) when every particle is a rattler.
   if (denom > 0.0 && c.rattlers < static_cast<int64_t>(sim.num_bodies())) {
-    s.set_e_wor((v_box - v_part + n_r * v_clp) / denom);
+    s.set_e_wor((v_box - v_part + v_rattlers) / denom);
     s.set_z_m(c.z_m);
   }
   s.set_rattlers(c.rattlers);

@@ -116,6 +116,7 @@ class TestRun {
     cloud.n = spec_.num_clumps();
     cloud.bounding_fraction = CloudFraction(spec_);
     cloud.seed = spec_.seed();
+    cloud.scales = DrawScales(spec_.size(), cloud.n, spec_.seed());
     // The set-up before the first step polls the stop request too (generation polls it
     // inside; Initialize, ~0.3 s at 200,000 clumps, is one engine call): a cancel during it
     // ends the run at once, with no checkpoint (the spec alone gives that state again).

@@ -18,9 +18,11 @@
 #include <functional>
 #include <memory>
 #include <stop_token>
+#include <vector>
 
 #include "core/status.h"
 #include "dem/simulation.h"
+#include "triax/v1/triax.pb.h"
 
 namespace triax::protocol {
 
@@ -33,7 +35,18 @@ struct CloudSpec {
   int n = 1000;                     // clumps, >= 1
   double bounding_fraction = 0.25;  // solid fraction of the bounding spheres in the cube
   uint64_t seed = 1;
+  // Mixed sizes: clump i is the template scaled by scales[i] (ClumpTemplate::Scaled), one
+  // template per distinct value. Empty: every clump the template itself (and the placement is
+  // bit for bit what it was before mixed sizes existed).
+  std::vector<double> scales;
 };
+
+// The scale factors of n clumps drawn from a SizeSpec (triax.proto), from their own Rng
+// stream seeded by `seed` (the cloud's positions keep theirs). Empty for one size. Continuous
+// distributions are drawn in 64 log-spaced classes between the smallest and the largest
+// (templates per class, not per clump; a class is 1.7 % wide at size ratio 3).
+// REQUIRES: the spec validated (job_spec.cc).
+std::vector<double> DrawScales(const v1::SizeSpec& size, int n, uint64_t seed);
 
 // The default cloud density for n clumps (compaction.bounding_fraction unset): 0.3 at the
 // study's N = 7,500 and above (issue 11), and below it a cloud as dense inside the box its
