@@ -2,9 +2,13 @@
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cctype>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -464,11 +468,23 @@ int RunCampaignExport(const RemoteOptions& o, const std::string& id, const std::
   if (output.empty() || output == "-") {
     std::fwrite(text.data(), 1, text.size(), stdout);
   } else {
+    // Owner-only, as the database it comes from (0600): an archive holds every job's spec,
+    // names and samples. The temporary file is created 0600 (not the umask's 0644) and a
+    // stale one is made 0600 before anything is written to it.
     const std::string tmp = output + ".tmp";
     {
-      std::ofstream f(tmp, std::ios::binary);
-      if (!(f << text) || !f.flush()) {
-        std::fprintf(stderr, "triax: cannot write %s\n", tmp.c_str());
+      const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW,
+                            0600);
+      bool ok = fd >= 0 && ::fchmod(fd, 0600) == 0;
+      for (size_t done = 0; ok && done < text.size();) {
+        const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+        if (n < 0 && errno == EINTR) continue;
+        ok = n > 0;
+        if (ok) done += static_cast<size_t>(n);
+      }
+      if (fd >= 0 && ::close(fd) != 0) ok = false;
+      if (!ok) {
+        std::fprintf(stderr, "triax: cannot write %s: %s\n", tmp.c_str(), std::strerror(errno));
         return 1;
       }
     }

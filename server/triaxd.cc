@@ -260,6 +260,8 @@ int main(int argc, char** argv) {
   if (!import_files.empty()) {
     // Under the lock: no daemon runs on this database meanwhile. Each file is one transaction.
     const auto runner = triax::server::ProtocolRunner();
+    // The jobs it queues run on this daemon: its --threads-per-job and --max-clumps bound them.
+    const triax::server::JobBounds bounds{threads_per_job, max_clumps};
     for (const std::string& f : import_files) {
       std::string text;
       if (!ReadFile(f, &text)) {
@@ -267,7 +269,7 @@ int main(int argc, char** argv) {
         return 1;
       }
       auto archive = triax::server::ParseCampaignArchive(text);
-      auto sum = archive.ok() ? triax::server::ImportCampaignArchive(store->get(), runner, *archive)
+      auto sum = archive.ok() ? triax::server::ImportCampaignArchive(store->get(), runner, *archive, bounds)
                               : triax::Result<triax::server::ImportSummary>(archive.status());
       if (!sum.ok()) {
         std::cerr << "triaxd: " << f << ": " << sum.status().ToString() << "\n";

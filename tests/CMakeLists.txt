@@ -21,6 +21,9 @@ endif()
 # The service (server/): store, jobs, rpc over an in-process channel, e2e with real processes.
 triax_test_folder(store_tests store triax_store SQLite::SQLite3)
 triax_test_folder(jobs_tests jobs triax_jobs triax_report)  # report: the CLI's progress tracker
+if(TARGET jobs_tests)
+  target_compile_definitions(jobs_tests PRIVATE TRIAX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")  # archives
+endif()
 triax_test_folder(rpc_tests rpc triax_rpc)
 triax_test_folder(e2e_tests e2e triax_proto SQLite::SQLite3)  # sqlite3: integrity checks
 if(TARGET e2e_tests)

@@ -384,7 +384,7 @@ int RunRemoteWorker(const RemoteWorkerArgs& a) {
                      ps.error_message());
     };
     if (!job.checkpoint().empty()) {
-      out = protocol::ResumeTriaxialTest(job.checkpoint(), cb, stop.get_token());
+      out = protocol::ResumeTriaxialTest(job.checkpoint(), cb, stop.get_token(), &job.spec());
       if (out.state == v1::JOB_STATE_FAILED && out.reason == v1::FAILURE_REASON_INTERNAL &&
           sender.emitted() == 0 && !stop.stop_requested()) {
         spdlog::warn("resume failed ({}); running from the start", out.message);

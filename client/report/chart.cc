@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -302,6 +303,13 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
       return Status::InvalidArgument(
           fmt::format("chart {}: fit '{}' is not in the report", c.name(), name));
     if (!fit->ok()) continue;
+    if (!std::isfinite(fit->slope()) || !std::isfinite(fit->intercept()) ||
+        !std::isfinite(fit->x_min()) || !std::isfinite(fit->x_max())) {
+      // gnuplot reads "nan" as an undefined variable and draws nothing at all.
+      std::fprintf(stderr, "triax: chart %s: fit %s is not finite: not drawn\n",
+                   GnuplotQuote(c.name()).c_str(), GnuplotQuote(fit->name()).c_str());
+      continue;
+    }
     // A fit of one of the y columns (no series split) takes that series' colour; the fits
     // of one colour alternate solid and dashed.
     int colour = ++index;
@@ -321,7 +329,8 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   }
 
   for (double yr : c.y_reference_lines())
-    clauses.push_back(fmt::format("{:.10g} with lines lw 1 dt 3 lc rgb 'gray40' notitle", yr));
+    if (std::isfinite(yr))
+      clauses.push_back(fmt::format("{:.10g} with lines lw 1 dt 3 lc rgb 'gray40' notitle", yr));
 
   auto& p = b->plots;
   ++b->panels;

@@ -67,6 +67,22 @@ google::protobuf::Value Bool(bool b) {
   return v;
 }
 
+// The code point of the Unicode bidirectional control that starts at s[i] (UTF-8), or 0.
+// They reorder the text after them on the terminal (and in most viewers): a name holding
+// U+202E (RIGHT-TO-LEFT OVERRIDE) prints "job-evil" as "live-boj", U+2066..U+2069 isolate
+// what follows. U+061C ALM; U+200E/U+200F LRM/RLM; U+202A..U+202E embeddings and overrides;
+// U+2066..U+2069 isolates; U+2028/U+2029 line and paragraph separators (a line break).
+unsigned BidiControl(std::string_view s, size_t i) {
+  const auto b = [&](size_t k) { return static_cast<unsigned char>(s[k]); };
+  if (b(i) == 0xd8 && i + 1 < s.size() && b(i + 1) == 0x9c) return 0x061c;
+  if (b(i) != 0xe2 || i + 2 >= s.size()) return 0;
+  const unsigned cp = 0x2000u | ((b(i + 1) & 0x3fu) << 6) | (b(i + 2) & 0x3fu);
+  if ((b(i + 1) & 0xc0) != 0x80 || (b(i + 2) & 0xc0) != 0x80) return 0;
+  const bool bidi = cp == 0x200e || cp == 0x200f || (cp >= 0x2028 && cp <= 0x202e) ||
+                    (cp >= 0x2066 && cp <= 0x2069);
+  return bidi ? cp : 0;
+}
+
 }  // namespace
 
 std::string Printable(std::string_view s) {
@@ -85,6 +101,9 @@ std::string Printable(std::string_view s) {
     } else if (u == 0xc2 && i + 1 < s.size() && static_cast<unsigned char>(s[i + 1]) >= 0x80 &&
                static_cast<unsigned char>(s[i + 1]) <= 0x9f) {
       o += fmt::format("\\u{:04x}", static_cast<unsigned char>(s[++i]));
+    } else if (const unsigned cp = BidiControl(s, i)) {
+      o += fmt::format("\\u{:04x}", cp);
+      i += cp == 0x061c ? 1 : 2;
     } else {
       o += s[i];
     }

@@ -18,8 +18,10 @@ std::string ReportText(const v1::AnalysisReport& report);
 // A stored string (a job or campaign name, an error, a table cell) made safe to print on a
 // terminal: every control character is escaped, so a name cannot move the cursor, retitle
 // the window or recolour the text. \n \r \t as such; other C0 characters and DEL as \xHH;
-// the C1 controls U+0080..U+009F (0x9b is CSI on some terminals) as \u00HH. Everything
-// else, other UTF-8 included, is unchanged.
+// the C1 controls U+0080..U+009F (0x9b is CSI on some terminals) as \u00HH; the Unicode
+// bidirectional controls (U+061C, U+200E, U+200F, U+202A..U+202E, U+2066..U+2069) and the
+// line/paragraph separators U+2028, U+2029 as \uHHHH, so a name cannot reorder what is
+// printed after it. Everything else, other UTF-8 included, is unchanged.
 std::string Printable(std::string_view s);
 
 // {"campaign_id", "kind", "title", "tables": [{"name", "title", "bulk", "columns":

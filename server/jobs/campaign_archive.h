@@ -39,11 +39,19 @@ struct ImportSummary {
 // Reads an archive file's text (protobuf JSON). InvalidArgument naming the field.
 Result<v1::CampaignArchive> ParseCampaignArchive(const std::string& json);
 
-// Checks `a` (format version, ids, each job's campaign, state, result and sample sequence; the
-// spec of each job that will run, by runner.validate) and stores it (Store::ImportCampaign).
-// InvalidArgument naming every bad field ("jobs[3].samples[7].seq: 9, expected 7"),
-// AlreadyExists for ids already stored; in both cases nothing is stored.
+// Checks `a` and stores it (Store::ImportCampaign). An archive is input from anywhere: every
+// field that is stored is checked as the daemon would have made it. The campaign: id, name
+// (<= 200 bytes), description (<= 256 KiB), request (<= 4 MiB, finite, name <= 200),
+// state, creation time. Each job: id, campaign, state, times (>= 0, not in the future,
+// finished after started). A job that will run (QUEUED, RUNNING) takes SubmitJob's whole
+// validation with `bounds` (this daemon's --threads-per-job and --max-clumps:
+// ResolveJobSpec) and is stored resolved; an ended one its spec's validation (ranges, name,
+// priority), failure_reason a known one, error <= 16 KiB, a COMPLETED one's result every
+// number finite and counts >= 0, every sample gap-free, finite, of a known phase, with
+// counts and times >= 0. InvalidArgument naming the bad fields ("jobs[3].samples[7].seq: 9,
+// expected 7"), AlreadyExists for ids already stored; in both cases nothing is stored.
 Result<ImportSummary> ImportCampaignArchive(Store* store, const RunnerFns& runner,
-                                            const v1::CampaignArchive& a);
+                                            const v1::CampaignArchive& a,
+                                            const JobBounds& bounds = {});
 
 }  // namespace triax::server

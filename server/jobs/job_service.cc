@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <thread>
 
 #include "triaxial/campaign.h"
@@ -35,7 +36,6 @@ std::string FormatDouble(double v) {
   std::snprintf(b, sizeof b, "%g", v);
   return b;
 }
-constexpr int32_t kMaxPriority = 1000;
 constexpr int32_t kMaxPageSize = 1000;
 constexpr int32_t kDefaultPageSize = 100;
 constexpr int32_t kMaxSamplesLimit = 100000;
@@ -146,12 +146,17 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
                                    " is not a sweep mode (1 cross product, 2 one at a time)");
   if (!req.base().campaign_id().empty())
     return Status::InvalidArgument("base.campaign_id: must be empty (set by the daemon)");
-  for (int i = 0; i < req.axes_size(); ++i)
-    for (int k = 0; k < i; ++k)
-      if (req.axes(i).field() == req.axes(k).field())
+  {
+    // A map, not a pairwise loop: a 4 MB request of axes is refused in O(n log n).
+    std::map<std::string, int> seen;
+    for (int i = 0; i < req.axes_size(); ++i) {
+      auto [it, fresh] = seen.emplace(req.axes(i).field(), i);
+      if (!fresh)
         return Status::InvalidArgument("axes[" + std::to_string(i) +
                                        "].field: " + req.axes(i).field() + " is already axes[" +
-                                       std::to_string(k) + "]");
+                                       std::to_string(it->second) + "]");
+    }
+  }
   v1::JobSpec base = req.base();
   std::vector<protocol::SweepAxis> axes;
   protocol::SweepMode mode = req.mode() == v1::SWEEP_MODE_ONE_AT_A_TIME
@@ -169,12 +174,12 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
     mode = p->mode;
     description = p->description;
     std::vector<std::string> changed;
+    std::map<std::string, size_t> preset_axis;  // the preset's own axes (a few)
+    for (size_t i = 0; i < axes.size(); ++i) preset_axis.emplace(axes[i].field, i);
     for (const v1::SweepAxis& a : req.axes()) {
       protocol::SweepAxis x{a.field(), {a.values().begin(), a.values().end()}};
-      auto it = std::find_if(axes.begin(), axes.end(),
-                             [&](const protocol::SweepAxis& y) { return y.field == x.field; });
-      if (it != axes.end())
-        *it = std::move(x);
+      if (auto it = preset_axis.find(x.field); it != preset_axis.end())
+        axes[it->second] = std::move(x);
       else
         axes.push_back(std::move(x));
       changed.push_back(a.field());
@@ -191,13 +196,13 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
         while (!text.empty() && text.back() == ' ') text.pop_back();
         now += " base {" + text + "}";
       }
+      const std::set<std::string> changed_set(changed.begin(), changed.end());
       for (size_t i = 0; i < axes.size(); ++i) {
         const protocol::SweepAxis& x = axes[i];
         now += (i == 0 && req.base().ByteSizeLong() == 0 ? " " : "; ") + x.field + " =";
         for (size_t k = 0; k < x.values.size(); ++k)
           now += (k ? ", " : " ") + FormatDouble(x.values[k]);
-        if (std::find(changed.begin(), changed.end(), x.field) != changed.end())
-          now += " (axis overridden)";
+        if (changed_set.count(x.field)) now += " (axis overridden)";
       }
       preset_text = description;
       description = now;
@@ -353,38 +358,8 @@ Result<bool> JobService::CancelUnfinished(const std::string& id) {
 }
 
 Result<v1::JobSpec> JobService::Resolve(const v1::JobSpec& in, const std::string& campaign_id) {
-  // Service-level fields first, then the runner's own validation.
-  std::vector<std::string> bad;
-  // (name: the runner's validation checks it, once.)
-  if (in.priority() < -kMaxPriority || in.priority() > kMaxPriority)
-    bad.push_back("priority: " + std::to_string(in.priority()) + " is outside [-1000, 1000]");
-  if (campaign_id.empty() && !in.campaign_id().empty())
-    bad.push_back("campaign_id: must be empty (set by the daemon)");
-  v1::JobSpec spec = in;
-  spec.set_campaign_id(campaign_id);
-  if (!spec.numerics().has_threads()) spec.mutable_numerics()->set_threads(opt_.threads_per_job);
-  if (spec.numerics().threads() > opt_.threads_per_job && spec.numerics().threads() <= 64) {
-    // Each job gets at most T threads (--threads-per-job): K workers x T fill the machine.
-    bad.push_back("numerics.threads: " + std::to_string(spec.numerics().threads()) +
-                  " is outside [1, " + std::to_string(opt_.threads_per_job) +
-                  "] (this daemon's --threads-per-job)");
-  }
-  spec = runner_.with_defaults(spec);
-  if (Status st = runner_.validate(spec); !st.ok()) {
-    if (st.code() != StatusCode::kInvalidArgument) return st;
-    bad.push_back(st.message());
-  }
-  if (!bad.empty()) {
-    std::string m;
-    for (const auto& b : bad) m += (m.empty() ? "" : "; ") + b;
-    return Status::InvalidArgument(m);
-  }
-  if (spec.num_clumps() > opt_.max_clumps) {
-    return Status::ResourceExhausted("num_clumps: " + std::to_string(spec.num_clumps()) +
-                                     " exceeds this daemon's job size limit of " +
-                                     std::to_string(opt_.max_clumps));
-  }
-  return spec;
+  return ResolveJobSpec(runner_, JobBounds{opt_.threads_per_job, opt_.max_clumps}, in,
+                        campaign_id);
 }
 
 Result<std::string> JobService::Enqueue(const v1::JobSpec& spec) {

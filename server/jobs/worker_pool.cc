@@ -353,7 +353,7 @@ void WorkerPool::RunJob(const std::string& id) {
   protocol::JobOutcome out;
   auto call = [&](bool resume) {
     try {
-      out = resume ? runner_.resume(checkpoint->bytes, cb, run->stop.get_token())
+      out = resume ? runner_.resume(checkpoint->bytes, rec->spec, cb, run->stop.get_token())
                    : runner_.run(rec->spec, cb, run->stop.get_token());
     } catch (const std::exception& e) {
       spdlog::error("job {}: runner threw: {}", id, e.what());

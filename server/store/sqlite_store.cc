@@ -1,9 +1,14 @@
 #include "server/store/sqlite_store.h"
 
 #include <fcntl.h>
+#include <openssl/core_names.h>
+#include <openssl/crypto.h>
 #include <openssl/evp.h>
+#include <openssl/params.h>
+#include <openssl/rand.h>
 #include <spdlog/spdlog.h>
 #include <sqlite3.h>
+#include <sys/stat.h>
 #include <sys/statvfs.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -135,6 +140,11 @@ SELECT j.id AS id,
        r.wall_time_s AS wall_time_s
 FROM jobs j LEFT JOIN results r USING (job_order);
 )sql",
+    // 7: checkpoint bindings become HMAC-SHA256 under the database's key (`DB.key`):
+    // MacCheckpoints rebinds the rows whose SHA-256 binding holds and drops the others.
+    R"sql(
+SELECT 1;
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
 
@@ -185,11 +195,12 @@ void BindText(sqlite3_stmt* s, int i, const std::string& t) {
   sqlite3_bind_text(s, i, t.data(), static_cast<int>(t.size()), SQLITE_TRANSIENT);
 }
 
-// What binds a checkpoint to its job: SHA-256 (32 raw bytes) over the job id, the job's
-// stored (resolved) spec, next_seq and the checkpoint bytes, each length-prefixed. A
-// checkpoint row, or its bytes alone, copied to another job no longer matches.
-std::string CheckpointBinding(const std::string& job_id, const std::string& spec_blob,
-                              int64_t next_seq, const std::string& data) {
+// The binding of schema versions 4 to 6: SHA-256 (32 raw bytes) over the job id, the job's
+// stored (resolved) spec, next_seq and the checkpoint bytes, each length-prefixed. Anyone
+// who can write the database can recompute it (issue 30 item 8), so since version 7 it is
+// only read once, by the migration that replaces it with CheckpointMac.
+std::string LegacyCheckpointBinding(const std::string& job_id, const std::string& spec_blob,
+                                    int64_t next_seq, const std::string& data) {
   EVP_MD_CTX* ctx = EVP_MD_CTX_new();
   EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr);
   auto add = [&](const std::string& part) {
@@ -206,6 +217,92 @@ std::string CheckpointBinding(const std::string& job_id, const std::string& spec
   EVP_DigestFinal_ex(ctx, md, &n);
   EVP_MD_CTX_free(ctx);
   return std::string(reinterpret_cast<const char*>(md), n);
+}
+
+// What binds a checkpoint to its job (schema version 7): HMAC-SHA256 under the database's
+// key (SqliteStore::Open: `DB.key`, 32 random bytes, 0600) over the same length-prefixed
+// job id, stored spec, next_seq and checkpoint bytes. A checkpoint row, or its bytes alone,
+// copied to another job no longer matches, and without the key no binding can be made for
+// a row edited in the database.
+std::string CheckpointMac(const std::string& key, const std::string& job_id,
+                          const std::string& spec_blob, int64_t next_seq,
+                          const std::string& data) {
+  EVP_MAC* mac = EVP_MAC_fetch(nullptr, "HMAC", nullptr);
+  EVP_MAC_CTX* ctx = mac ? EVP_MAC_CTX_new(mac) : nullptr;
+  char digest[] = "SHA256";
+  OSSL_PARAM params[] = {OSSL_PARAM_construct_utf8_string("digest", digest, 0),
+                         OSSL_PARAM_construct_end()};
+  std::string out;
+  if (ctx && EVP_MAC_init(ctx, reinterpret_cast<const unsigned char*>(key.data()), key.size(),
+                          params) == 1) {
+    auto put = [&](const void* p, size_t n) {
+      EVP_MAC_update(ctx, static_cast<const unsigned char*>(p), n);
+    };
+    auto add = [&](const std::string& part) {
+      const uint64_t n = part.size();
+      put(&n, sizeof n);
+      put(part.data(), part.size());
+    };
+    add(job_id);
+    add(spec_blob);
+    put(&next_seq, sizeof next_seq);
+    add(data);
+    unsigned char md[EVP_MAX_MD_SIZE];
+    size_t n = 0;
+    if (EVP_MAC_final(ctx, md, &n, sizeof md) == 1)
+      out.assign(reinterpret_cast<const char*>(md), n);
+  }
+  EVP_MAC_CTX_free(ctx);
+  EVP_MAC_free(mac);
+  // No MAC (an OpenSSL failure): a binding that matches nothing, so no checkpoint is used.
+  return out.empty() ? std::string("\x00no-mac", 7) : out;
+}
+
+bool ConstantTimeEqual(const std::string& a, const std::string& b) {
+  return a.size() == b.size() && CRYPTO_memcmp(a.data(), b.data(), a.size()) == 0;
+}
+
+// The checkpoint key of the database at `path` (`path.key`): read, or made (32 bytes from
+// the OS's CSPRNG, created 0600 with O_EXCL) when missing. A key that is not 32 bytes is
+// refused (DataLoss) rather than replaced: replacing it would silently invalidate every
+// checkpoint; deleting the file does that on purpose (the jobs then restart).
+Result<std::string> LoadOrCreateKey(const std::string& path) {
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+    if (fd >= 0) {
+      struct stat st {};
+      if (::fstat(fd, &st) == 0 && (st.st_mode & 077) != 0)
+        spdlog::warn("store: checkpoint key {} is readable by group or others (mode {:04o}): "
+                     "chmod 600 it",
+                     path, st.st_mode & 07777);
+      char buf[64];
+      ssize_t n = ::read(fd, buf, sizeof buf);
+      ::close(fd);
+      if (n != 32)
+        return Status::DataLoss("the checkpoint key " + path +
+                                " is not 32 bytes (delete it to make a new one; stored "
+                                "checkpoints are then ignored and their jobs restart)");
+      return std::string(buf, 32);
+    }
+    if (errno != ENOENT) return Status::Unavailable("cannot read the checkpoint key " + path);
+    unsigned char key[32];
+    if (RAND_bytes(key, sizeof key) != 1)
+      return Status::Internal("no random bytes for the checkpoint key");
+    const int w = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0600);
+    if (w < 0) {
+      if (errno == EEXIST) continue;  // made meanwhile: read it
+      return Status::Unavailable("cannot create the checkpoint key " + path);
+    }
+    const bool ok = ::write(w, key, sizeof key) == static_cast<ssize_t>(sizeof key) &&
+                    ::fsync(w) == 0;
+    ::close(w);
+    if (!ok) {
+      ::unlink(path.c_str());
+      return Status::Unavailable("cannot write the checkpoint key " + path);
+    }
+    return std::string(reinterpret_cast<const char*>(key), sizeof key);
+  }
+  return Status::Unavailable("cannot read the checkpoint key " + path);
 }
 
 void SpecJsonFunction(sqlite3_context* ctx, int, sqlite3_value** argv) {
@@ -263,6 +360,18 @@ Result<std::unique_ptr<SqliteStore>> SqliteStore::Open(const std::string& path) 
   }
   std::unique_ptr<SqliteStore> store(new SqliteStore(db));
   store->path_ = path;
+  if (path != ":memory:" && path.rfind("file:", 0) != 0) {
+    auto key = LoadOrCreateKey(path + ".key");
+    if (!key.ok()) {
+      spdlog::error("store: {}", key.status().message());
+      return key.status();
+    }
+    store->key_ = std::move(*key);
+  } else {  // a database that lives only in this process: a key that does too
+    unsigned char k[32];
+    if (RAND_bytes(k, sizeof k) != 1) return Status::Internal("no random bytes");
+    store->key_.assign(reinterpret_cast<const char*>(k), sizeof k);
+  }
   std::lock_guard lock(store->mu_);
   sqlite3_busy_timeout(db, 5000);
   TRIAX_RETURN_IF_ERROR(store->Exec("PRAGMA journal_mode=WAL"));
@@ -340,6 +449,7 @@ Status SqliteStore::Migrate() {
     TRIAX_RETURN_IF_ERROR(Begin());
     Status st = Exec(kMigrations[v]);
     if (st.ok() && v + 1 == 4) st = BindCheckpoints();
+    if (st.ok() && v + 1 == 7) st = MacCheckpoints();
     if (st.ok()) st = Exec(("PRAGMA user_version=" + std::to_string(v + 1)).c_str());
     if (!st.ok()) {
       Rollback();
@@ -364,7 +474,7 @@ Status SqliteStore::BindCheckpoints() {
   while ((rc = sqlite3_step(q)) == SQLITE_ROW) {
     const std::string id = Text(q, 1);
     rows.emplace_back(sqlite3_column_int64(q, 0), id,
-                      CheckpointBinding(id, Blob(q, 2), sqlite3_column_int64(q, 3), Blob(q, 4)));
+                      LegacyCheckpointBinding(id, Blob(q, 2), sqlite3_column_int64(q, 3), Blob(q, 4)));
   }
   sqlite3_finalize(q);
   if (rc != SQLITE_DONE) return Error("read checkpoints");
@@ -384,6 +494,55 @@ Status SqliteStore::BindCheckpoints() {
     }
   }
   sqlite3_finalize(u);
+  return Status::Ok();
+}
+
+Status SqliteStore::MacCheckpoints() {
+  // Not cached: runs once, during a migration. A row whose SHA-256 binding holds (its job,
+  // its spec, its bytes) is bound anew with the MAC; any other is deleted (its job restarts).
+  sqlite3_stmt* q = nullptr;
+  if (sqlite3_prepare_v2(db_,
+                         "SELECT c.job_order, j.id, j.spec, c.next_seq, c.data, c.job_id, "
+                         "c.binding FROM checkpoints c JOIN jobs j USING(job_order)",
+                         -1, &q, nullptr) != SQLITE_OK)
+    return Error("prepare");
+  std::vector<std::pair<int64_t, std::string>> rebind;
+  std::vector<int64_t> drop;
+  int rc;
+  while ((rc = sqlite3_step(q)) == SQLITE_ROW) {
+    const int64_t order = sqlite3_column_int64(q, 0);
+    const std::string id = Text(q, 1), spec = Blob(q, 2), data = Blob(q, 4);
+    const int64_t next_seq = sqlite3_column_int64(q, 3);
+    if (Text(q, 5) == id && Blob(q, 6) == LegacyCheckpointBinding(id, spec, next_seq, data))
+      rebind.emplace_back(order, CheckpointMac(key_, id, spec, next_seq, data));
+    else
+      drop.push_back(order);
+  }
+  sqlite3_finalize(q);
+  if (rc != SQLITE_DONE) return Error("read checkpoints");
+  sqlite3_stmt* u = nullptr;
+  if (sqlite3_prepare_v2(db_, "UPDATE checkpoints SET binding = ? WHERE job_order = ?", -1, &u,
+                         nullptr) != SQLITE_OK)
+    return Error("prepare");
+  for (const auto& [order, mac] : rebind) {
+    BindBlob(u, 1, mac);
+    sqlite3_bind_int64(u, 2, order);
+    rc = sqlite3_step(u);
+    sqlite3_reset(u);
+    if (rc != SQLITE_DONE) {
+      sqlite3_finalize(u);
+      return Error("bind checkpoint");
+    }
+  }
+  sqlite3_finalize(u);
+  for (int64_t order : drop) {
+    const std::string sql = "DELETE FROM checkpoints WHERE job_order = " + std::to_string(order);
+    TRIAX_RETURN_IF_ERROR(Exec(sql.c_str()));
+  }
+  if (!drop.empty())
+    spdlog::warn("store: {} checkpoint(s) whose binding did not hold were dropped (their jobs "
+                 "restart)",
+                 drop.size());
   return Status::Ok();
 }
 
@@ -865,7 +1024,7 @@ Status SqliteStore::SaveCheckpoint(const std::string& id, std::span<const v1::Sa
     Reset r{q};
     sqlite3_bind_int64(q, 1, *order);
     if (sqlite3_step(q) != SQLITE_ROW) return Error("read spec");
-    binding = CheckpointBinding(id, Blob(q, 0), ck.next_seq, ck.bytes);
+    binding = CheckpointMac(key_, id, Blob(q, 0), ck.next_seq, ck.bytes);
   }
   if (Status st = Begin(); !st.ok()) return Fail(st);
   if (Status st = InsertSamples(*order, samples); !st.ok()) return Fail(st);
@@ -910,7 +1069,7 @@ Result<std::optional<Checkpoint>> SqliteStore::LoadCheckpoint(const std::string&
                  bound_id.substr(0, 64));
     return std::optional<Checkpoint>();
   }
-  if (Blob(s, 3) != CheckpointBinding(id, Blob(s, 4), next_seq, data)) {
+  if (!ConstantTimeEqual(Blob(s, 3), CheckpointMac(key_, id, Blob(s, 4), next_seq, data))) {
     spdlog::warn("store: job {}: ignoring a checkpoint that is not this job's (binding mismatch)",
                  id);
     return std::optional<Checkpoint>();

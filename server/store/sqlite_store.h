@@ -30,7 +30,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 6;
+  static constexpr int kSchemaVersion = 7;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -74,6 +74,7 @@ class SqliteStore final : public Store {
   explicit SqliteStore(sqlite3* db) : db_(db) {}
   Status Migrate();
   Status BindCheckpoints();                // migration 4; REQUIRES: mu_ held (or in Open)
+  Status MacCheckpoints();                 // migration 7; REQUIRES: mu_ held (or in Open)
   Status Exec(const char* sql);            // REQUIRES: mu_ held (or in Open)
   sqlite3_stmt* Prepare(const char* sql);  // cached; REQUIRES: mu_ held
   Status Error(const char* what);          // REQUIRES: mu_ held
@@ -97,6 +98,7 @@ class SqliteStore final : public Store {
   Status bg_error_;                             // GUARDED_BY(mu_): sticky write error
   std::atomic<bool> disk_full_{false};
   std::string path_;
+  std::string key_;  // the checkpoint MAC key (`path_.key`; random for an in-memory database)
 };
 
 }  // namespace triax::server

@@ -15,6 +15,7 @@
 #include <tuple>
 
 #include "analysis/analysis.h"
+#include "triax/v1/finite.h"
 
 namespace triax::analysis {
 namespace {
@@ -173,7 +174,13 @@ std::vector<const StudyJob*> Usable(const std::vector<StudyJob>& jobs, v1::Analy
   std::vector<std::string> left;
   for (const StudyJob& j : jobs) {
     const auto st = j.job.state();
-    if (st == v1::JOB_STATE_COMPLETED || (take_failed && st == v1::JOB_STATE_FAILED))
+    // A COMPLETED job's result is its data: one that is not finite (a forged or corrupt row;
+    // the engine never emits one) would turn a fit or a chart into NaN.
+    const std::string non_finite =
+        st == v1::JOB_STATE_COMPLETED ? v1::FirstNonFiniteField(j.job.result()) : "";
+    if (!non_finite.empty())
+      left.push_back(j.job.id() + " COMPLETED with a non-finite result." + non_finite);
+    else if (st == v1::JOB_STATE_COMPLETED || (take_failed && st == v1::JOB_STATE_FAILED))
       use.push_back(&j);
     else
       left.push_back(j.job.id() + " " + StateText(j.job));
@@ -249,6 +256,10 @@ Result<const StudyJob*> Reference(const std::vector<StudyJob>& jobs, const std::
       if (j.job.state() != v1::JOB_STATE_COMPLETED)
         return Status::FailedPrecondition(
             fmt::format("reference_job_id: job {} is {}, not COMPLETED", id, StateText(j.job)));
+      if (std::string f = v1::FirstNonFiniteField(j.job.result()); !f.empty())
+        return Status::FailedPrecondition(fmt::format(
+            "reference_job_id: job {} has a non-finite result ({}): it cannot be a reference",
+            id, f));
       return &j;
     }
     return Status::InvalidArgument(
@@ -258,6 +269,10 @@ Result<const StudyJob*> Reference(const std::vector<StudyJob>& jobs, const std::
   if (!ref)
     return Status::FailedPrecondition(
         "reference: the campaign has no completed job to compare with");
+  if (std::string f = v1::FirstNonFiniteField(ref->job.result()); !f.empty())
+    return Status::FailedPrecondition(fmt::format(
+        "reference: job {} has a non-finite result ({}): it cannot be a reference",
+        ref->job.id(), f));
   return ref;
 }
 
@@ -1470,11 +1485,49 @@ Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
 }
 
 Result<v1::AnalysisReport> Analyze(const v1::AnalyzeRequest& req,
-                                   const std::vector<StudyJob>& jobs) {
+                                   const std::vector<StudyJob>& jobs_in) {
   TRIAX_RETURN_IF_ERROR(ValidateAnalyzeRequest(req));
   v1::AnalysisReport r;
   r.set_campaign_id(req.campaign_id());
   r.set_kind(req.kind());
+  // Samples with a non-finite number (a forged or corrupt row: the engine never emits one)
+  // are skipped, with a note; jobs with a non-finite result are left out by Usable.
+  std::vector<StudyJob> cleaned;
+  const std::vector<StudyJob>* use_jobs = &jobs_in;
+  {
+    size_t skipped = 0;
+    std::vector<std::string> where;
+    for (size_t i = 0; i < jobs_in.size() && skipped == 0; ++i)
+      for (const v1::Sample& s : jobs_in[i].samples)
+        if (!v1::FirstNonFiniteField(s).empty()) {
+          ++skipped;
+          break;
+        }
+    if (skipped > 0) {
+      skipped = 0;
+      cleaned.reserve(jobs_in.size());
+      for (const StudyJob& j : jobs_in) {
+        StudyJob c;
+        c.job = j.job;
+        size_t here = 0;
+        for (const v1::Sample& s : j.samples) {
+          if (std::string f = v1::FirstNonFiniteField(s); !f.empty()) {
+            if (here++ == 0) where.push_back(fmt::format("{} (seq {}: {})", j.job.id(), s.seq(), f));
+            continue;
+          }
+          c.samples.push_back(s);
+        }
+        skipped += here;
+        cleaned.push_back(std::move(c));
+      }
+      std::string list;
+      for (size_t i = 0; i < where.size() && i < 5; ++i) list += (i ? ", " : "") + where[i];
+      if (where.size() > 5) list += fmt::format(", and {} more jobs", where.size() - 5);
+      r.add_notes(fmt::format("{} samples with a non-finite number skipped: {}", skipped, list));
+      use_jobs = &cleaned;
+    }
+  }
+  const std::vector<StudyJob>& jobs = *use_jobs;
   if (jobs.empty()) {
     if (req.kind() == v1::ANALYSIS_KIND_RVE || req.kind() == v1::ANALYSIS_KIND_SPEED_ACCURACY)
       return Status::FailedPrecondition("reference: the campaign has no job");

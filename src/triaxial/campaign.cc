@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include "triaxial/runner.h"
 #include "triaxial/spec_fields.h"
@@ -25,36 +26,27 @@ Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
 Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
                                                 const std::vector<SweepAxis>& axes, SweepMode mode,
                                                 size_t max_jobs) {
-  for (size_t i = 0; i < axes.size(); ++i) {
+  // Count first, so nothing is built (or compared) past the limit: a 200,000-value axis or
+  // a 1e9 cross product is refused before any per-value work.
+  for (size_t i = 0; i < axes.size(); ++i)
     if (axes[i].values.empty())
       return Status::InvalidArgument(
           fmt::format("axes[{}].values: empty for field {}", i, axes[i].field));
-    // A repeated axis or value would only repeat jobs.
-    for (size_t k = 0; k < i; ++k)
-      if (axes[k].field == axes[i].field)
+  {
+    std::map<std::string, size_t> seen;  // a repeated axis would only repeat jobs
+    for (size_t i = 0; i < axes.size(); ++i) {
+      auto [it, fresh] = seen.emplace(axes[i].field, i);
+      if (!fresh)
         return Status::InvalidArgument(
-            fmt::format("axes[{}].field: {} is already axes[{}]", i, axes[i].field, k));
-    for (size_t j = 0; j < axes[i].values.size(); ++j)
-      for (size_t k = 0; k < j; ++k)
-        if (axes[i].values[k] == axes[i].values[j])
-          return Status::InvalidArgument(
-              fmt::format("axes[{}].values[{}]: {} = {} repeats values[{}]", i, j, axes[i].field,
-                          axes[i].values[j], k));
-    v1::JobSpec probe = base;
-    TRIAX_RETURN_IF_ERROR(SetSweepField(probe, axes[i].field, axes[i].values.front()));
+            fmt::format("axes[{}].field: {} is already axes[{}]", i, axes[i].field, it->second));
+    }
   }
   // One-at-a-time: a "seed" axis is the replicate dimension, crossed with every setting
   // (the base and each knob value), so every setting is judged over the same seeds.
   int seed_axis = -1;
   if (mode == SweepMode::kOneAtATime)
     for (size_t i = 0; i < axes.size(); ++i)
-      if (axes[i].field == "seed") {
-        if (seed_axis >= 0)
-          return Status::InvalidArgument(
-              fmt::format("axes[{}].field: a second seed axis (axes[{}] is one)", i, seed_axis));
-        seed_axis = static_cast<int>(i);
-      }
-  // Count first, so nothing is built past the limit.
+      if (axes[i].field == "seed") seed_axis = static_cast<int>(i);  // one: fields are distinct
   double count = 1.0;
   if (mode == SweepMode::kCrossProduct) {
     for (const auto& a : axes) count *= static_cast<double>(a.values.size());
@@ -66,6 +58,31 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
   if (count > static_cast<double>(max_jobs))
     return Status::ResourceExhausted(
         fmt::format("campaign: {:.0f} jobs exceed the limit of {}", count, max_jobs));
+  for (size_t i = 0; i < axes.size(); ++i) {
+    const std::vector<double>& v = axes[i].values;
+    for (size_t j = 0; j < v.size(); ++j)
+      if (!std::isfinite(v[j]))
+        return Status::InvalidArgument(
+            fmt::format("axes[{}].values[{}]: {} = {} is not a finite number", i, j,
+                        axes[i].field, v[j]));
+    // A repeated value would only repeat jobs: sorted indices, O(n log n); the first repeat
+    // in value order of appearance is named (the smallest j with an equal values[k], k < j).
+    std::vector<size_t> idx(v.size());
+    for (size_t j = 0; j < idx.size(); ++j) idx[j] = j;
+    std::stable_sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return v[a] < v[b]; });
+    size_t best_j = v.size(), best_k = 0;
+    for (size_t n = 0; n + 1 < idx.size();) {
+      size_t m = n + 1;
+      while (m < idx.size() && v[idx[m]] == v[idx[n]]) ++m;
+      if (m - n > 1 && idx[n + 1] < best_j) best_j = idx[n + 1], best_k = idx[n];
+      n = m;
+    }
+    if (best_j < v.size())
+      return Status::InvalidArgument(fmt::format("axes[{}].values[{}]: {} = {} repeats values[{}]",
+                                                 i, best_j, axes[i].field, v[best_j], best_k));
+    v1::JobSpec probe = base;
+    TRIAX_RETURN_IF_ERROR(SetSweepField(probe, axes[i].field, v.front()));
+  }
 
   std::vector<v1::JobSpec> jobs;
   auto finish = [&](v1::JobSpec s, const std::string& where) -> Status {

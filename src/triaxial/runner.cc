@@ -1,6 +1,8 @@
 // The triaxial test of SPEC §3: generation, isotropic compaction, drained shear.
 #include "triaxial/runner.h"
 
+#include <google/protobuf/util/message_differencer.h>
+
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -146,9 +148,13 @@ class TestRun {
     return Loop();
   }
 
-  JobOutcome Resume(const std::string& bytes) {
+  JobOutcome Resume(const std::string& bytes, const v1::JobSpec* expected) {
     Status s = Decode(bytes);
     if (!s.ok()) return Fail(v1::FAILURE_REASON_INTERNAL, "checkpoint unusable: " + s.message());
+    if (expected && !google::protobuf::util::MessageDifferencer::Equals(WithDefaults(*expected),
+                                                                       WithDefaults(spec_)))
+      return Fail(v1::FAILURE_REASON_INTERNAL,
+                  "checkpoint unusable: it is of another spec than the job's");
     if (stop_.stop_requested()) return Cancelled();  // the caller's checkpoint is this state
     return Loop();
   }
@@ -551,10 +557,10 @@ JobOutcome RunTriaxialTest(const v1::JobSpec& spec_in, const RunCallbacks& callb
 }
 
 JobOutcome ResumeTriaxialTest(const std::string& checkpoint, const RunCallbacks& callbacks,
-                              std::stop_token stop) {
+                              std::stop_token stop, const v1::JobSpec* expected) {
   try {
     TestRun run(v1::JobSpec{}, callbacks, std::move(stop));
-    return run.Resume(checkpoint);
+    return run.Resume(checkpoint, expected);
   } catch (const std::exception& e) {
     return InternalFailure(fmt::format("internal error: {}", e.what()));
   }

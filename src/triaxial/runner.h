@@ -63,7 +63,10 @@ JobOutcome RunTriaxialTest(const v1::JobSpec& spec, const RunCallbacks& callback
 
 // Continues a run from a checkpoint produced by on_checkpoint. A corrupt checkpoint gives
 // FAILED with reason INTERNAL and a message saying so (the caller may restart from zero).
+// With `expected` (the job's stored spec), a checkpoint whose own spec is not that one
+// (after WithDefaults on both) is refused the same way: a checkpoint carries the spec it
+// runs, so another job's checkpoint in this job's row would otherwise run the other job.
 JobOutcome ResumeTriaxialTest(const std::string& checkpoint, const RunCallbacks& callbacks,
-                              std::stop_token stop = {});
+                              std::stop_token stop = {}, const v1::JobSpec* expected = nullptr);
 
 }  // namespace triax::protocol

@@ -213,6 +213,51 @@ TEST(StudyCslTest, FitsSyntheticCriticalPointsOfKnownSlopeOnBothBranches) {
   EXPECT_EQ(Fit(*r, "e, P_c >= 5 kPa").n(), 8);
 }
 
+// Issue 30 item 6: a stored NaN/Inf (a forged archive or row) made the CSL fits NaN and
+// `analyze csl --plot` fail in gnuplot ("undefined variable: nan"). A job with a non-finite
+// result is left out with a note, a sample with one is skipped with a note, the fits are
+// finite, and a non-finite reference is refused.
+TEST(StudyCslTest, NonFiniteResultsAndSamplesAreLeftOutWithANote) {
+  std::vector<StudyJob> jobs;
+  int k = 0;
+  for (double pc : {1e3, 2e3, 50e3, 100e3, 200e3}) {
+    StudyJob j = Completed(Id(k++), pc, 27.0);
+    j.job.mutable_result()->set_p_crit_pa(1.3 * pc);
+    j.job.mutable_result()->set_e_crit(0.8 - 0.01 * k);
+    j.job.mutable_result()->set_e_wor_crit(0.9 - 0.01 * k);
+    if (pc == 100e3)
+      AddCurve(
+          &j, {0.0, 0.1, 0.2}, [](double e) { return 1e5 * e; }, [](double e) { return -e; });
+    jobs.push_back(j);
+  }
+  jobs[4].job.mutable_result()->set_e_crit(std::nan(""));
+  jobs[1].job.mutable_result()->mutable_shear()->set_wall_time_s(INFINITY);
+  jobs[3].samples[1].set_q_pa(std::nan(""));
+  auto r = Analyze(Req(v1::ANALYSIS_KIND_CSL), jobs);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(Table(*r, "critical_points").rows_size(), 3);
+  EXPECT_TRUE(HasNote(*r, "2 of 5 jobs left out")) << r->DebugString();
+  EXPECT_TRUE(HasNote(*r, Id(4) + " COMPLETED with a non-finite result.e_crit"));
+  EXPECT_TRUE(HasNote(*r, Id(1) + " COMPLETED with a non-finite result.shear.wall_time_s"));
+  EXPECT_TRUE(HasNote(*r, "1 samples with a non-finite number skipped: " + Id(3) + " (seq 1: q_pa)"));
+  EXPECT_EQ(Table(*r, "curves").rows_size(), 2);
+  for (const auto& f : r->fits()) {
+    EXPECT_TRUE(std::isfinite(f.slope()) && std::isfinite(f.intercept())) << f.name();
+    EXPECT_TRUE(std::isfinite(f.x_min()) && std::isfinite(f.x_max())) << f.name();
+  }
+  for (const auto& t : r->tables())
+    for (const auto& row : t.rows())
+      for (const auto& c : row.cells()) {
+        if (c.kind_case() == v1::AnalysisValue::kNumber) {
+          EXPECT_TRUE(std::isfinite(c.number())) << t.name();
+        }
+      }
+  // A reference with a non-finite result cannot be one.
+  auto req = Req(v1::ANALYSIS_KIND_RVE);
+  req.set_reference_job_id(Id(4));
+  EXPECT_EQ(Analyze(req, jobs).status().code(), StatusCode::kFailedPrecondition);
+}
+
 TEST(StudyCslTest, TooFewPointsGiveAFitMarkedNotOk) {
   std::vector<StudyJob> jobs = {Completed("a", 1e3), Completed("b", 100e3)};
   auto r = Analyze(Req(v1::ANALYSIS_KIND_CSL), jobs);

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -309,6 +311,28 @@ TEST(ChartTest, BadChartsAndOptionsAreRefusedNamingTheField) {
   EXPECT_EQ(size.height_px, 600);
   EXPECT_FALSE(ParseSize("800", &size).ok());
   EXPECT_FALSE(ParseSize("800x600x2", &size).ok());
+}
+
+// Issue 30 item 6: a non-finite fit or reference line reached gnuplot as "nan" ("undefined
+// variable: nan": no chart at all). It is not drawn; the rest of the chart is.
+TEST(ChartTest, NonFiniteFitsAndReferenceLinesAreNotDrawn) {
+  v1::AnalysisReport r = SampleReport();
+  ASSERT_GT(r.fits_size(), 0);
+  r.mutable_fits(0)->set_slope(std::nan(""));
+  r.mutable_charts(0)->add_y_reference_lines(INFINITY);
+  r.mutable_charts(0)->add_y_reference_lines(2.5);
+  ChartOptions opt;
+  opt.output = TempPath("nan.svg");
+  auto script = GnuplotScript(r, opt);
+  ASSERT_TRUE(script.ok()) << script.status().message();
+  EXPECT_EQ(script->find("(nan * x"), std::string::npos) << *script;
+  EXPECT_EQ(script->find("inf with lines"), std::string::npos) << *script;
+  EXPECT_EQ(script->find("slope +nan"), std::string::npos) << *script;
+  EXPECT_NE(script->find("2.5 with lines"), std::string::npos);
+  if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
+    Status st = RenderCharts(r, opt);
+    EXPECT_TRUE(st.ok()) << st.message();
+  }
 }
 
 TEST(ChartTest, AnEmptyReportStillDrawsLabelledFrames) {

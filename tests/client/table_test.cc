@@ -1,5 +1,6 @@
 // client/report/table.h: the CLI's tables take their headers from the proto descriptors (a
 // column name is spelled once, in the .proto) and their cells by reflection.
+#include "client/report/print.h"
 #include "client/report/table.h"
 
 #include <gtest/gtest.h>
@@ -60,6 +61,20 @@ TEST(TableTest, TheTableIsAlignedWithNumbersOnTheRight) {
             "id              state    num_clumps  name\n"
             "j-0123456789ab  RUNNING        7500  a\\x1b[31mname\n"
             "j-ffffffffffff  QUEUED           30  b\n");
+}
+
+
+// Issue 30 item 9: the bidirectional controls reorder what follows them on a terminal
+// ("job-\u202eboj" shows as "job-job"); they are printed escaped like the C0/C1 controls.
+TEST(TableTest, BidiControlsAreEscaped) {
+  v1::Job j = AJob();
+  j.mutable_spec()->set_name("a\u202e1gpj.exe \u2066x\u2069 \u200f\u061c\u2028 \u00e9\u2014");
+  const std::string cell = ColumnCell(j, {"spec.name"});
+  EXPECT_EQ(cell, "a\\u202e1gpj.exe \\u2066x\\u2069 \\u200f\\u061c\\u2028 \u00e9\u2014") << cell;
+  const std::string t = MessageTable(v1::Job::descriptor(), {{"id"}, {"spec.name"}}, {&j});
+  for (const char* raw : {"\u202e", "\u2066", "\u2069", "\u200f", "\u061c", "\u2028"})
+    EXPECT_EQ(t.find(raw), std::string::npos) << "a raw bidi control in " << t;
+  EXPECT_EQ(Printable("\xe2\x80"), "\xe2\x80");  // a cut sequence is left as it is
 }
 
 }  // namespace

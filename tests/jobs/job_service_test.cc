@@ -7,8 +7,11 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <functional>
 #include <mutex>
 #include <set>
@@ -540,6 +543,35 @@ TEST_F(JobServiceTest, ShutdownThenRestartResumesFromCheckpoint) {
   auto s = store_->GetSamples(id, 0, 1000);
   ASSERT_EQ(s->size(), 400u);
   for (int i = 0; i < 400; ++i) ASSERT_EQ((*s)[i].seq(), i);
+}
+
+// Issue 30 item 8: a checkpoint carries the spec it runs. Another job's checkpoint in this
+// job's row, with a binding that holds (the store made it: as if the key were known), ran
+// the other job's spec: COMPLETED with the other seed's values. The checkpoint's own spec
+// is checked against the job's: the job restarts and runs its own.
+TEST_F(JobServiceTest, AnotherJobsCheckpointInTheRowIsNotResumed) {
+  testutil::FakeRunnerOptions fo;
+  fo.samples = 40;
+  std::string a_id, b_id;
+  {
+    auto svc = Make(testutil::FakeRunner(fo), 0);  // no worker: both stay queued
+    a_id = *svc->Submit(Tiny(1));
+    b_id = *svc->Submit(Tiny(2));
+    svc->Shutdown();
+  }
+  const v1::JobSpec a_spec = store_->GetJob(a_id)->spec;
+  std::vector<v1::Sample> first;
+  for (int i = 0; i < 10; ++i) first.push_back(testutil::FakeSample(2, i, fo.samples));
+  ASSERT_TRUE(
+      store_->SaveCheckpoint(b_id, first, {"10|" + a_spec.SerializeAsString(), 10}).ok());
+  ASSERT_TRUE(store_->LoadCheckpoint(b_id)->has_value());  // the store takes it as b's
+  auto svc = Make(testutil::FakeRunner(fo));
+  v1::Job b = WaitFinal(*svc, b_id);
+  EXPECT_EQ(b.state(), v1::JOB_STATE_COMPLETED);
+  auto s = store_->GetSamples(b_id, 0, 1000);
+  ASSERT_EQ(s->size(), 40u);
+  for (int i = 0; i < 40; ++i)  // the fake's q is 1000 seq + seed
+    ASSERT_EQ((*s)[i].q_pa(), 1000.0 * i + 2) << "sample " << i << " is not job b's own (seed 2)";
 }
 
 TEST_F(JobServiceTest, ListPagingAndBadArguments) {
@@ -1147,6 +1179,217 @@ TEST_F(CampaignServiceTest, ABadArchiveIsRefusedNamingEachFieldAndStoresNothing)
   ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
   EXPECT_EQ(parsed->SerializeAsString(), good.SerializeAsString());
   EXPECT_TRUE(ImportCampaignArchive(other->get(), testutil::FakeRunner(), *parsed).ok());
+}
+
+// Issue 30 item 7: a request past the job limit is refused by its count, before any work per
+// value (a 200,000-value axis took 5.8 s of pairwise comparisons; a 4 MB request ~40 s).
+TEST_F(CampaignServiceTest, AHugeAxisIsRefusedByItsCountAtOnce) {
+  using Clock = std::chrono::steady_clock;
+  v1::SubmitCampaignRequest req;
+  req.set_name("huge");
+  req.set_mode(v1::SWEEP_MODE_ONE_AT_A_TIME);
+  auto* a = req.add_axes();
+  a->set_field("confining_pressure_pa");
+  for (int i = 0; i < 200000; ++i) a->add_values(1e3 + i);
+  auto t0 = Clock::now();
+  auto r = svc_->SubmitCampaign(req);
+  double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted) << r.status().ToString();
+  EXPECT_LT(s, 0.5) << "refusing a 200,000-value axis took " << s << " s";
+  // The same in a cross product, and with a preset's axis overridden.
+  req.set_mode(v1::SWEEP_MODE_CROSS_PRODUCT);
+  t0 = Clock::now();
+  EXPECT_EQ(svc_->SubmitCampaign(req).status().code(), StatusCode::kResourceExhausted);
+  v1::SubmitCampaignRequest preset = req;
+  preset.set_preset("s1");
+  preset.set_scale(0.1);
+  EXPECT_EQ(svc_->SubmitCampaign(preset).status().code(), StatusCode::kResourceExhausted);
+  // 200,000 axes of one value each (a 4 MB request): distinct fields, one job's worth.
+  v1::SubmitCampaignRequest wide;
+  for (int i = 0; i < 200000; ++i) {
+    auto* x = wide.add_axes();
+    x->set_field(std::to_string(i));
+    x->mutable_field()->insert(0, 1, 'f');
+    x->add_values(1);
+  }
+  EXPECT_EQ(svc_->SubmitCampaign(wide).status().code(), StatusCode::kInvalidArgument);
+  wide.set_preset("s1");
+  wide.set_scale(0.1);
+  EXPECT_FALSE(svc_->SubmitCampaign(wide).ok());
+  s = std::chrono::duration<double>(Clock::now() - t0).count();
+  EXPECT_LT(s, 2.0) << "four huge requests took " << s << " s";
+  // Within the limit, a repeated value is still named (first repeat, in order of appearance).
+  v1::SubmitCampaignRequest dup = PressureSweep(3);
+  dup.mutable_axes(0)->add_values(2e3);
+  dup.mutable_axes(0)->add_values(1e3);
+  auto d = svc_->SubmitCampaign(dup);
+  EXPECT_NE(d.status().message().find("axes[0].values[3]: confining_pressure_pa = 2000 repeats "
+                                      "values[1]"),
+            std::string::npos)
+      << d.status().message();
+  EXPECT_EQ(store_->ListJobs(JobFilter{})->size(), 0u);
+}
+
+// Issue 30 item 6: an archive is input from anywhere. Each of these was stored before (11 of
+// the issue's 40 hostile archives): a queued job past the daemon's bounds, finished jobs with
+// fields the daemon never stores. Each is refused naming the field, and nothing is stored.
+TEST_F(CampaignServiceTest, AHostileArchiveIsRefusedForEveryStoredField) {
+  auto r = svc_->SubmitCampaign(PressureSweep(2));
+  ASSERT_TRUE(r.ok());
+  ASSERT_EQ(WaitCampaignEnded(r->id()).completed(), 2);
+  const v1::CampaignArchive good = ArchiveOf(*svc_, r->id());
+  const std::string path2 = path_ + ".hostile.db";
+  std::filesystem::remove(path2);
+  auto other = SqliteStore::Open(path2);
+  ASSERT_TRUE(other.ok());
+  const double nan = std::nan(""), inf = INFINITY;
+  auto queued = [](v1::CampaignArchive* a) {
+    v1::ArchivedJob* j = a->mutable_jobs(1);
+    j->mutable_job()->set_state(v1::JOB_STATE_QUEUED);
+    j->mutable_job()->clear_result();
+    j->clear_samples();
+    return j->mutable_job();
+  };
+  std::string escapes;
+  for (int i = 0; i < 10000; ++i) escapes += "\x1b[2J\u202e";
+  struct Case {
+    const char* field;
+    std::function<void(v1::CampaignArchive*)> spoil;
+  };
+  const std::vector<Case> cases = {
+      {"numerics.threads: 64 is outside [1, 1]",
+       [&](v1::CampaignArchive* a) {
+         queued(a)->mutable_spec()->mutable_numerics()->set_threads(64);
+       }},
+      {"priority: 1000000000",
+       [&](v1::CampaignArchive* a) { queued(a)->mutable_spec()->set_priority(1000000000); }},
+      {"num_clumps: 150000 exceeds",  // the daemon's --max-clumps (here 100,000)
+       [&](v1::CampaignArchive* a) { queued(a)->mutable_spec()->set_num_clumps(150000); }},
+      {"jobs[0].job.spec: num_clumps: -5",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->mutable_spec()->set_num_clumps(-5);
+       }},
+      {"jobs[0].job.spec: name: ",
+       [&](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->mutable_spec()->set_name(escapes);
+       }},
+      {"jobs[0].job.spec: priority",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->mutable_spec()->set_priority(1000000000);
+       }},
+      {"campaign.name: 1048576 bytes",
+       [](v1::CampaignArchive* a) { a->mutable_campaign()->set_name(std::string(1 << 20, 'n')); }},
+      {"campaign.description",
+       [](v1::CampaignArchive* a) {
+         a->mutable_campaign()->set_description(std::string(1 << 20, 'd'));
+       }},
+      {"campaign.request.name",
+       [](v1::CampaignArchive* a) {
+         a->mutable_campaign()->mutable_request()->set_name(std::string(1 << 20, 'r'));
+       }},
+      {"campaign.request.axes[0].values[0]: not a finite number",
+       [&](v1::CampaignArchive* a) {
+         a->mutable_campaign()->mutable_request()->mutable_axes(0)->set_values(0, nan);
+       }},
+      {"campaign.state",
+       [](v1::CampaignArchive* a) {
+         a->mutable_campaign()->set_state(static_cast<v1::CampaignState>(77));
+       }},
+      {"campaign.created_unix_ms: -1",
+       [](v1::CampaignArchive* a) { a->mutable_campaign()->set_created_unix_ms(-1); }},
+      {"jobs[1].job.result.q_crit_pa: not a finite number",
+       [&](v1::CampaignArchive* a) {
+         a->mutable_jobs(1)->mutable_job()->mutable_result()->set_q_crit_pa(nan);
+       }},
+      {"jobs[1].job.result.shear.wall_time_s: not a finite number",
+       [&](v1::CampaignArchive* a) {
+         a->mutable_jobs(1)->mutable_job()->mutable_result()->mutable_shear()->set_wall_time_s(
+             inf);
+       }},
+      {"jobs[0].job.result.steps: is negative",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->mutable_result()->set_steps(-3);
+       }},
+      {"jobs[0].samples[4].q_pa: not a finite number",
+       [&](v1::CampaignArchive* a) { a->mutable_jobs(0)->mutable_samples(4)->set_q_pa(-inf); }},
+      {"jobs[0].samples[2].e_wor: not a finite number",
+       [&](v1::CampaignArchive* a) { a->mutable_jobs(0)->mutable_samples(2)->set_e_wor(nan); }},
+      {"jobs[1].samples[3].phase: 99",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(1)->mutable_samples(3)->set_phase(static_cast<v1::Phase>(99));
+       }},
+      {"jobs[1].samples[0].rattlers",
+       [](v1::CampaignArchive* a) { a->mutable_jobs(1)->mutable_samples(0)->set_rattlers(-1); }},
+      {"jobs[1].samples[1].time_s: is negative",
+       [](v1::CampaignArchive* a) { a->mutable_jobs(1)->mutable_samples(1)->set_time_s(-1); }},
+      {"jobs[0].job.failure_reason: 999",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->set_failure_reason(
+             static_cast<v1::FailureReason>(999));
+       }},
+      {"jobs[0].job.error: 102400 bytes",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(0)->mutable_job()->set_error(std::string(100 * 1024, 'e'));
+       }},
+      {"jobs[0].job.started_unix_ms: -5",
+       [](v1::CampaignArchive* a) { a->mutable_jobs(0)->mutable_job()->set_started_unix_ms(-5); }},
+      {"jobs[1].job.finished_unix_ms: before started_unix_ms",
+       [](v1::CampaignArchive* a) {
+         v1::Job* j = a->mutable_jobs(1)->mutable_job();
+         j->set_finished_unix_ms(j->started_unix_ms() - 1000);
+       }},
+      {"jobs[1].job.created_unix_ms: ",
+       [](v1::CampaignArchive* a) {
+         a->mutable_jobs(1)->mutable_job()->set_created_unix_ms(int64_t{1} << 62);
+       }},
+  };
+  JobBounds bounds;
+  bounds.threads_per_job = 1;
+  bounds.max_clumps = 100000;
+  for (const Case& c : cases) {
+    v1::CampaignArchive a = good;
+    c.spoil(&a);
+    auto sum = ImportCampaignArchive(other->get(), testutil::FakeRunner(), a, bounds);
+    EXPECT_EQ(sum.status().code(), StatusCode::kInvalidArgument) << c.field;
+    EXPECT_NE(sum.status().message().find(c.field), std::string::npos)
+        << c.field << ": " << sum.status().message().substr(0, 400);
+    EXPECT_LT(sum.status().message().size(), 4000u) << c.field;  // no 1 MB echo
+    EXPECT_EQ((*other)->ListJobs(JobFilter{})->size(), 0u) << c.field;
+  }
+  // A queued job is stored as SubmitJob stores it: resolved, its threads the daemon's.
+  v1::CampaignArchive a = good;
+  queued(&a)->mutable_spec()->mutable_numerics()->clear_threads();
+  ASSERT_TRUE(ImportCampaignArchive(other->get(), testutil::FakeRunner(), a, bounds).ok());
+  auto rec = (*other)->GetJob(a.jobs(1).job().id());
+  ASSERT_TRUE(rec.ok());
+  EXPECT_EQ(rec->state, v1::JOB_STATE_QUEUED);
+  EXPECT_EQ(rec->spec.numerics().threads(), 1);
+  EXPECT_TRUE(rec->spec.shear().has_stop_strain());  // resolved
+}
+
+// The study's own archives (docs/data/archives, written by `campaign export` from real
+// runs) still pass every check above.
+TEST(CampaignArchiveTest, TheStudysArchivesStillImport) {
+  const std::filesystem::path dir = std::filesystem::path(TRIAX_SOURCE_DIR) / "docs/data/archives";
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".json") continue;
+    std::ifstream in(e.path());
+    std::stringstream text;
+    text << in.rdbuf();
+    auto a = ParseCampaignArchive(text.str());
+    ASSERT_TRUE(a.ok()) << e.path() << ": " << a.status().ToString();
+    const std::string db = ::testing::TempDir() + "/archive_" + e.path().stem().string() + ".db";
+    std::filesystem::remove(db);
+    auto store = SqliteStore::Open(db);
+    ASSERT_TRUE(store.ok());
+    auto sum = ImportCampaignArchive(store->get(), ProtocolRunner(), *a);
+    EXPECT_TRUE(sum.ok()) << e.path() << ": " << sum.status().ToString().substr(0, 600);
+    store->reset();
+    std::filesystem::remove(db);
+    ++n;
+  }
+  EXPECT_GE(n, 10);
 }
 
 }  // namespace

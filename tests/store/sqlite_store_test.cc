@@ -3,6 +3,7 @@
 #include "server/store/sqlite_store.h"
 
 #include <gtest/gtest.h>
+#include <openssl/evp.h>
 #include <sqlite3.h>
 #include <sys/stat.h>
 
@@ -220,6 +221,92 @@ TEST_F(SqliteStoreTest, ACheckpointIsBoundToItsJobAndSpec) {
   Reopen();
   EXPECT_FALSE(store_->LoadCheckpoint("b")->has_value());
   EXPECT_TRUE(store_->LoadCheckpoint("a")->has_value());
+}
+
+// The binding of schema 4-6 as anyone with the database file can compute it: SHA-256 over
+// the length-prefixed job id, stored spec, next_seq and bytes (sqlite_store.cc).
+std::string Sha256Binding(const std::string& id, const std::string& spec, int64_t next_seq,
+                          const std::string& data) {
+  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
+  EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr);
+  auto add = [&](const std::string& part) {
+    const uint64_t n = part.size();
+    EVP_DigestUpdate(ctx, &n, sizeof n);
+    EVP_DigestUpdate(ctx, part.data(), part.size());
+  };
+  add(id);
+  add(spec);
+  EVP_DigestUpdate(ctx, &next_seq, sizeof next_seq);
+  add(data);
+  unsigned char md[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  EVP_DigestFinal_ex(ctx, md, &n);
+  EVP_MD_CTX_free(ctx);
+  return std::string(reinterpret_cast<const char*>(md), n);
+}
+
+std::string Hex(const std::string& b) {
+  std::string hex;
+  for (unsigned char c : b) {
+    char h[3];
+    std::snprintf(h, sizeof h, "%02x", c);
+    hex += h;
+  }
+  return hex;
+}
+
+// Issue 30 item 8: copying another job's checkpoint into a row and recomputing the SHA-256
+// binding made it this job's; the binding is now a MAC under a key in `DB.key` (0600).
+TEST_F(SqliteStoreTest, ARecomputedBindingIsNotAcceptedWithoutTheKey) {
+  NewJob("a");
+  JobRecord b = NewJob("b");
+  ASSERT_TRUE(store_->SaveCheckpoint("a", Samples(0, 4), {"state of a", 4}).ok());
+  ASSERT_TRUE(store_->SaveCheckpoint("b", Samples(0, 4), {"state of b", 4}).ok());
+  struct stat st {};
+  ASSERT_EQ(stat((path_ + ".key").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  EXPECT_EQ(st.st_size, 32);
+  store_.reset();
+  const std::string spec_b = b.spec.SerializeAsString();
+  Sql("UPDATE checkpoints SET data = 'state of a', binding = x'" +
+      Hex(Sha256Binding("b", spec_b, 4, "state of a")) +
+      "' WHERE job_order = (SELECT job_order FROM jobs WHERE id = 'b')");
+  Reopen();
+  EXPECT_FALSE(store_->LoadCheckpoint("b")->has_value()) << "a recomputed binding was accepted";
+  ASSERT_TRUE(store_->LoadCheckpoint("a")->has_value());
+  // Another database's key does not bind this one's rows either: a new key (the file
+  // deleted) makes every stored checkpoint unusable, and the jobs restart.
+  store_.reset();
+  std::filesystem::remove(path_ + ".key");
+  Reopen();
+  EXPECT_FALSE(store_->LoadCheckpoint("a")->has_value());
+  // A key file that is not 32 bytes is refused, not replaced.
+  store_.reset();
+  { std::ofstream(path_ + ".key") << "short"; }
+  auto bad = SqliteStore::Open(path_);
+  EXPECT_EQ(bad.status().code(), StatusCode::kDataLoss);
+  std::filesystem::remove(path_ + ".key");
+  Reopen();
+}
+
+// Migration 7: a row whose SHA-256 binding holds is bound anew with the MAC (a running job
+// keeps its checkpoint across the upgrade); one whose binding does not is dropped.
+TEST_F(SqliteStoreTest, MigrationSevenRebindsTheCheckpointsWithTheMac) {
+  JobRecord a = NewJob("a");
+  NewJob("b");
+  ASSERT_TRUE(store_->SaveCheckpoint("a", Samples(0, 4), {"state of a", 4}).ok());
+  ASSERT_TRUE(store_->SaveCheckpoint("b", Samples(0, 4), {"state of b", 4}).ok());
+  store_.reset();
+  Sql("UPDATE checkpoints SET binding = x'" +
+      Hex(Sha256Binding("a", a.spec.SerializeAsString(), 4, "state of a")) +
+      "' WHERE job_id = 'a'; UPDATE checkpoints SET binding = x'00' WHERE job_id = 'b';"
+      "PRAGMA user_version=6;");
+  Reopen();
+  EXPECT_EQ(SqlInt("PRAGMA user_version"), SqliteStore::kSchemaVersion);
+  auto ck = store_->LoadCheckpoint("a");
+  ASSERT_TRUE(ck.ok() && ck->has_value());
+  EXPECT_EQ((*ck)->bytes, "state of a");
+  EXPECT_EQ(SqlInt("SELECT COUNT(*) FROM checkpoints"), 1);
 }
 
 TEST_F(SqliteStoreTest, MigrationFourDropsFinishedJobsCheckpointsAndBindsTheRest) {

@@ -76,10 +76,20 @@ inline server::RunnerFns FakeRunner(FakeRunnerOptions o = {}) {
   f.run = [body](const v1::JobSpec& s, const protocol::RunCallbacks& cb, std::stop_token st) {
     return body(s, 0, cb, st);
   };
-  f.resume = [body](const std::string& ck, const protocol::RunCallbacks& cb, std::stop_token st) {
+  // As the real runner: the checkpoint carries its spec, checked against the job's.
+  f.resume = [body](const std::string& ck, const v1::JobSpec& job_spec,
+                    const protocol::RunCallbacks& cb, std::stop_token st) {
     const auto bar = ck.find('|');
     v1::JobSpec spec;
     spec.ParseFromString(ck.substr(bar + 1));
+    if (protocol::WithDefaults(spec).SerializeAsString() !=
+        protocol::WithDefaults(job_spec).SerializeAsString()) {
+      protocol::JobOutcome out;
+      out.state = v1::JOB_STATE_FAILED;
+      out.reason = v1::FAILURE_REASON_INTERNAL;
+      out.message = "checkpoint unusable: it is of another spec than the job's";
+      return out;
+    }
     return body(spec, std::stoll(ck.substr(0, bar)), cb, st);
   };
   return f;

@@ -280,6 +280,21 @@ TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
   JobOutcome o3 = ResumeTriaxialTest(bad, cb2);
   EXPECT_EQ(o3.state, v1::JOB_STATE_FAILED);
   EXPECT_NE(o3.message.find("checkpoint"), std::string::npos);
+  // Issue 30 item 8: given the job's spec, a checkpoint of another spec (another seed's
+  // job, its bytes intact) is refused before a step is run; the job's own is taken, also
+  // when the job's spec is the stored (resolved) one.
+  v1::JobSpec other = spec;
+  other.set_seed(spec.seed() + 1);
+  resumed.clear();
+  JobOutcome o4 = ResumeTriaxialTest(bytes, cb2, {}, &other);
+  EXPECT_EQ(o4.state, v1::JOB_STATE_FAILED);
+  EXPECT_EQ(o4.reason, v1::FAILURE_REASON_INTERNAL);
+  EXPECT_NE(o4.message.find("another spec"), std::string::npos) << o4.message;
+  EXPECT_TRUE(resumed.empty());
+  const v1::JobSpec stored = WithDefaults(spec);
+  JobOutcome o5 = ResumeTriaxialTest(bytes, cb2, {}, &stored);
+  EXPECT_EQ(o5.state, v1::JOB_STATE_COMPLETED) << o5.message;
+  EXPECT_EQ(o5.result.q_crit_pa(), straight.outcome.result.q_crit_pa());
 }
 
 TEST(ResumeTest, AResumeInMidCompactionWithServoMemoryGivesTheSameSamples) {
