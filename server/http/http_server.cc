@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <condition_variable>
 #include <map>
 #include <mutex>
@@ -22,6 +23,24 @@ constexpr auto kPoll = std::chrono::milliseconds(500);          // stop-flag che
 constexpr auto kKeepAlive = std::chrono::seconds(10);           // comment line on a quiet stream
 constexpr auto kRowInterval = std::chrono::milliseconds(1000);  // a running job's row, at most
 constexpr char kCookie[] = "triax_token";
+constexpr size_t kMaxBodyBytes = 16 * 1024;  // the login form is ~100 bytes
+// Handler threads kept for pages and JSON however many event streams are open: a stream
+// holds its thread (cpp-httplib's pool), so streams past max_connections - this get 503.
+constexpr int kReservedThreads = 8;
+
+// The host part of a Host or Origin authority ("127.0.0.1:8080", "[::1]:80", "localhost").
+std::string HostPart(std::string a) {
+  if (const size_t s = a.find("://"); s != std::string::npos) a = a.substr(s + 3);
+  if (const size_t slash = a.find('/'); slash != std::string::npos) a.resize(slash);
+  if (!a.empty() && a.front() == '[') return a.substr(0, a.find(']') + 1);
+  if (const size_t c = a.rfind(':'); c != std::string::npos) a.resize(c);
+  return a;
+}
+std::string Authority(std::string origin) {
+  if (const size_t s = origin.find("://"); s != std::string::npos) origin = origin.substr(s + 3);
+  if (const size_t slash = origin.find('/'); slash != std::string::npos) origin.resize(slash);
+  return origin;
+}
 
 // The one JSON convention (triax/v1/json.h), as every other JSON of triax: one line (strings'
 // newlines are escaped), so it fits an SSE data line.
@@ -207,6 +226,29 @@ class JobsFeed {
   std::map<std::string, std::shared_ptr<Subscription>> running_;
 };
 
+// One open event stream, counted while its response lives (the provider holds it).
+struct StreamSlot {
+  std::shared_ptr<std::atomic<int>> open;
+  ~StreamSlot() {
+    if (open) open->fetch_sub(1);
+  }
+};
+
+// A slot, or null (and a 503 in `res`) when `max` streams are open.
+std::shared_ptr<StreamSlot> TakeStreamSlot(const std::shared_ptr<std::atomic<int>>& open, int max,
+                                           httplib::Response& res) {
+  if (open->fetch_add(1) >= max) {
+    open->fetch_sub(1);
+    Error(res, Status::Unavailable("too many live views open (" + std::to_string(max) +
+                                   "); try again later"));
+    res.set_header("Retry-After", "5");
+    return nullptr;
+  }
+  auto slot = std::make_shared<StreamSlot>();  // built in place: no temporary to count down
+  slot->open = open;
+  return slot;
+}
+
 // One job's page feed: a WatchCursor, as `triax watch`.
 struct JobStream {
   Wake wake;  // declared before the cursor, destroyed after it
@@ -247,6 +289,10 @@ Status HttpServer::Start() {
   const int threads = std::max(2, opt_.max_connections);
   srv_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   srv_->set_write_timeout(5, 0);  // a tab that stops reading is dropped after 5 s
+  srv_->set_read_timeout(5, 0);  // a read that waits longer ends the connection
+  // The body limit: the pre-routing handler refuses a larger Content-Length before the
+  // body is read; this is cpp-httplib's own backstop (it reads and discards past it).
+  srv_->set_payload_max_length(kMaxBodyBytes);
   Routes();
   port_ = port == 0 ? srv_->bind_to_any_port(host) : (srv_->bind_to_port(host, port) ? port : -1);
   if (port_ <= 0) return Status::Unavailable("--http-listen: cannot listen on " + opt_.listen);
@@ -278,6 +324,42 @@ void HttpServer::Routes() {
   const std::string token = opt_.token;
   const bool tls = !opt_.tls_cert.empty();
   s.set_pre_routing_handler([token](const httplib::Request& req, httplib::Response& res) {
+    // No request of the view has a body past a login form. cpp-httplib reads a body after
+    // this handler: a larger (or chunked, unbounded) one is answered 413 before it is read,
+    // and the connection closed, so it is never buffered (before any auth).
+    if (req.has_header("Content-Length") || req.has_header("Transfer-Encoding")) {
+      const std::string len = req.get_header_value("Content-Length");
+      char* end = nullptr;
+      const unsigned long long n = std::strtoull(len.c_str(), &end, 10);
+      if (req.has_header("Transfer-Encoding") || len.empty() || *end != '\0' ||
+          n > kMaxBodyBytes) {
+        Error(res, Status(StatusCode::kInvalidArgument,
+                          "a request body is at most " + std::to_string(kMaxBodyBytes) +
+                              " bytes (and not chunked)"));
+        res.status = 413;
+        res.set_header("Connection", "close");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
+    // Without a token the view is open to this machine only (triaxd refuses otherwise).
+    // A page of another site whose name resolves to 127.0.0.1 (DNS rebinding) reaches it
+    // with its own name in Host: only loopback names and literals are served.
+    if (token.empty() && !IsLoopbackHost(HostPart(req.get_header_value("Host")))) {
+      Error(res, Status(StatusCode::kUnauthenticated,
+                        "this view answers only to a loopback Host (127.0.0.1, [::1], localhost)"));
+      res.status = 421;
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // A request that changes state (the login POST) from another site's page: refused.
+    if (req.method != "GET" && req.method != "HEAD") {
+      const std::string origin = req.get_header_value("Origin");
+      if ((!origin.empty() && Authority(origin) != req.get_header_value("Host")) ||
+          req.get_header_value("Sec-Fetch-Site") == "cross-site") {
+        Error(res, Status(StatusCode::kUnauthenticated, "a cross-origin request is refused"));
+        res.status = 403;
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
     if (token.empty() || req.path == "/login" || req.path == "/static/app.css")
       return httplib::Server::HandlerResponse::Unhandled;
     std::string got;
@@ -311,6 +393,13 @@ void HttpServer::Routes() {
   });
   s.Get("/login", [](const httplib::Request&, httplib::Response& res) { Page(res, "page:login"); });
   s.Post("/login", [token, tls](const httplib::Request& req, httplib::Response& res) {
+    // The token only in the form body: one in the URL (logged, kept in history, sent as
+    // Referer) is refused, whatever the body holds.
+    if (const size_t q = req.target.find('?'); q != std::string::npos) {
+      Error(res, Status::InvalidArgument("a token in a URL is refused: POST it as the form's "
+                                         "'token' field"));
+      return;
+    }
     const std::string got = req.get_param_value("token");
     res.status = 303;
     if (token.empty() || !ConstantTimeEquals(got, token)) {
@@ -367,19 +456,27 @@ void HttpServer::Routes() {
 
   // ---- live feeds (Server-Sent Events)
   auto sse_headers = [](httplib::Response& res) { res.set_header("X-Accel-Buffering", "no"); };
-  s.Get("/api/events/jobs", [this, sse_headers](const httplib::Request&, httplib::Response& res) {
+  const int max_streams = std::max(1, std::max(2, opt_.max_connections) - kReservedThreads);
+  auto streams = streams_;
+  s.Get("/api/events/jobs", [this, sse_headers, streams, max_streams](const httplib::Request&,
+                                                                      httplib::Response& res) {
+    auto slot = TakeStreamSlot(streams, max_streams, res);
+    if (!slot) return;
     sse_headers(res);
     auto stopping = stopping_;
     JobService* jobs = jobs_;
     res.set_chunked_content_provider("text/event-stream",
-                                     [jobs, stopping](size_t, httplib::DataSink& sink) {
+                                     [jobs, stopping, slot](size_t, httplib::DataSink& sink) {
                                        JobsFeed feed(jobs, stopping);
                                        feed.Run(sink);
                                        return false;  // the feed ends with the connection
                                      });
   });
   s.Get(R"(/api/jobs/([A-Za-z0-9_.-]+)/events)",
-        [this, sse_headers](const httplib::Request& req, httplib::Response& res) {
+        [this, sse_headers, streams, max_streams](const httplib::Request& req,
+                                                  httplib::Response& res) {
+          auto slot = TakeStreamSlot(streams, max_streams, res);
+          if (!slot) return;
           // Resume after the last sample the page saw (EventSource's Last-Event-ID), else from_seq.
           int64_t from = 0;
           try {
@@ -403,7 +500,7 @@ void HttpServer::Routes() {
           auto stopping = stopping_;
           res.set_chunked_content_provider(
               "text/event-stream",
-              [st, stopping](size_t, httplib::DataSink& sink) {
+              [st, stopping, slot](size_t, httplib::DataSink& sink) {
                 auto last_write = Clock::now();
                 while (!stopping->load()) {
                   v1::WatchEvent ev;
@@ -437,7 +534,10 @@ void HttpServer::Routes() {
               [st](bool) { st->cursor->Close(); });
         });
   s.Get(R"(/api/campaigns/([A-Za-z0-9_.-]+)/events)",
-        [this, sse_headers](const httplib::Request& req, httplib::Response& res) {
+        [this, sse_headers, streams, max_streams](const httplib::Request& req,
+                                                  httplib::Response& res) {
+          auto slot = TakeStreamSlot(streams, max_streams, res);
+          if (!slot) return;
           auto st = std::make_shared<CampaignStream>();
           v1::WatchCampaignRequest wr;
           wr.set_id(req.matches[1]);
@@ -451,7 +551,7 @@ void HttpServer::Routes() {
           const std::string id = req.matches[1];
           res.set_chunked_content_provider(
               "text/event-stream",
-              [st, stopping, jobs, id](size_t, httplib::DataSink& sink) {
+              [st, stopping, jobs, id, slot](size_t, httplib::DataSink& sink) {
                 // The campaign's jobs first (after the cursor subscribed: no change is lost).
                 std::string rows = "[";
                 bool first = true;

@@ -21,6 +21,15 @@
 // samples, then it resyncs from the store) and one connection thread until the next write
 // fails (a keep-alive comment every 10 s); at most `max_connections` are served at once.
 //
+// Limits (issue 30): a request body is at most 16 KiB (413 before it is read, before auth);
+// at most max_connections - 8 event streams at once (503 with Retry-After past that), so 8
+// handler threads always serve pages and JSON; without a token only a loopback Host
+// (127.0.0.1, [::1], localhost) is answered (421 otherwise: DNS rebinding); a POST whose
+// Origin is not the Host, or that is Sec-Fetch-Site: cross-site, is refused (403); a login
+// with anything in its URL's query is refused (400). Not bounded yet (cpp-httplib 0.11.4's
+// thread-per-connection reader): a slow client holds a thread while it sends its request
+// head (5 s a read, no deadline for the whole head), and the header lines' count.
+//
 // Access: with an empty token (loopback only; triaxd refuses otherwise) everything is open.
 // With a token, every request but /login and /static/app.css must carry it as
 // "Authorization: Bearer TOKEN" or in the `triax_token` cookie that POST /login sets
@@ -69,6 +78,7 @@ class HttpServer {
   std::thread thread_;
   int port_ = 0;
   std::shared_ptr<std::atomic<bool>> stopping_ = std::make_shared<std::atomic<bool>>(false);
+  std::shared_ptr<std::atomic<int>> streams_ = std::make_shared<std::atomic<int>>(0);  // open SSE
 };
 
 }  // namespace triax::server

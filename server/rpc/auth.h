@@ -18,5 +18,9 @@ Status CheckToken(const grpc::ServerContextBase& ctx, const std::string& expecte
 
 // True for addresses that stay on this machine: 127.0.0.0/8, ::1, localhost, unix sockets.
 bool IsLoopbackAddress(const std::string& listen);
+// A host (no port; an IPv6 literal with or without brackets) that is this machine's loopback:
+// "localhost", or an address literal inet_pton parses into 127.0.0.0/8, ::1 or
+// ::ffff:127.x.y.z. A name is never parsed by its text ("127.0.0.1.example.com" is not).
+bool IsLoopbackHost(const std::string& host);
 
 }  // namespace triax::server

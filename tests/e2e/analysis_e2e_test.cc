@@ -3,6 +3,7 @@
 // --json, --plot, errors) on its stored results.
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
@@ -232,9 +233,17 @@ TEST_F(AnalysisE2eTest, TinyCampaignThroughTheDaemonThenEveryKindOfAnalysis) {
   // The campaign carried to another database (`triax campaign export`, `triaxd --import`):
   // a daemon there gives the same analysis, to the last digit.
   const std::string archive = dir_ + "/tiny.archive.json";
+  { std::ofstream(archive + ".tmp") << "stale"; }  // a stale temporary file, 0644 by umask
+  std::filesystem::permissions(archive + ".tmp", std::filesystem::perms(0644));
   out = Cli("campaign export " + cid + " -o " + archive, &rc);
   ASSERT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("4 jobs"), std::string::npos) << out;
+  {
+    // Issue 30 item 9: owner-only, as the database (it holds every spec, name and sample).
+    struct stat st {};
+    ASSERT_EQ(stat(archive.c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 0777, 0600u);
+  }
   const std::string db2 = dir_ + "/other.db";
   auto imp = RunCommand(std::string(TRIAXD_PATH) + " --db " + db2 + " --import " + archive);
   ASSERT_EQ(imp.rc, 0) << imp.out;

@@ -411,6 +411,92 @@ TEST_F(E2eTest, TheBrowserViewsJsonIsTheOneConvention) {
   EXPECT_NE(list.out.find(want), std::string::npos) << list.out;
 }
 
+// Issue 30, HTTP items 3-5 (loopback only, every loop bounded by curl's --max-time).
+TEST_F(E2eTest, TheBrowserViewRefusesRebindingCrossOriginUrlTokensAndTooManyStreams) {
+  // 5: the loopback rule parses the address: a name that starts like one is not.
+  int status = 0;
+  auto refused = TriaxdProcess::Start(
+      TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", dir_ + "/x.db", "--http-listen",
+                    "127.0.0.1.example.com:0"},
+      dir_ + "/refused.log", &status);
+  EXPECT_FALSE(refused);
+  EXPECT_EQ(status, 2);
+  { std::ofstream(dir_ + "/token") << "tok-http\n"; }
+  const std::string port_file = dir_ + "/http.port";
+  StartDaemon({"--http-listen", "127.0.0.1:0", "--http-port-file", port_file, "--token-file",
+               dir_ + "/token"});
+  std::string port;
+  for (int i = 0; i < 500 && port.empty(); ++i) {
+    port = testutil::ReadFile(port_file);
+    if (port.empty()) std::this_thread::sleep_for(10ms);
+  }
+  while (!port.empty() && std::isspace(static_cast<unsigned char>(port.back()))) port.pop_back();
+  ASSERT_FALSE(port.empty());
+  const std::string base = "http://127.0.0.1:" + port;
+  auto code = [](const std::string& args) {
+    auto r = RunCommand("curl -s -o /dev/null -D - --max-time 5 " + args);
+    return r.out;
+  };
+  // 4: a token in the URL is refused (no cookie), even with an empty body.
+  std::string h = code("--data '' '" + base + "/login?token=tok-http'");
+  EXPECT_NE(h.find(" 400"), std::string::npos) << h;
+  EXPECT_EQ(h.find("Set-Cookie"), std::string::npos) << h;
+  // A login POST from another site's page is refused; from the view's own page it works.
+  h = code("-H 'Origin: http://evil.example' --data token=tok-http " + base + "/login");
+  EXPECT_NE(h.find(" 403"), std::string::npos) << h;
+  EXPECT_EQ(h.find("Set-Cookie"), std::string::npos) << h;
+  h = code("-H 'Origin: " + base + "' --data token=tok-http " + base + "/login");
+  EXPECT_NE(h.find(" 303"), std::string::npos) << h;
+  EXPECT_NE(h.find("Set-Cookie: triax_token=tok-http"), std::string::npos) << h;
+  // 2: a body past the limit is refused before any handler (no 303, no 404).
+  auto big = RunCommand("head -c 2000000 /dev/zero | curl -s -o /dev/null -w '%{http_code}' "
+                        "--max-time 5 --data-binary @- " + base + "/login");
+  EXPECT_EQ(big.out, "413") << big.out;
+  // 3: streams past the cap get 503 at once, and a page and /api/jobs still answer while
+  // the others stay open (32 handler threads, 8 kept for pages: 24 streams).
+  const std::string auth = "-H 'Authorization: Bearer tok-http' ";
+  auto bg = RunCommand("for i in $(seq 30); do curl -sN --max-time 8 " + auth + base +
+                       "/api/events/jobs >/dev/null 2>&1 & done; sleep 3; "
+                       "curl -s -o /dev/null -w '%{http_code} ' --max-time 3 " + auth + base +
+                       "/api/events/jobs; "
+                       "curl -s -o /dev/null -w '%{http_code} %{time_total} ' --max-time 3 " +
+                       auth + base + "/api/jobs; "
+                       "curl -s -o /dev/null -w '%{http_code} %{time_total}' --max-time 3 " +
+                       auth + base + "/; wait");
+  std::istringstream in(bg.out);
+  std::string stream_code, jobs_code, page_code;
+  double jobs_s = 99, page_s = 99;
+  in >> stream_code >> jobs_code >> jobs_s >> page_code >> page_s;
+  EXPECT_EQ(stream_code, "503") << bg.out;
+  EXPECT_EQ(jobs_code, "200") << bg.out;
+  EXPECT_EQ(page_code, "200") << bg.out;
+  EXPECT_LT(jobs_s, 0.2) << bg.out;
+  EXPECT_LT(page_s, 0.2) << bg.out;
+}
+
+TEST_F(E2eTest, TheLoopbackViewAnswersOnlyToALoopbackHost) {
+  const std::string port_file = dir_ + "/http.port";
+  StartDaemon({"--http-listen", "127.0.0.1:0", "--http-port-file", port_file});
+  std::string port;
+  for (int i = 0; i < 500 && port.empty(); ++i) {
+    port = testutil::ReadFile(port_file);
+    if (port.empty()) std::this_thread::sleep_for(10ms);
+  }
+  while (!port.empty() && std::isspace(static_cast<unsigned char>(port.back()))) port.pop_back();
+  ASSERT_FALSE(port.empty());
+  const std::string base = "http://127.0.0.1:" + port;
+  // 4: DNS rebinding: another site's name resolving to 127.0.0.1 gets nothing.
+  auto r = RunCommand("curl -s -w ' %{http_code}' --max-time 5 -H 'Host: attacker.example' " +
+                      base + "/api/jobs");
+  EXPECT_NE(r.out.find(" 421"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("[{"), std::string::npos) << r.out;
+  for (const std::string& host : {"localhost:" + port, "127.0.0.1:" + port, "[::1]:" + port}) {
+    r = RunCommand("curl -s -o /dev/null -w '%{http_code}' --max-time 5 -H 'Host: " + host +
+                   "' " + base + "/api/jobs");
+    EXPECT_EQ(r.out, "200") << host;
+  }
+}
+
 TEST_F(E2eTest, OneDaemonPerDatabase) {
   StartDaemon();
   int status = 0;

@@ -1387,6 +1387,7 @@ TEST(CampaignArchiveTest, TheStudysArchivesStillImport) {
     EXPECT_TRUE(sum.ok()) << e.path() << ": " << sum.status().ToString().substr(0, 600);
     store->reset();
     std::filesystem::remove(db);
+    std::filesystem::remove(db + ".key");
     ++n;
   }
   EXPECT_GE(n, 10);

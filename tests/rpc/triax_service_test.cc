@@ -515,6 +515,15 @@ TEST(Auth, ConstantTimeEqualsAndLoopback) {
   EXPECT_FALSE(IsLoopbackAddress("0.0.0.0:50051"));
   EXPECT_FALSE(IsLoopbackAddress("[::]:50051"));
   EXPECT_FALSE(IsLoopbackAddress("10.1.2.3:50051"));
+  // Issue 30 item 5: the parsed address, not a string prefix.
+  EXPECT_FALSE(IsLoopbackAddress("127.0.0.1.example.com:50051"));
+  EXPECT_FALSE(IsLoopbackAddress("127.evil:1"));
+  EXPECT_FALSE(IsLoopbackAddress("[::1.example]:1"));
+  EXPECT_FALSE(IsLoopbackAddress("[::1:1"));
+  EXPECT_TRUE(IsLoopbackAddress("127.255.0.9:1"));
+  EXPECT_TRUE(IsLoopbackAddress("[::ffff:127.0.0.1]:1"));
+  EXPECT_TRUE(IsLoopbackHost("::1"));
+  EXPECT_FALSE(IsLoopbackHost("attacker.example"));
 }
 
 }  // namespace
