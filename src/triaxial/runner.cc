@@ -385,8 +385,11 @@ class TestRun {
     const auto& h = spec_.shear();
     const double pc = spec_.confining_pressure_pa();
     const dem::ClumpTemplate& t = sim_->body_template(0);
+    // R_sph: the smallest member sphere of any clump (mixed sizes: the smallest size sets the
+    // rate, the study's own rate when the smallest is the study's clump).
     double r_sph = 1e300;
-    for (const auto& s : t.spheres()) r_sph = std::min(r_sph, s.radius_m);
+    for (const dem::ClumpTemplate& tt : sim_->particles().templates)
+      for (const auto& s : tt.spheres()) r_sph = std::min(r_sph, s.radius_m);
     // SPEC §3: eps_dot = I_n sqrt(P_c / (rho R_sph^2)) [1/s].
     const double rate = h.inertial_number() * std::sqrt(pc / (t.density_kg_m3() * r_sph * r_sph));
     // The lateral walls must be able to follow a dilating sample at ~eps_dot L: their cap is
