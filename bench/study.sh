@@ -96,7 +96,9 @@ case "$cmd" in
         return 0
       fi
       "$TRIAX" --server "$SERVER" analyze "$kind" "${args[@]}" --plot "$IMG/$name.png" > "$DATA/$name.txt"
-      "$TRIAX" --server "$SERVER" analyze "$kind" "${args[@]}" --json > "$DATA/$name.json"
+      # keys sorted: the same jobs give the same file (protobuf's printer does not fix the order)
+      "$TRIAX" --server "$SERVER" analyze "$kind" "${args[@]}" --json \
+        | "$PY" -c 'import json, sys; json.dump(json.load(sys.stdin), sys.stdout, sort_keys=True)' > "$DATA/$name.json"
       echo "$kind ($group, $(( ${#args[@]} / 2 )) jobs): $DATA/$name.txt, $IMG/$name.png"
     }
     analysis s2 compaction s2_compaction

@@ -64,6 +64,8 @@ def protocol(spec):
         "target_e0": spec.get("compaction", {}).get("target_e0"),
         "precision": n.get("contact_precision", "DOUBLE"),
         "model": spec.get("material", {}).get("contact_model", "CONTACT_MODEL_UNSPECIFIED"),
+        # anything beyond the study's fields (gravity, a size distribution, ...) is another scene
+        "keys": set(spec.keys()),
     }
 
 
@@ -76,8 +78,12 @@ def physics_key(spec):
     return json.dumps(s, sort_keys=True)
 
 
+S2_KEYS = {"campaign_id", "compaction", "confining_pressure_pa", "limits", "material", "name",
+           "num_clumps", "numerics", "priority", "sampling", "seed", "shear"}
+
+
 def is_s2_protocol(p):
-    return (p["n"] == 7500 and p["dtf"] == 0.3 and p["in"] == 0.0002 and p["stop"] == 0.8 and
+    return (p["keys"] <= S2_KEYS and p["n"] == 7500 and p["dtf"] == 0.3 and p["in"] == 0.0002 and p["stop"] == 0.8 and
             p["window"] == (0.6, 0.8) and p["target_e0"] is None and
             p["precision"] in ("DOUBLE", "CONTACT_PRECISION_DOUBLE", "CONTACT_PRECISION_UNSPECIFIED") and
             p["model"] in ("CONTACT_MODEL_UNSPECIFIED", "CONTACT_MODEL_LINEAR"))
@@ -119,7 +125,7 @@ def cmd_groups(paths):
         preset = c.get("request", {}).get("preset", "")
         if preset == "speed-accuracy":
             print("speed-accuracy", j["id"])
-        elif compaction_default(spec) == "today" and p["target_e0"] is not None:
+        elif compaction_default(spec) == "today" and p["target_e0"] is not None and p["keys"] <= S2_KEYS:
             print("s1", j["id"])
         elif compaction_default(spec) == "today" and is_s2_protocol(p):
             print("s2", j["id"])
@@ -234,11 +240,12 @@ def cmd_status(paths):
     print()
     print("S2 seed 1 on today's defaults: %d of %d tests; all S2 tests on today's defaults completed: %d of %d (105 + 28 seeds 2-3 of the ends)" % (
         seed1, len(S2_PC) * S2_PHI, done_total, len(S2_PC) * S2_PHI + 2 * 2 * len(S2_PC)))
-    s1 = 0
+    s1 = defaultdict(int)
     for a, c, j in jobs_of(archives):
-        if state(j) == "COMPLETED" and compaction_default(j["spec"]) == "today" and protocol(j["spec"])["target_e0"] is not None:
-            s1 += 1
-    print("S1 (target e_0, N = 500 ... 7,500) on today's defaults: %d tests completed%s" % (s1, "" if s1 else " (none in the campaigns read)"))
+        if protocol(j["spec"])["target_e0"] is not None and compaction_default(j["spec"]) == "today":
+            s1[state(j)] += 1
+    print("S1 (target e_0, N = 500 ... 20,000) on today's defaults: %d tests completed, %d running, %d queued%s" % (
+        s1["COMPLETED"], s1["RUNNING"], s1["QUEUED"], "" if sum(s1.values()) else " (none in the campaigns read)"))
 
 
 def main():
