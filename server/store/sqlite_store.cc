@@ -145,6 +145,11 @@ FROM jobs j LEFT JOIN results r USING (job_order);
     R"sql(
 SELECT 1;
 )sql",
+    // 8: the contact stress and the rattlers' volume share in the samples (NULL before):
+    // AddSampleColumnsV8, which adds those of the columns the table lacks.
+    R"sql(
+SELECT 1;
+)sql",
 };
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == SqliteStore::kSchemaVersion);
 
@@ -158,7 +163,8 @@ constexpr char kJobColumns[] =
 
 constexpr char kSampleColumns[] =
     "seq, phase, step, time_s, eps_ax, q_pa, p_pa, eps_v, e, e_wor, rattlers, z, z_m, "
-    "unbalanced, sigma_x_pa, sigma_y_pa, sigma_z_pa, wall_time_s";
+    "unbalanced, sigma_x_pa, sigma_y_pa, sigma_z_pa, wall_time_s, p_contact_pa, q_contact_pa, "
+    "rattler_volume_fraction";
 
 int64_t NowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -337,6 +343,12 @@ v1::Sample ReadSample(sqlite3_stmt* s, int c) {
   x.set_sigma_y_pa(sqlite3_column_double(s, c + 15));
   x.set_sigma_z_pa(sqlite3_column_double(s, c + 16));
   x.set_wall_time_s(sqlite3_column_double(s, c + 17));
+  if (sqlite3_column_type(s, c + 18) != SQLITE_NULL)
+    x.set_p_contact_pa(sqlite3_column_double(s, c + 18));
+  if (sqlite3_column_type(s, c + 19) != SQLITE_NULL)
+    x.set_q_contact_pa(sqlite3_column_double(s, c + 19));
+  if (sqlite3_column_type(s, c + 20) != SQLITE_NULL)
+    x.set_rattler_volume_fraction(sqlite3_column_double(s, c + 20));
   return x;
 }
 
@@ -450,6 +462,7 @@ Status SqliteStore::Migrate() {
     Status st = Exec(kMigrations[v]);
     if (st.ok() && v + 1 == 4) st = BindCheckpoints();
     if (st.ok() && v + 1 == 7) st = MacCheckpoints();
+    if (st.ok() && v + 1 == 8) st = AddSampleColumnsV8();
     if (st.ok()) st = Exec(("PRAGMA user_version=" + std::to_string(v + 1)).c_str());
     if (!st.ok()) {
       Rollback();
@@ -458,6 +471,20 @@ Status SqliteStore::Migrate() {
     TRIAX_RETURN_IF_ERROR(Commit());
     spdlog::info("store: migrated schema to version {}", v + 1);
   }
+  return Status::Ok();
+}
+
+Status SqliteStore::AddSampleColumnsV8() {
+  std::vector<std::string> have;
+  sqlite3_stmt* q = nullptr;
+  if (sqlite3_prepare_v2(db_, "PRAGMA table_info(samples)", -1, &q, nullptr) != SQLITE_OK)
+    return Error("prepare");
+  while (sqlite3_step(q) == SQLITE_ROW) have.push_back(Text(q, 1));
+  sqlite3_finalize(q);
+  for (const char* col : {"p_contact_pa", "q_contact_pa", "rattler_volume_fraction"})
+    if (std::find(have.begin(), have.end(), col) == have.end())
+      TRIAX_RETURN_IF_ERROR(
+          Exec(("ALTER TABLE samples ADD COLUMN " + std::string(col) + " REAL").c_str()));
   return Status::Ok();
 }
 
@@ -946,8 +973,9 @@ Status SqliteStore::InsertSamples(int64_t order, std::span<const v1::Sample> sam
   }
   sqlite3_stmt* s = Prepare(
       "INSERT INTO samples(job_order, seq, phase, step, time_s, eps_ax, q_pa, p_pa, eps_v, e, "
-      "e_wor, rattlers, z, z_m, unbalanced, sigma_x_pa, sigma_y_pa, sigma_z_pa, wall_time_s) "
-      "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
+      "e_wor, rattlers, z, z_m, unbalanced, sigma_x_pa, sigma_y_pa, sigma_z_pa, wall_time_s, "
+      "p_contact_pa, q_contact_pa, rattler_volume_fraction) "
+      "VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
   if (!s) return Error("prepare");
   const int64_t before = next;
   for (const v1::Sample& x : samples) {
@@ -983,6 +1011,15 @@ Status SqliteStore::InsertSamples(int64_t order, std::span<const v1::Sample> sam
     sqlite3_bind_double(s, 17, x.sigma_y_pa());
     sqlite3_bind_double(s, 18, x.sigma_z_pa());
     sqlite3_bind_double(s, 19, x.wall_time_s());
+    const auto bind_optional = [&](int i, bool has, double v) {
+      if (has)
+        sqlite3_bind_double(s, i, v);
+      else
+        sqlite3_bind_null(s, i);
+    };
+    bind_optional(20, x.has_p_contact_pa(), x.p_contact_pa());
+    bind_optional(21, x.has_q_contact_pa(), x.q_contact_pa());
+    bind_optional(22, x.has_rattler_volume_fraction(), x.rattler_volume_fraction());
     if (sqlite3_step(s) != SQLITE_DONE) return Error("insert sample");
     ++next;
   }

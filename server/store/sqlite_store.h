@@ -30,7 +30,7 @@ class SqliteStore final : public Store {
   ~SqliteStore() override;
 
   // Current schema version (PRAGMA user_version).
-  static constexpr int kSchemaVersion = 7;
+  static constexpr int kSchemaVersion = 8;
 
   Status CreateJob(JobRecord* rec) override;
   Result<JobRecord> GetJob(const std::string& id) override;
@@ -73,6 +73,7 @@ class SqliteStore final : public Store {
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}
   Status Migrate();
+  Status AddSampleColumnsV8();  // migration 8: the samples' new columns, those missing
   Status BindCheckpoints();                // migration 4; REQUIRES: mu_ held (or in Open)
   Status MacCheckpoints();                 // migration 7; REQUIRES: mu_ held (or in Open)
   Status Exec(const char* sql);            // REQUIRES: mu_ held (or in Open)

@@ -52,6 +52,10 @@ v1::Sample Measure(const dem::Simulation& sim, const Vec3& l0, v1::Phase phase, 
     s.set_e_wor((v_box - v_part + v_rattlers) / denom);
     s.set_z_m(c.z_m);
   }
+  s.set_rattler_volume_fraction(v_rattlers / v_part);
+  const Mat3 sigma_c = sim.ContactStressSum() / v_box;
+  s.set_p_contact_pa(sigma_c.trace() / 3.0);
+  s.set_q_contact_pa(sigma_c(2, 2) - 0.5 * (sigma_c(0, 0) + sigma_c(1, 1)));
   s.set_rattlers(c.rattlers);
   s.set_z(c.z);
   s.set_unbalanced(sim.UnbalancedForce());

@@ -5,7 +5,8 @@
 //
 // CSV: one column per Sample field, in field-number order, named as the field (`seq, phase,
 // step, time_s, eps_ax, q_pa, p_pa, eps_v, e, e_wor, rattlers, z, z_m, unbalanced,
-// sigma_x_pa, sigma_y_pa, sigma_z_pa, wall_time_s`); integers in decimal, doubles with 17
+// sigma_x_pa, sigma_y_pa, sigma_z_pa, p_contact_pa, q_contact_pa, rattler_volume_fraction,
+// wall_time_s`); integers in decimal, doubles with 17
 // significant digits (they read back bit for bit), enums by their proto name (`PHASE_SHEAR`,
 // as in the JSON), an undefined value (an unset optional field: e_wor during early
 // compaction) empty.

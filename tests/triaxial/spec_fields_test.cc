@@ -153,14 +153,15 @@ TEST(SpecFields, SweepsAreAnAllowListWithTwoCompositeFields) {
 TEST(SampleCsv, ColumnsFromTheDescriptorSeventeenDigitsAndUndefinedEmpty) {
   EXPECT_EQ(SampleCsvHeader(),
             "seq,phase,step,time_s,eps_ax,q_pa,p_pa,eps_v,e,e_wor,rattlers,z,z_m,unbalanced,"
-            "sigma_x_pa,sigma_y_pa,sigma_z_pa,wall_time_s");
+            "sigma_x_pa,sigma_y_pa,sigma_z_pa,p_contact_pa,q_contact_pa,rattler_volume_fraction,"
+            "wall_time_s");
   v1::Sample s;
   s.set_seq(7);
   s.set_phase(v1::PHASE_COMPACTION);
   s.set_e(0.1);
   s.set_rattlers(30);
   const std::string row = SampleCsvRow(s);
-  EXPECT_EQ(row, "7,PHASE_COMPACTION,0,0,0,0,0,0,0.10000000000000001,,30,0,,0,0,0,0,0");
+  EXPECT_EQ(row, "7,PHASE_COMPACTION,0,0,0,0,0,0,0.10000000000000001,,30,0,,0,0,0,0,,,,0");
   s.set_e_wor(0.0);  // defined and zero: printed
   EXPECT_NE(SampleCsvRow(s).find(",0.10000000000000001,0,30,"), std::string::npos);
   // JSON: the same names; the undefined value left out, 64-bit integers as strings.

@@ -245,6 +245,14 @@ TEST(MeasureTest, StrainsVoidRatiosAndRattlersAgainstIndependentCounts) {
   EXPECT_NEAR(m.p_pa(), (m.sigma_x_pa() + m.sigma_y_pa() + m.sigma_z_pa()) / 3, 1e-9);
   EXPECT_NEAR(m.q_pa(), m.sigma_z_pa() - 0.5 * (m.sigma_x_pa() + m.sigma_y_pa()), 1e-9);
   EXPECT_NEAR(m.p_pa() / 10e3, 1.0, 0.005);
+  // The contact forces' stress (Love-Weber over the box) against the walls' at equilibrium:
+  // the same mean stress within the stop rule's slack (u_F < 0.01), a deviator near zero.
+  ASSERT_TRUE(m.has_p_contact_pa());
+  EXPECT_NEAR(m.p_contact_pa() / m.p_pa(), 1.0, 0.02);
+  EXPECT_LT(std::abs(m.q_contact_pa()), 0.05 * m.p_pa());
+  // One clump size: the rattlers' volume share is their count over N.
+  EXPECT_NEAR(m.rattler_volume_fraction(), static_cast<double>(m.rattlers()) / s.num_bodies(),
+              1e-12);
 }
 
 TEST(ResumeTest, ResumedRunGivesTheSameSamples) {
