@@ -194,9 +194,11 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   const bool lines =
       c.style() == v1::CHART_STYLE_LINES || c.style() == v1::CHART_STYLE_LINES_POINTS;
   double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo;  // the panel's x range
+  double y_lo = x_lo, y_hi = -x_lo;                                      // and y range
   auto valid = [&](std::optional<double> x, std::optional<double> y) {
     const bool ok = x && y && (!c.x_log() || *x > 0) && (!c.y_log() || *y > 0);
     if (ok) x_lo = std::min(x_lo, *x), x_hi = std::max(x_hi, *x);
+    if (ok) y_lo = std::min(y_lo, *y), y_hi = std::max(y_hi, *y);
     return ok;
   };
 
@@ -352,6 +354,14 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   if (c.x_log()) p << "set logscale x\n";
   if (c.y_log()) p << "set logscale y\n";
   p << "unset label\nset autoscale\n";
+  // The offsets pad every side, and gnuplot then extends the range to a tick: data that start
+  // at or near 0 and never go below it (eps_ax, a rattler fraction) got an axis from -0.1 or
+  // -0.05. Such an axis starts at 0.
+  auto from_zero = [](double lo, double hi) {
+    return std::isfinite(lo) && std::isfinite(hi) && lo >= 0 && lo <= 0.5 * (hi - lo);
+  };
+  if (!c.x_log() && from_zero(x_lo, x_hi)) p << "set xrange [0:*]\n";
+  if (!c.y_log() && from_zero(y_lo, y_hi)) p << "set yrange [0:*]\n";
   // At most ~5 x ticks of 1, 2 or 5 x 10^k: gnuplot's own choice runs the labels of a narrow
   // panel together ("0.020.040.06").
   if (!c.x_log() && std::isfinite(x_lo) && x_hi > x_lo)

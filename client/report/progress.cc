@@ -27,12 +27,20 @@ std::string ProgressTracker::Line(int width) const {
   // Fields by importance; the tail ones are dropped first when the line does not fit.
   std::vector<std::string> fields = {fmt::format("{} {}", pct, phase),
                                      fmt::format("ETA {}", FormatEta(eta_s()))};
-  if (any) {
+  if (any && est_.phase() == v1::PHASE_SHEAR) {
     fields.insert(fields.begin() + 1, fmt::format("eps_ax={:.4f}", last.eps_ax()));
     fields.push_back(fmt::format("q={:.4g}kPa", last.q_pa() / 1e3));
     fields.push_back(fmt::format("eps_V={:+.4f}", last.eps_v()));
     fields.push_back(fmt::format("rattlers={} ({:.1f}%)", last.rattlers(),
                                  100.0 * static_cast<double>(last.rattlers()) / std::max(1, n_)));
+  } else if (any) {
+    // Compaction: what it is waiting for, p against P_c and u_F against its gate (eps_ax
+    // and eps_V of a box still shrinking from its cloud say nothing to the reader).
+    fields.insert(fields.begin() + 1, fmt::format("p={:.4g}/{:.4g}kPa", last.p_pa() / 1e3,
+                                                  est_.pc_pa() / 1e3));
+    fields.insert(fields.begin() + 2, fmt::format("u_F={:.2g}/{:.2g}", last.unbalanced(),
+                                                  est_.unbalanced_max()));
+    fields.push_back(fmt::format("e={:.4f}", last.e()));
   }
   constexpr int kMinBar = 10, kMaxBar = 40;
   for (;;) {
@@ -60,10 +68,10 @@ std::string ProgressTracker::Line(int width) const {
 std::string ProgressTracker::Record() const {
   const v1::Sample& last = est_.last();
   return fmt::format(
-      "seq={} phase={} eps_ax={:.6f} q_kpa={:.6g} eps_v={:.6f} rattlers={} progress={:.3f} "
-      "eta_s={:.1f}",
+      "seq={} phase={} eps_ax={:.6f} q_kpa={:.6g} eps_v={:.6f} rattlers={} p_kpa={:.6g} "
+      "u_f={:.4g} progress={:.3f} eta_s={:.1f}",
       last.seq(), v1::Phase_Name(last.phase()).substr(6), last.eps_ax(), last.q_pa() / 1e3,
-      last.eps_v(), last.rattlers(), progress(), eta_s());
+      last.eps_v(), last.rattlers(), last.p_pa() / 1e3, last.unbalanced(), progress(), eta_s());
 }
 
 std::string FormatEta(double s) {

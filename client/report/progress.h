@@ -1,5 +1,6 @@
-// Progress of one triaxial test from its samples, per phase, for `triax watch` and `triax run
-// --local`: a bar that fits the terminal, the phase's progress and the phase's ETA. The
+// Progress of one triaxial test from its samples, for `triax watch` and `triax run --local`: a
+// bar that fits the terminal, the whole test's progress and ETA, and what the phase is
+// about (compaction: p against P_c, u_F against its gate; shear: eps_ax, q, eps_V). The
 // estimate itself is protocol::ProgressEstimator (src/triaxial/progress.h), the same one the
 // daemon reports in Job.progress / Job.eta_s, so `list`, `show` and `watch` agree. A watcher
 // joining late (--from-seq) starts the phase clock at its first sample.
@@ -22,16 +23,16 @@ class ProgressTracker {
 
   void Add(const v1::Sample& s) { est_.Add(s); }
 
-  // The current phase's progress in [0, 1]; 0 before any sample.
+  // The whole test's progress in [0, 1]; 0 before any sample.
   double progress() const { return est_.progress(); }
-  // Seconds left in the current phase; < 0 when unknown (too little progress yet).
+  // Seconds left in the whole test; < 0 when unknown (too little progress yet).
   double eta_s() const { return est_.eta_s(); }
   // One line of at most width - 1 characters (a full-width line wraps on some terminals):
-  // bar, percent, phase, eps_ax, q, eps_V, rattlers and ETA; the bar shrinks first, then the
-  // least important fields are dropped.
+  // bar, percent, phase, then in compaction p/P_c, u_F/gate, ETA, e; in shear eps_ax, ETA,
+  // q, eps_V, rattlers; the bar shrinks first, then the least important fields are dropped.
   std::string Line(int width) const;
   // One line per sample for pipes and --lines: seq, phase, eps_ax, q, eps_v, rattlers,
-  // progress, eta_s (key=value).
+  // p_kpa, u_f, progress, eta_s (key=value).
   std::string Record() const;
 
  private:

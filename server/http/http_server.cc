@@ -498,10 +498,26 @@ void HttpServer::Routes() {
           st->cursor = std::move(*cursor);
           sse_headers(res);
           auto stopping = stopping_;
+          JobService* jobs = jobs_;
+          const std::string job_id = req.matches[1];
           res.set_chunked_content_provider(
               "text/event-stream",
-              [st, stopping, slot](size_t, httplib::DataSink& sink) {
+              [st, stopping, slot, jobs, job_id](size_t, httplib::DataSink& sink) {
                 auto last_write = Clock::now();
+                // The job's row (progress, ETA) follows its samples, re-read from the store
+                // at most once per kRowInterval: the cursor itself sends it on state
+                // changes only, and the page's bar would stand still while the job runs.
+                bool row_due = false;
+                auto row_sent = Clock::now();
+                auto send_row = [&]() {
+                  if (!row_due || Clock::now() - row_sent < kRowInterval) return true;
+                  row_due = false;
+                  row_sent = Clock::now();
+                  auto j = jobs->Get(job_id);
+                  if (!j.ok()) return true;
+                  last_write = row_sent;
+                  return Send(sink, Event("job", Json(*j)));
+                };
                 while (!stopping->load()) {
                   v1::WatchEvent ev;
                   auto k = st->cursor->Next(&ev);
@@ -521,13 +537,16 @@ void HttpServer::Routes() {
                             : Send(sink, Event("job", Json(ev.job())));
                     if (!ok) return false;
                     last_write = Clock::now();
+                    if (ev.has_sample()) row_due = true;
+                    if (!send_row()) return false;
                     continue;
                   }
+                  if (!send_row()) return false;
                   if (Clock::now() - last_write >= kKeepAlive) {
                     if (!Send(sink, ": keep-alive\n\n")) return false;
                     last_write = Clock::now();
                   }
-                  st->wake.WaitFor(kPoll);
+                  st->wake.WaitFor(row_due ? kRowInterval / 4 : kPoll);
                 }
                 return false;
               },

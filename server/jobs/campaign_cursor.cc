@@ -46,10 +46,10 @@ Result<v1::Campaign> LoadCampaign(Store* store, const std::string& id, int64_t n
           if (fold.ok()) fold = est.status();
           return;
         }
-        work += est->JobFraction();
+        work += est->progress();
         if (j.started_unix_ms > 0) {
           run_s += std::max<int64_t>(0, now_unix_ms - j.started_unix_ms) / 1000.0;
-          run_work += est->JobFraction();
+          run_work += est->progress();
         }
       } else if ((j.state == v1::JOB_STATE_COMPLETED || j.state == v1::JOB_STATE_FAILED) &&
                  j.started_unix_ms > 0) {

@@ -5,7 +5,7 @@
 // when every job has ended and every change seen has been reported).
 //
 // Progress: ended jobs count 1, running ones their whole-test fraction by the one estimate
-// (protocol::ProgressEstimator::JobFraction over their stored samples), queued ones 0, over
+// (protocol::ProgressEstimator::progress over their stored samples), queued ones 0, over
 // the number of jobs. ETA: the time since the first job started times
 // (1 - progress) / progress; it assumes the remaining work runs at the rate seen so far (so it
 // already counts the workers in parallel), and is unknown (< 0) below 1 % progress.

@@ -58,7 +58,7 @@ class WatchCursor {
 
 // The API view of a stored job. Progress and ETA are protocol::ProgressEstimator's
 // (src/triaxial/progress.h, what `triax watch` shows) over the job's stored samples: the
-// current phase's progress and ETA while RUNNING; where it stopped, ETA unknown (-1), when
+// whole test's progress and ETA while RUNNING; where it stopped, ETA unknown (-1), when
 // FAILED or CANCELLED; 1 and 0 when COMPLETED; 0 and -1 when QUEUED. `store` null: no
 // samples read (progress 0 unless COMPLETED; for callers that only need the rest).
 v1::Job ToJobProto(const JobRecord& rec, Store* store);

@@ -16,7 +16,7 @@ void ProgressEstimator::Add(const v1::Sample& s) {
     // A new phase: its clock starts at the last sample of the previous one (or here).
     phase_wall0_ = any_ ? last_.wall_time_s() : s.wall_time_s();
     phase_ = s.phase();
-    progress_ = 0;
+    phase_progress_ = 0;
     u_max_seen_ = 0;
   }
   any_ = true;
@@ -36,24 +36,26 @@ void ProgressEstimator::Add(const v1::Sample& s) {
     }
     f = 0.5 * fp + 0.5 * std::clamp(fu, 0.0, 1.0);
   }
-  progress_ = std::max(progress_, std::clamp(f, 0.0, 1.0));
+  phase_progress_ = std::max(phase_progress_, std::clamp(f, 0.0, 1.0));
+  double whole = 0;
+  if (phase_ == v1::PHASE_SHEAR)
+    whole = kCompactionShare + (1 - kCompactionShare) * phase_progress_;
+  else if (phase_ == v1::PHASE_COMPACTION)
+    whole = kCompactionShare * phase_progress_;
+  progress_ = std::max(progress_, whole);
 }
 
 double ProgressEstimator::eta_s() const {
   if (!any_ || progress_ < 0.02) return -1;
   if (progress_ >= 1) return 0;
-  const double elapsed = last_.wall_time_s() - phase_wall0_;
+  if (phase_ == v1::PHASE_SHEAR && phase_progress_ >= 0.02) {
+    const double elapsed = last_.wall_time_s() - phase_wall0_;
+    if (elapsed > 0) return elapsed * (1 - phase_progress_) / phase_progress_;
+  }
+  // Compaction, or shear before its own rate is known: the whole test's rate.
+  const double elapsed = last_.wall_time_s();
   if (elapsed <= 0) return -1;
   return elapsed * (1 - progress_) / progress_;
-}
-
-double ProgressEstimator::JobFraction() const {
-  if (!any_) return 0;
-  if (phase_ != v1::PHASE_SHEAR) return kCompactionShare * progress_;
-  const double eta = eta_s();
-  const double wall = last_.wall_time_s();
-  if (eta < 0 || wall <= 0) return kCompactionShare;
-  return std::clamp(wall / (wall + eta), 0.0, 1.0);
 }
 
 }  // namespace triax::protocol

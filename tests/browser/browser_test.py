@@ -12,7 +12,8 @@ Selenium (Debian chromium, chromium-driver, python3-selenium).
    whose cookie is also Secure.
 2. The jobs page lists a submitted job named <script>alert(1)</script> as text (no alert, no
    script element made of it); its page shows the chart's point count growing while the job
-   runs, then COMPLETED with the result, no duplicate and no gap, as many points as stored;
+   runs, and its progress bar and ETA moving, then COMPLETED with the result, no duplicate
+   and no gap (counted on the page, not shown), as many points as stored;
    its feed asked with Last-Event-ID K resumes at K + 1 and ends; the jobs page's progress
    moves while it runs; three tabs that never read and twenty closed at once change nothing.
 3. A campaign page lists its jobs and, once they complete, one CSL point per job.
@@ -275,14 +276,21 @@ def check_pages(args, tmp):
         if text(drv, "job-name") != EVIL:
             fail("job page: the name shows as %r" % text(drv, "job-name"))
         no_alert(drv)
-        # The point count grows while the job runs.
-        seen = []
+        # The point count grows while the job runs, and so do the bar and the ETA (they used
+        # to change on state events only: empty from start to end).
+        seen, bars, etas = [], [], set()
+        bar = "return document.getElementById('job-bar').style.width"
         end = time.time() + 300  # sanitizer builds run the job ~10x slower
         while time.time() < end:
             state, pts = text(drv, "job-state"), text(drv, "points")
             if state == "RUNNING" and pts.isdigit():
                 if not seen or int(pts) != seen[-1]:
                     seen.append(int(pts))
+                w = drv.execute_script(bar) or ""
+                if w.endswith("%") and (not bars or w != bars[-1]):
+                    bars.append(w)
+                if text(drv, "job-eta"):
+                    etas.add(text(drv, "job-eta"))
             if state in ("COMPLETED", "FAILED", "CANCELLED"):
                 break
             time.sleep(0.1)
@@ -291,14 +299,26 @@ def check_pages(args, tmp):
         if len(seen) < 3 or seen != sorted(seen):
             fail("the point count did not grow while running: %r" % seen)
         log("job page: point counts seen while running: %s" % seen[:12])
+        widths = [float(w[:-1]) for w in bars]
+        if len(widths) < 3 or widths != sorted(widths) or widths[-1] <= widths[0]:
+            fail("the job page's bar did not move while running: %r" % bars)
+        if not etas:
+            fail("the job page showed no ETA while running")
+        log("job page: bar widths seen while running: %s, ETAs %s" % (bars[:12], sorted(etas)[:6]))
         wait_for(lambda: text(drv, "status") == "ended", 10, "the feed's end")
         stored = json.loads(subprocess.check_output(
             [args.triax, "--server", d.grpc, "show", jid, "--json"], timeout=30))
         if text(drv, "points") != str(stored["num_samples"]):
             fail("the page holds %s points, the store %s" % (text(drv, "points"),
                                                              stored["num_samples"]))
-        if text(drv, "dups") != "0" or text(drv, "gaps") != "0":
-            fail("duplicates %s, gaps %s" % (text(drv, "dups"), text(drv, "gaps")))
+        # The feed's health is counted on the page but not shown to its reader.
+        health = drv.execute_script(
+            "const p = document.getElementById('points');"
+            "return [p.dataset.dups, p.dataset.gaps, document.body.innerText]")
+        if health[0] != "0" or health[1] != "0":
+            fail("duplicates %s, gaps %s" % (health[0], health[1]))
+        if "duplicates" in health[2] or "gaps" in health[2]:
+            fail("the job page shows the feed's test counters to its reader")
         rows = drv.find_elements(By.CSS_SELECTOR, "#result tbody tr")
         if len(rows) < 10:
             fail("the result table has %d rows" % len(rows))

@@ -280,6 +280,52 @@ TEST(ChartTest, SixteenColoursAndAtMostFiveXTicksOfOneTwoOrFive) {
   EXPECT_NE(round->find("set xtics 0.2\n"), std::string::npos) << *round;
 }
 
+// Axes of data that never go below 0 and start at or near it (eps_ax, rattler fractions)
+// start at 0: the offsets and gnuplot's rounding to a tick used to draw them from -0.1 and
+// -0.05. Data away from 0 (void ratios) or below it (eps_V) keep their autoscaled range.
+TEST(ChartTest, NonNegativeAxesNearZeroStartAtZero) {
+  v1::AnalysisReport r;
+  r.set_title("rattlers");
+  auto* t = r.add_tables();
+  t->set_name("curve");
+  for (const char* n : {"eps_ax", "rattlers", "e", "eps_v"}) t->add_columns()->set_name(n);
+  for (double x : {0.0, 0.2, 0.4, 0.8}) {
+    auto* row = t->add_rows();
+    for (double v : {x, 0.02 + 0.1 * x, 0.6 + 0.05 * x, -0.01 + 0.05 * x})
+      row->add_cells()->set_number(v);
+  }
+  auto chart = [&](const char* name, const char* y) {
+    auto* c = r.add_charts();
+    c->set_name(name);
+    c->set_title(name);
+    c->set_table("curve");
+    c->set_x_column("eps_ax");
+    c->add_y_columns(y);
+    c->set_style(v1::CHART_STYLE_LINES);
+  };
+  chart("rattlers", "rattlers");
+  chart("void ratio", "e");
+  chart("volume", "eps_v");
+  ChartOptions opt;
+  opt.output = TempPath("zero.svg");
+  auto script = GnuplotScript(r, opt);
+  ASSERT_TRUE(script.ok()) << script.status().message();
+  auto panel = [&](const std::string& title) {
+    const size_t at = script->find("set title '" + title + "'");
+    EXPECT_NE(at, std::string::npos) << title;
+    const size_t end = script->find("\nplot ", at);
+    return script->substr(at, end - at);
+  };
+  EXPECT_NE(panel("rattlers").find("set xrange [0:*]"), std::string::npos) << panel("rattlers");
+  EXPECT_NE(panel("rattlers").find("set yrange [0:*]"), std::string::npos) << panel("rattlers");
+  EXPECT_NE(panel("void ratio").find("set xrange [0:*]"), std::string::npos);
+  EXPECT_EQ(panel("void ratio").find("set yrange"), std::string::npos) << panel("void ratio");
+  EXPECT_EQ(panel("volume").find("set yrange"), std::string::npos) << panel("volume");
+  // gnuplot takes it.
+  ASSERT_TRUE(RenderCharts(r, opt).ok());
+  EXPECT_NE(ReadFile(opt.output).find("<svg"), std::string::npos);
+}
+
 TEST(ChartTest, BadChartsAndOptionsAreRefusedNamingTheField) {
   ChartOptions opt;
   opt.output = TempPath("c.svg");

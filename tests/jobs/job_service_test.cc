@@ -269,7 +269,8 @@ TEST_F(JobServiceTest, CancelReturnsAtOnceAndSkipsTheStopCheckpoint) {
 
 // One progress estimate (src/triaxial/progress.h): a running job at a known state has the
 // same progress and ETA in GetJob / ListJobs (the daemon, folding its stored samples) as in
-// the CLI's watch tracker fed the same samples; and the numbers are the per-phase ones.
+// the CLI's watch tracker fed the same samples; and the numbers are the whole test's
+// (compaction its first 20 %, shear the rest; the ETA at shear's own rate once shearing).
 // (The daemon used to report 0 during compaction and the whole job's wall time at shear's
 // rate as the ETA.)
 TEST_F(JobServiceTest, ListShowAndWatchAgreeOnProgressAndEta) {
@@ -297,7 +298,8 @@ TEST_F(JobServiceTest, ListShowAndWatchAgreeOnProgressAndEta) {
     double progress, eta_s;
   };
   for (const auto& [samples, want] :
-       {std::pair{compaction, Want{0.75, 8.0 * 0.25 / 0.75}}, std::pair{both, Want{0.25, 30.0}}}) {
+       {std::pair{compaction, Want{0.2 * 0.75, 8.0 * (1 - 0.15) / 0.15}},
+        std::pair{both, Want{0.2 + 0.8 * 0.25, 30.0}}}) {
     RunnerFns r = testutil::FakeRunner();
     const std::vector<v1::Sample> emit = samples;
     r.run = [emit](const v1::JobSpec&, const protocol::RunCallbacks& cb, std::stop_token stop) {
@@ -347,7 +349,7 @@ TEST_F(JobServiceTest, ListShowAndWatchAgreeOnProgressAndEta) {
     EXPECT_EQ(ended.eta_s(), -1);
     if (emit.size() != both.size()) continue;
     // A campaign of two such jobs (one worker): the running one counts its whole-test
-    // fraction, wall / (wall + shear ETA) = 20 / (20 + 30), the queued one 0.
+    // progress, 0.2 + 0.8 x 0.25, the queued one 0.
     v1::SubmitCampaignRequest camp;
     camp.set_name("progress");
     *camp.mutable_base() = spec;
@@ -365,7 +367,7 @@ TEST_F(JobServiceTest, ListShowAndWatchAgreeOnProgressAndEta) {
     auto loaded = svc->GetCampaign(c->id());
     ASSERT_TRUE(loaded.ok());
     EXPECT_EQ(loaded->running(), 1);
-    EXPECT_NEAR(loaded->progress(), 0.5 * 20.0 / (20.0 + 30.0), 1e-12);
+    EXPECT_NEAR(loaded->progress(), 0.5 * (0.2 + 0.8 * 0.25), 1e-12);
     ASSERT_TRUE(svc->CancelCampaign(c->id(), 2000).ok());
   }
 }

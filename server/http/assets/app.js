@@ -168,8 +168,9 @@ function jobPage() {
     p.setData([null, [path.xs, path.ys]]);
     setText("points", String(n));
     setText("shear-points", String(nShear));
-    setText("dups", String(dups));
-    setText("gaps", String(gaps));
+    // A feed's health, for the browser test, not for the reader: on the element, not shown.
+    $("points").dataset.dups = String(dups);
+    $("points").dataset.gaps = String(gaps);
   }
   function later() {
     if (!dirty) {
