@@ -61,6 +61,8 @@ Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesRespon
     << "set ylabel 'deviatoric stress q [kPa]'\n"
     << "set y2label 'volumetric strain {/Symbol e}_V [-]'\n"
     << "set ytics nomirror\nset y2tics\n";
+  // eps_ax is never below 0 in shear: its axes start at 0 (not a tick below the data).
+  if (num_shear > 0) g << "set xrange [0:*]\n";
   if (num_shear > 0)
     g << "plot $shear using 1:2 with lines lw 2 title 'q', "
          "$shear using 1:3 axes x1y2 with lines lw 2 title '{/Symbol e}_V'\n";
@@ -75,7 +77,8 @@ Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesRespon
     g << empty_panel(no_shear);
   g << "set ylabel 'rattler fraction [-]'\n";
   if (num_shear > 0)
-    g << "plot $shear using 1:6 with lines lw 2 title 'rattlers / N'\n";
+    g << "set yrange [0:*]\nplot $shear using 1:6 with lines lw 2 title 'rattlers / N'\n"
+      << "set autoscale\n";
   else
     g << empty_panel(no_shear);
   g << "set xlabel 'mean stress p [kPa]'\nset ylabel 'deviatoric stress q [kPa]'\n";

@@ -12,6 +12,7 @@
 #include <set>
 
 #include "server/http/assets.h"
+#include "server/jobs/analysis_service.h"
 #include "server/rpc/auth.h"
 #include "triax/v1/json.h"
 
@@ -452,6 +453,18 @@ void HttpServer::Routes() {
           auto c = jobs_->GetCampaign(req.matches[1]);
           if (!c.ok()) return Error(res, c.status());
           res.set_content(Json(*c), "application/json");
+        });
+  // The campaign's CSL analysis (`triax analyze csl`): its points and four fits, for the
+  // campaign page's chart.
+  s.Get(R"(/api/campaigns/([A-Za-z0-9_.-]+)/csl)",
+        [this](const httplib::Request& req, httplib::Response& res) {
+          v1::AnalyzeRequest ar;
+          ar.set_campaign_id(req.matches[1]);
+          ar.set_kind(v1::ANALYSIS_KIND_CSL);
+          AnalysisService analysis(jobs_->store());
+          auto r = analysis.Analyze(ar);
+          if (!r.ok()) return Error(res, r.status());
+          res.set_content(Json(*r), "application/json");
         });
 
   // ---- live feeds (Server-Sent Events)

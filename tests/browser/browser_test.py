@@ -16,7 +16,8 @@ Selenium (Debian chromium, chromium-driver, python3-selenium).
    and no gap (counted on the page, not shown), as many points as stored;
    its feed asked with Last-Event-ID K resumes at K + 1 and ends; the jobs page's progress
    moves while it runs; three tabs that never read and twenty closed at once change nothing.
-3. A campaign page lists its jobs and, once they complete, one CSL point per job.
+3. A campaign page lists its jobs and, once they complete, one CSL point per job and the
+   daemon's CSL fits as lines (from /api/campaigns/ID/csl).
 With --screenshots, saves browser_job.png, browser_jobs.png and browser_campaign.png there.
 Exit 0 when every check passes; prints the first failure otherwise.
 """
@@ -370,9 +371,21 @@ def check_pages(args, tmp):
         no_alert(drv)
         wait_for(lambda: text(drv, "c-state") == "DONE", 240, "the campaign to end")
         wait_for(lambda: text(drv, "csl-points") == "3", 10, "three CSL points")
+        # With the daemon's CSL fits as lines: at 10, 40 and 160 kPa, split at 40 kPa, the
+        # range from 40 kPa has two P_c: e and e_WOR fitted there (10 kPa alone is not).
+        wait_for(lambda: text(drv, "csl-fits") == "2", 10, "the two CSL fit lines")
+        legend = drv.execute_script(
+            "return [...document.querySelectorAll('#chart-csl .u-legend .u-label')]"
+            ".map(l => l.textContent)")
+        if sum(1 for l in legend if l.startswith("fit ")) != 2:
+            fail("the CSL chart's legend has no two fit lines: %r" % legend)
+        with urllib.request.urlopen(d.base + "/api/campaigns/%s/csl" % cid, timeout=30) as r:
+            fitted = [f for f in json.loads(r.read()).get("fits", []) if f.get("ok")]
+        if len(fitted) != 2:
+            fail("/api/campaigns/ID/csl: %d fits ok, not 2" % len(fitted))
         if text(drv, "c-completed") != "3":
             fail("campaign: %s completed" % text(drv, "c-completed"))
-        log("campaign page: 3 jobs, DONE, 3 CSL points: OK")
+        log("campaign page: 3 jobs, DONE, 3 CSL points, 2 fit lines: OK")
         if args.screenshots:
             drv.save_screenshot(os.path.join(args.screenshots, "browser_campaign.png"))
         st, _, _ = http(d.base + "/api/jobs")

@@ -166,6 +166,25 @@ TEST_F(GnuplotTest, HostileReportStringsAreDrawnAsTextAndRunNothing) {
   ExpectNoTemporaryLeft();
 }
 
+// The shear panels' eps_ax axes and the rattler fraction's start at 0, where their data
+// start (not a tick below); the stress path's axes are autoscaled again.
+TEST_F(GnuplotTest, ShearAxesAndTheRattlerFractionStartAtZero) {
+  auto script = JobPlotScript(JobNamed("j-1", "n"), SomeSamples(), (dir_ / "z.png").string());
+  ASSERT_TRUE(script.ok());
+  const size_t x0 = script->find("set xrange [0:*]\n");
+  const size_t q = script->find("title 'q'");
+  const size_t r0 = script->find("set yrange [0:*]\nplot $shear using 1:6");
+  const size_t path = script->find("title 'stress path'");
+  ASSERT_NE(x0, std::string::npos) << *script;
+  ASSERT_NE(r0, std::string::npos) << *script;
+  EXPECT_LT(x0, q);
+  EXPECT_NE(script->find("set autoscale\n", r0), std::string::npos);
+  EXPECT_LT(script->find("set autoscale\n", r0), path);
+  if (!HaveGnuplot()) GTEST_SKIP() << "gnuplot not installed";
+  const std::string out = (dir_ / "z.png").string();
+  ASSERT_TRUE(RunGnuplot(*script, out, "-o").ok());
+}
+
 // An unset e_WOR (every particle a rattler) is a gap in the e_WOR curve, not a drop to 0:
 // the datablock holds NaN there, and gnuplot reads it as an undefined point ('u').
 TEST_F(GnuplotTest, AnUndefinedEWorIsAGapNotAZero) {

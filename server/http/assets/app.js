@@ -265,26 +265,61 @@ function campaignPage() {
   setText("c-id", id);
   document.title = "triax: campaign " + id;
   const table = new JobTable(document.querySelector("#jobs tbody"), false);
-  const csl = new uPlot({
-    width: Math.min(900, window.innerWidth - 60),
-    height: 300,
-    scales: { x: { time: false, distr: 3 } },
-    series: [{ label: "p_crit [kPa]" },
-             { label: "e_crit", stroke: COLORS[0], paths: () => null, points: { show: true, size: 8, fill: COLORS[0] } },
-             { label: "e_WOR,crit", stroke: COLORS[1], paths: () => null, points: { show: true, size: 8, fill: COLORS[1] } }],
-    axes: [{ label: "p_crit [kPa] (log)" }, { label: "void ratio at the critical state" }],
-  }, [[], [], []], $("chart-csl"));
+  // The CSL chart: the completed jobs' critical points, and the daemon's CSL fits (the
+  // analysis `triax analyze csl` prints: e and e_WOR against log10 p_crit, below and from the
+  // split pressure) as lines over the p_crit range each fitted. Rebuilt when the points or
+  // the fits change (the fits' names are the legend's).
+  let csl = null, fits = [], fitsFor = -1, pts = [];
+  function drawCsl() {
+    // One x array for every series (uPlot's rule): the points' p_crit and the fits' ends.
+    const xs = [...new Set(pts.map((x) => x[0]).concat(
+        fits.flatMap((f) => [Math.pow(10, num(f.x_min)), Math.pow(10, num(f.x_max))])))]
+        .sort((a, b) => a - b);
+    const data = [xs,
+                  xs.map((x) => { const p = pts.find((q) => q[0] === x); return p ? p[1] : null; }),
+                  xs.map((x) => { const p = pts.find((q) => q[0] === x); return p ? p[2] : null; })];
+    const series = [{ label: "p_crit [kPa]" },
+      { label: "e_crit", stroke: COLORS[0], paths: () => null, points: { show: true, size: 8, fill: COLORS[0] } },
+      { label: "e_WOR,crit", stroke: COLORS[1], paths: () => null, points: { show: true, size: 8, fill: COLORS[1] } }];
+    fits.forEach((f, i) => {
+      const lo = Math.pow(10, num(f.x_min)), hi = Math.pow(10, num(f.x_max));
+      data.push(xs.map((x) => (x === lo || x === hi ? num(f.slope) * Math.log10(x) + num(f.intercept) : null)));
+      const wor = String(f.y_column || "").includes("wor");
+      series.push({ label: "fit " + f.name + ": slope " + num(f.slope).toFixed(4),
+                    stroke: wor ? COLORS[1] : COLORS[0], width: 2, dash: i % 2 ? [6, 4] : undefined,
+                    spanGaps: true, points: { show: false } });
+    });
+    if (csl) csl.destroy();
+    csl = new uPlot({
+      width: Math.min(900, window.innerWidth - 60),
+      height: 300,
+      scales: { x: { time: false, distr: 3 } },
+      series: series,
+      axes: [{ label: "p_crit [kPa] (log)" }, { label: "void ratio at the critical state" }],
+    }, data, $("chart-csl"));
+    setText("csl-points", String(pts.length));
+    setText("csl-fits", String(fits.length));
+  }
 
   function redrawCsl() {
-    const pts = [];
+    pts = [];
     for (const j of table.jobs.values()) {
       const res = j.result;
       if (stateName(j.state) !== "COMPLETED" || !res || !(num(res.p_crit_pa) > 0)) continue;
       pts.push([num(res.p_crit_pa) / 1000, num(res.e_crit), num(res.e_wor_crit)]);
     }
     pts.sort((a, b) => a[0] - b[0]);
-    csl.setData([pts.map((x) => x[0]), pts.map((x) => x[1]), pts.map((x) => x[2])]);
-    setText("csl-points", String(pts.length));
+    drawCsl();
+    // The fits, asked again whenever the number of completed points changes.
+    if (pts.length === fitsFor) return;
+    fitsFor = pts.length;
+    const asked = fitsFor;
+    fetch("/api/campaigns/" + encodeURIComponent(id) + "/csl").then((r) => r.json()).then((rep) => {
+      if (asked !== fitsFor || rep.error) return;
+      fits = (rep.fits || []).filter((f) => f.ok && Number.isFinite(num(f.slope)) &&
+                                            Number.isFinite(num(f.x_min)) && Number.isFinite(num(f.x_max)));
+      drawCsl();
+    }).catch(() => {});
   }
 
   function showCampaign(c) {
