@@ -1,8 +1,12 @@
-// `triax show ID [--json]`: one job: state, error, spec, progress and result.
+// `triax show ID [--json]`: one job: state, error, spec, progress and result, then the
+// resolved spec's protocol grouped by section with units.
+#include <fmt/format.h>
 #include <grpcpp/grpcpp.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "client/remote.h"
@@ -36,6 +40,75 @@ const std::vector<Column> kResultFields = {
     {"result.dt_s"},        {"result.bounding_fraction"},
 };
 
+// The unit a field's name ends in (the proto's naming rule: SI, the unit last).
+std::string UnitOf(const std::string& name) {
+  auto ends = [&](const char* s) {
+    const std::string x = s;
+    return name.size() > x.size() && name.compare(name.size() - x.size(), x.size(), x) == 0;
+  };
+  if (ends("_pa")) return "Pa";
+  if (ends("_n_per_m")) return "N/m";
+  if (ends("_deg") || name.find("_deg_") != std::string::npos) return "deg";  // friction_deg_min
+  if (ends("_m_s2")) return "m/s^2";
+  if (ends("_m_s")) return "m/s";
+  if (ends("_s")) return "s";
+  if (ends("_m")) return "m";
+  return "";
+}
+
+// Every field set in one group of the spec (a sub-message, nested ones by their dotted
+// path), as (path from the spec, value with its unit).
+void SetFields(const google::protobuf::Message& m, const std::string& path,
+               std::vector<std::pair<std::string, std::string>>* out, const v1::Job& j) {
+  const auto* d = m.GetDescriptor();
+  const auto* r = m.GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const auto* f = d->field(i);
+    if (f->is_repeated()) continue;
+    if (!r->HasField(m, f)) continue;  // unset optional (or a proto3 scalar at its zero)
+    const std::string p = path + "." + f->name();
+    if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE) {
+      SetFields(r->GetMessage(m, f), p, out, j);
+      continue;
+    }
+    std::string v = ColumnCell(j, {"spec." + p});
+    const std::string unit = UnitOf(f->name());
+    if (!unit.empty()) v += " " + unit;
+    if (unit == "Pa") {
+      const double pa = r->GetDouble(m, f);
+      v += fmt::format(" ({:g} kPa)", pa / 1e3);
+    }
+    out->emplace_back(p, v);
+  }
+}
+
+// The resolved spec's protocol, a group per sub-message of the spec (compaction, shear,
+// material, numerics, sampling, limits, gravity, size), every field the job runs with:
+// the ones the user set and the defaults filled in at submit (WithDefaults).
+void PrintProtocol(const v1::Job& j) {
+  const v1::JobSpec& s = j.spec();
+  const auto* d = s.GetDescriptor();
+  const auto* r = s.GetReflection();
+  std::printf("protocol (the resolved spec: what was set and the defaults it runs with)\n");
+  for (int i = 0; i < d->field_count(); ++i) {
+    const auto* f = d->field(i);
+    if (f->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_MESSAGE || f->is_repeated())
+      continue;
+    if (!r->HasField(s, f)) continue;
+    std::vector<std::pair<std::string, std::string>> rows;
+    SetFields(r->GetMessage(s, f), f->name(), &rows, j);
+    if (rows.empty()) continue;
+    std::printf("  %s\n", f->name().c_str());
+    size_t width = 0;
+    for (const auto& [k, v] : rows) width = std::max(width, k.size() - f->name().size() - 1);
+    for (const auto& [k, v] : rows) {
+      const std::string name = k.substr(f->name().size() + 1);
+      std::printf("    %s%s  %s\n", name.c_str(), std::string(width - name.size(), ' ').c_str(),
+                  v.c_str());
+    }
+  }
+}
+
 }  // namespace
 
 int RunShow(const RemoteOptions& o, const ShowArgs& a) {
@@ -65,6 +138,7 @@ int RunShow(const RemoteOptions& o, const ShowArgs& a) {
     std::printf("%s%s  %s\n", h.c_str(), std::string(width - h.size(), ' ').c_str(),
                 ColumnCell(j, c).c_str());
   }
+  PrintProtocol(j);
   if (j.state() == v1::JOB_STATE_COMPLETED)
     std::printf(
         "(the *_crit values are means over eps_ax in [shear.critical_strain_min, "

@@ -208,6 +208,32 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   for (const char* line : {"\nconfining_pressure_pa ", "\nprogress ", "\nq_crit_pa ", "\ne0 ",
                            "\nshear.critical_strain_min "})
     EXPECT_NE(out.find(line), std::string::npos) << line << " in\n" << out;
+  // The protocol it runs with, grouped, with units: what the test set (I_n 5e-3, stop strain
+  // 0.05) and the defaults (phi_comp, the servo's speed cap) alike.
+  {
+    const size_t proto = out.find("\nprotocol (the resolved spec");
+    ASSERT_NE(proto, std::string::npos) << out;
+    const size_t comp = out.find("\n  compaction\n", proto), shear = out.find("\n  shear\n", proto);
+    ASSERT_NE(comp, std::string::npos) << out;
+    ASSERT_NE(shear, std::string::npos) << out;
+    auto group = [&](size_t at) {  // to the next line indented by less than a field
+      size_t end = at + 1;
+      do end = out.find('\n', end + 1);
+      while (end != std::string::npos && out.compare(end, 5, "\n    ") == 0);
+      return out.substr(at, end == std::string::npos ? std::string::npos : end + 1 - at);
+    };
+    const std::string c = group(comp), sh = group(shear);
+    EXPECT_NE(c.find("friction_deg "), std::string::npos) << c;
+    EXPECT_NE(c.find(" deg\n"), std::string::npos) << c;
+    EXPECT_NE(c.find(" m/s\n"), std::string::npos) << c;  // max_wall_speed_m_s
+    EXPECT_NE(sh.find("    inertial_number "), std::string::npos) << sh;
+    EXPECT_NE(sh.find("  0.005\n"), std::string::npos) << sh;
+    EXPECT_NE(sh.find("    stop_strain "), std::string::npos) << sh;
+    EXPECT_NE(sh.find("  0.05\n"), std::string::npos) << sh;
+    EXPECT_NE(out.find("\n  numerics\n", proto), std::string::npos) << out;
+    EXPECT_NE(out.find("    particle_particle.friction_deg_min ", proto), std::string::npos);
+    EXPECT_NE(out.find(" N/m\n", proto), std::string::npos) << out;  // k_n_n_per_m
+  }
   if (RunCommand("command -v gnuplot").rc == 0) {
     for (const char* ext : {".png", ".svg"}) {
       const std::string f = dir_ + "/plot" + ext;
