@@ -161,8 +161,10 @@ int RunCampaignSubmit(const RemoteOptions& o, const CampaignSubmitArgs& a) {
       std::cerr << "triax: " << text.status().message() << "\n";
       return 2;
     }
-    // Pressures: the command line's rule (units, no bare number below 1 kPa).
-    if (Status ps = protocol::ApplyPressureUnitsInJson(&*text); !ps.ok()) {
+    // The command line's rules: pressures with units (no bare number below 1 kPa), enum
+    // values as the flags spell them, proto names only, no trailing comma.
+    if (Status ps = protocol::ApplySpecRulesInJson(&*text, v1::SubmitCampaignRequest::descriptor());
+        !ps.ok()) {
       std::cerr << "triax: " << a.preset << ": " << ps.message() << "\n";
       return 2;
     }

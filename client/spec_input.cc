@@ -29,8 +29,9 @@ Result<v1::JobSpec> LoadJobSpec(const std::string& file, const SpecSettings& set
   if (!file.empty()) {
     auto text = ReadTextFile(file);
     if (!text.ok()) return text.status();
-    // Pressures: the command line's rule (units, no bare number below 1 kPa).
-    if (Status ps = protocol::ApplyPressureUnitsInJson(&*text); !ps.ok())
+    // The command line's rules: pressures with units (no bare number below 1 kPa), enum
+    // values as the flags spell them, proto names only, no trailing comma.
+    if (Status ps = protocol::ApplySpecRulesInJson(&*text, v1::JobSpec::descriptor()); !ps.ok())
       return Status::InvalidArgument(file + ": " + ps.message());
     if (std::string err = v1::FromJson(*text, &spec); !err.empty())
       return Status::InvalidArgument(file + " is not a valid job spec: " + err);

@@ -37,6 +37,28 @@ const std::map<std::string, std::vector<std::string>>& Aliases() {
   return *kAliases;
 }
 
+std::string Lower(std::string_view s);
+
+// An enum value by the flags' rule: its full name or the name without the type's prefix, in
+// any case, '-' for '_' ("hertz-mindlin", "HERTZ_MINDLIN", "CONTACT_MODEL_HERTZ_MINDLIN").
+// Null when none matches; *names then lists the short names (UNSPECIFIED left out).
+const google::protobuf::EnumValueDescriptor* MatchEnumValue(const google::protobuf::EnumDescriptor* e,
+                                                            std::string_view value,
+                                                            std::string* names) {
+  std::string want = Lower(value);
+  std::replace(want.begin(), want.end(), '-', '_');
+  // The type prefix: RESTITUTION_LAW_ of RESTITUTION_LAW_FORCE_END.
+  const std::string prefix = Lower(e->value(0)->name().substr(
+      0, e->value(0)->name().size() - std::string_view("UNSPECIFIED").size()));
+  for (int i = 0; i < e->value_count(); ++i) {
+    const std::string full = Lower(e->value(i)->name());
+    const std::string shortname = full.rfind(prefix, 0) == 0 ? full.substr(prefix.size()) : full;
+    if (want == full || want == shortname) return e->value(i);
+    if (i > 0) *names += (names->empty() ? "" : ", ") + shortname;
+  }
+  return nullptr;
+}
+
 std::string Lower(std::string_view s) {
   std::string o(s);
   for (char& c : o) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -317,24 +339,11 @@ Status SetFieldOn(v1::JobSpec* spec, std::string_view name, std::string_view val
       return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_ENUM: {
-      const auto* e = fd->enum_type();
-      std::string want = Lower(value);
-      std::replace(want.begin(), want.end(), '-', '_');
       std::string names;
-      for (int i = 0; i < e->value_count(); ++i) {
-        const std::string full = Lower(e->value(i)->name());
-        // The type prefix: RESTITUTION_LAW_ of RESTITUTION_LAW_FORCE_END.
-        const std::string prefix = Lower(e->value(0)->name().substr(
-            0, e->value(0)->name().size() - std::string_view("UNSPECIFIED").size()));
-        const std::string shortname =
-            full.rfind(prefix, 0) == 0 ? full.substr(prefix.size()) : full;
-        if (want == full || want == shortname) {
-          r->SetEnumValue(m, fd, e->value(i)->number());
-          return Status::Ok();
-        }
-        if (i > 0) names += (names.empty() ? "" : ", ") + shortname;
-      }
-      return bad("one of " + names);
+      const auto* ev = MatchEnumValue(fd->enum_type(), value, &names);
+      if (!ev) return bad("one of " + names);
+      r->SetEnumValue(m, fd, ev->number());
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_INT32: {
       int32_t v;
@@ -547,6 +556,110 @@ Status ApplyPressureUnitsInJson(std::string* json) {
     return Status::InvalidArgument(
         "a number of 2^53 or more beside a pressure with a unit: write 64-bit integers (seed) "
         "as strings, \"12345678901234567890\"");
+  std::string out;
+  if (!google::protobuf::util::MessageToJsonString(root, &out).ok())
+    return Status::Internal("cannot print the JSON back");
+  *json = std::move(out);
+  return Status::Ok();
+}
+
+namespace {
+
+// A comma before '}' or ']', outside strings: "line L: ...", or "".
+std::string TrailingComma(const std::string& text) {
+  bool in_string = false, escaped = false;
+  int line = 1, comma_line = 0;
+  bool after_comma = false;
+  for (char ch : text) {
+    if (ch == '\n') ++line;
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (ch == '\\') escaped = true;
+      else if (ch == '"') in_string = false;
+      continue;
+    }
+    if (std::isspace(static_cast<unsigned char>(ch))) continue;
+    if ((ch == '}' || ch == ']') && after_comma)
+      return fmt::format("line {}: a trailing comma before '{}' (JSON allows none)", comma_line, ch);
+    after_comma = ch == ',';
+    if (after_comma) comma_line = line;
+    if (ch == '"') in_string = true;
+  }
+  return "";
+}
+
+Status WalkSpecValue(google::protobuf::Value* v, const FieldDescriptor* f, const std::string& path,
+                     bool* changed);
+
+Status WalkSpecStruct(google::protobuf::Struct* st, const Descriptor* d, const std::string& path,
+                      bool* changed) {
+  for (auto& [key, value] : *st->mutable_fields()) {
+    const std::string where = path.empty() ? key : path + "." + key;
+    const FieldDescriptor* f = d->FindFieldByName(key);
+    if (!f) {
+      // protobuf's JSON parser also takes the camelCase json_name ("frictionDeg"): the flags,
+      // `--set`, the outputs and the docs all spell a field by its proto name, and so must a
+      // file.
+      for (int i = 0; i < d->field_count() && !f; ++i)
+        if (d->field(i)->json_name() == key) f = d->field(i);
+      if (f)
+        return Status::InvalidArgument(fmt::format(
+            "{}: not a field name; write {} (fields are spelled by their proto names, as the "
+            "flags and every output spell them)",
+            where, path.empty() ? f->name() : path + "." + f->name()));
+      continue;  // unknown: the message parser names it
+    }
+    TRIAX_RETURN_IF_ERROR(WalkSpecValue(&value, f, where, changed));
+  }
+  return Status::Ok();
+}
+
+Status WalkSpecValue(google::protobuf::Value* v, const FieldDescriptor* f, const std::string& path,
+                     bool* changed) {
+  if (v->kind_case() == google::protobuf::Value::kListValue && f->is_repeated()) {
+    auto* list = v->mutable_list_value();
+    for (int i = 0; i < list->values_size(); ++i)
+      TRIAX_RETURN_IF_ERROR(WalkSpecValue(list->mutable_values(i), f,
+                                          fmt::format("{}[{}]", path, i), changed));
+    return Status::Ok();
+  }
+  if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE &&
+      v->kind_case() == google::protobuf::Value::kStructValue &&
+      f->message_type()->file()->package() != "google.protobuf")
+    return WalkSpecStruct(v->mutable_struct_value(), f->message_type(), path, changed);
+  if (f->cpp_type() == FieldDescriptor::CPPTYPE_ENUM &&
+      v->kind_case() == google::protobuf::Value::kStringValue) {
+    std::string names;
+    const auto* ev = MatchEnumValue(f->enum_type(), v->string_value(), &names);
+    // None: the message parser names the field (and a campaign file's "mode": "cross" is
+    // read by the CLI's own rule for it).
+    if (ev && ev->name() != v->string_value()) {
+      v->set_string_value(ev->name());
+      *changed = true;
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ApplySpecRulesInJson(std::string* json, const Descriptor* d) {
+  if (std::string tc = TrailingComma(*json); !tc.empty()) return Status::InvalidArgument(tc);
+  TRIAX_RETURN_IF_ERROR(ApplyPressureUnitsInJson(json));
+  google::protobuf::Struct root;
+  if (!google::protobuf::util::JsonStringToMessage(*json, &root).ok())
+    return Status::Ok();  // not a JSON object: the message parser reports it
+  bool changed = false, big_number = false;
+  TRIAX_RETURN_IF_ERROR(WalkSpecStruct(&root, d, "", &changed));
+  if (!changed) return Status::Ok();
+  google::protobuf::Value whole;
+  *whole.mutable_struct_value() = root;
+  bool ignored = false;
+  TRIAX_RETURN_IF_ERROR(WalkPressures(&whole, "", &ignored, &big_number));
+  if (big_number)
+    return Status::InvalidArgument(
+        "a number of 2^53 or more beside an enum value by its short name: write 64-bit "
+        "integers (seed) as strings, \"12345678901234567890\"");
   std::string out;
   if (!google::protobuf::util::MessageToJsonString(root, &out).ok())
     return Status::Internal("cannot print the JSON back");

@@ -72,6 +72,12 @@ Status CheckBarePressure(double pa, std::string_view what);
 // 0, or a string with a unit ("250Pa", "40kPa"), which is replaced by its number in Pa. The
 // text is left as it is when nothing was converted. InvalidArgument naming the key's path.
 Status ApplyPressureUnitsInJson(std::string* json);
+// One rule for a JSON file and the flags: ApplyPressureUnitsInJson, then, over the keys of
+// messages of type `d` (a JobSpec, a SubmitCampaignRequest): an enum value takes the flags'
+// spellings ("hertz-mindlin", "HERTZ_MINDLIN" as "CONTACT_MODEL_HERTZ_MINDLIN"), a camelCase
+// key (protobuf's json_name, "frictionDeg") is refused naming the proto name, and so is a
+// trailing comma ("line L: ..."). InvalidArgument naming the key's path.
+Status ApplySpecRulesInJson(std::string* json, const google::protobuf::Descriptor* d);
 
 // The sweep axes' field names (SweepAxis.field), an explicit allow-list: paths of
 // SpecFields, plus material.restitution (e_n of both contact types, min = max = the value)

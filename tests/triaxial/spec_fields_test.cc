@@ -172,6 +172,57 @@ TEST(SampleCsv, ColumnsFromTheDescriptorSeventeenDigitsAndUndefinedEmpty) {
   EXPECT_NE(json.find("\"q_pa\":0"), std::string::npos) << json;
 }
 
+// One rule for a file and the flags: an enum value as a flag takes it ("hertz-mindlin" works
+// in both; it used to fail in a file), and what protobuf's JSON parser takes but the flags
+// and outputs never spell is refused with the fix: a camelCase key (json_name), a trailing
+// comma.
+TEST(SpecFields, JsonFilesFollowTheFlagsRule) {
+  for (const char* spelling : {"hertz-mindlin", "HERTZ_MINDLIN", "Hertz_Mindlin",
+                               "CONTACT_MODEL_HERTZ_MINDLIN"}) {
+    std::string text = std::string(R"({"num_clumps": 30, "seed": "12", "material":
+        {"contact_model": ")") + spelling + R"(", "restitution_law": "overlap-end"},
+        "campaign_id": "hertz-mindlin"})";
+    ASSERT_TRUE(ApplySpecRulesInJson(&text, v1::JobSpec::descriptor()).ok()) << spelling;
+    v1::JobSpec file;
+    ASSERT_EQ(v1::FromJson(text, &file), "") << text;
+    v1::JobSpec flags;
+    ASSERT_TRUE(SetSpecField(&flags, "material.contact_model", spelling).ok());
+    EXPECT_EQ(file.material().contact_model(), flags.material().contact_model()) << spelling;
+    EXPECT_EQ(file.material().contact_model(), v1::CONTACT_MODEL_HERTZ_MINDLIN);
+    EXPECT_EQ(file.material().restitution_law(), v1::RESTITUTION_LAW_OVERLAP_END);
+    EXPECT_EQ(file.campaign_id(), "hertz-mindlin");  // a string stays as written
+    EXPECT_EQ(file.seed(), 12u);
+  }
+  // camelCase keys: refused, naming the proto name, nested too.
+  std::string camel = R"({"numClumps": 30})";
+  Status st = ApplySpecRulesInJson(&camel, v1::JobSpec::descriptor());
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("numClumps: not a field name; write num_clumps"), std::string::npos)
+      << st.message();
+  camel = R"({"base": {"compaction": {"frictionDeg": 5}}})";
+  st = ApplySpecRulesInJson(&camel, v1::SubmitCampaignRequest::descriptor());
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("base.compaction.frictionDeg: not a field name; write "
+                              "base.compaction.friction_deg"),
+            std::string::npos)
+      << st.message();
+  // Trailing commas, in an object and a list, with the line; not inside a string.
+  std::string comma = "{\"num_clumps\": 30,\n \"shear\": {\"stop_strain\": 0.05,}\n}";
+  st = ApplySpecRulesInJson(&comma, v1::JobSpec::descriptor());
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("line 2: a trailing comma before '}'"), std::string::npos)
+      << st.message();
+  comma = R"({"axes": [{"field": "seed", "values": [1, 2,]}]})";
+  EXPECT_FALSE(ApplySpecRulesInJson(&comma, v1::SubmitCampaignRequest::descriptor()).ok());
+  std::string fine = R"({"name": "a,}", "num_clumps": 30})";
+  const std::string before = fine;
+  ASSERT_TRUE(ApplySpecRulesInJson(&fine, v1::JobSpec::descriptor()).ok());
+  EXPECT_EQ(fine, before);  // nothing to change: the text as written
+  // protobuf's parser did take both silently: the reason for the rule.
+  v1::JobSpec lax;
+  EXPECT_EQ(v1::FromJson(R"({"numClumps": 30})", &lax), "");
+}
+
 // A JSON file follows the command line's rule: units in strings, no bare number below 1 kPa,
 // in a spec, a campaign's base and a pressure axis's values; the text untouched otherwise.
 TEST(SpecFields, PressuresInJsonFilesFollowTheSameRule) {
