@@ -180,6 +180,9 @@ int main(int argc, char** argv) {
                      "JobSpec as JSON (protobuf JSON mapping, snake_case keys)");
   AddSpecFlags(submit, &sub.sets);
   submit->add_flag("--watch", sub.watch, "watch the job after submitting it");
+  submit->add_flag("--dry-run", sub.dry_run,
+                   "print the resolved spec (the defaults filled in, as the daemon would store "
+                   "it) and submit nothing");
 
   triax::client::WatchArgs wa;
   auto* watch = app.add_subcommand(

@@ -66,6 +66,7 @@ struct SubmitArgs {
   std::vector<std::pair<std::string, std::string>> sets;
   bool watch = false;
   bool quiet = false;
+  bool dry_run = false;  // print the resolved spec, submit nothing
 };
 int RunSubmit(const RemoteOptions& o, const SubmitArgs& a);
 

@@ -297,6 +297,40 @@ TEST_F(E2eTest, CliSubmitWatchAndErrors) {
   }
   out = Cli("submit " + dir_ + "/good.json", &rc);
   EXPECT_EQ(rc, 0) << out;
+  // --dry-run: the resolved spec (defaults filled in), validated, nothing stored.
+  out = Cli("submit --dry-run --clumps 30 --material-contact-model hertz-mindlin", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  for (const char* part : {"\"num_clumps\": 30", "\"contact_model\": \"CONTACT_MODEL_HERTZ_MINDLIN\"",
+                           "\"time_step_factor\": 0.3", "\"stop_strain\": 0.8",
+                           "--dry-run: nothing submitted"})
+    EXPECT_NE(out.find(part), std::string::npos) << part << " in\n" << out;
+  out = Cli("submit --dry-run --clumps 0", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("num_clumps: 0 is outside [1, 200000]"), std::string::npos) << out;
+  // A file and the flags, one rule: an enum as the flag spells it, no camelCase key, no
+  // trailing comma.
+  { std::ofstream(dir_ + "/hertz.json") << R"({"num_clumps": 30, "material": {"contact_model": "hertz-mindlin"}})"; }
+  out = Cli("submit --dry-run " + dir_ + "/hertz.json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("CONTACT_MODEL_HERTZ_MINDLIN"), std::string::npos) << out;
+  { std::ofstream(dir_ + "/camel.json") << R"({"numClumps": 30})"; }
+  out = Cli("submit " + dir_ + "/camel.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("numClumps: not a field name; write num_clumps"), std::string::npos) << out;
+  { std::ofstream(dir_ + "/comma.json") << "{\"num_clumps\": 30,\n}"; }
+  out = Cli("submit " + dir_ + "/comma.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("line 1: a trailing comma before '}'"), std::string::npos) << out;
+  // A bare submit queues the study's full test: it says so first (here to a server that is
+  // not there, so that nothing is queued).
+  auto bare = RunCommand(std::string(TRIAX_CLI_PATH) + " --server 127.0.0.1:1 submit");
+  EXPECT_NE(bare.rc, 0);
+  EXPECT_NE(bare.out.find("submitting the study's full test, N = 7500 clumps at P_c = 100 kPa"),
+            std::string::npos)
+      << bare.out;
+  EXPECT_LT(bare.out.find("full test"), bare.out.find("cannot reach triaxd")) << bare.out;
+  out = Cli("submit --clumps 30 --dry-run", &rc);
+  EXPECT_EQ(out.find("full test"), std::string::npos) << out;  // flags given: no note
   out = Cli("show j-doesnotexist", &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("NOT_FOUND"), std::string::npos) << out;
