@@ -17,7 +17,7 @@ namespace triax::client {
 namespace {
 
 // One job, a field per line, named by its proto path (client/report/table.h): SI units, as
-// in JSON, CSV and SQL. progress and eta_s are the current phase's (phase), as `watch` shows.
+// in JSON, CSV and SQL. progress and eta_s are the whole test's, as `watch` shows.
 const std::vector<Column> kSpecFields = {
     {"spec.num_clumps"},
     {"spec.confining_pressure_pa"},
