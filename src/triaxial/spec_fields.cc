@@ -605,7 +605,8 @@ Status WalkSpecStruct(google::protobuf::Struct* st, const Descriptor* d, const s
       if (f)
         return Status::InvalidArgument(fmt::format(
             "{}: not a field name; write {} (fields are spelled by their proto names, as the "
-            "flags and every output spell them)",
+            "flags and every output spell them; protobuf's JSON printers write them with "
+            "preserve_proto_field_names)",
             where, path.empty() ? f->name() : path + "." + f->name()));
       continue;  // unknown: the message parser names it
     }

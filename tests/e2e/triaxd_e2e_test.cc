@@ -657,8 +657,7 @@ TEST_F(E2eTest, CampaignSurvivesKillNineAndTheCliFollowsListsAndCancels) {
   auto* a = req.add_axes();
   a->set_field("seed");
   for (double s : {1, 2, 3}) a->add_values(s);
-  std::string json;
-  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(req, &json).ok());
+  std::string json = v1::ToJson(req);  // proto names, as every file the CLI reads
   const std::string file = dir_ + "/campaign.json";
   std::ofstream(file) << json;
   int rc = 0;
@@ -792,9 +791,7 @@ TEST_F(E2eTest, SnapshotsAreStoredExportedAsVtkAndTheSameFromALocalRun) {
   EXPECT_NE(out.find("has no snapshots"), std::string::npos) << out;
 
   // The same test in this process writes the same files.
-  std::string json;
-  google::protobuf::util::JsonPrintOptions jo;
-  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(spec, &json, jo).ok());
+  const std::string json = v1::ToJson(spec);  // proto names, as every file the CLI reads
   { std::ofstream(dir_ + "/spec.json") << json; }
   auto local =
       RunCommand(std::string(TRIAX_CLI_PATH) + " run --local " + dir_ +
