@@ -12,6 +12,7 @@
 #include <set>
 
 #include "server/http/assets.h"
+#include "server/jobs/analysis_service.h"
 #include "server/rpc/auth.h"
 #include "triax/v1/json.h"
 
@@ -453,6 +454,18 @@ void HttpServer::Routes() {
           if (!c.ok()) return Error(res, c.status());
           res.set_content(Json(*c), "application/json");
         });
+  // The campaign's CSL analysis (`triax analyze csl`): its points and four fits, for the
+  // campaign page's chart.
+  s.Get(R"(/api/campaigns/([A-Za-z0-9_.-]+)/csl)",
+        [this](const httplib::Request& req, httplib::Response& res) {
+          v1::AnalyzeRequest ar;
+          ar.set_campaign_id(req.matches[1]);
+          ar.set_kind(v1::ANALYSIS_KIND_CSL);
+          AnalysisService analysis(jobs_->store());
+          auto r = analysis.Analyze(ar);
+          if (!r.ok()) return Error(res, r.status());
+          res.set_content(Json(*r), "application/json");
+        });
 
   // ---- live feeds (Server-Sent Events)
   auto sse_headers = [](httplib::Response& res) { res.set_header("X-Accel-Buffering", "no"); };
@@ -498,10 +511,26 @@ void HttpServer::Routes() {
           st->cursor = std::move(*cursor);
           sse_headers(res);
           auto stopping = stopping_;
+          JobService* jobs = jobs_;
+          const std::string job_id = req.matches[1];
           res.set_chunked_content_provider(
               "text/event-stream",
-              [st, stopping, slot](size_t, httplib::DataSink& sink) {
+              [st, stopping, slot, jobs, job_id](size_t, httplib::DataSink& sink) {
                 auto last_write = Clock::now();
+                // The job's row (progress, ETA) follows its samples, re-read from the store
+                // at most once per kRowInterval: the cursor itself sends it on state
+                // changes only, and the page's bar would stand still while the job runs.
+                bool row_due = false;
+                auto row_sent = Clock::now();
+                auto send_row = [&]() {
+                  if (!row_due || Clock::now() - row_sent < kRowInterval) return true;
+                  row_due = false;
+                  row_sent = Clock::now();
+                  auto j = jobs->Get(job_id);
+                  if (!j.ok()) return true;
+                  last_write = row_sent;
+                  return Send(sink, Event("job", Json(*j)));
+                };
                 while (!stopping->load()) {
                   v1::WatchEvent ev;
                   auto k = st->cursor->Next(&ev);
@@ -521,13 +550,16 @@ void HttpServer::Routes() {
                             : Send(sink, Event("job", Json(ev.job())));
                     if (!ok) return false;
                     last_write = Clock::now();
+                    if (ev.has_sample()) row_due = true;
+                    if (!send_row()) return false;
                     continue;
                   }
+                  if (!send_row()) return false;
                   if (Clock::now() - last_write >= kKeepAlive) {
                     if (!Send(sink, ": keep-alive\n\n")) return false;
                     last_write = Clock::now();
                   }
-                  st->wake.WaitFor(kPoll);
+                  st->wake.WaitFor(row_due ? kRowInterval / 4 : kPoll);
                 }
                 return false;
               },

@@ -208,6 +208,32 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   for (const char* line : {"\nconfining_pressure_pa ", "\nprogress ", "\nq_crit_pa ", "\ne0 ",
                            "\nshear.critical_strain_min "})
     EXPECT_NE(out.find(line), std::string::npos) << line << " in\n" << out;
+  // The protocol it runs with, grouped, with units: what the test set (I_n 5e-3, stop strain
+  // 0.05) and the defaults (phi_comp, the servo's speed cap) alike.
+  {
+    const size_t proto = out.find("\nprotocol (the resolved spec");
+    ASSERT_NE(proto, std::string::npos) << out;
+    const size_t comp = out.find("\n  compaction\n", proto), shear = out.find("\n  shear\n", proto);
+    ASSERT_NE(comp, std::string::npos) << out;
+    ASSERT_NE(shear, std::string::npos) << out;
+    auto group = [&](size_t at) {  // to the next line indented by less than a field
+      size_t end = at + 1;
+      do end = out.find('\n', end + 1);
+      while (end != std::string::npos && out.compare(end, 5, "\n    ") == 0);
+      return out.substr(at, end == std::string::npos ? std::string::npos : end + 1 - at);
+    };
+    const std::string c = group(comp), sh = group(shear);
+    EXPECT_NE(c.find("friction_deg "), std::string::npos) << c;
+    EXPECT_NE(c.find(" deg\n"), std::string::npos) << c;
+    EXPECT_NE(c.find(" m/s\n"), std::string::npos) << c;  // max_wall_speed_m_s
+    EXPECT_NE(sh.find("    inertial_number "), std::string::npos) << sh;
+    EXPECT_NE(sh.find("  0.005\n"), std::string::npos) << sh;
+    EXPECT_NE(sh.find("    stop_strain "), std::string::npos) << sh;
+    EXPECT_NE(sh.find("  0.05\n"), std::string::npos) << sh;
+    EXPECT_NE(out.find("\n  numerics\n", proto), std::string::npos) << out;
+    EXPECT_NE(out.find("    particle_particle.friction_deg_min ", proto), std::string::npos);
+    EXPECT_NE(out.find(" N/m\n", proto), std::string::npos) << out;  // k_n_n_per_m
+  }
   if (RunCommand("command -v gnuplot").rc == 0) {
     for (const char* ext : {".png", ".svg"}) {
       const std::string f = dir_ + "/plot" + ext;
@@ -271,6 +297,40 @@ TEST_F(E2eTest, CliSubmitWatchAndErrors) {
   }
   out = Cli("submit " + dir_ + "/good.json", &rc);
   EXPECT_EQ(rc, 0) << out;
+  // --dry-run: the resolved spec (defaults filled in), validated, nothing stored.
+  out = Cli("submit --dry-run --clumps 30 --material-contact-model hertz-mindlin", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  for (const char* part : {"\"num_clumps\": 30", "\"contact_model\": \"CONTACT_MODEL_HERTZ_MINDLIN\"",
+                           "\"time_step_factor\": 0.3", "\"stop_strain\": 0.8",
+                           "--dry-run: nothing submitted"})
+    EXPECT_NE(out.find(part), std::string::npos) << part << " in\n" << out;
+  out = Cli("submit --dry-run --clumps 0", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("num_clumps: 0 is outside [1, 200000]"), std::string::npos) << out;
+  // A file and the flags, one rule: an enum as the flag spells it, no camelCase key, no
+  // trailing comma.
+  { std::ofstream(dir_ + "/hertz.json") << R"({"num_clumps": 30, "material": {"contact_model": "hertz-mindlin"}})"; }
+  out = Cli("submit --dry-run " + dir_ + "/hertz.json", &rc);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("CONTACT_MODEL_HERTZ_MINDLIN"), std::string::npos) << out;
+  { std::ofstream(dir_ + "/camel.json") << R"({"numClumps": 30})"; }
+  out = Cli("submit " + dir_ + "/camel.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("numClumps: not a field name; write num_clumps"), std::string::npos) << out;
+  { std::ofstream(dir_ + "/comma.json") << "{\"num_clumps\": 30,\n}"; }
+  out = Cli("submit " + dir_ + "/comma.json", &rc);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("line 1: a trailing comma before '}'"), std::string::npos) << out;
+  // A bare submit queues the study's full test: it says so first (here to a server that is
+  // not there, so that nothing is queued).
+  auto bare = RunCommand(std::string(TRIAX_CLI_PATH) + " --server 127.0.0.1:1 submit");
+  EXPECT_NE(bare.rc, 0);
+  EXPECT_NE(bare.out.find("submitting the study's full test, N = 7500 clumps at P_c = 100 kPa"),
+            std::string::npos)
+      << bare.out;
+  EXPECT_LT(bare.out.find("full test"), bare.out.find("cannot reach triaxd")) << bare.out;
+  out = Cli("submit --clumps 30 --dry-run", &rc);
+  EXPECT_EQ(out.find("full test"), std::string::npos) << out;  // flags given: no note
   out = Cli("show j-doesnotexist", &rc);
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("NOT_FOUND"), std::string::npos) << out;
@@ -597,8 +657,7 @@ TEST_F(E2eTest, CampaignSurvivesKillNineAndTheCliFollowsListsAndCancels) {
   auto* a = req.add_axes();
   a->set_field("seed");
   for (double s : {1, 2, 3}) a->add_values(s);
-  std::string json;
-  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(req, &json).ok());
+  std::string json = v1::ToJson(req);  // proto names, as every file the CLI reads
   const std::string file = dir_ + "/campaign.json";
   std::ofstream(file) << json;
   int rc = 0;
@@ -732,9 +791,7 @@ TEST_F(E2eTest, SnapshotsAreStoredExportedAsVtkAndTheSameFromALocalRun) {
   EXPECT_NE(out.find("has no snapshots"), std::string::npos) << out;
 
   // The same test in this process writes the same files.
-  std::string json;
-  google::protobuf::util::JsonPrintOptions jo;
-  ASSERT_TRUE(google::protobuf::util::MessageToJsonString(spec, &json, jo).ok());
+  const std::string json = v1::ToJson(spec);  // proto names, as every file the CLI reads
   { std::ofstream(dir_ + "/spec.json") << json; }
   auto local =
       RunCommand(std::string(TRIAX_CLI_PATH) + " run --local " + dir_ +
