@@ -9,6 +9,8 @@
 
 #include "client/remote.h"
 #include "client/report/print.h"
+#include "google/rpc/error_details.pb.h"
+#include "google/rpc/status.pb.h"
 #include "triax/v1/json.h"
 
 namespace triax::client {
@@ -83,9 +85,30 @@ int PrintError(const grpc::Status& s) {
     return 1;
   }
   const int c = static_cast<int>(s.error_code());
-  std::cerr << "triax: " << (c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN") << ": "
-            << Printable(s.error_message()) << "\n";
+  const char* name = c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN";
+  const std::vector<std::pair<std::string, std::string>> bad = FieldViolations(s);
+  if (bad.empty()) {
+    std::cerr << "triax: " << name << ": " << Printable(s.error_message()) << "\n";
+    return 1;
+  }
+  // The fields the daemon named, as data (the status details): one a line.
+  std::cerr << "triax: " << name << ": " << bad.size()
+            << (bad.size() == 1 ? " field is" : " fields are") << " invalid:\n";
+  for (const auto& [field, description] : bad)
+    std::cerr << "  " << Printable(field) << ": " << Printable(description) << "\n";
   return 1;
+}
+
+std::vector<std::pair<std::string, std::string>> FieldViolations(const grpc::Status& s) {
+  std::vector<std::pair<std::string, std::string>> out;
+  google::rpc::Status details;
+  if (s.error_details().empty() || !details.ParseFromString(s.error_details())) return out;
+  for (const auto& any : details.details()) {
+    google::rpc::BadRequest bad;
+    if (!any.Is<google::rpc::BadRequest>() || !any.UnpackTo(&bad)) continue;
+    for (const auto& f : bad.field_violations()) out.emplace_back(f.field(), f.description());
+  }
+  return out;
 }
 
 std::string StateName(v1::JobState s) {

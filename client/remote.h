@@ -6,6 +6,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "triax/v1/triax.grpc.pb.h"
@@ -29,7 +30,12 @@ void PrepareContext(grpc::ClientContext* ctx, const RemoteOptions& o, int timeou
 // Prints "triax: CODE: message" to stderr and returns the exit code (1); when the daemon
 // cannot be reached (IsUnreachable), "triax: cannot reach triaxd at HOST:PORT — is it
 // running? ..." with the server of the last MakeStub instead of gRPC's address dump.
+// An INVALID_ARGUMENT whose details name fields (google.rpc.BadRequest) prints
+// "triax: INVALID_ARGUMENT: K fields are invalid:" and then "  field: description", one a line.
 int PrintError(const grpc::Status& s);
+// The (field, description) pairs of the google.rpc.BadRequest in a status's details, in order;
+// empty when there is none.
+std::vector<std::pair<std::string, std::string>> FieldViolations(const grpc::Status& s);
 // A short id as git takes a short hash: `j-3236` (or `3236`) for the one job whose id starts
 // with it; a whole id is left as it is without a call. NOT_FOUND "no job id starts with P",
 // INVALID_ARGUMENT "P is ambiguous: N jobs start with it (...)"; the ListJobs status on its

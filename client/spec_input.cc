@@ -38,14 +38,12 @@ Result<v1::JobSpec> LoadJobSpec(const std::string& file, const SpecSettings& set
   for (const auto& [field, value] : sets) {
     Status st = protocol::SetSpecField(&spec, field, value);
     if (st.ok()) continue;
-    // Name the flag as the command line spells it: "--seed: '-1' is not ...".
+    // Name the flag as the command line spells it: "--seed: '-1' is not ...", from the
+    // violation's field and description (data, not the message's text).
     const protocol::SpecField* f = protocol::FindSpecField(field);
-    std::string msg = st.message();
-    if (f && msg.rfind(f->path + ": ", 0) == 0) {
-      const std::string& flag = f->aliases.empty() ? f->flag : f->aliases.front();
-      msg = "--" + flag + msg.substr(f->path.size());
-    }
-    return Status::InvalidArgument(msg);
+    if (!f || st.violations().size() != 1 || st.violations()[0].field != f->path) return st;
+    const std::string& flag = f->aliases.empty() ? f->flag : f->aliases.front();
+    return Status::InvalidField("--" + flag, st.violations()[0].description);
   }
   return spec;
 }

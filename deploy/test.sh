@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, runs the whole GoogleTest suite under
-# ctest (long physics validations carry the label `validation` and are excluded here; run
-# them with `ctest --test-dir build -L validation`).
+# ctest (`-LE validation` excludes nothing today: no test carries that label; it stays for
+# any long physics validation labelled so later).
 # The Slurm tests (label `slurm`) need the one-node test cluster: it is started here
 # (deploy/slurm/test-cluster.sh) and stopped on exit, even on failure. If it cannot start,
 # this script says so and fails; the Slurm tests are never skipped.

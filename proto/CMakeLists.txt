@@ -3,7 +3,10 @@
 # the local runner use. triax_proto: adds the gRPC service stubs (only server/rpc and the
 # client's remote commands link it).
 # triax/v1/json.cc: the one JSON convention (protobuf's printer, one set of options).
+# google/rpc: wire-compatible copies of googleapis' Status and BadRequest (Debian ships neither
+# for C++), for the field violations an INVALID_ARGUMENT carries in its status details.
 add_library(triax_proto_msgs STATIC triax/v1/triax.proto triax/v1/worker.proto triax/v1/analysis.proto triax/v1/lab.proto
+            google/rpc/status.proto google/rpc/error_details.proto
             triax/v1/json.cc)
 target_link_libraries(triax_proto_msgs PUBLIC protobuf::libprotobuf)
 target_include_directories(triax_proto_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR})

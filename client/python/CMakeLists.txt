@@ -16,15 +16,22 @@ foreach(p ${TRIAX_PY_PROTOS})
   list(APPEND proto_files ${TRIAX_PROTO_DIR}/triax/v1/${p})
 endforeach()
 list(APPEND py_stubs ${TRIAX_PY_OUT}/triax/v1/triax_pb2_grpc.py)
+# google.rpc.Status and BadRequest (proto/google/rpc, wire-compatible copies: Debian ships
+# neither for Python), which errors.py decodes the status details with. build/python/google
+# has no __init__.py: a namespace package beside Debian's google.protobuf.
+set(rpc_protos ${TRIAX_PROTO_DIR}/google/rpc/status.proto
+               ${TRIAX_PROTO_DIR}/google/rpc/error_details.proto)
+set(rpc_stubs ${TRIAX_PY_OUT}/google/rpc/status_pb2.py ${TRIAX_PY_OUT}/google/rpc/error_details_pb2.py)
 add_custom_command(
-  OUTPUT ${py_stubs} ${TRIAX_PY_OUT}/triax/v1/__init__.py
+  OUTPUT ${py_stubs} ${rpc_stubs} ${TRIAX_PY_OUT}/triax/v1/__init__.py
   COMMAND ${CMAKE_COMMAND} -E make_directory ${TRIAX_PY_OUT}/triax/v1
   COMMAND protobuf::protoc -I ${TRIAX_PROTO_DIR} --python_out=${TRIAX_PY_OUT} ${proto_files}
+          ${rpc_protos}
   COMMAND protobuf::protoc -I ${TRIAX_PROTO_DIR} --grpc_python_out=${TRIAX_PY_OUT}
           --plugin=protoc-gen-grpc_python=${TRIAX_GRPC_PYTHON_PLUGIN}
           ${TRIAX_PROTO_DIR}/triax/v1/triax.proto
   COMMAND ${CMAKE_COMMAND} -E touch ${TRIAX_PY_OUT}/triax/v1/__init__.py
-  DEPENDS ${proto_files}
+  DEPENDS ${proto_files} ${rpc_protos}
   COMMENT "Python stubs of proto/triax/v1 (build/python/triax/v1)"
   VERBATIM)
 

@@ -42,8 +42,8 @@ constexpr int32_t kMaxSamplesLimit = 100000;
 constexpr size_t kMaxIdChars = 64;
 
 Status CheckId(const std::string& id) {
-  if (id.empty()) return Status::InvalidArgument("id: must not be empty");
-  if (id.size() > kMaxIdChars) return Status::InvalidArgument("id: longer than 64 characters");
+  if (id.empty()) return Status::InvalidField("id", "must not be empty");
+  if (id.size() > kMaxIdChars) return Status::InvalidField("id", "longer than 64 characters");
   return Status::Ok();
 }
 
@@ -137,15 +137,15 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
     const v1::SubmitCampaignRequest& req) {
   if (!accepting_) return Status::Unavailable("the daemon is shutting down");
   if (req.name().size() > kMaxNameChars)
-    return Status::InvalidArgument("name: " + std::to_string(req.name().size()) +
+    return Status::InvalidField("name", std::to_string(req.name().size()) +
                                    " characters is outside [0, 200]");
   if (req.has_scale() && !(req.scale() > 0.0 && req.scale() <= 1.0))
-    return Status::InvalidArgument("scale: " + FormatDouble(req.scale()) + " is outside (0, 1]");
+    return Status::InvalidField("scale", FormatDouble(req.scale()) + " is outside (0, 1]");
   if (!v1::SweepMode_IsValid(req.mode()))
-    return Status::InvalidArgument("mode: " + std::to_string(static_cast<int>(req.mode())) +
+    return Status::InvalidField("mode", std::to_string(static_cast<int>(req.mode())) +
                                    " is not a sweep mode (1 cross product, 2 one at a time)");
   if (!req.base().campaign_id().empty())
-    return Status::InvalidArgument("base.campaign_id: must be empty (set by the daemon)");
+    return Status::InvalidField("base.campaign_id", "must be empty (set by the daemon)");
   {
     // A map, not a pairwise loop: a 4 MB request of axes is refused in O(n log n).
     std::map<std::string, int> seen;
@@ -209,7 +209,7 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
     }
     count_in_description = req.base().ByteSizeLong() > 0 || !changed.empty();
   } else {
-    if (req.axes().empty()) return Status::InvalidArgument("axes: none given and no preset");
+    if (req.axes().empty()) return Status::InvalidField("axes", "none given and no preset");
     for (const v1::SweepAxis& a : req.axes())
       axes.push_back({a.field(), {a.values().begin(), a.values().end()}});
     description = std::to_string(axes.size()) + " axes";
@@ -227,7 +227,7 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
     j.set_name(CampaignJobName(req.name().empty() ? std::string("campaign") : req.name(), k));
     auto r = Resolve(j, id);
     if (!r.ok())
-      return Status(r.status().code(), "job " + std::to_string(k) + ": " + r.status().message());
+      return r.status().WithContext("job " + std::to_string(k));
     resolved.push_back(std::move(*r));
   }
   if (static_cast<int64_t>(queue_.Size() + resolved.size()) > opt_.max_queue)
@@ -276,7 +276,7 @@ Result<v1::Campaign> JobService::GetCampaign(const std::string& id) {
 
 Result<v1::ListCampaignsResponse> JobService::ListCampaigns(const v1::ListCampaignsRequest& req) {
   if (req.page_size() < 0 || req.page_size() > kMaxPageSize)
-    return Status::InvalidArgument("page_size: " + std::to_string(req.page_size()) +
+    return Status::InvalidField("page_size", std::to_string(req.page_size()) +
                                    " is outside [0, 1000]");
   const int32_t page = req.page_size() == 0 ? kDefaultPageSize : req.page_size();
   int64_t after = 0;
@@ -284,7 +284,7 @@ Result<v1::ListCampaignsResponse> JobService::ListCampaigns(const v1::ListCampai
     const std::string& t = req.page_token();
     auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), after);
     if (ec != std::errc() || p != t.data() + t.size() || after < 0)
-      return Status::InvalidArgument("page_token: not a token from a previous ListCampaigns");
+      return Status::InvalidField("page_token", "not a token from a previous ListCampaigns");
   }
   auto recs = store_->ListCampaigns(after, page + 1);
   if (!recs.ok()) return recs.status();
@@ -389,10 +389,10 @@ Result<v1::Job> JobService::Get(const std::string& id) {
 
 Result<v1::ListJobsResponse> JobService::List(const v1::ListJobsRequest& req) {
   if (req.page_size() < 0 || req.page_size() > kMaxPageSize)
-    return Status::InvalidArgument("page_size: " + std::to_string(req.page_size()) +
+    return Status::InvalidField("page_size", std::to_string(req.page_size()) +
                                    " is outside [0, 1000]");
   if (!v1::JobState_IsValid(req.state()))
-    return Status::InvalidArgument("state: " + std::to_string(req.state()) + " is not a JobState");
+    return Status::InvalidField("state", std::to_string(req.state()) + " is not a JobState");
   JobFilter f;
   f.state = req.state();
   f.campaign_id = req.campaign_id();
@@ -403,7 +403,7 @@ Result<v1::ListJobsResponse> JobService::List(const v1::ListJobsRequest& req) {
     int64_t v = -1;
     auto [p, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
     if (ec != std::errc() || p != t.data() + t.size() || v < 0)
-      return Status::InvalidArgument("page_token: not a token from a previous ListJobs");
+      return Status::InvalidField("page_token", "not a token from a previous ListJobs");
     f.after_order = v;
   }
   auto jobs = store_->ListJobs(f);
@@ -441,9 +441,9 @@ Result<v1::Job> JobService::Cancel(const std::string& id, int wait_ms) {
 Result<v1::GetSamplesResponse> JobService::GetSamples(const v1::GetSamplesRequest& req) {
   TRIAX_RETURN_IF_ERROR(CheckId(req.id()));
   if (req.from_seq() < 0)
-    return Status::InvalidArgument("from_seq: " + std::to_string(req.from_seq()) + " is negative");
+    return Status::InvalidField("from_seq", std::to_string(req.from_seq()) + " is negative");
   if (req.limit() < 0 || req.limit() > kMaxSamplesLimit)
-    return Status::InvalidArgument("limit: " + std::to_string(req.limit()) +
+    return Status::InvalidField("limit", std::to_string(req.limit()) +
                                    " is outside [0, 100000]");
   auto s = store_->GetSamples(req.id(), req.from_seq(),
                               req.limit() == 0 ? kMaxSamplesLimit : req.limit());
@@ -471,7 +471,7 @@ Result<std::unique_ptr<WatchCursor>> JobService::Watch(const v1::WatchJobRequest
                                                        std::function<void()> notify) {
   TRIAX_RETURN_IF_ERROR(CheckId(req.id()));
   if (req.from_seq() < 0)
-    return Status::InvalidArgument("from_seq: " + std::to_string(req.from_seq()) + " is negative");
+    return Status::InvalidField("from_seq", std::to_string(req.from_seq()) + " is negative");
   auto rec = store_->GetJob(req.id());
   if (!rec.ok()) return rec.status();
   return std::make_unique<WatchCursor>(store_, &hub_, req.id(), req.from_seq(), opt_.watcher_buffer,

@@ -2,6 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include "google/rpc/error_details.pb.h"
+#include "google/rpc/status.pb.h"
+
 namespace triax::server {
 
 grpc::Status ToGrpcStatus(const Status& s) {
@@ -61,7 +64,34 @@ grpc::Status ToGrpcStatus(const Status& s) {
       code = grpc::StatusCode::UNKNOWN;
       break;
   }
-  return grpc::Status(code, msg);
+  if (s.violations().empty()) return grpc::Status(code, msg);
+  // The field violations as data: a google.rpc.Status holding one google.rpc.BadRequest, in
+  // the status details (the grpc-status-details-bin trailer), each field and description cut
+  // as the message is.
+  google::rpc::BadRequest bad;
+  for (const FieldViolation& v : s.violations()) {
+    auto* f = bad.add_field_violations();
+    f->set_field(v.field.substr(0, kMaxMessage));
+    f->set_description(v.description.substr(0, kMaxMessage));
+  }
+  google::rpc::Status details;
+  details.set_code(static_cast<int>(code));
+  details.set_message(msg);
+  details.add_details()->PackFrom(bad);
+  return grpc::Status(code, msg, details.SerializeAsString());
+}
+
+std::vector<FieldViolation> FieldViolationsOf(const grpc::Status& s) {
+  std::vector<FieldViolation> out;
+  if (s.error_details().empty()) return out;
+  google::rpc::Status details;
+  if (!details.ParseFromString(s.error_details())) return out;
+  for (const auto& any : details.details()) {
+    google::rpc::BadRequest bad;
+    if (!any.Is<google::rpc::BadRequest>() || !any.UnpackTo(&bad)) continue;
+    for (const auto& f : bad.field_violations()) out.push_back({f.field(), f.description()});
+  }
+  return out;
 }
 
 }  // namespace triax::server

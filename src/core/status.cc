@@ -43,6 +43,36 @@ const char* StatusCodeName(StatusCode code) {
   }
 }
 
+Status Status::InvalidField(std::string field, std::string description) {
+  return InvalidFields({FieldViolation{std::move(field), std::move(description)}});
+}
+
+Status Status::InvalidFields(std::vector<FieldViolation> v) {
+  std::string m;
+  for (const FieldViolation& f : v) {
+    if (!m.empty()) m += "; ";
+    m += f.field + ": " + f.description;
+  }
+  Status s(StatusCode::kInvalidArgument, std::move(m));
+  if (!v.empty()) s.violations_ = std::make_shared<const std::vector<FieldViolation>>(std::move(v));
+  return s;
+}
+
+const std::vector<FieldViolation>& Status::violations() const {
+  static const std::vector<FieldViolation> kNone;
+  return violations_ ? *violations_ : kNone;
+}
+
+Status Status::WithContext(const std::string& context) const {
+  Status s(code_, context + ": " + message_);
+  if (violations_) {
+    std::vector<FieldViolation> v = *violations_;
+    for (FieldViolation& f : v) f.description += " (" + context + ")";
+    s.violations_ = std::make_shared<const std::vector<FieldViolation>>(std::move(v));
+  }
+  return s;
+}
+
 std::string Status::ToString() const {
   if (ok()) return "OK";
   return std::string(StatusCodeName(code_)) + ": " + message_;

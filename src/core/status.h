@@ -5,12 +5,19 @@
 //
 // Codes carry the canonical gRPC/absl numbers, so the service edge converts them with one
 // cast (see server/rpc). An OK status holds no message and costs one int.
+//
+// An INVALID_ARGUMENT may carry its field violations as data (violations(): field path +
+// description, as google.rpc.BadRequest's FieldViolation), so that the layers above (the rpc
+// status details, the CLI, the Python client) never parse the message; the message stays the
+// human text, the violations as "field: description" joined by "; ".
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
 #include <variant>
+#include <vector>
 
 namespace triax {
 
@@ -38,15 +45,29 @@ enum class StatusCode : int {
 // Name of a code, e.g. "INVALID_ARGUMENT".
 const char* StatusCodeName(StatusCode code);
 
+// One bad field of a request: its proto path ("shear.stop_strain", "size.sizes[1]",
+// "axes[0].values[2]") and what is wrong with it ("-5 is outside (0, 1e+08]").
+struct FieldViolation {
+  std::string field;
+  std::string description;
+  bool operator==(const FieldViolation&) const = default;
+};
+
 class [[nodiscard]] Status {
  public:
   Status() = default;  // OK
   Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
 
   static Status Ok() { return Status(); }
+  // INVALID_ARGUMENT naming no field (or one only in its text).
   static Status InvalidArgument(std::string m) {
     return {StatusCode::kInvalidArgument, std::move(m)};
   }
+  // INVALID_ARGUMENT naming one field: message "field: description", one violation.
+  static Status InvalidField(std::string field, std::string description);
+  // INVALID_ARGUMENT naming every field in `v` (REQUIRES: non-empty): message the
+  // "field: description"s joined by "; ".
+  static Status InvalidFields(std::vector<FieldViolation> v);
   static Status NotFound(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
   static Status FailedPrecondition(std::string m) {
     return {StatusCode::kFailedPrecondition, std::move(m)};
@@ -64,12 +85,18 @@ class [[nodiscard]] Status {
   bool ok() const { return code_ == StatusCode::kOk; }
   StatusCode code() const { return code_; }
   const std::string& message() const { return message_; }
+  // The fields this status names as data; empty for most statuses.
+  const std::vector<FieldViolation>& violations() const;
+  // The same status in a context: message "context: message", each violation's description
+  // followed by " (context)".
+  Status WithContext(const std::string& context) const;
   // "OK" or "CODE_NAME: message".
   std::string ToString() const;
 
  private:
   StatusCode code_ = StatusCode::kOk;
   std::string message_;
+  std::shared_ptr<const std::vector<FieldViolation>> violations_;  // null: none
 };
 
 // Either a value or a non-OK Status.

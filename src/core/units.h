@@ -15,6 +15,5 @@ namespace triax {
 
 inline constexpr double kPi = std::numbers::pi;
 inline constexpr double DegToRad(double deg) { return deg * kPi / 180.0; }
-inline constexpr double RadToDeg(double rad) { return rad * 180.0 / kPi; }
 
 }  // namespace triax

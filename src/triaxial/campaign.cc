@@ -16,8 +16,7 @@ Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
   if (targets.empty()) {
     std::string known;
     for (const auto& k : SweepableFields()) known += (known.empty() ? "" : ", ") + k;
-    return Status::InvalidArgument(
-        fmt::format("field: '{}' is not sweepable (one of: {})", f, known));
+    return Status::InvalidField("field", fmt::format("'{}' is not sweepable (one of: {})", f, known));
   }
   for (const SpecField* t : targets) TRIAX_RETURN_IF_ERROR(SetSpecNumber(&s, *t, v));
   return Status::Ok();
@@ -30,15 +29,15 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
   // a 1e9 cross product is refused before any per-value work.
   for (size_t i = 0; i < axes.size(); ++i)
     if (axes[i].values.empty())
-      return Status::InvalidArgument(
-          fmt::format("axes[{}].values: empty for field {}", i, axes[i].field));
+      return Status::InvalidField(fmt::format("axes[{}].values", i),
+                                  fmt::format("empty for field {}", axes[i].field));
   {
     std::map<std::string, size_t> seen;  // a repeated axis would only repeat jobs
     for (size_t i = 0; i < axes.size(); ++i) {
       auto [it, fresh] = seen.emplace(axes[i].field, i);
       if (!fresh)
-        return Status::InvalidArgument(
-            fmt::format("axes[{}].field: {} is already axes[{}]", i, axes[i].field, it->second));
+        return Status::InvalidField(fmt::format("axes[{}].field", i),
+                                    fmt::format("{} is already axes[{}]", axes[i].field, it->second));
     }
   }
   // One-at-a-time: a "seed" axis is the replicate dimension, crossed with every setting
@@ -62,9 +61,8 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
     const std::vector<double>& v = axes[i].values;
     for (size_t j = 0; j < v.size(); ++j)
       if (!std::isfinite(v[j]))
-        return Status::InvalidArgument(
-            fmt::format("axes[{}].values[{}]: {} = {} is not a finite number", i, j,
-                        axes[i].field, v[j]));
+        return Status::InvalidField(fmt::format("axes[{}].values[{}]", i, j),
+                                    fmt::format("{} = {} is not a finite number", axes[i].field, v[j]));
     // A repeated value would only repeat jobs: sorted indices, O(n log n); the first repeat
     // in value order of appearance is named (the smallest j with an equal values[k], k < j).
     std::vector<size_t> idx(v.size());
@@ -78,8 +76,8 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
       n = m;
     }
     if (best_j < v.size())
-      return Status::InvalidArgument(fmt::format("axes[{}].values[{}]: {} = {} repeats values[{}]",
-                                                 i, best_j, axes[i].field, v[best_j], best_k));
+      return Status::InvalidField(fmt::format("axes[{}].values[{}]", i, best_j),
+                                  fmt::format("{} = {} repeats values[{}]", axes[i].field, v[best_j], best_k));
     v1::JobSpec probe = base;
     TRIAX_RETURN_IF_ERROR(SetSweepField(probe, axes[i].field, v.front()));
   }
@@ -88,7 +86,7 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
   auto finish = [&](v1::JobSpec s, const std::string& where) -> Status {
     s = WithDefaults(s);
     Status v = ValidateJobSpec(s);
-    if (!v.ok()) return Status::InvalidArgument(fmt::format("{}: {}", where, v.message()));
+    if (!v.ok()) return v.WithContext(where);
     jobs.push_back(std::move(s));
     return Status::Ok();
   };
@@ -156,7 +154,7 @@ int Scaled(int n, double scale, int at_least) {
 
 Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
   if (!(scale > 0.0 && scale <= 1.0))
-    return Status::InvalidArgument(fmt::format("scale: {} is outside (0, 1]", scale));
+    return Status::InvalidField("scale", fmt::format("{} is outside (0, 1]", scale));
   CampaignPreset p;
   p.name = name;
   // I_n grows as 1/scale up to 2e-3 (mini_s2: all 21 jobs of N = 400 complete there; at 1e-2
@@ -225,8 +223,7 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     p.description =
         "stability: N = 200, time-step factor x e_n x servo gain (75 jobs), short shear";
   } else {
-    return Status::InvalidArgument(
-        fmt::format("preset: '{}' is not one of s1, s2, speed-accuracy, stability", name));
+    return Status::InvalidField("preset", fmt::format("'{}' is not one of s1, s2, speed-accuracy, stability", name));
   }
   return p;
 }

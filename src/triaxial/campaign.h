@@ -38,8 +38,9 @@ Status SetSweepField(v1::JobSpec& spec, const std::string& field, double value);
 
 // The jobs of a campaign, in a fixed order (the last axis varies fastest). Each job is the
 // base with its axis values set, then WithDefaults, then ValidateJobSpec: the first invalid
-// job fails the whole expansion with InvalidArgument naming "axes[i].values[j]" and the
-// spec's own message; an axis whose field repeats an earlier axis, or a value repeated
+// job fails the whole expansion with InvalidArgument: the spec's own violations, each
+// description followed by " (axes[i].values[j] (field = v))", the message that context, ": " and
+// the spec's own message; an axis whose field repeats an earlier axis, or a value repeated
 // within an axis, is refused too (it would only repeat jobs). ResourceExhausted when more
 // than max_jobs would result; nothing partial is returned.
 Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,

@@ -26,22 +26,18 @@ class Checker {
     const bool ok =
         std::isfinite(v) && (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
     if (!ok)
-      Add(fmt::format("{}: {} is outside {}{}, {}{}", field, v, lo_open ? "(" : "[", lo, hi,
-                      hi_open ? ")" : "]"));
+      Add(field, fmt::format("{} is outside {}{}, {}{}", v, lo_open ? "(" : "[", lo, hi,
+                             hi_open ? ")" : "]"));
   }
-  void Add(std::string s) { errors_.push_back(std::move(s)); }
-  Status Result() const {
-    if (errors_.empty()) return Status::Ok();
-    std::string all;
-    for (const auto& e : errors_) {
-      if (!all.empty()) all += "; ";
-      all += e;
-    }
-    return Status::InvalidArgument(all);
+  void Add(std::string field, std::string description) {
+    errors_.push_back({std::move(field), std::move(description)});
   }
+  // OK, or INVALID_ARGUMENT carrying every violation (message: "field: description"s joined
+  // by "; ").
+  Status Result() const { return errors_.empty() ? Status::Ok() : Status::InvalidFields(errors_); }
 
  private:
-  std::vector<std::string> errors_;
+  std::vector<FieldViolation> errors_;
 };
 
 void CheckContact(Checker& c, const std::string& p, const v1::ContactSpec& s) {
@@ -50,13 +46,13 @@ void CheckContact(Checker& c, const std::string& p, const v1::ContactSpec& s) {
   c.Range(p + ".friction_deg_min", s.friction_deg_min(), 0.0, 90.0, false, true);
   c.Range(p + ".friction_deg_max", s.friction_deg_max(), 0.0, 90.0, false, true);
   if (s.friction_deg_min() > s.friction_deg_max())
-    c.Add(fmt::format("{}.friction_deg_min: {} exceeds friction_deg_max {}", p,
-                      s.friction_deg_min(), s.friction_deg_max()));
+    c.Add(p + ".friction_deg_min", fmt::format("{} exceeds friction_deg_max {}",
+                                               s.friction_deg_min(), s.friction_deg_max()));
   c.Range(p + ".restitution_min", s.restitution_min(), 0.0, 1.0, true, false);
   c.Range(p + ".restitution_max", s.restitution_max(), 0.0, 1.0, true, false);
   if (s.restitution_min() > s.restitution_max())
-    c.Add(fmt::format("{}.restitution_min: {} exceeds restitution_max {}", p, s.restitution_min(),
-                      s.restitution_max()));
+    c.Add(p + ".restitution_min",
+          fmt::format("{} exceeds restitution_max {}", s.restitution_min(), s.restitution_max()));
 }
 
 // Whether `s` is a spec resolved by a triax from before compaction.servo_memory (2026-12-20):
@@ -140,9 +136,9 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
 
 Status ValidateJobSpec(const v1::JobSpec& s) {
   Checker c;
-  if (s.name().size() > 200) c.Add(fmt::format("name: {} characters exceed 200", s.name().size()));
+  if (s.name().size() > 200) c.Add("name", fmt::format("{} characters exceed 200", s.name().size()));
   if (s.num_clumps() < 1 || s.num_clumps() > 200000)
-    c.Add(fmt::format("num_clumps: {} is outside [1, 200000]", s.num_clumps()));
+    c.Add("num_clumps", fmt::format("{} is outside [1, 200000]", s.num_clumps()));
   c.Range("confining_pressure_pa", s.confining_pressure_pa(), 0.0, 1e8, true, false);
   const auto& k = s.compaction();
   c.Range("compaction.friction_deg", k.friction_deg(), 0.0, 90.0, false, true);
@@ -165,16 +161,16 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   CheckContact(c, "material.particle_particle", s.material().particle_particle());
   CheckContact(c, "material.particle_wall", s.material().particle_wall());
   if (!v1::RestitutionLaw_IsValid(s.material().restitution_law()))
-    c.Add(fmt::format("material.restitution_law: {} is not a known law",
+    c.Add("material.restitution_law", fmt::format("{} is not a known law",
                       static_cast<int>(s.material().restitution_law())));
   if (!v1::EffectiveMass_IsValid(s.material().effective_mass()))
-    c.Add(fmt::format("material.effective_mass: {} is not known",
+    c.Add("material.effective_mass", fmt::format("{} is not known",
                       static_cast<int>(s.material().effective_mass())));
   if (!v1::ContactPrecision_IsValid(s.numerics().contact_precision()))
-    c.Add(fmt::format("numerics.contact_precision: {} is not a known precision",
+    c.Add("numerics.contact_precision", fmt::format("{} is not a known precision",
                       static_cast<int>(s.numerics().contact_precision())));
   if (!v1::ContactModel_IsValid(s.material().contact_model()))
-    c.Add(fmt::format("material.contact_model: {} is not a known model",
+    c.Add("material.contact_model", fmt::format("{} is not a known model",
                       static_cast<int>(s.material().contact_model())));
   for (const auto& [name, cs] :
        {std::pair<const char*, const v1::ContactSpec*>{"material.particle_particle",
@@ -192,11 +188,11 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   if (s.has_gravity_m_s2()) {
     const v1::Vector3& g = s.gravity_m_s2();
     if (g.x() != 0.0)
-      c.Add(fmt::format("gravity_m_s2.x: {} is not 0 (gravity acts along the axial direction z "
+      c.Add("gravity_m_s2.x", fmt::format("{} is not 0 (gravity acts along the axial direction z "
                         "only: the shear holds the bottom wall fixed)",
                         g.x()));
     if (g.y() != 0.0)
-      c.Add(fmt::format("gravity_m_s2.y: {} is not 0 (gravity acts along the axial direction z "
+      c.Add("gravity_m_s2.y", fmt::format("{} is not 0 (gravity acts along the axial direction z "
                         "only: the shear holds the bottom wall fixed)",
                         g.y()));
     c.Range("gravity_m_s2.z", g.z(), -1000.0, 0.0, false, false);
@@ -204,16 +200,16 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   if (s.has_size()) {
     const v1::SizeSpec& z = s.size();
     if (!v1::SizeDistribution_IsValid(z.distribution()))
-      c.Add(fmt::format("size.distribution: {} is not a known distribution",
+      c.Add("size.distribution", fmt::format("{} is not a known distribution",
                         static_cast<int>(z.distribution())));
     if (z.has_size_ratio()) c.Range("size.size_ratio", z.size_ratio(), 1.0, 10.0, false, false);
     if (z.has_lognormal_sigma())
       c.Range("size.lognormal_sigma", z.lognormal_sigma(), 0.0, 3.0, true, false);
     const bool discrete = z.distribution() == v1::SIZE_DISTRIBUTION_DISCRETE;
     if (discrete) {
-      if (z.sizes_size() == 0) c.Add("size.sizes: a discrete mix needs at least one size");
+      if (z.sizes_size() == 0) c.Add("size.sizes", "a discrete mix needs at least one size");
       if (z.volume_fractions_size() != z.sizes_size())
-        c.Add(fmt::format("size.volume_fractions: {} values for {} sizes",
+        c.Add("size.volume_fractions", fmt::format("{} values for {} sizes",
                           z.volume_fractions_size(), z.sizes_size()));
       double sum = 0.0;
       for (int i = 0; i < z.sizes_size(); ++i)
@@ -224,20 +220,20 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
         sum += z.volume_fractions(i);
       }
       if (z.volume_fractions_size() > 0 && std::abs(sum - 1.0) > 1e-6)
-        c.Add(fmt::format("size.volume_fractions: they sum to {}, not 1", sum));
+        c.Add("size.volume_fractions", fmt::format("they sum to {}, not 1", sum));
     } else if (z.sizes_size() > 0 || z.volume_fractions_size() > 0) {
-      c.Add("size.sizes: given for a distribution that is not DISCRETE");
+      c.Add("size.sizes", "given for a distribution that is not DISCRETE");
     }
   }
   const auto& n = s.numerics();
   c.Range("numerics.time_step_factor", n.time_step_factor(), 0.0, 10.0, true, false);
   c.Range("numerics.skin_factor", n.skin_factor(), 0.0, 10.0, true, false);
   if (n.threads() < 1 || n.threads() > 64)
-    c.Add(fmt::format("numerics.threads: {} is outside [1, 64]", n.threads()));
+    c.Add("numerics.threads", fmt::format("{} is outside [1, 64]", n.threads()));
   c.Range("sampling.strain_interval", s.sampling().strain_interval(), 1e-5, 0.1, false, false);
   if (s.sampling().compaction_interval_steps() < 10 ||
       s.sampling().compaction_interval_steps() > 100'000'000)
-    c.Add(fmt::format("sampling.compaction_interval_steps: {} is outside [10, 100000000]",
+    c.Add("sampling.compaction_interval_steps", fmt::format("{} is outside [10, 100000000]",
                       s.sampling().compaction_interval_steps()));
   // Snapshots are ~1 MB each at N = 7,500 (particles.h): at most 100 in shear, + 2 ends.
   if (s.sampling().snapshot_strain_interval() != 0.0)
@@ -246,8 +242,7 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   if (s.limits().has_wall_time_s())
     c.Range("limits.wall_time_s", s.limits().wall_time_s(), 0.0, 1e9, true, false);
   if (s.limits().max_steps() < 100 || s.limits().max_steps() > 10'000'000'000LL)
-    c.Add(
-        fmt::format("limits.max_steps: {} is outside [100, 10000000000]", s.limits().max_steps()));
+    c.Add("limits.max_steps", fmt::format("{} is outside [100, 10000000000]", s.limits().max_steps()));
   return c.Result();
 }
 

@@ -18,7 +18,6 @@ const char* PhaseName(v1::Phase p) {
 }
 
 std::string ResultToJson(const v1::JobResult& r) { return v1::ToJson(r); }
-std::string SampleToJson(const v1::Sample& s) { return v1::ToJson(s); }
 
 std::string SampleCsvHeader() {
   const auto* d = v1::Sample::descriptor();

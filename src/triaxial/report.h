@@ -22,8 +22,6 @@ namespace triax::protocol {
 
 // One JSON object of the result (v1::ToJson).
 std::string ResultToJson(const v1::JobResult& r);
-// One JSON object of a sample (v1::ToJson).
-std::string SampleToJson(const v1::Sample& s);
 // The CSV header (no newline).
 std::string SampleCsvHeader();
 // One CSV row (no newline).

@@ -20,8 +20,9 @@ namespace triax::protocol {
 // Fills every unset field of `spec` with the study's default (the values in triax.proto).
 v1::JobSpec WithDefaults(const v1::JobSpec& spec);
 
-// Checks every field of a spec (after WithDefaults) and returns InvalidArgument listing
-// every violation as "field.path: value is outside [lo, hi]" joined by "; ", or OK.
+// Checks every field of a spec (after WithDefaults) and returns InvalidArgument carrying
+// every violation as data (Status::violations(): {"field.path", "value is outside [lo, hi]"},
+// in field order; the message their "field: description"s joined by "; "), or OK.
 // Runs nothing and changes nothing.
 Status ValidateJobSpec(const v1::JobSpec& spec);
 

@@ -174,19 +174,21 @@ Result<double> ParsePressure(std::string_view text, std::string_view what) {
   while (!num.empty() && std::isspace(static_cast<unsigned char>(num.back()))) num.remove_suffix(1);
   double v = 0;
   if (!ParseDouble(num, &v))
-    return Status::InvalidArgument(fmt::format(
-        "{}: '{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)", what,
-        text));
+    return Status::InvalidField(
+        std::string(what),
+        fmt::format("'{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)",
+                    text));
   if (unit == low.size()) TRIAX_RETURN_IF_ERROR(CheckBarePressure(v, what));
   return v * scale;
 }
 
 Status CheckBarePressure(double pa, std::string_view what) {
   if (pa != 0.0 && std::fabs(pa) < kBarePressureMinPa)
-    return Status::InvalidArgument(fmt::format(
-        "{}: {:g} has no unit and would be {:g} Pa; write {:g}kPa, or {:g}Pa if Pa is meant (a "
-        "bare number is Pa only from {:g} Pa)",
-        what, pa, pa, pa, pa, kBarePressureMinPa));
+    return Status::InvalidField(
+        std::string(what),
+        fmt::format("{:g} has no unit and would be {:g} Pa; write {:g}kPa, or {:g}Pa if Pa is "
+                    "meant (a bare number is Pa only from {:g} Pa)",
+                    pa, pa, pa, pa, kBarePressureMinPa));
   return Status::Ok();
 }
 
@@ -237,14 +239,14 @@ Status SetNumberOn(v1::JobSpec* spec, const SpecField& f, double v) {
   const FieldDescriptor* fd = f.field;
   auto whole = [&](double lo, double hi) -> Status {
     if (!std::isfinite(v) || v != std::floor(v) || v < lo || v > hi)
-      return Status::InvalidArgument(
-          fmt::format("{}: {} is not a whole number in [{}, {}]", f.path, v, lo, hi));
+      return Status::InvalidField(f.path,
+                                  fmt::format("{} is not a whole number in [{}, {}]", v, lo, hi));
     return Status::Ok();
   };
   switch (fd->cpp_type()) {
     case FieldDescriptor::CPPTYPE_DOUBLE:
       if (!std::isfinite(v))
-        return Status::InvalidArgument(fmt::format("{}: {} is not finite", f.path, v));
+        return Status::InvalidField(f.path, fmt::format("{} is not finite", v));
       r->SetDouble(m, fd, v);
       return Status::Ok();
     case FieldDescriptor::CPPTYPE_FLOAT:
@@ -276,13 +278,13 @@ Status SetNumberOn(v1::JobSpec* spec, const SpecField& f, double v) {
         for (int i = 0; i < e->value_count(); ++i)
           known +=
               fmt::format("{}{} ({})", i ? ", " : "", e->value(i)->number(), e->value(i)->name());
-        return Status::InvalidArgument(fmt::format("{}: {} is not one of {}", f.path, v, known));
+        return Status::InvalidField(f.path, fmt::format("{} is not one of {}", v, known));
       }
       r->SetEnumValue(m, fd, static_cast<int>(v));
       return Status::Ok();
     }
     default:
-      return Status::InvalidArgument(fmt::format("{}: not a numeric field", f.path));
+      return Status::InvalidField(f.path, "not a numeric field");
   }
 }
 
@@ -296,15 +298,14 @@ Status SetFieldOn(v1::JobSpec* spec, std::string_view name, std::string_view val
       for (size_t i = 0; i < close.size(); ++i) hint += (i ? ", " : "") + close[i];
       hint += "?";
     }
-    return Status::InvalidArgument(
-        fmt::format("{}: not a field of JobSpec{}", std::string(name), hint));
+    return Status::InvalidField(std::string(name), "not a field of JobSpec" + hint);
   }
   Message* m = Leaf(spec, *f);
   const Reflection* r = m->GetReflection();
   const FieldDescriptor* fd = f->field;
   auto bad = [&](std::string_view expected) {
-    return Status::InvalidArgument(
-        fmt::format("{}: '{}' is not {}", f->path, std::string(value), expected));
+    return Status::InvalidField(f->path,
+                                fmt::format("'{}' is not {}", std::string(value), expected));
   };
   switch (fd->cpp_type()) {
     case FieldDescriptor::CPPTYPE_STRING:

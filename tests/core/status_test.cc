@@ -17,6 +17,28 @@ TEST(StatusTest, OkAndErrorCarryCodeAndMessage) {
   EXPECT_EQ(bad.ToString(), "INVALID_ARGUMENT: n: 0 is outside [1, 1000000]");
 }
 
+TEST(StatusTest, FieldViolationsAreDataAndTheMessageTheirText) {
+  EXPECT_TRUE(Status::Ok().violations().empty());
+  EXPECT_TRUE(Status::InvalidArgument("x: y").violations().empty());  // text only: no parsing
+  Status one = Status::InvalidField("seed", "-1 is not a whole number");
+  EXPECT_EQ(one.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(one.message(), "seed: -1 is not a whole number");
+  ASSERT_EQ(one.violations().size(), 1u);
+  EXPECT_EQ(one.violations()[0], (FieldViolation{"seed", "-1 is not a whole number"}));
+  Status two = Status::InvalidFields({{"num_clumps", "0 is outside [1, 200000]"},
+                                      {"shear.stop_strain", "2 is outside (0, 1.5]"}});
+  EXPECT_EQ(two.message(), "num_clumps: 0 is outside [1, 200000]; shear.stop_strain: 2 is outside (0, 1.5]");
+  ASSERT_EQ(two.violations().size(), 2u);
+  EXPECT_EQ(two.violations()[1].field, "shear.stop_strain");
+  Status in = two.WithContext("job 3");
+  EXPECT_EQ(in.message(), "job 3: " + two.message());
+  EXPECT_EQ(in.violations()[0], (FieldViolation{"num_clumps", "0 is outside [1, 200000] (job 3)"}));
+  EXPECT_EQ(two.violations()[0].description, "0 is outside [1, 200000]");  // a copy, not shared
+  EXPECT_EQ(Status::NotFound("no").WithContext("job 1").message(), "job 1: no");
+  Status copy = two;
+  EXPECT_EQ(copy.violations(), two.violations());
+}
+
 TEST(ResultTest, HoldsValueOrStatus) {
   Result<int> r = 42;
   ASSERT_TRUE(r.ok());

@@ -256,6 +256,12 @@ TEST_F(E2eTest, CliSubmitWatchAndErrors) {
   EXPECT_NE(rc, 0);
   EXPECT_NE(out.find("INVALID_ARGUMENT"), std::string::npos) << out;
   EXPECT_NE(out.find("num_clumps: 0 is outside [1, 200000]"), std::string::npos) << out;
+  // Several bad fields: each on its own line, from the status details (google.rpc.BadRequest).
+  out = Cli("submit --clumps 0 --stop-strain 2", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(out.find("INVALID_ARGUMENT: 2 fields are invalid:\n"), std::string::npos) << out;
+  EXPECT_NE(out.find("\n  num_clumps: 0 is outside [1, 200000]\n"), std::string::npos) << out;
+  EXPECT_NE(out.find("\n  shear.stop_strain: 2 is outside (0, 1.5]\n"), std::string::npos) << out;
   { std::ofstream(dir_ + "/bad.json") << "{\"num_clumps\": 30, \"shear\": {"; }
   out = Cli("submit " + dir_ + "/bad.json", &rc);
   EXPECT_NE(rc, 0);

@@ -23,6 +23,7 @@ import tempfile
 import time
 import unittest
 
+import grpc
 import pandas as pd
 
 import triax
@@ -155,6 +156,47 @@ class ClientTest(unittest.TestCase):
                                 triax.triax_pb2.JobSpec)
         self.assertEqual(spec.confining_pressure_pa, 250.0)
         self.assertEqual(spec.material.particle_wall.youngs_modulus_pa, 2e8)
+
+    def test_violations_come_from_the_status_details(self):
+        # The daemon's INVALID_ARGUMENT carries a google.rpc.Status with a BadRequest in the
+        # grpc-status-details-bin trailer; the violations are read from it, never from the
+        # message's text.
+        from google.rpc import error_details_pb2, status_pb2
+        req = triax.triax_pb2.SubmitJobRequest()
+        req.spec.num_clumps = 0
+        req.spec.shear.stop_strain = 7
+        with self.assertRaises(grpc.RpcError) as cm:
+            self.client._stub.SubmitJob(req, metadata=self.client._metadata, timeout=30)
+        err = cm.exception
+        self.assertEqual(err.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        details = dict(err.trailing_metadata() or ())["grpc-status-details-bin"]
+        st = status_pb2.Status.FromString(details)
+        self.assertEqual(st.code, grpc.StatusCode.INVALID_ARGUMENT.value[0])
+        self.assertEqual(len(st.details), 1)
+        bad = error_details_pb2.BadRequest()
+        self.assertTrue(st.details[0].Unpack(bad))
+        want = [("num_clumps", "0 is outside [1, 200000]"),
+                ("shear.stop_strain", "7 is outside (0, 1.5]")]
+        self.assertEqual([(v.field, v.description) for v in bad.field_violations], want)
+        e = triax.errors.from_rpc_error(err, self.client.server)
+        self.assertIsInstance(e, triax.InvalidArgument)
+        self.assertEqual([tuple(v) for v in e.violations], want)
+        self.assertEqual(e.fields, ["num_clumps", "shear.stop_strain"])
+        self.assertEqual(e.message, err.details())  # the human text, unchanged
+
+        # A message that reads like violations but comes without details names no field.
+        class Bare(grpc.RpcError):
+            def code(self):
+                return grpc.StatusCode.INVALID_ARGUMENT
+
+            def details(self):
+                return "num_clumps: 0 is outside [1, 200000]; seed: bad"
+
+            def trailing_metadata(self):
+                return ()
+        e = triax.errors.from_rpc_error(Bare(), self.client.server)
+        self.assertIsInstance(e, triax.InvalidArgument)
+        self.assertEqual(e.violations, [])
 
     def test_short_id_prefixes(self):
         if len(self.client.jobs()) < 2:

@@ -11,7 +11,10 @@
 #include <filesystem>
 #include <thread>
 
+#include "google/rpc/error_details.pb.h"
+#include "google/rpc/status.pb.h"
 #include "server/rpc/auth.h"
+#include "server/rpc/status_conversion.h"
 #include "server/rpc/worker_service.h"
 #include "server/store/sqlite_store.h"
 #include "testutil/service_fakes.h"
@@ -309,6 +312,70 @@ TEST(TriaxServiceRpc, RejectsBadRequestsNamingTheFieldAndChangesNothing) {
     EXPECT_LE(st.error_message().size(), 1024u);
   }
   EXPECT_EQ(srv.Fingerprint(), before);
+}
+
+// Errors as data: a bad spec's INVALID_ARGUMENT carries, in its status details, a serialized
+// google.rpc.Status whose one detail is a google.rpc.BadRequest naming each bad field (the
+// message, for humans, as before); a campaign's names the job's fields with the job as context.
+TEST(TriaxServiceRpc, BadSpecDetailsDecodeToABadRequestNamingEachField) {
+  InProcServer srv("details", Options{});
+  v1::JobSpec s = Tiny();
+  s.set_num_clumps(0);
+  s.set_confining_pressure_pa(-5);
+  s.mutable_shear()->set_stop_strain(2.0);
+  s.mutable_shear()->set_critical_strain_max(0.5);
+  grpc::Status st = Submit(srv.stub(), s);
+  ASSERT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("num_clumps: 0 is outside [1, 200000]; "), std::string::npos)
+      << st.error_message();
+  ASSERT_FALSE(st.error_details().empty());
+  google::rpc::Status details;
+  ASSERT_TRUE(details.ParseFromString(st.error_details()));
+  EXPECT_EQ(details.code(), static_cast<int>(grpc::StatusCode::INVALID_ARGUMENT));
+  EXPECT_EQ(details.message(), st.error_message());
+  ASSERT_EQ(details.details_size(), 1);
+  EXPECT_EQ(details.details(0).type_url(), "type.googleapis.com/google.rpc.BadRequest");
+  google::rpc::BadRequest bad;
+  ASSERT_TRUE(details.details(0).UnpackTo(&bad));
+  std::vector<std::string> fields;
+  for (const auto& f : bad.field_violations()) fields.push_back(f.field());
+  EXPECT_EQ(fields, (std::vector<std::string>{"num_clumps", "confining_pressure_pa",
+                                              "shear.stop_strain"}))
+      << st.error_message();
+  ASSERT_EQ(bad.field_violations_size(), 3);
+  EXPECT_EQ(bad.field_violations(0).description(), "0 is outside [1, 200000]");
+  EXPECT_EQ(bad.field_violations(1).description().rfind("-5 is outside (0, ", 0), 0u);
+  EXPECT_EQ(bad.field_violations(2).description(), "2 is outside (0, 1.5]");
+  // The same through the server's own decoder.
+  const std::vector<FieldViolation> v = server::FieldViolationsOf(st);
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[1].field, "confining_pressure_pa");
+
+  // A campaign: the violating job named in each description.
+  grpc::ClientContext ctx;
+  v1::SubmitCampaignRequest req;
+  *req.mutable_base() = Tiny();
+  auto* ax = req.add_axes();
+  ax->set_field("num_clumps");
+  ax->add_values(20);
+  ax->add_values(0);
+  v1::SubmitCampaignResponse resp;
+  st = srv.stub()->SubmitCampaign(&ctx, req, &resp);
+  ASSERT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  const std::vector<FieldViolation> cv = server::FieldViolationsOf(st);
+  ASSERT_EQ(cv.size(), 1u) << st.error_message();
+  EXPECT_EQ(cv[0].field, "num_clumps");
+  EXPECT_NE(cv[0].description.find("0 is outside [1, 200000] ("), std::string::npos)
+      << cv[0].description;
+
+  // A status without fields carries no details.
+  grpc::ClientContext c2;
+  v1::GetJobRequest g;
+  g.set_id("j-nonesuch");
+  v1::Job j;
+  st = srv.stub()->GetJob(&c2, g, &j);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_TRUE(st.error_details().empty());
 }
 
 // Bytes sent raw (grpc::GenericStub) to a method.

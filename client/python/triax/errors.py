@@ -1,33 +1,55 @@
 """The client's exceptions: one per gRPC status a caller handles differently, each carrying
 the daemon's message and, for INVALID_ARGUMENT, the field violations it names.
 
-The daemon names every bad field as ``path: what is wrong`` and joins several with ``; ``
-(e.g. ``confining_pressure_pa: -5 is outside (0, 1e+08]; num_clumps: 0 is outside [1,
-200000]``); :attr:`InvalidArgument.violations` is that list, parsed, and the client's own
-checks of a spec dict (an unknown field, a wrong type, a pressure without a unit) raise the
-same exception before anything is sent.
+The daemon sends every bad field as data: the status details (the ``grpc-status-details-bin``
+trailer) hold a serialized ``google.rpc.Status`` whose details carry a ``google.rpc.BadRequest``
+with one ``FieldViolation`` (field path, description) per bad field.
+:attr:`InvalidArgument.violations` is that list, read from the details, never from the message
+(which is for humans: the same violations as ``path: what is wrong`` joined by ``; ``). The
+client's own checks of a spec dict (an unknown field, a wrong type, a pressure without a unit)
+raise the same exception, with their violations, before anything is sent.
 """
 import collections
-import re
 
 import grpc
 
 FieldViolation = collections.namedtuple("FieldViolation", ["field", "description"])
 FieldViolation.__doc__ = "One bad field: its proto path (e.g. 'shear.stop_strain') and why."
 
-_VIOLATION = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_.\[\]-]*): (.+)$", re.S)
+_DETAILS_KEY = "grpc-status-details-bin"
+_BAD_REQUEST_URL = "type.googleapis.com/google.rpc.BadRequest"
 
 
-def parse_violations(message):
-    """The ``field: description`` parts of a daemon message joined by '; ' (others: field '')."""
+def violations_from_details(details_bin):
+    """The field violations of a serialized google.rpc.Status (the bytes of the
+    ``grpc-status-details-bin`` trailer): those of each google.rpc.BadRequest in its details,
+    in order; [] when there is none."""
+    if not details_bin:
+        return []
+    # Generated at build time from proto/google/rpc (wire-compatible copies of googleapis').
+    from google.rpc import error_details_pb2, status_pb2
+    st = status_pb2.Status()
+    st.ParseFromString(details_bin)
     out = []
-    for part in message.split("; "):
-        m = _VIOLATION.match(part)
-        if m:
-            out.append(FieldViolation(m.group(1), m.group(2).strip()))
-        elif part.strip():
-            out.append(FieldViolation("", part.strip()))
+    for any_msg in st.details:
+        if any_msg.type_url != _BAD_REQUEST_URL:
+            continue
+        br = error_details_pb2.BadRequest()
+        br.ParseFromString(any_msg.value)
+        out.extend(FieldViolation(v.field, v.description) for v in br.field_violations)
     return out
+
+
+def _details_bin(err):
+    """The ``grpc-status-details-bin`` trailer of a grpc.RpcError, or None."""
+    try:
+        md = err.trailing_metadata() if hasattr(err, "trailing_metadata") else None
+    except Exception:  # noqa: BLE001 - an error without a call behind it
+        md = None
+    for key, value in md or ():
+        if key == _DETAILS_KEY:
+            return value
+    return None
 
 
 class TriaxError(Exception):
@@ -42,11 +64,12 @@ class TriaxError(Exception):
 
 class InvalidArgument(TriaxError, ValueError):
     """A request the daemon (or the client's own check) refused; ``violations`` lists the
-    fields named, as :class:`FieldViolation` (field, description)."""
+    fields named, as :class:`FieldViolation` (field, description): from the status details
+    for the daemon's refusals, [] when it named no field."""
 
     def __init__(self, message, violations=None):
         super().__init__("INVALID_ARGUMENT", message)
-        self.violations = list(violations) if violations is not None else parse_violations(message)
+        self.violations = list(violations) if violations is not None else []
 
     @property
     def fields(self):
@@ -96,7 +119,7 @@ def from_rpc_error(err, server):
     code = err.code() if hasattr(err, "code") else grpc.StatusCode.UNKNOWN
     details = (err.details() if hasattr(err, "details") else None) or str(err)
     if code == grpc.StatusCode.INVALID_ARGUMENT:
-        return InvalidArgument(details)
+        return InvalidArgument(details, violations_from_details(_details_bin(err)))
     if code == grpc.StatusCode.UNAVAILABLE and any(p in details for p in _UNREACHABLE):
         return Unavailable("UNAVAILABLE",
                            "cannot reach triaxd at %s \u2014 is it running? (`triaxd &`)" % server)
