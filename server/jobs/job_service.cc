@@ -137,13 +137,14 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
     const v1::SubmitCampaignRequest& req) {
   if (!accepting_) return Status::Unavailable("the daemon is shutting down");
   if (req.name().size() > kMaxNameChars)
-    return Status::InvalidField("name", std::to_string(req.name().size()) +
-                                   " characters is outside [0, 200]");
+    return Status::InvalidField(
+        "name", std::to_string(req.name().size()) + " characters is outside [0, 200]");
   if (req.has_scale() && !(req.scale() > 0.0 && req.scale() <= 1.0))
     return Status::InvalidField("scale", FormatDouble(req.scale()) + " is outside (0, 1]");
   if (!v1::SweepMode_IsValid(req.mode()))
-    return Status::InvalidField("mode", std::to_string(static_cast<int>(req.mode())) +
-                                   " is not a sweep mode (1 cross product, 2 one at a time)");
+    return Status::InvalidField("mode",
+                                std::to_string(static_cast<int>(req.mode())) +
+                                    " is not a sweep mode (1 cross product, 2 one at a time)");
   if (!req.base().campaign_id().empty())
     return Status::InvalidField("base.campaign_id", "must be empty (set by the daemon)");
   {
@@ -226,8 +227,7 @@ Result<v1::SubmitCampaignResponse> JobService::SubmitCampaign(
     v1::JobSpec j = (*jobs)[k];
     j.set_name(CampaignJobName(req.name().empty() ? std::string("campaign") : req.name(), k));
     auto r = Resolve(j, id);
-    if (!r.ok())
-      return r.status().WithContext("job " + std::to_string(k));
+    if (!r.ok()) return r.status().WithContext("job " + std::to_string(k));
     resolved.push_back(std::move(*r));
   }
   if (static_cast<int64_t>(queue_.Size() + resolved.size()) > opt_.max_queue)
@@ -276,8 +276,8 @@ Result<v1::Campaign> JobService::GetCampaign(const std::string& id) {
 
 Result<v1::ListCampaignsResponse> JobService::ListCampaigns(const v1::ListCampaignsRequest& req) {
   if (req.page_size() < 0 || req.page_size() > kMaxPageSize)
-    return Status::InvalidField("page_size", std::to_string(req.page_size()) +
-                                   " is outside [0, 1000]");
+    return Status::InvalidField("page_size",
+                                std::to_string(req.page_size()) + " is outside [0, 1000]");
   const int32_t page = req.page_size() == 0 ? kDefaultPageSize : req.page_size();
   int64_t after = 0;
   if (!req.page_token().empty()) {
@@ -389,8 +389,8 @@ Result<v1::Job> JobService::Get(const std::string& id) {
 
 Result<v1::ListJobsResponse> JobService::List(const v1::ListJobsRequest& req) {
   if (req.page_size() < 0 || req.page_size() > kMaxPageSize)
-    return Status::InvalidField("page_size", std::to_string(req.page_size()) +
-                                   " is outside [0, 1000]");
+    return Status::InvalidField("page_size",
+                                std::to_string(req.page_size()) + " is outside [0, 1000]");
   if (!v1::JobState_IsValid(req.state()))
     return Status::InvalidField("state", std::to_string(req.state()) + " is not a JobState");
   JobFilter f;
@@ -443,8 +443,7 @@ Result<v1::GetSamplesResponse> JobService::GetSamples(const v1::GetSamplesReques
   if (req.from_seq() < 0)
     return Status::InvalidField("from_seq", std::to_string(req.from_seq()) + " is negative");
   if (req.limit() < 0 || req.limit() > kMaxSamplesLimit)
-    return Status::InvalidField("limit", std::to_string(req.limit()) +
-                                   " is outside [0, 100000]");
+    return Status::InvalidField("limit", std::to_string(req.limit()) + " is outside [0, 100000]");
   auto s = store_->GetSamples(req.id(), req.from_seq(),
                               req.limit() == 0 ? kMaxSamplesLimit : req.limit());
   if (!s.ok()) return s.status();

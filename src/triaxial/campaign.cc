@@ -16,7 +16,8 @@ Status SetSweepField(v1::JobSpec& s, const std::string& f, double v) {
   if (targets.empty()) {
     std::string known;
     for (const auto& k : SweepableFields()) known += (known.empty() ? "" : ", ") + k;
-    return Status::InvalidField("field", fmt::format("'{}' is not sweepable (one of: {})", f, known));
+    return Status::InvalidField("field",
+                                fmt::format("'{}' is not sweepable (one of: {})", f, known));
   }
   for (const SpecField* t : targets) TRIAX_RETURN_IF_ERROR(SetSpecNumber(&s, *t, v));
   return Status::Ok();
@@ -36,8 +37,9 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
     for (size_t i = 0; i < axes.size(); ++i) {
       auto [it, fresh] = seen.emplace(axes[i].field, i);
       if (!fresh)
-        return Status::InvalidField(fmt::format("axes[{}].field", i),
-                                    fmt::format("{} is already axes[{}]", axes[i].field, it->second));
+        return Status::InvalidField(
+            fmt::format("axes[{}].field", i),
+            fmt::format("{} is already axes[{}]", axes[i].field, it->second));
     }
   }
   // One-at-a-time: a "seed" axis is the replicate dimension, crossed with every setting
@@ -61,8 +63,9 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
     const std::vector<double>& v = axes[i].values;
     for (size_t j = 0; j < v.size(); ++j)
       if (!std::isfinite(v[j]))
-        return Status::InvalidField(fmt::format("axes[{}].values[{}]", i, j),
-                                    fmt::format("{} = {} is not a finite number", axes[i].field, v[j]));
+        return Status::InvalidField(
+            fmt::format("axes[{}].values[{}]", i, j),
+            fmt::format("{} = {} is not a finite number", axes[i].field, v[j]));
     // A repeated value would only repeat jobs: sorted indices, O(n log n); the first repeat
     // in value order of appearance is named (the smallest j with an equal values[k], k < j).
     std::vector<size_t> idx(v.size());
@@ -76,8 +79,9 @@ Result<std::vector<v1::JobSpec>> ExpandCampaign(const v1::JobSpec& base,
       n = m;
     }
     if (best_j < v.size())
-      return Status::InvalidField(fmt::format("axes[{}].values[{}]", i, best_j),
-                                  fmt::format("{} = {} repeats values[{}]", axes[i].field, v[best_j], best_k));
+      return Status::InvalidField(
+          fmt::format("axes[{}].values[{}]", i, best_j),
+          fmt::format("{} = {} repeats values[{}]", axes[i].field, v[best_j], best_k));
     v1::JobSpec probe = base;
     TRIAX_RETURN_IF_ERROR(SetSweepField(probe, axes[i].field, v.front()));
   }
@@ -223,7 +227,8 @@ Result<CampaignPreset> MakePreset(const std::string& name, double scale) {
     p.description =
         "stability: N = 200, time-step factor x e_n x servo gain (75 jobs), short shear";
   } else {
-    return Status::InvalidField("preset", fmt::format("'{}' is not one of s1, s2, speed-accuracy, stability", name));
+    return Status::InvalidField(
+        "preset", fmt::format("'{}' is not one of s1, s2, speed-accuracy, stability", name));
   }
   return p;
 }

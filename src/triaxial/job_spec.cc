@@ -136,7 +136,8 @@ v1::JobSpec WithDefaults(const v1::JobSpec& in) {
 
 Status ValidateJobSpec(const v1::JobSpec& s) {
   Checker c;
-  if (s.name().size() > 200) c.Add("name", fmt::format("{} characters exceed 200", s.name().size()));
+  if (s.name().size() > 200)
+    c.Add("name", fmt::format("{} characters exceed 200", s.name().size()));
   if (s.num_clumps() < 1 || s.num_clumps() > 200000)
     c.Add("num_clumps", fmt::format("{} is outside [1, 200000]", s.num_clumps()));
   c.Range("confining_pressure_pa", s.confining_pressure_pa(), 0.0, 1e8, true, false);
@@ -161,17 +162,18 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   CheckContact(c, "material.particle_particle", s.material().particle_particle());
   CheckContact(c, "material.particle_wall", s.material().particle_wall());
   if (!v1::RestitutionLaw_IsValid(s.material().restitution_law()))
-    c.Add("material.restitution_law", fmt::format("{} is not a known law",
-                      static_cast<int>(s.material().restitution_law())));
+    c.Add("material.restitution_law",
+          fmt::format("{} is not a known law", static_cast<int>(s.material().restitution_law())));
   if (!v1::EffectiveMass_IsValid(s.material().effective_mass()))
-    c.Add("material.effective_mass", fmt::format("{} is not known",
-                      static_cast<int>(s.material().effective_mass())));
+    c.Add("material.effective_mass",
+          fmt::format("{} is not known", static_cast<int>(s.material().effective_mass())));
   if (!v1::ContactPrecision_IsValid(s.numerics().contact_precision()))
-    c.Add("numerics.contact_precision", fmt::format("{} is not a known precision",
+    c.Add("numerics.contact_precision",
+          fmt::format("{} is not a known precision",
                       static_cast<int>(s.numerics().contact_precision())));
   if (!v1::ContactModel_IsValid(s.material().contact_model()))
-    c.Add("material.contact_model", fmt::format("{} is not a known model",
-                      static_cast<int>(s.material().contact_model())));
+    c.Add("material.contact_model",
+          fmt::format("{} is not a known model", static_cast<int>(s.material().contact_model())));
   for (const auto& [name, cs] :
        {std::pair<const char*, const v1::ContactSpec*>{"material.particle_particle",
                                                        &s.material().particle_particle()},
@@ -189,19 +191,19 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
     const v1::Vector3& g = s.gravity_m_s2();
     if (g.x() != 0.0)
       c.Add("gravity_m_s2.x", fmt::format("{} is not 0 (gravity acts along the axial direction z "
-                        "only: the shear holds the bottom wall fixed)",
-                        g.x()));
+                                          "only: the shear holds the bottom wall fixed)",
+                                          g.x()));
     if (g.y() != 0.0)
       c.Add("gravity_m_s2.y", fmt::format("{} is not 0 (gravity acts along the axial direction z "
-                        "only: the shear holds the bottom wall fixed)",
-                        g.y()));
+                                          "only: the shear holds the bottom wall fixed)",
+                                          g.y()));
     c.Range("gravity_m_s2.z", g.z(), -1000.0, 0.0, false, false);
   }
   if (s.has_size()) {
     const v1::SizeSpec& z = s.size();
     if (!v1::SizeDistribution_IsValid(z.distribution()))
-      c.Add("size.distribution", fmt::format("{} is not a known distribution",
-                        static_cast<int>(z.distribution())));
+      c.Add("size.distribution",
+            fmt::format("{} is not a known distribution", static_cast<int>(z.distribution())));
     if (z.has_size_ratio()) c.Range("size.size_ratio", z.size_ratio(), 1.0, 10.0, false, false);
     if (z.has_lognormal_sigma())
       c.Range("size.lognormal_sigma", z.lognormal_sigma(), 0.0, 3.0, true, false);
@@ -209,8 +211,8 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
     if (discrete) {
       if (z.sizes_size() == 0) c.Add("size.sizes", "a discrete mix needs at least one size");
       if (z.volume_fractions_size() != z.sizes_size())
-        c.Add("size.volume_fractions", fmt::format("{} values for {} sizes",
-                          z.volume_fractions_size(), z.sizes_size()));
+        c.Add("size.volume_fractions",
+              fmt::format("{} values for {} sizes", z.volume_fractions_size(), z.sizes_size()));
       double sum = 0.0;
       for (int i = 0; i < z.sizes_size(); ++i)
         c.Range(fmt::format("size.sizes[{}]", i), z.sizes(i), 0.0, 10.0, true, false);
@@ -233,8 +235,8 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   c.Range("sampling.strain_interval", s.sampling().strain_interval(), 1e-5, 0.1, false, false);
   if (s.sampling().compaction_interval_steps() < 10 ||
       s.sampling().compaction_interval_steps() > 100'000'000)
-    c.Add("sampling.compaction_interval_steps", fmt::format("{} is outside [10, 100000000]",
-                      s.sampling().compaction_interval_steps()));
+    c.Add("sampling.compaction_interval_steps",
+          fmt::format("{} is outside [10, 100000000]", s.sampling().compaction_interval_steps()));
   // Snapshots are ~1 MB each at N = 7,500 (particles.h): at most 100 in shear, + 2 ends.
   if (s.sampling().snapshot_strain_interval() != 0.0)
     c.Range("sampling.snapshot_strain_interval", s.sampling().snapshot_strain_interval(),
@@ -242,7 +244,8 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
   if (s.limits().has_wall_time_s())
     c.Range("limits.wall_time_s", s.limits().wall_time_s(), 0.0, 1e9, true, false);
   if (s.limits().max_steps() < 100 || s.limits().max_steps() > 10'000'000'000LL)
-    c.Add("limits.max_steps", fmt::format("{} is outside [100, 10000000000]", s.limits().max_steps()));
+    c.Add("limits.max_steps",
+          fmt::format("{} is outside [100, 10000000000]", s.limits().max_steps()));
   return c.Result();
 }
 

@@ -176,8 +176,9 @@ Result<double> ParsePressure(std::string_view text, std::string_view what) {
   if (!ParseDouble(num, &v))
     return Status::InvalidField(
         std::string(what),
-        fmt::format("'{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)",
-                    text));
+        fmt::format(
+            "'{}' is not a pressure (a number in Pa, or with a unit: 100kPa, 0.4MPa, 1e5Pa)",
+            text));
   if (unit == low.size()) TRIAX_RETURN_IF_ERROR(CheckBarePressure(v, what));
   return v * scale;
 }

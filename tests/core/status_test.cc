@@ -25,9 +25,10 @@ TEST(StatusTest, FieldViolationsAreDataAndTheMessageTheirText) {
   EXPECT_EQ(one.message(), "seed: -1 is not a whole number");
   ASSERT_EQ(one.violations().size(), 1u);
   EXPECT_EQ(one.violations()[0], (FieldViolation{"seed", "-1 is not a whole number"}));
-  Status two = Status::InvalidFields({{"num_clumps", "0 is outside [1, 200000]"},
-                                      {"shear.stop_strain", "2 is outside (0, 1.5]"}});
-  EXPECT_EQ(two.message(), "num_clumps: 0 is outside [1, 200000]; shear.stop_strain: 2 is outside (0, 1.5]");
+  Status two = Status::InvalidFields(
+      {{"num_clumps", "0 is outside [1, 200000]"}, {"shear.stop_strain", "2 is outside (0, 1.5]"}});
+  EXPECT_EQ(two.message(),
+            "num_clumps: 0 is outside [1, 200000]; shear.stop_strain: 2 is outside (0, 1.5]");
   ASSERT_EQ(two.violations().size(), 2u);
   EXPECT_EQ(two.violations()[1].field, "shear.stop_strain");
   Status in = two.WithContext("job 3");

@@ -339,8 +339,8 @@ TEST(TriaxServiceRpc, BadSpecDetailsDecodeToABadRequestNamingEachField) {
   ASSERT_TRUE(details.details(0).UnpackTo(&bad));
   std::vector<std::string> fields;
   for (const auto& f : bad.field_violations()) fields.push_back(f.field());
-  EXPECT_EQ(fields, (std::vector<std::string>{"num_clumps", "confining_pressure_pa",
-                                              "shear.stop_strain"}))
+  EXPECT_EQ(fields,
+            (std::vector<std::string>{"num_clumps", "confining_pressure_pa", "shear.stop_strain"}))
       << st.error_message();
   ASSERT_EQ(bad.field_violations_size(), 3);
   EXPECT_EQ(bad.field_violations(0).description(), "0 is outside [1, 200000]");
