@@ -87,6 +87,11 @@ int PrintError(const grpc::Status& s) {
   const int c = static_cast<int>(s.error_code());
   const char* name = c >= 0 && c <= 16 ? kNames[c] : "UNKNOWN";
   const std::vector<std::pair<std::string, std::string>> bad = FieldViolations(s);
+  if (bad.size() == 1) {  // "triax: INVALID_ARGUMENT: field: description"
+    std::cerr << "triax: " << name << ": " << Printable(bad[0].first) << ": "
+              << Printable(bad[0].second) << "\n";
+    return 1;
+  }
   if (bad.empty()) {
     std::cerr << "triax: " << name << ": " << Printable(s.error_message()) << "\n";
     return 1;

@@ -30,8 +30,9 @@ void PrepareContext(grpc::ClientContext* ctx, const RemoteOptions& o, int timeou
 // Prints "triax: CODE: message" to stderr and returns the exit code (1); when the daemon
 // cannot be reached (IsUnreachable), "triax: cannot reach triaxd at HOST:PORT — is it
 // running? ..." with the server of the last MakeStub instead of gRPC's address dump.
-// An INVALID_ARGUMENT whose details name fields (google.rpc.BadRequest) prints
-// "triax: INVALID_ARGUMENT: K fields are invalid:" and then "  field: description", one a line.
+// An INVALID_ARGUMENT whose details name fields (google.rpc.BadRequest) prints them from the
+// details: "triax: INVALID_ARGUMENT: field: description" for one, else "triax:
+// INVALID_ARGUMENT: K fields are invalid:" and then "  field: description", one a line.
 int PrintError(const grpc::Status& s);
 // The (field, description) pairs of the google.rpc.BadRequest in a status's details, in order;
 // empty when there is none.

@@ -262,8 +262,8 @@ Result<const StudyJob*> Reference(const std::vector<StudyJob>& jobs, const std::
             id, f));
       return &j;
     }
-    return Status::InvalidArgument(
-        fmt::format("reference_job_id: job {} is not in this campaign", id));
+    return Status::InvalidField("reference_job_id",
+                                fmt::format("job {} is not in this campaign", id));
   }
   const StudyJob* ref = pick();
   if (!ref)
@@ -1448,61 +1448,53 @@ const std::vector<Table2Row>& StudyTable2() {
 
 Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
   if (req.campaign_id().empty() && req.job_ids_size() == 0)
-    return Status::InvalidArgument("campaign_id: empty (give a campaign or job_ids)");
+    return Status::InvalidField("campaign_id", "empty (give a campaign or job_ids)");
   if (req.campaign_id().empty() && req.more_campaign_ids_size() > 0)
-    return Status::InvalidArgument("campaign_id: empty while more_campaign_ids is set");
+    return Status::InvalidField("campaign_id", "empty while more_campaign_ids is set");
   if (req.campaign_id().size() > 64)
-    return Status::InvalidArgument("campaign_id: longer than 64 characters");
+    return Status::InvalidField("campaign_id", "longer than 64 characters");
   if (!v1::AnalysisKind_IsValid(req.kind()) || req.kind() == v1::ANALYSIS_KIND_UNSPECIFIED)
-    return Status::InvalidArgument(fmt::format(
-        "kind: {} is not one of compaction, csl, rattlers, rve, speed-accuracy, stability",
+    return Status::InvalidField("kind", fmt::format("{} is not one of compaction, csl, rattlers, rve, speed-accuracy, stability",
         static_cast<int>(req.kind())));
   if (!(req.grid_step() >= 0.0) || !std::isfinite(req.grid_step()))
-    return Status::InvalidArgument(fmt::format("grid_step: {} is not >= 0", req.grid_step()));
+    return Status::InvalidField("grid_step", fmt::format("{} is not >= 0", req.grid_step()));
   if (!(req.grid_eps_max() >= 0.0) || !std::isfinite(req.grid_eps_max()))
-    return Status::InvalidArgument(fmt::format("grid_eps_max: {} is not >= 0", req.grid_eps_max()));
+    return Status::InvalidField("grid_eps_max", fmt::format("{} is not >= 0", req.grid_eps_max()));
   if (!(req.split_pressure_pa() >= 0.0) || !std::isfinite(req.split_pressure_pa()))
-    return Status::InvalidArgument(
-        fmt::format("split_pressure_pa: {} is not >= 0", req.split_pressure_pa()));
+    return Status::InvalidField("split_pressure_pa", fmt::format("{} is not >= 0", req.split_pressure_pa()));
   if (req.max_curve_points() < 0)
-    return Status::InvalidArgument(
-        fmt::format("max_curve_points: {} is negative", req.max_curve_points()));
+    return Status::InvalidField("max_curve_points", fmt::format("{} is negative", req.max_curve_points()));
   if (req.more_campaign_ids_size() > 16)
-    return Status::InvalidArgument(
-        fmt::format("more_campaign_ids: {} campaigns, at most 16", req.more_campaign_ids_size()));
+    return Status::InvalidField("more_campaign_ids", fmt::format("{} campaigns, at most 16", req.more_campaign_ids_size()));
   for (int i = 0; i < req.more_campaign_ids_size(); ++i) {
     const std::string& c = req.more_campaign_ids(i);
     if (c.empty() || c.size() > 64)
-      return Status::InvalidArgument(
-          fmt::format("more_campaign_ids[{}]: empty or longer than 64 characters", i));
+      return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i), "empty or longer than 64 characters");
     if (c == req.campaign_id())
-      return Status::InvalidArgument(fmt::format("more_campaign_ids[{}]: {} is campaign_id", i, c));
+      return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i), fmt::format("{} is campaign_id", c));
     for (int k = 0; k < i; ++k)
       if (req.more_campaign_ids(k) == c)
-        return Status::InvalidArgument(
-            fmt::format("more_campaign_ids[{}]: {} repeats more_campaign_ids[{}]", i, c, k));
+        return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i), fmt::format("{} repeats more_campaign_ids[{}]", c, k));
   }
   constexpr int kMaxJobIds = 10000;
   if (req.job_ids_size() > kMaxJobIds)
-    return Status::InvalidArgument(
-        fmt::format("job_ids: {} jobs, at most {}", req.job_ids_size(), kMaxJobIds));
+    return Status::InvalidField("job_ids", fmt::format("{} jobs, at most {}", req.job_ids_size(), kMaxJobIds));
   {
     std::set<std::string> seen;
     for (int i = 0; i < req.job_ids_size(); ++i) {
       const std::string& j = req.job_ids(i);
       if (j.empty() || j.size() > 64)
-        return Status::InvalidArgument(
-            fmt::format("job_ids[{}]: empty or longer than 64 characters", i));
+        return Status::InvalidField(fmt::format("job_ids[{}]", i), "empty or longer than 64 characters");
       if (!seen.insert(j).second)
-        return Status::InvalidArgument(fmt::format("job_ids[{}]: {} is repeated", i, j));
+        return Status::InvalidField(fmt::format("job_ids[{}]", i), fmt::format("{} is repeated", j));
     }
   }
   if (req.reference_job_id().size() > 64)
-    return Status::InvalidArgument("reference_job_id: longer than 64 characters");
+    return Status::InvalidField("reference_job_id", "longer than 64 characters");
   const bool uses_reference =
       req.kind() == v1::ANALYSIS_KIND_RVE || req.kind() == v1::ANALYSIS_KIND_SPEED_ACCURACY;
   if (!req.reference_job_id().empty() && !uses_reference)
-    return Status::InvalidArgument(fmt::format("reference_job_id: the {} analysis has no reference",
+    return Status::InvalidField("reference_job_id", fmt::format("the {} analysis has no reference",
                                                AnalysisKindName(req.kind())));
   return Status::Ok();
 }
