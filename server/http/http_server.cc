@@ -88,21 +88,9 @@ std::string JsonString(const std::string& in) {
   return out + "\"";
 }
 
-// {"error": message} and, when the status names fields, "violations": [{"field",
-// "description"}, ...] (the same data as the gRPC status details' google.rpc.BadRequest).
 void Error(httplib::Response& res, const Status& s) {
   res.status = HttpCode(s.code());
-  std::string body = "{\"error\":" + JsonString(s.message());
-  if (!s.violations().empty()) {
-    body += ",\"violations\":[";
-    for (size_t i = 0; i < s.violations().size(); ++i) {
-      const FieldViolation& v = s.violations()[i];
-      body += std::string(i ? "," : "") + "{\"field\":" + JsonString(v.field) +
-              ",\"description\":" + JsonString(v.description) + "}";
-    }
-    body += "]";
-  }
-  res.set_content(body + "}", "application/json");
+  res.set_content("{\"error\":" + JsonString(s.message()) + "}", "application/json");
 }
 
 // The pages' wake-up: notify() is called under the hub's lock, so it only flips a flag.
