@@ -3,7 +3,7 @@
 // SubmitCampaignRequest, and each message that parses goes through what the daemon does with
 // it: WithDefaults + ValidateJobSpec, MakePreset + ExpandCampaign. The contract checked:
 // every input is either refused with a message that starts by naming the field (or the
-// campaign) or accepted, and then every resulting job validates again and is unchanged by a
+// campaign), an INVALID_ARGUMENT carrying its field violations as data, or accepted, and then every resulting job validates again and is unchanged by a
 // second WithDefaults. A broken contract aborts (a crash for libFuzzer); so do the
 // sanitizers' findings.
 #include <google/protobuf/util/json_util.h>
@@ -41,6 +41,14 @@ bool NamesAField(const std::string& m) {
 void CheckRefusal(const Status& st, const char* where) {
   if (st.message().empty()) Broken(where, "refused without a message");
   if (!NamesAField(st.message())) Broken(where, "refusal names no field: " + st.message());
+  // Errors as data: every INVALID_ARGUMENT of these parsers carries its field violations,
+  // each with a field and a description (the rpc layer sends them as a google.rpc.BadRequest).
+  if (st.code() == triax::StatusCode::kInvalidArgument) {
+    if (st.violations().empty()) Broken(where, "refusal carries no violation: " + st.message());
+    for (const auto& v : st.violations())
+      if (v.field.empty() || v.description.empty())
+        Broken(where, "a violation without field or description: " + st.message());
+  }
 }
 
 void CheckAccepted(const v1::JobSpec& job, const char* where) {
