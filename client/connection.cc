@@ -208,22 +208,38 @@ grpc::Status Pick(const std::string& prefix, const std::vector<std::string>& fou
 
 }  // namespace
 
-grpc::Status ResolveJobId(const RemoteOptions& o, std::string* id) {
-  if (id->empty() || IsWholeId(*id, 'j')) return grpc::Status::OK;
-  auto stub = MakeStub(o);
-  std::vector<std::string> all;
+// Every id a paged List rpc returns: `call` makes the request for one page token, appends
+// that page's ids and sets the next token.
+template <typename Call>
+grpc::Status AllIds(const RemoteOptions& o, Call call, std::vector<std::string>* all) {
   std::string token;
   do {
     grpc::ClientContext ctx;
     PrepareContext(&ctx, o);
-    v1::ListJobsRequest req;
-    req.set_page_size(1000);
-    req.set_page_token(token);
-    v1::ListJobsResponse resp;
-    if (grpc::Status st = stub->ListJobs(&ctx, req, &resp); !st.ok()) return st;
-    for (const v1::Job& j : resp.jobs()) all.push_back(j.id());
-    token = resp.next_page_token();
+    if (grpc::Status st = call(&ctx, token, all, &token); !st.ok()) return st;
   } while (!token.empty());
+  return grpc::Status::OK;
+}
+
+grpc::Status ResolveJobId(const RemoteOptions& o, std::string* id) {
+  if (id->empty() || IsWholeId(*id, 'j')) return grpc::Status::OK;
+  auto stub = MakeStub(o);
+  std::vector<std::string> all;
+  const grpc::Status st = AllIds(
+      o,
+      [&](grpc::ClientContext* ctx, const std::string& page, std::vector<std::string>* out,
+          std::string* next) {
+        v1::ListJobsRequest req;
+        req.set_page_size(1000);
+        req.set_page_token(page);
+        v1::ListJobsResponse resp;
+        grpc::Status s = stub->ListJobs(ctx, req, &resp);
+        for (const v1::Job& j : resp.jobs()) out->push_back(j.id());
+        *next = resp.next_page_token();
+        return s;
+      },
+      &all);
+  if (!st.ok()) return st;
   return Pick(*id, Matching(all, *id, 'j'), "job", id);
 }
 
@@ -231,18 +247,21 @@ grpc::Status ResolveCampaignId(const RemoteOptions& o, std::string* id) {
   if (id->empty() || IsWholeId(*id, 'c')) return grpc::Status::OK;
   auto stub = MakeStub(o);
   std::vector<std::string> all;
-  std::string token;
-  do {
-    grpc::ClientContext ctx;
-    PrepareContext(&ctx, o);
-    v1::ListCampaignsRequest req;
-    req.set_page_size(1000);
-    req.set_page_token(token);
-    v1::ListCampaignsResponse resp;
-    if (grpc::Status st = stub->ListCampaigns(&ctx, req, &resp); !st.ok()) return st;
-    for (const v1::Campaign& c : resp.campaigns()) all.push_back(c.id());
-    token = resp.next_page_token();
-  } while (!token.empty());
+  const grpc::Status st = AllIds(
+      o,
+      [&](grpc::ClientContext* ctx, const std::string& page, std::vector<std::string>* out,
+          std::string* next) {
+        v1::ListCampaignsRequest req;
+        req.set_page_size(1000);
+        req.set_page_token(page);
+        v1::ListCampaignsResponse resp;
+        grpc::Status s = stub->ListCampaigns(ctx, req, &resp);
+        for (const v1::Campaign& c : resp.campaigns()) out->push_back(c.id());
+        *next = resp.next_page_token();
+        return s;
+      },
+      &all);
+  if (!st.ok()) return st;
   return Pick(*id, Matching(all, *id, 'c'), "campaign", id);
 }
 

@@ -180,6 +180,17 @@ struct LawOutput {
   double stiffness = 0.0;  // one-step stiffness k + c/dt [N/m] (kStiffness only: the walls')
 };
 
+// A normal law's result composed with the tangential spring of stiffness k_t [N/m].
+[[gnu::always_inline]] inline LawOutput WithTangential(const LawInput& in, const NormalForce& nf,
+                                                       double k_t, double dt) {
+  LawOutput o;
+  o.f = TangentialCoulomb(in.nx, in.ny, in.nz, in.vrx, in.vry, in.vrz, in.spin_n, in.tan_phi, nf,
+                          k_t, in.ftx, in.fty, in.ftz, dt);
+  o.f_n = nf.f_n;
+  o.e_damp = nf.e_damp;
+  return o;
+}
+
 // SPEC §2's law with the dashpot's onset correction.
 struct LinearLaw {
   static constexpr bool kUsesRadius = false;
@@ -189,11 +200,7 @@ struct LinearLaw {
     const double scale =
         OnsetDampingScale(in.fn, in.ftx, in.fty, in.ftz, in.delta, in.vn_now, dt);
     const NormalForce nf = LinearNormal(k_n, in.c * scale, in.delta, in.vn_now, dt);
-    LawOutput o;
-    o.f = TangentialCoulomb(in.nx, in.ny, in.nz, in.vrx, in.vry, in.vrz, in.spin_n, in.tan_phi,
-                            nf, k_t, in.ftx, in.fty, in.ftz, dt);
-    o.f_n = nf.f_n;
-    o.e_damp = nf.e_damp;
+    LawOutput o = WithTangential(in, nf, k_t, dt);
     if constexpr (kStiffness) {
       const double k1 = k_n + in.c / dt;  // the onset correction of the first step left out
       o.stiffness = dt > 0.0 ? k1 : k_n;
@@ -213,11 +220,7 @@ struct HertzLaw {
     const double k_h = 4.0 / 3.0 * e_star * std::sqrt(in.r_eff);
     const NormalForce nf = HertzNormal(k_h, in.c, in.delta, in.vn_now, dt);
     const double k_t = 8.0 * g_star * sqrt_rd;
-    LawOutput o;
-    o.f = TangentialCoulomb(in.nx, in.ny, in.nz, in.vrx, in.vry, in.vrz, in.spin_n, in.tan_phi,
-                            nf, k_t, in.ftx, in.fty, in.ftz, dt);
-    o.f_n = nf.f_n;
-    o.e_damp = nf.e_damp;
+    LawOutput o = WithTangential(in, nf, k_t, dt);
     if constexpr (kStiffness) {
       const double k_tangent = 2.0 * e_star * sqrt_rd;  // dF/d(delta) = 2 E* sqrt(R* delta)
       const double c = in.c * std::sqrt(std::sqrt(in.delta));
