@@ -1,16 +1,16 @@
 // `triax campaign submit|list|show|cancel|watch` (campaigns are stored objects in the daemon).
+#include <fcntl.h>
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
-#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cctype>
 #include <cerrno>
-#include <cstring>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -480,8 +480,8 @@ int RunCampaignExport(const RemoteOptions& o, const std::string& id, const std::
     // stale one is made 0600 before anything is written to it.
     const std::string tmp = output + ".tmp";
     {
-      const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW,
-                            0600);
+      const int fd =
+          ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0600);
       bool ok = fd >= 0 && ::fchmod(fd, 0600) == 0;
       for (size_t done = 0; ok && done < text.size();) {
         const ssize_t n = ::write(fd, text.data() + done, text.size() - done);

@@ -28,10 +28,10 @@ bool IsUnreachable(const grpc::Status& s) {
   if (s.error_code() != grpc::StatusCode::UNAVAILABLE) return false;
   // gRPC's own connection failures, not the daemon's UNAVAILABLE answers ("shutting down").
   const std::string& m = s.error_message();
-  for (const char* p : {"failed to connect", "Failed to connect", "Connection refused",
-                        "DNS resolution failed", "connections to all backends failing",
-                        "Socket closed", "Connection reset", "Name or service not known",
-                        "No route to host"})
+  for (const char* p :
+       {"failed to connect", "Failed to connect", "Connection refused", "DNS resolution failed",
+        "connections to all backends failing", "Socket closed", "Connection reset",
+        "Name or service not known", "No route to host"})
     if (m.find(p) != std::string::npos) return true;
   return false;
 }

@@ -2,6 +2,7 @@
 // first (as kubectl and git log); --limit N keeps the N newest. The table fits the terminal
 // ($COLUMNS, else its width, else 80 columns): the name takes what is left and is cut with
 // "…"; P_c in kPa. --json prints every field, in the same order (newest first).
+#include <fmt/format.h>
 #include <grpcpp/grpcpp.h>
 #include <unistd.h>
 
@@ -10,8 +11,6 @@
 #include <cstdio>
 #include <iostream>
 #include <vector>
-
-#include <fmt/format.h>
 
 #include "client/remote.h"
 #include "client/report/print.h"

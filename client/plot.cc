@@ -25,8 +25,8 @@ int RunPlot(const RemoteOptions& o, const PlotArgs& a) {
   int num_shear = 0;
   for (const v1::Sample& x : samples.samples()) num_shear += x.phase() == v1::PHASE_SHEAR;
   if (num_shear == 0)
-    std::cerr << "triax: job " << a.id << " has no shear samples yet ("
-              << samples.samples_size() << " compaction samples, " << StateName(job.state())
+    std::cerr << "triax: job " << a.id << " has no shear samples yet (" << samples.samples_size()
+              << " compaction samples, " << StateName(job.state())
               << "): the shear panels are empty, the stress path drawn as it is\n";
   auto script = JobPlotScript(job, samples, a.output);
   if (!script.ok()) {

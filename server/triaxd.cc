@@ -269,8 +269,9 @@ int main(int argc, char** argv) {
         return 1;
       }
       auto archive = triax::server::ParseCampaignArchive(text);
-      auto sum = archive.ok() ? triax::server::ImportCampaignArchive(store->get(), runner, *archive, bounds)
-                              : triax::Result<triax::server::ImportSummary>(archive.status());
+      auto sum = archive.ok()
+                     ? triax::server::ImportCampaignArchive(store->get(), runner, *archive, bounds)
+                     : triax::Result<triax::server::ImportSummary>(archive.status());
       if (!sum.ok()) {
         std::cerr << "triaxd: " << f << ": " << sum.status().ToString() << "\n";
         return 1;

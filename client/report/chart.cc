@@ -194,7 +194,7 @@ Status Panel(const v1::AnalysisReport& report, const v1::AnalysisChart& c, const
   const bool lines =
       c.style() == v1::CHART_STYLE_LINES || c.style() == v1::CHART_STYLE_LINES_POINTS;
   double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo;  // the panel's x range
-  double y_lo = x_lo, y_hi = -x_lo;                                      // and y range
+  double y_lo = x_lo, y_hi = -x_lo;                                     // and y range
   auto valid = [&](std::optional<double> x, std::optional<double> y) {
     const bool ok = x && y && (!c.x_log() || *x > 0) && (!c.y_log() || *y > 0);
     if (ok) x_lo = std::min(x_lo, *x), x_hi = std::max(x_hi, *x);

@@ -37,8 +37,8 @@ Result<std::string> JobPlotScript(const v1::Job& job, const v1::GetSamplesRespon
         "unset label 1\nset autoscale\n",
         GnuplotQuote(why));
   };
-  const std::string no_shear = samples.samples_size() == 0 ? "no samples yet"
-                                                           : "no shear samples yet";
+  const std::string no_shear =
+      samples.samples_size() == 0 ? "no samples yet" : "no shear samples yet";
   g << "$shear << EOD\n";
   for (const v1::Sample& s : samples.samples()) {
     if (s.phase() != v1::PHASE_SHEAR) continue;

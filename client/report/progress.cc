@@ -36,10 +36,10 @@ std::string ProgressTracker::Line(int width) const {
   } else if (any) {
     // Compaction: what it is waiting for, p against P_c and u_F against its gate (eps_ax
     // and eps_V of a box still shrinking from its cloud say nothing to the reader).
-    fields.insert(fields.begin() + 1, fmt::format("p={:.4g}/{:.4g}kPa", last.p_pa() / 1e3,
-                                                  est_.pc_pa() / 1e3));
-    fields.insert(fields.begin() + 2, fmt::format("u_F={:.2g}/{:.2g}", last.unbalanced(),
-                                                  est_.unbalanced_max()));
+    fields.insert(fields.begin() + 1,
+                  fmt::format("p={:.4g}/{:.4g}kPa", last.p_pa() / 1e3, est_.pc_pa() / 1e3));
+    fields.insert(fields.begin() + 2,
+                  fmt::format("u_F={:.2g}/{:.2g}", last.unbalanced(), est_.unbalanced_max()));
     fields.push_back(fmt::format("e={:.4f}", last.e()));
   }
   constexpr int kMinBar = 10, kMaxBar = 40;

@@ -5,8 +5,8 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <condition_variable>
+#include <cstdlib>
 #include <map>
 #include <mutex>
 #include <set>
@@ -290,7 +290,7 @@ Status HttpServer::Start() {
   const int threads = std::max(2, opt_.max_connections);
   srv_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   srv_->set_write_timeout(5, 0);  // a tab that stops reading is dropped after 5 s
-  srv_->set_read_timeout(5, 0);  // a read that waits longer ends the connection
+  srv_->set_read_timeout(5, 0);   // a read that waits longer ends the connection
   // The body limit: the pre-routing handler refuses a larger Content-Length before the
   // body is read; this is cpp-httplib's own backstop (it reads and discards past it).
   srv_->set_payload_max_length(kMaxBodyBytes);
@@ -332,11 +332,10 @@ void HttpServer::Routes() {
       const std::string len = req.get_header_value("Content-Length");
       char* end = nullptr;
       const unsigned long long n = std::strtoull(len.c_str(), &end, 10);
-      if (req.has_header("Transfer-Encoding") || len.empty() || *end != '\0' ||
-          n > kMaxBodyBytes) {
-        Error(res, Status(StatusCode::kInvalidArgument,
-                          "a request body is at most " + std::to_string(kMaxBodyBytes) +
-                              " bytes (and not chunked)"));
+      if (req.has_header("Transfer-Encoding") || len.empty() || *end != '\0' || n > kMaxBodyBytes) {
+        Error(res, Status(StatusCode::kInvalidArgument, "a request body is at most " +
+                                                            std::to_string(kMaxBodyBytes) +
+                                                            " bytes (and not chunked)"));
         res.status = 413;
         res.set_header("Connection", "close");
         return httplib::Server::HandlerResponse::Handled;
@@ -471,20 +470,20 @@ void HttpServer::Routes() {
   auto sse_headers = [](httplib::Response& res) { res.set_header("X-Accel-Buffering", "no"); };
   const int max_streams = std::max(1, std::max(2, opt_.max_connections) - kReservedThreads);
   auto streams = streams_;
-  s.Get("/api/events/jobs", [this, sse_headers, streams, max_streams](const httplib::Request&,
-                                                                      httplib::Response& res) {
-    auto slot = TakeStreamSlot(streams, max_streams, res);
-    if (!slot) return;
-    sse_headers(res);
-    auto stopping = stopping_;
-    JobService* jobs = jobs_;
-    res.set_chunked_content_provider("text/event-stream",
-                                     [jobs, stopping, slot](size_t, httplib::DataSink& sink) {
-                                       JobsFeed feed(jobs, stopping);
-                                       feed.Run(sink);
-                                       return false;  // the feed ends with the connection
-                                     });
-  });
+  s.Get("/api/events/jobs",
+        [this, sse_headers, streams, max_streams](const httplib::Request&, httplib::Response& res) {
+          auto slot = TakeStreamSlot(streams, max_streams, res);
+          if (!slot) return;
+          sse_headers(res);
+          auto stopping = stopping_;
+          JobService* jobs = jobs_;
+          res.set_chunked_content_provider("text/event-stream",
+                                           [jobs, stopping, slot](size_t, httplib::DataSink& sink) {
+                                             JobsFeed feed(jobs, stopping);
+                                             feed.Run(sink);
+                                             return false;  // the feed ends with the connection
+                                           });
+        });
   s.Get(R"(/api/jobs/([A-Za-z0-9_.-]+)/events)",
         [this, sse_headers, streams, max_streams](const httplib::Request& req,
                                                   httplib::Response& res) {

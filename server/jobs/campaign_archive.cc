@@ -68,9 +68,9 @@ void CheckResult(const v1::JobResult& r, const std::string& at, std::vector<std:
   CheckFinite(r, at, bad);
   if (r.steps() < 0) bad->push_back(at + "steps: is negative");
   if (r.wall_time_s() < 0) bad->push_back(at + "wall_time_s: is negative");
-  for (const auto& [name, ph] : {std::pair<const char*, const v1::PhaseSummary*>{
-                                     "compaction", &r.compaction()},
-                                 {"shear", &r.shear()}}) {
+  for (const auto& [name, ph] :
+       {std::pair<const char*, const v1::PhaseSummary*>{"compaction", &r.compaction()},
+        {"shear", &r.shear()}}) {
     if (ph->steps() < 0 || ph->wall_time_s() < 0 || ph->simulated_time_s() < 0)
       bad->push_back(at + name + ": a negative count or time");
   }
@@ -158,9 +158,9 @@ Result<ImportSummary> ImportCampaignArchive(Store* store, const RunnerFns& runne
         if (!r.ok()) bad.push_back(at + "job.spec: " + r.status().message());
       }
       if (!v1::FailureReason_IsValid(j.failure_reason()))
-        bad.push_back(at + "job.failure_reason: " +
-                      std::to_string(static_cast<int>(j.failure_reason())) +
-                      " is not a FailureReason");
+        bad.push_back(
+            at + "job.failure_reason: " + std::to_string(static_cast<int>(j.failure_reason())) +
+            " is not a FailureReason");
       if (j.error().size() > kMaxErrorBytes)
         bad.push_back(at + "job.error: " + std::to_string(j.error().size()) + " bytes exceed " +
                       std::to_string(kMaxErrorBytes));

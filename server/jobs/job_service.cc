@@ -358,8 +358,7 @@ Result<bool> JobService::CancelUnfinished(const std::string& id) {
 }
 
 Result<v1::JobSpec> JobService::Resolve(const v1::JobSpec& in, const std::string& campaign_id) {
-  return ResolveJobSpec(runner_, JobBounds{opt_.threads_per_job, opt_.max_clumps}, in,
-                        campaign_id);
+  return ResolveJobSpec(runner_, JobBounds{opt_.threads_per_job, opt_.max_clumps}, in, campaign_id);
 }
 
 Result<std::string> JobService::Enqueue(const v1::JobSpec& spec) {

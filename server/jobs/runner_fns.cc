@@ -13,7 +13,7 @@ RunnerFns ProtocolRunner() {
     return protocol::RunTriaxialTest(s, cb, st);
   };
   f.resume = [](const std::string& ck, const v1::JobSpec& spec, const protocol::RunCallbacks& cb,
-                 std::stop_token st) { return protocol::ResumeTriaxialTest(ck, cb, st, &spec); };
+                std::stop_token st) { return protocol::ResumeTriaxialTest(ck, cb, st, &spec); };
   return f;
 }
 

@@ -231,8 +231,7 @@ std::string LegacyCheckpointBinding(const std::string& job_id, const std::string
 // copied to another job no longer matches, and without the key no binding can be made for
 // a row edited in the database.
 std::string CheckpointMac(const std::string& key, const std::string& job_id,
-                          const std::string& spec_blob, int64_t next_seq,
-                          const std::string& data) {
+                          const std::string& spec_blob, int64_t next_seq, const std::string& data) {
   EVP_MAC* mac = EVP_MAC_fetch(nullptr, "HMAC", nullptr);
   EVP_MAC_CTX* ctx = mac ? EVP_MAC_CTX_new(mac) : nullptr;
   char digest[] = "SHA256";
@@ -278,9 +277,10 @@ Result<std::string> LoadOrCreateKey(const std::string& path) {
     if (fd >= 0) {
       struct stat st {};
       if (::fstat(fd, &st) == 0 && (st.st_mode & 077) != 0)
-        spdlog::warn("store: checkpoint key {} is readable by group or others (mode {:04o}): "
-                     "chmod 600 it",
-                     path, st.st_mode & 07777);
+        spdlog::warn(
+            "store: checkpoint key {} is readable by group or others (mode {:04o}): "
+            "chmod 600 it",
+            path, st.st_mode & 07777);
       char buf[64];
       ssize_t n = ::read(fd, buf, sizeof buf);
       ::close(fd);
@@ -299,8 +299,8 @@ Result<std::string> LoadOrCreateKey(const std::string& path) {
       if (errno == EEXIST) continue;  // made meanwhile: read it
       return Status::Unavailable("cannot create the checkpoint key " + path);
     }
-    const bool ok = ::write(w, key, sizeof key) == static_cast<ssize_t>(sizeof key) &&
-                    ::fsync(w) == 0;
+    const bool ok =
+        ::write(w, key, sizeof key) == static_cast<ssize_t>(sizeof key) && ::fsync(w) == 0;
     ::close(w);
     if (!ok) {
       ::unlink(path.c_str());
@@ -500,8 +500,9 @@ Status SqliteStore::BindCheckpoints() {
   int rc;
   while ((rc = sqlite3_step(q)) == SQLITE_ROW) {
     const std::string id = Text(q, 1);
-    rows.emplace_back(sqlite3_column_int64(q, 0), id,
-                      LegacyCheckpointBinding(id, Blob(q, 2), sqlite3_column_int64(q, 3), Blob(q, 4)));
+    rows.emplace_back(
+        sqlite3_column_int64(q, 0), id,
+        LegacyCheckpointBinding(id, Blob(q, 2), sqlite3_column_int64(q, 3), Blob(q, 4)));
   }
   sqlite3_finalize(q);
   if (rc != SQLITE_DONE) return Error("read checkpoints");
@@ -567,9 +568,10 @@ Status SqliteStore::MacCheckpoints() {
     TRIAX_RETURN_IF_ERROR(Exec(sql.c_str()));
   }
   if (!drop.empty())
-    spdlog::warn("store: {} checkpoint(s) whose binding did not hold were dropped (their jobs "
-                 "restart)",
-                 drop.size());
+    spdlog::warn(
+        "store: {} checkpoint(s) whose binding did not hold were dropped (their jobs "
+        "restart)",
+        drop.size());
   return Status::Ok();
 }
 

@@ -73,7 +73,7 @@ class SqliteStore final : public Store {
  private:
   explicit SqliteStore(sqlite3* db) : db_(db) {}
   Status Migrate();
-  Status AddSampleColumnsV8();  // migration 8: the samples' new columns, those missing
+  Status AddSampleColumnsV8();             // migration 8: the samples' new columns, those missing
   Status BindCheckpoints();                // migration 4; REQUIRES: mu_ held (or in Open)
   Status MacCheckpoints();                 // migration 7; REQUIRES: mu_ held (or in Open)
   Status Exec(const char* sql);            // REQUIRES: mu_ held (or in Open)

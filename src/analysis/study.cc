@@ -258,8 +258,8 @@ Result<const StudyJob*> Reference(const std::vector<StudyJob>& jobs, const std::
             fmt::format("reference_job_id: job {} is {}, not COMPLETED", id, StateText(j.job)));
       if (std::string f = v1::FirstNonFiniteField(j.job.result()); !f.empty())
         return Status::FailedPrecondition(fmt::format(
-            "reference_job_id: job {} has a non-finite result ({}): it cannot be a reference",
-            id, f));
+            "reference_job_id: job {} has a non-finite result ({}): it cannot be a reference", id,
+            f));
       return &j;
     }
     return Status::InvalidField("reference_job_id",
@@ -270,9 +270,9 @@ Result<const StudyJob*> Reference(const std::vector<StudyJob>& jobs, const std::
     return Status::FailedPrecondition(
         "reference: the campaign has no completed job to compare with");
   if (std::string f = v1::FirstNonFiniteField(ref->job.result()); !f.empty())
-    return Status::FailedPrecondition(fmt::format(
-        "reference: job {} has a non-finite result ({}): it cannot be a reference",
-        ref->job.id(), f));
+    return Status::FailedPrecondition(
+        fmt::format("reference: job {} has a non-finite result ({}): it cannot be a reference",
+                    ref->job.id(), f));
   return ref;
 }
 
@@ -1454,39 +1454,50 @@ Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
   if (req.campaign_id().size() > 64)
     return Status::InvalidField("campaign_id", "longer than 64 characters");
   if (!v1::AnalysisKind_IsValid(req.kind()) || req.kind() == v1::ANALYSIS_KIND_UNSPECIFIED)
-    return Status::InvalidField("kind", fmt::format("{} is not one of compaction, csl, rattlers, rve, speed-accuracy, stability",
-        static_cast<int>(req.kind())));
+    return Status::InvalidField(
+        "kind",
+        fmt::format("{} is not one of compaction, csl, rattlers, rve, speed-accuracy, stability",
+                    static_cast<int>(req.kind())));
   if (!(req.grid_step() >= 0.0) || !std::isfinite(req.grid_step()))
     return Status::InvalidField("grid_step", fmt::format("{} is not >= 0", req.grid_step()));
   if (!(req.grid_eps_max() >= 0.0) || !std::isfinite(req.grid_eps_max()))
     return Status::InvalidField("grid_eps_max", fmt::format("{} is not >= 0", req.grid_eps_max()));
   if (!(req.split_pressure_pa() >= 0.0) || !std::isfinite(req.split_pressure_pa()))
-    return Status::InvalidField("split_pressure_pa", fmt::format("{} is not >= 0", req.split_pressure_pa()));
+    return Status::InvalidField("split_pressure_pa",
+                                fmt::format("{} is not >= 0", req.split_pressure_pa()));
   if (req.max_curve_points() < 0)
-    return Status::InvalidField("max_curve_points", fmt::format("{} is negative", req.max_curve_points()));
+    return Status::InvalidField("max_curve_points",
+                                fmt::format("{} is negative", req.max_curve_points()));
   if (req.more_campaign_ids_size() > 16)
-    return Status::InvalidField("more_campaign_ids", fmt::format("{} campaigns, at most 16", req.more_campaign_ids_size()));
+    return Status::InvalidField(
+        "more_campaign_ids", fmt::format("{} campaigns, at most 16", req.more_campaign_ids_size()));
   for (int i = 0; i < req.more_campaign_ids_size(); ++i) {
     const std::string& c = req.more_campaign_ids(i);
     if (c.empty() || c.size() > 64)
-      return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i), "empty or longer than 64 characters");
+      return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i),
+                                  "empty or longer than 64 characters");
     if (c == req.campaign_id())
-      return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i), fmt::format("{} is campaign_id", c));
+      return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i),
+                                  fmt::format("{} is campaign_id", c));
     for (int k = 0; k < i; ++k)
       if (req.more_campaign_ids(k) == c)
-        return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i), fmt::format("{} repeats more_campaign_ids[{}]", c, k));
+        return Status::InvalidField(fmt::format("more_campaign_ids[{}]", i),
+                                    fmt::format("{} repeats more_campaign_ids[{}]", c, k));
   }
   constexpr int kMaxJobIds = 10000;
   if (req.job_ids_size() > kMaxJobIds)
-    return Status::InvalidField("job_ids", fmt::format("{} jobs, at most {}", req.job_ids_size(), kMaxJobIds));
+    return Status::InvalidField("job_ids",
+                                fmt::format("{} jobs, at most {}", req.job_ids_size(), kMaxJobIds));
   {
     std::set<std::string> seen;
     for (int i = 0; i < req.job_ids_size(); ++i) {
       const std::string& j = req.job_ids(i);
       if (j.empty() || j.size() > 64)
-        return Status::InvalidField(fmt::format("job_ids[{}]", i), "empty or longer than 64 characters");
+        return Status::InvalidField(fmt::format("job_ids[{}]", i),
+                                    "empty or longer than 64 characters");
       if (!seen.insert(j).second)
-        return Status::InvalidField(fmt::format("job_ids[{}]", i), fmt::format("{} is repeated", j));
+        return Status::InvalidField(fmt::format("job_ids[{}]", i),
+                                    fmt::format("{} is repeated", j));
     }
   }
   if (req.reference_job_id().size() > 64)
@@ -1495,7 +1506,7 @@ Status ValidateAnalyzeRequest(const v1::AnalyzeRequest& req) {
       req.kind() == v1::ANALYSIS_KIND_RVE || req.kind() == v1::ANALYSIS_KIND_SPEED_ACCURACY;
   if (!req.reference_job_id().empty() && !uses_reference)
     return Status::InvalidField("reference_job_id", fmt::format("the {} analysis has no reference",
-                                               AnalysisKindName(req.kind())));
+                                                                AnalysisKindName(req.kind())));
   return Status::Ok();
 }
 
@@ -1527,7 +1538,8 @@ Result<v1::AnalysisReport> Analyze(const v1::AnalyzeRequest& req,
         size_t here = 0;
         for (const v1::Sample& s : j.samples) {
           if (std::string f = v1::FirstNonFiniteField(s); !f.empty()) {
-            if (here++ == 0) where.push_back(fmt::format("{} (seq {}: {})", j.job.id(), s.seq(), f));
+            if (here++ == 0)
+              where.push_back(fmt::format("{} (seq {}: {})", j.job.id(), s.seq(), f));
             continue;
           }
           c.samples.push_back(s);

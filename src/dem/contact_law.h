@@ -63,9 +63,8 @@ struct NormalForce {
 };
 
 // The dashpot and the clamp, for an elastic force and a damping constant c [N s/m].
-[[gnu::always_inline]] inline NormalForce DampedNormal(double f_elastic, double c,
-                                                       double e_elastic, double vn_now,
-                                                       double dt) {
+[[gnu::always_inline]] inline NormalForce DampedNormal(double f_elastic, double c, double e_elastic,
+                                                       double vn_now, double dt) {
   const double delta_dot = -vn_now;
   double f_n = f_elastic + c * delta_dot;
   f_n = f_n < 0.0 ? 0.0 : f_n;
@@ -98,10 +97,12 @@ struct ContactForce {
 
 // ft* [N]: the history before this step; k_t [N/m] > 0 for the energies to be booked.
 // tan_phi == 0 (the study's walls): no tangential force at all, the history cleared.
-[[gnu::always_inline]] inline ContactForce TangentialCoulomb(
-    double nx, double ny, double nz, double vrx, double vry, double vrz, double spin_n,
-    double tan_phi, const NormalForce& nf, double k_t, double ftx0, double fty0, double ftz0,
-    double dt) {
+[[gnu::always_inline]] inline ContactForce TangentialCoulomb(double nx, double ny, double nz,
+                                                             double vrx, double vry, double vrz,
+                                                             double spin_n, double tan_phi,
+                                                             const NormalForce& nf, double k_t,
+                                                             double ftx0, double fty0, double ftz0,
+                                                             double dt) {
   const double f_n = nf.f_n;
   const double vn = (vrx * nx + vry * ny) + vrz * nz;
   // Turn the history into the tangent plane, keeping its magnitude.
@@ -162,21 +163,21 @@ struct ContactForce {
 
 // One contact as a law sees it: a lane of a PairBlock (pair_kernel.h) or a wall contact.
 struct LawInput {
-  double nx, ny, nz;        // unit normal, from B to A
-  double delta;             // overlap [m], > 0
-  double r_eff;             // R* [m] (read only by laws with kUsesRadius)
-  double vrx, vry, vrz;     // relative velocity of A's contact point at the half step [m/s]
-  double vn_now;            // normal relative velocity predicted at the force's time [m/s]
-  double spin_n;            // mean spin of the two bodies along n [rad/s]
-  double tan_phi;           // Coulomb coefficient of the pair
-  double c;                 // the pair's damping constant (history)
-  double fn, ftx, fty, ftz; // normal force and tangential history at the last step [N]
+  double nx, ny, nz;         // unit normal, from B to A
+  double delta;              // overlap [m], > 0
+  double r_eff;              // R* [m] (read only by laws with kUsesRadius)
+  double vrx, vry, vrz;      // relative velocity of A's contact point at the half step [m/s]
+  double vn_now;             // normal relative velocity predicted at the force's time [m/s]
+  double spin_n;             // mean spin of the two bodies along n [rad/s]
+  double tan_phi;            // Coulomb coefficient of the pair
+  double c;                  // the pair's damping constant (history)
+  double fn, ftx, fty, ftz;  // normal force and tangential history at the last step [N]
 };
 
 struct LawOutput {
   ContactForce f;
-  double f_n = 0.0;     // [N], the history's new normal force
-  double e_damp = 0.0;  // [J]
+  double f_n = 0.0;        // [N], the history's new normal force
+  double e_damp = 0.0;     // [J]
   double stiffness = 0.0;  // one-step stiffness k + c/dt [N/m] (kStiffness only: the walls')
 };
 
@@ -197,8 +198,7 @@ struct LinearLaw {
   double k_n = 0.0, k_t = 0.0;  // [N/m]
   template <bool kStiffness>
   [[gnu::always_inline]] LawOutput Evaluate(const LawInput& in, double dt) const {
-    const double scale =
-        OnsetDampingScale(in.fn, in.ftx, in.fty, in.ftz, in.delta, in.vn_now, dt);
+    const double scale = OnsetDampingScale(in.fn, in.ftx, in.fty, in.ftz, in.delta, in.vn_now, dt);
     const NormalForce nf = LinearNormal(k_n, in.c * scale, in.delta, in.vn_now, dt);
     LawOutput o = WithTangential(in, nf, k_t, dt);
     if constexpr (kStiffness) {
@@ -254,8 +254,9 @@ inline ContactResult EvaluateLinearContact(const Vec3& n, double delta, const Ve
                                            double vn_now, double spin_n, const LawParams& p,
                                            double dt, Vec3& ft) {
   const NormalForce nf = LinearNormal(p.k_n, p.c_n, delta, vn_now, dt);
-  const ContactForce c = TangentialCoulomb(n.x(), n.y(), n.z(), v_rel.x(), v_rel.y(), v_rel.z(),
-                                           spin_n, p.tan_phi, nf, p.k_t, ft.x(), ft.y(), ft.z(), dt);
+  const ContactForce c =
+      TangentialCoulomb(n.x(), n.y(), n.z(), v_rel.x(), v_rel.y(), v_rel.z(), spin_n, p.tan_phi, nf,
+                        p.k_t, ft.x(), ft.y(), ft.z(), dt);
   ft = Vec3(c.ftx, c.fty, c.ftz);
   ContactResult r;
   r.force = Vec3(c.fx, c.fy, c.fz);

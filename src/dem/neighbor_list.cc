@@ -298,11 +298,11 @@ void NeighborList::NearShare(int member, int threads, int64_t& k_begin, int64_t&
 
 size_t NeighborList::MemoryBytes() const {
   auto cap = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  size_t bytes = cap(pairs_) + cap(history_) + cap(wall_pairs_) + cap(wall_history_) + cap(old_pairs_) +
-                 cap(old_history_) + cap(old_wall_pairs_) + cap(old_wall_history_) +
-                 cap(cell_start_) + cap(cell_items_) + cap(cell_sph_) + cap(sph_cell_) +
-                 cap(sph_ref_) + cap(wall_ref_) + cap(near_) + cap(near_ref_) + cap(near_pairs_) +
-                 cap(near_history_);
+  size_t bytes = cap(pairs_) + cap(history_) + cap(wall_pairs_) + cap(wall_history_) +
+                 cap(old_pairs_) + cap(old_history_) + cap(old_wall_pairs_) +
+                 cap(old_wall_history_) + cap(cell_start_) + cap(cell_items_) + cap(cell_sph_) +
+                 cap(sph_cell_) + cap(sph_ref_) + cap(wall_ref_) + cap(near_) + cap(near_ref_) +
+                 cap(near_pairs_) + cap(near_history_);
   for (const auto& v : thread_pairs_) bytes += cap(v);
   for (const auto& v : thread_near_) bytes += cap(v);
   for (const auto& v : thread_wall_pairs_) bytes += cap(v);

@@ -149,7 +149,7 @@ class NeighborList {
   int64_t near_rebuilds_ = 0;
   std::vector<Vec3> near_ref_;  // sphere centres at the last near build
   std::vector<std::vector<int32_t>> thread_near_;
-  void StoreNear();  // near_history_ back into history_
+  void StoreNear();                                        // near_history_ back into history_
   void ScatterNear(std::vector<ContactHistory>& h) const;  // near_history_ into h, if valid
   // Scratch, kept between builds (sized by FitTo in neighbor_list.cc: 1/16 headroom).
   std::vector<SpherePair> old_pairs_;

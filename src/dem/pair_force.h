@@ -34,12 +34,12 @@ namespace triax::dem {
 
 // What the last evaluation added up over all contacts.
 struct ForceTotals {
-  double e_damp_j = 0.0;       // dashpot work this step
-  double e_slip_j = 0.0;       // slip work this step
-  double e_elastic_j = 0.0;    // elastic energy stored now
-  double wall_power_w = 0.0;   // sum of F . v_wall over wall contacts
+  double e_damp_j = 0.0;           // dashpot work this step
+  double e_slip_j = 0.0;           // slip work this step
+  double e_elastic_j = 0.0;        // elastic energy stored now
+  double wall_power_w = 0.0;       // sum of F . v_wall over wall contacts
   double max_overlap_ratio = 0.0;  // largest overlap / smaller radius
-  bool through_wall = false;   // a sphere centre behind a wall plane
+  bool through_wall = false;       // a sphere centre behind a wall plane
 };
 
 class PairForce {
@@ -53,8 +53,8 @@ class PairForce {
   // which Simulation::Step calls in its second-half pass), each wall's force, stiffness and
   // contact count, and totals(). REQUIRES: nl.near_valid(), SetUp for this team and scene.
   void Compute(const ContactModel& model, ParticleData& pd, NeighborList& nl,
-               std::vector<Wall>& walls, ThreadTeam& team, double dt,
-               GeometryPrecision precision, bool reduce);
+               std::vector<Wall>& walls, ThreadTeam& team, double dt, GeometryPrecision precision,
+               bool reduce);
   // Adds the members' buffers of bodies [b_begin, b_end) into pd's, in member order.
   void Reduce(ParticleData& pd, int64_t b_begin, int64_t b_end) const;
 

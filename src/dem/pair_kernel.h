@@ -13,8 +13,9 @@
 // The geometry kernel performs the same IEEE operations in the same order as the Eigen
 // expressions it replaced, and the laws are the inline functions of contact_law.h that a
 // single contact also calls, so a lane and a lone contact agree bit for bit
-// (tests/dem/pair_kernel_test.cc compares them lane by lane). Each kernel is compiled three times, for AVX-512F, AVX2 and the x86-64 baseline
-// (GCC target_clones), and the loader picks the one the CPU runs.
+// (tests/dem/pair_kernel_test.cc compares them lane by lane). Each kernel is compiled three times,
+// for AVX-512F, AVX2 and the x86-64 baseline (GCC target_clones), and the loader picks the one the
+// CPU runs.
 //
 // Thread safety: pure functions on their block.
 #pragma once

@@ -112,12 +112,12 @@ struct TouchingContact {
 };
 
 struct EnergyBalance {
-  double kinetic_j = 0.0;    // translational + rotational
-  double elastic_j = 0.0;    // stored in the contact springs
-  double damping_j = 0.0;    // dissipated by the dashpots since start
-  double slip_j = 0.0;       // dissipated by Coulomb slip since start
-  double wall_work_j = 0.0;  // work done by the walls on the particles since start
-  double initial_j = 0.0;    // kinetic + elastic at Initialize()
+  double kinetic_j = 0.0;       // translational + rotational
+  double elastic_j = 0.0;       // stored in the contact springs
+  double damping_j = 0.0;       // dissipated by the dashpots since start
+  double slip_j = 0.0;          // dissipated by Coulomb slip since start
+  double wall_work_j = 0.0;     // work done by the walls on the particles since start
+  double initial_j = 0.0;       // kinetic + elastic at Initialize()
   double gravity_work_j = 0.0;  // work done by gravity on the particles since start
   // (kinetic + elastic + damping + slip) - (initial + wall_work + gravity_work): zero for
   // exact integration.
@@ -285,7 +285,9 @@ class Simulation {
   // Adds the weight m g of bodies [b_begin, b_end) to their net force (a no-op without
   // gravity), after the contact forces are summed.
   void AddWeights(int64_t b_begin, int64_t b_end);
-  bool has_gravity() const { return gravity_.x() != 0.0 || gravity_.y() != 0.0 || gravity_.z() != 0.0; }
+  bool has_gravity() const {
+    return gravity_.x() != 0.0 || gravity_.y() != 0.0 || gravity_.z() != 0.0;
+  }
   // The history of a contact entering the neighbour list (serial, from the rebuild's merge).
   ContactHistory NewContact(int32_t sphere, int32_t other, bool wall);
   Status CheckHealth();

@@ -234,7 +234,7 @@ class SnapshotCodec {
 
     EngineOptions options;
     Material material;
-    uint8_t precision = 0;  // version 1: double
+    uint8_t precision = 0;        // version 1: double
     Vec3 gravity = Vec3::Zero();  // versions 1 and 2: none
     {
       Reader r(sec[0], 0, sec[0].size());
@@ -342,7 +342,8 @@ class SnapshotCodec {
       r.Vec(nl.wall_history_);
       if (!r.ok() || !r.at_end()) return Status::DataLoss("checkpoint: bad NBRS section");
       if (nl.sph_ref_.size() != static_cast<size_t>(ns) || nl.wall_ref_.size() != s.walls_.size() ||
-          nl.history_.size() != nl.pairs_.size() || nl.wall_history_.size() != nl.wall_pairs_.size())
+          nl.history_.size() != nl.pairs_.size() ||
+          nl.wall_history_.size() != nl.wall_pairs_.size())
         return Status::DataLoss("checkpoint: inconsistent neighbour array lengths");
       for (const auto& p : nl.pairs_)
         if (p.a < 0 || p.a >= ns || p.b < 0 || p.b >= ns || p.body_a != s.pd_.sph_body[p.a] ||

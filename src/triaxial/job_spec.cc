@@ -217,8 +217,8 @@ Status ValidateJobSpec(const v1::JobSpec& s) {
       for (int i = 0; i < z.sizes_size(); ++i)
         c.Range(fmt::format("size.sizes[{}]", i), z.sizes(i), 0.0, 10.0, true, false);
       for (int i = 0; i < z.volume_fractions_size(); ++i) {
-        c.Range(fmt::format("size.volume_fractions[{}]", i), z.volume_fractions(i), 0.0, 1.0,
-                false, false);
+        c.Range(fmt::format("size.volume_fractions[{}]", i), z.volume_fractions(i), 0.0, 1.0, false,
+                false);
         sum += z.volume_fractions(i);
       }
       if (z.volume_fractions_size() > 0 && std::abs(sum - 1.0) > 1e-6)

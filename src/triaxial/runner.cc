@@ -1,9 +1,8 @@
 // The triaxial test of SPEC §3: generation, isotropic compaction, drained shear.
 #include "triaxial/runner.h"
 
-#include <google/protobuf/util/message_differencer.h>
-
 #include <fmt/format.h>
+#include <google/protobuf/util/message_differencer.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -158,7 +157,7 @@ class TestRun {
     Status s = Decode(bytes);
     if (!s.ok()) return Fail(v1::FAILURE_REASON_INTERNAL, "checkpoint unusable: " + s.message());
     if (expected && !google::protobuf::util::MessageDifferencer::Equals(WithDefaults(*expected),
-                                                                       WithDefaults(spec_)))
+                                                                        WithDefaults(spec_)))
       return Fail(v1::FAILURE_REASON_INTERNAL,
                   "checkpoint unusable: it is of another spec than the job's");
     if (stop_.stop_requested()) return Cancelled();  // the caller's checkpoint is this state

@@ -42,9 +42,8 @@ std::string Lower(std::string_view s);
 // An enum value by the flags' rule: its full name or the name without the type's prefix, in
 // any case, '-' for '_' ("hertz-mindlin", "HERTZ_MINDLIN", "CONTACT_MODEL_HERTZ_MINDLIN").
 // Null when none matches; *names then lists the short names (UNSPECIFIED left out).
-const google::protobuf::EnumValueDescriptor* MatchEnumValue(const google::protobuf::EnumDescriptor* e,
-                                                            std::string_view value,
-                                                            std::string* names) {
+const google::protobuf::EnumValueDescriptor* MatchEnumValue(
+    const google::protobuf::EnumDescriptor* e, std::string_view value, std::string* names) {
   std::string want = Lower(value);
   std::replace(want.begin(), want.end(), '-', '_');
   // The type prefix: RESTITUTION_LAW_ of RESTITUTION_LAW_FORCE_END.
@@ -512,8 +511,8 @@ Status WalkStruct(google::protobuf::Struct* st, const std::string& path, bool* c
       if (value.kind_case() == google::protobuf::Value::kListValue) {
         auto* list = value.mutable_list_value();
         for (int i = 0; i < list->values_size(); ++i)
-          TRIAX_RETURN_IF_ERROR(PressureValue(list->mutable_values(i),
-                                              fmt::format("{}[{}]", where, i), changed));
+          TRIAX_RETURN_IF_ERROR(
+              PressureValue(list->mutable_values(i), fmt::format("{}[{}]", where, i), changed));
       } else {
         TRIAX_RETURN_IF_ERROR(PressureValue(&value, where, changed));
       }
@@ -532,8 +531,8 @@ Status WalkPressures(google::protobuf::Value* v, const std::string& path, bool* 
     case google::protobuf::Value::kListValue: {
       auto* list = v->mutable_list_value();
       for (int i = 0; i < list->values_size(); ++i)
-        TRIAX_RETURN_IF_ERROR(WalkPressures(list->mutable_values(i),
-                                            fmt::format("{}[{}]", path, i), changed, big_number));
+        TRIAX_RETURN_IF_ERROR(WalkPressures(list->mutable_values(i), fmt::format("{}[{}]", path, i),
+                                            changed, big_number));
       return Status::Ok();
     }
     case google::protobuf::Value::kNumberValue:
@@ -575,14 +574,18 @@ std::string TrailingComma(const std::string& text) {
   for (char ch : text) {
     if (ch == '\n') ++line;
     if (in_string) {
-      if (escaped) escaped = false;
-      else if (ch == '\\') escaped = true;
-      else if (ch == '"') in_string = false;
+      if (escaped)
+        escaped = false;
+      else if (ch == '\\')
+        escaped = true;
+      else if (ch == '"')
+        in_string = false;
       continue;
     }
     if (std::isspace(static_cast<unsigned char>(ch))) continue;
     if ((ch == '}' || ch == ']') && after_comma)
-      return fmt::format("line {}: a trailing comma before '{}' (JSON allows none)", comma_line, ch);
+      return fmt::format("line {}: a trailing comma before '{}' (JSON allows none)", comma_line,
+                         ch);
     after_comma = ch == ',';
     if (after_comma) comma_line = line;
     if (ch == '"') in_string = true;
@@ -622,8 +625,8 @@ Status WalkSpecValue(google::protobuf::Value* v, const FieldDescriptor* f, const
   if (v->kind_case() == google::protobuf::Value::kListValue && f->is_repeated()) {
     auto* list = v->mutable_list_value();
     for (int i = 0; i < list->values_size(); ++i)
-      TRIAX_RETURN_IF_ERROR(WalkSpecValue(list->mutable_values(i), f,
-                                          fmt::format("{}[{}]", path, i), changed));
+      TRIAX_RETURN_IF_ERROR(
+          WalkSpecValue(list->mutable_values(i), f, fmt::format("{}[{}]", path, i), changed));
     return Status::Ok();
   }
   if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE &&

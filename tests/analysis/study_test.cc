@@ -239,7 +239,8 @@ TEST(StudyCslTest, NonFiniteResultsAndSamplesAreLeftOutWithANote) {
   EXPECT_TRUE(HasNote(*r, "2 of 5 jobs left out")) << r->DebugString();
   EXPECT_TRUE(HasNote(*r, Id(4) + " COMPLETED with a non-finite result.e_crit"));
   EXPECT_TRUE(HasNote(*r, Id(1) + " COMPLETED with a non-finite result.shear.wall_time_s"));
-  EXPECT_TRUE(HasNote(*r, "1 samples with a non-finite number skipped: " + Id(3) + " (seq 1: q_pa)"));
+  EXPECT_TRUE(
+      HasNote(*r, "1 samples with a non-finite number skipped: " + Id(3) + " (seq 1: q_pa)"));
   EXPECT_EQ(Table(*r, "curves").rows_size(), 2);
   for (const auto& f : r->fits()) {
     EXPECT_TRUE(std::isfinite(f.slope()) && std::isfinite(f.intercept())) << f.name();

@@ -57,9 +57,9 @@ TEST(Progress, OneProgressOverTheWholeTestNeverGoingBack) {
   t.Add(Sample(v1::PHASE_COMPACTION, 0, 0, 0, 0));
   EXPECT_EQ(t.progress(), 0);
   t.Add(Sample(v1::PHASE_COMPACTION, 1, 5e4, 0.3, 0));
-  EXPECT_NEAR(t.progress(), kShare * 0.25, 1e-12);      // half the pressure
+  EXPECT_NEAR(t.progress(), kShare * 0.25, 1e-12);        // half the pressure
   EXPECT_NEAR(t.eta_s(), 1.0 * (1 - 0.05) / 0.05, 1e-9);  // the whole test at this rate
-  t.Add(Sample(v1::PHASE_COMPACTION, 2, 1e5, 1.0, 0));  // P_c reached, u_F at its largest
+  t.Add(Sample(v1::PHASE_COMPACTION, 2, 1e5, 1.0, 0));    // P_c reached, u_F at its largest
   EXPECT_NEAR(t.progress(), kShare * 0.5, 1e-12);
   t.Add(Sample(v1::PHASE_COMPACTION, 3, 1e5, 0.1, 0));  // half way to 1e-2 in log
   EXPECT_NEAR(t.progress(), kShare * 0.75, 1e-12);

@@ -1,10 +1,10 @@
 // client/report/table.h: the CLI's tables take their headers from the proto descriptors (a
 // column name is spelled once, in the .proto) and their cells by reflection.
-#include "client/report/print.h"
 #include "client/report/table.h"
 
 #include <gtest/gtest.h>
 
+#include "client/report/print.h"
 #include "triax/v1/triax.pb.h"
 
 namespace triax::client {
@@ -62,7 +62,6 @@ TEST(TableTest, TheTableIsAlignedWithNumbersOnTheRight) {
             "j-0123456789ab  RUNNING        7500  a\\x1b[31mname\n"
             "j-ffffffffffff  QUEUED           30  b\n");
 }
-
 
 // Issue 30 item 9: the bidirectional controls reorder what follows them on a terminal
 // ("job-\u202eboj" shows as "job-job"); they are printed escaped like the C0/C1 controls.

@@ -84,7 +84,7 @@ TEST(GravityTest, AColumnAtRestPutsItsWeightOnTheBottomWall) {
   ASSERT_LT(sim->KineticEnergy(), 1e-10);
   const double bottom = box.NormalForce(2, Side::kLo);
   EXPECT_NEAR(bottom / weight, 1.0, 1e-3) << "bottom wall " << bottom << " N, weight " << weight;
-  EXPECT_EQ(box.NormalForce(2, Side::kHi), 0.0);  // the lid is out of reach
+  EXPECT_EQ(box.NormalForce(2, Side::kHi), 0.0);     // the lid is out of reach
   EXPECT_GT(sim->Contacts().particle_contacts, 48);  // a packed column, not a heap of singles
   // The contact stress closes on the boundary and the weight.
   const Mat3 s = sim->ContactStressSum();
@@ -127,8 +127,8 @@ bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 TEST(GravityTest, ZeroGravityChangesNothingAndACheckpointCarriesIt) {
   Material m = testutil::FixedMaterial(30.0, 0.8, 0.8);
   auto make = [&] {
-    return testutil::MakeGas(27, 0.04, ClumpTemplate::Tetrahedral(), m, EngineOptions{}, 0.3,
-                             50.0, 4);
+    return testutil::MakeGas(27, 0.04, ClumpTemplate::Tetrahedral(), m, EngineOptions{}, 0.3, 50.0,
+                             4);
   };
   auto plain = make(), zero = make();
   zero->set_gravity(Vec3::Zero());
@@ -137,8 +137,7 @@ TEST(GravityTest, ZeroGravityChangesNothingAndACheckpointCarriesIt) {
   ASSERT_TRUE(plain->Step(3000).ok());
   ASSERT_TRUE(zero->Step(3000).ok());
   for (int b = 0; b < plain->num_bodies(); ++b)
-    for (int k = 0; k < 3; ++k)
-      ASSERT_TRUE(SameBits(plain->position(b)[k], zero->position(b)[k]));
+    for (int k = 0; k < 3; ++k) ASSERT_TRUE(SameBits(plain->position(b)[k], zero->position(b)[k]));
   // Under gravity: save, restore, continue; the same as running on.
   auto g = make();
   g->set_gravity(Vec3(0.0, 0.0, -kG));

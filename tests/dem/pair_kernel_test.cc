@@ -85,8 +85,8 @@ BranchyResult BranchyLinear(const Vec3& n, double delta, const Vec3& v_rel, doub
 }
 
 BranchyResult BranchyHertz(const Vec3& n, double delta, double r_eff, const Vec3& v_rel,
-                           double vn_now, double spin_n, double e_star, double g_star,
-                           double c_h, double tan_phi, double dt, Vec3& ft) {
+                           double vn_now, double spin_n, double e_star, double g_star, double c_h,
+                           double tan_phi, double dt, Vec3& ft) {
   BranchyResult r{};
   const double sqrt_rd = std::sqrt(r_eff * delta);
   const double k_h = 4.0 / 3.0 * e_star * std::sqrt(r_eff);
@@ -192,13 +192,13 @@ void CheckKernelsAgainstBranchyLaw(Law law) {
             << "EvaluateLinearContact, lane " << k;
       } else {
         fresh += fn_prev == 0.0;
-        r = BranchyHertz(n, delta, ra * rb / (ra + rb), v_rel, vn_now, spin_n, e_star, g_star,
-                         c, tan_phi, dt, ft);
+        r = BranchyHertz(n, delta, ra * rb / (ra + rb), v_rel, vn_now, spin_n, e_star, g_star, c,
+                         tan_phi, dt, ft);
       }
       sliding += r.e_slip > 0.0;
       frictionless += tan_phi == 0.0;
-      ref[k] = {r.force, arm_a.cross(r.force), arm_b.cross(r.force), ft, r.f_n, r.e_damp,
-                r.e_slip, r.e_el};
+      ref[k] = {r.force, arm_a.cross(r.force), arm_b.cross(r.force), ft, r.f_n, r.e_damp, r.e_slip,
+                r.e_el};
     }
     ContactGeometryKernel(b, lanes);
     if (law == Law::kLinear)

@@ -197,8 +197,8 @@ TEST_F(E2eTest, SubmitWatchCompletedWithResultAndSamplesStored) {
   {  // the table's header: short, to fit 80 columns (client/list.cc)
     std::istringstream header(out.substr(0, out.find('\n')));
     std::vector<std::string> names{std::istream_iterator<std::string>(header), {}};
-    EXPECT_EQ(names, (std::vector<std::string>{"id", "state", "N", "P_c[kPa]", "phase",
-                                               "progress", "eta", "name"}))
+    EXPECT_EQ(names, (std::vector<std::string>{"id", "state", "N", "P_c[kPa]", "phase", "progress",
+                                               "eta", "name"}))
         << out;
     EXPECT_NE(out.find("COMPLETED"), std::string::npos) << out;
     EXPECT_NE(out.find("100.0%"), std::string::npos) << out;
@@ -306,16 +306,19 @@ TEST_F(E2eTest, CliSubmitWatchAndErrors) {
   // --dry-run: the resolved spec (defaults filled in), validated, nothing stored.
   out = Cli("submit --dry-run --clumps 30 --material-contact-model hertz-mindlin", &rc);
   EXPECT_EQ(rc, 0) << out;
-  for (const char* part : {"\"num_clumps\": 30", "\"contact_model\": \"CONTACT_MODEL_HERTZ_MINDLIN\"",
-                           "\"time_step_factor\": 0.3", "\"stop_strain\": 0.8",
-                           "--dry-run: nothing submitted"})
+  for (const char* part :
+       {"\"num_clumps\": 30", "\"contact_model\": \"CONTACT_MODEL_HERTZ_MINDLIN\"",
+        "\"time_step_factor\": 0.3", "\"stop_strain\": 0.8", "--dry-run: nothing submitted"})
     EXPECT_NE(out.find(part), std::string::npos) << part << " in\n" << out;
   out = Cli("submit --dry-run --clumps 0", &rc);
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find("num_clumps: 0 is outside [1, 200000]"), std::string::npos) << out;
   // A file and the flags, one rule: an enum as the flag spells it, no camelCase key, no
   // trailing comma.
-  { std::ofstream(dir_ + "/hertz.json") << R"({"num_clumps": 30, "material": {"contact_model": "hertz-mindlin"}})"; }
+  {
+    std::ofstream(dir_ + "/hertz.json")
+        << R"({"num_clumps": 30, "material": {"contact_model": "hertz-mindlin"}})";
+  }
   out = Cli("submit --dry-run " + dir_ + "/hertz.json", &rc);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_NE(out.find("CONTACT_MODEL_HERTZ_MINDLIN"), std::string::npos) << out;
@@ -480,10 +483,10 @@ TEST_F(E2eTest, TheBrowserViewsJsonIsTheOneConvention) {
 TEST_F(E2eTest, TheBrowserViewRefusesRebindingCrossOriginUrlTokensAndTooManyStreams) {
   // 5: the loopback rule parses the address: a name that starts like one is not.
   int status = 0;
-  auto refused = TriaxdProcess::Start(
-      TRIAXD_PATH, {"--listen", "127.0.0.1:0", "--db", dir_ + "/x.db", "--http-listen",
-                    "127.0.0.1.example.com:0"},
-      dir_ + "/refused.log", &status);
+  auto refused = TriaxdProcess::Start(TRIAXD_PATH,
+                                      {"--listen", "127.0.0.1:0", "--db", dir_ + "/x.db",
+                                       "--http-listen", "127.0.0.1.example.com:0"},
+                                      dir_ + "/refused.log", &status);
   EXPECT_FALSE(refused);
   EXPECT_EQ(status, 2);
   { std::ofstream(dir_ + "/token") << "tok-http\n"; }
@@ -514,18 +517,22 @@ TEST_F(E2eTest, TheBrowserViewRefusesRebindingCrossOriginUrlTokensAndTooManyStre
   EXPECT_NE(h.find(" 303"), std::string::npos) << h;
   EXPECT_NE(h.find("Set-Cookie: triax_token=tok-http"), std::string::npos) << h;
   // 2: a body past the limit is refused before any handler (no 303, no 404).
-  auto big = RunCommand("head -c 2000000 /dev/zero | curl -s -o /dev/null -w '%{http_code}' "
-                        "--max-time 5 --data-binary @- " + base + "/login");
+  auto big = RunCommand(
+      "head -c 2000000 /dev/zero | curl -s -o /dev/null -w '%{http_code}' "
+      "--max-time 5 --data-binary @- " +
+      base + "/login");
   EXPECT_EQ(big.out, "413") << big.out;
   // 3: streams past the cap get 503 at once, and a page and /api/jobs still answer while
   // the others stay open (32 handler threads, 8 kept for pages: 24 streams).
   const std::string auth = "-H 'Authorization: Bearer tok-http' ";
   auto bg = RunCommand("for i in $(seq 30); do curl -sN --max-time 8 " + auth + base +
                        "/api/events/jobs >/dev/null 2>&1 & done; sleep 3; "
-                       "curl -s -o /dev/null -w '%{http_code} ' --max-time 3 " + auth + base +
+                       "curl -s -o /dev/null -w '%{http_code} ' --max-time 3 " +
+                       auth + base +
                        "/api/events/jobs; "
                        "curl -s -o /dev/null -w '%{http_code} %{time_total} ' --max-time 3 " +
-                       auth + base + "/api/jobs; "
+                       auth + base +
+                       "/api/jobs; "
                        "curl -s -o /dev/null -w '%{http_code} %{time_total}' --max-time 3 " +
                        auth + base + "/; wait");
   std::istringstream in(bg.out);
@@ -556,8 +563,8 @@ TEST_F(E2eTest, TheLoopbackViewAnswersOnlyToALoopbackHost) {
   EXPECT_NE(r.out.find(" 421"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("[{"), std::string::npos) << r.out;
   for (const std::string& host : {"localhost:" + port, "127.0.0.1:" + port, "[::1]:" + port}) {
-    r = RunCommand("curl -s -o /dev/null -w '%{http_code}' --max-time 5 -H 'Host: " + host +
-                   "' " + base + "/api/jobs");
+    r = RunCommand("curl -s -o /dev/null -w '%{http_code}' --max-time 5 -H 'Host: " + host + "' " +
+                   base + "/api/jobs");
     EXPECT_EQ(r.out, "200") << host;
   }
 }

@@ -3,9 +3,9 @@
 // SubmitCampaignRequest, and each message that parses goes through what the daemon does with
 // it: WithDefaults + ValidateJobSpec, MakePreset + ExpandCampaign. The contract checked:
 // every input is either refused with a message that starts by naming the field (or the
-// campaign), an INVALID_ARGUMENT carrying its field violations as data, or accepted, and then every resulting job validates again and is unchanged by a
-// second WithDefaults. A broken contract aborts (a crash for libFuzzer); so do the
-// sanitizers' findings.
+// campaign), an INVALID_ARGUMENT carrying its field violations as data, or accepted, and then every
+// resulting job validates again and is unchanged by a second WithDefaults. A broken contract aborts
+// (a crash for libFuzzer); so do the sanitizers' findings.
 #include <google/protobuf/util/json_util.h>
 
 #include <cctype>

@@ -11,10 +11,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <functional>
 #include <mutex>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "client/report/progress.h"
@@ -564,8 +564,7 @@ TEST_F(JobServiceTest, AnotherJobsCheckpointInTheRowIsNotResumed) {
   const v1::JobSpec a_spec = store_->GetJob(a_id)->spec;
   std::vector<v1::Sample> first;
   for (int i = 0; i < 10; ++i) first.push_back(testutil::FakeSample(2, i, fo.samples));
-  ASSERT_TRUE(
-      store_->SaveCheckpoint(b_id, first, {"10|" + a_spec.SerializeAsString(), 10}).ok());
+  ASSERT_TRUE(store_->SaveCheckpoint(b_id, first, {"10|" + a_spec.SerializeAsString(), 10}).ok());
   ASSERT_TRUE(store_->LoadCheckpoint(b_id)->has_value());  // the store takes it as b's
   auto svc = Make(testutil::FakeRunner(fo));
   v1::Job b = WaitFinal(*svc, b_id);
@@ -1305,8 +1304,7 @@ TEST_F(CampaignServiceTest, AHostileArchiveIsRefusedForEveryStoredField) {
        }},
       {"jobs[1].job.result.shear.wall_time_s: not a finite number",
        [&](v1::CampaignArchive* a) {
-         a->mutable_jobs(1)->mutable_job()->mutable_result()->mutable_shear()->set_wall_time_s(
-             inf);
+         a->mutable_jobs(1)->mutable_job()->mutable_result()->mutable_shear()->set_wall_time_s(inf);
        }},
       {"jobs[0].job.result.steps: is negative",
        [](v1::CampaignArchive* a) {
@@ -1326,8 +1324,7 @@ TEST_F(CampaignServiceTest, AHostileArchiveIsRefusedForEveryStoredField) {
        [](v1::CampaignArchive* a) { a->mutable_jobs(1)->mutable_samples(1)->set_time_s(-1); }},
       {"jobs[0].job.failure_reason: 999",
        [](v1::CampaignArchive* a) {
-         a->mutable_jobs(0)->mutable_job()->set_failure_reason(
-             static_cast<v1::FailureReason>(999));
+         a->mutable_jobs(0)->mutable_job()->set_failure_reason(static_cast<v1::FailureReason>(999));
        }},
       {"jobs[0].job.error: 102400 bytes",
        [](v1::CampaignArchive* a) {

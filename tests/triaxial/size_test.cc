@@ -82,8 +82,8 @@ TEST(SizeTest, APolydisperseCloudHasNoOverlapsAndStaysInItsBox) {
   cloud.n = 300;
   cloud.bounding_fraction = 0.25;
   cloud.scales = DrawScales(u, cloud.n, 9);
-  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{},
-                           dem::EngineOptions{}, cloud);
+  auto sim = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, dem::EngineOptions{},
+                           cloud);
   ASSERT_TRUE(sim.ok()) << sim.status().ToString();
   dem::Simulation& s = **sim;
   ASSERT_EQ(s.num_bodies(), 300);
@@ -102,14 +102,14 @@ TEST(SizeTest, APolydisperseCloudHasNoOverlapsAndStaysInItsBox) {
       ASSERT_GE((s.position(a) - s.position(b)).norm(), ra + rb) << a << " " << b;
     }
   }
-  EXPECT_GT(r_max / r_min, 3.0);  // the draws reached both ends
+  EXPECT_GT(r_max / r_min, 3.0);                   // the draws reached both ends
   EXPECT_LT(s.particles().templates.size(), 65u);  // classes, not one template per clump
   ASSERT_TRUE(s.Initialize().ok());
   // The time step is the lightest clump's: the same as a cloud of the smallest size alone.
   CloudSpec mono;
   mono.n = 50;
-  auto small = GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{},
-                             dem::EngineOptions{}, mono);
+  auto small =
+      GenerateCloud(dem::ClumpTemplate::Tetrahedral(), dem::Material{}, dem::EngineOptions{}, mono);
   ASSERT_TRUE(small.ok());
   ASSERT_TRUE((*small)->Initialize().ok());
   EXPECT_EQ(s.dt(), (*small)->dt());  // the smallest class is s = 1 exactly

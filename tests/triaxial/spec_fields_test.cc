@@ -178,10 +178,11 @@ TEST(SampleCsv, ColumnsFromTheDescriptorSeventeenDigitsAndUndefinedEmpty) {
 // and outputs never spell is refused with the fix: a camelCase key (json_name), a trailing
 // comma.
 TEST(SpecFields, JsonFilesFollowTheFlagsRule) {
-  for (const char* spelling : {"hertz-mindlin", "HERTZ_MINDLIN", "Hertz_Mindlin",
-                               "CONTACT_MODEL_HERTZ_MINDLIN"}) {
+  for (const char* spelling :
+       {"hertz-mindlin", "HERTZ_MINDLIN", "Hertz_Mindlin", "CONTACT_MODEL_HERTZ_MINDLIN"}) {
     std::string text = std::string(R"({"num_clumps": 30, "seed": "12", "material":
-        {"contact_model": ")") + spelling + R"(", "restitution_law": "overlap-end"},
+        {"contact_model": ")") +
+                       spelling + R"(", "restitution_law": "overlap-end"},
         "campaign_id": "hertz-mindlin"})";
     ASSERT_TRUE(ApplySpecRulesInJson(&text, v1::JobSpec::descriptor()).ok()) << spelling;
     v1::JobSpec file;

@@ -569,7 +569,8 @@ TEST(FailureTest, TheStepLimitEndsEitherPhaseAsStepLimit) {
   const int64_t compaction_steps = full.outcome.result.compaction().steps();
   const int64_t shear_steps = full.outcome.result.shear().steps();
   ASSERT_GT(shear_steps, compaction_steps + 2);  // max_steps counts per phase
-  s.mutable_limits()->set_max_steps(std::max<int64_t>(100, (compaction_steps + 1 + shear_steps) / 2));
+  s.mutable_limits()->set_max_steps(
+      std::max<int64_t>(100, (compaction_steps + 1 + shear_steps) / 2));
   Recorded shear = RunSpec(s);
   EXPECT_EQ(shear.outcome.reason, v1::FAILURE_REASON_STEP_LIMIT) << shear.outcome.message;
   EXPECT_NE(shear.outcome.message.find("steps of shear"), std::string::npos)
@@ -660,8 +661,8 @@ TEST(GravityJobTest, CompactionHoldsTheBottomWallWhichCarriesTheWeight) {
   EXPECT_NEAR(top / cs.pressure_pa, 1.0, 0.01);
   for (int a = 0; a < 2; ++a)
     for (dem::Side side : {dem::Side::kLo, dem::Side::kHi})
-      EXPECT_NEAR(box.NormalForce(a, side) / dem::BoxBoundary::FaceArea(l, a) / cs.pressure_pa,
-                  1.0, 0.02);
+      EXPECT_NEAR(box.NormalForce(a, side) / dem::BoxBoundary::FaceArea(l, a) / cs.pressure_pa, 1.0,
+                  0.02);
   EXPECT_GT(weight / area_z, 0.05 * cs.pressure_pa);  // the weight is worth measuring here
   EXPECT_NEAR((bottom - top) * area_z / weight, 1.0, 0.03)
       << "bottom " << bottom << " Pa, top " << top << " Pa, weight / area " << weight / area_z;
