@@ -231,7 +231,7 @@ struct HertzLaw {
   }
 };
 
-// ---- The linear law on one contact, in vector form (tests, calibration) ----
+// ---- The linear law on one contact, in vector form (the tests' hand checks of the law) ----
 
 struct LawParams {
   double k_n = 0.0;      // [N/m]
